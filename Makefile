@@ -1,0 +1,73 @@
+# camsmooth: set-up, demo and tests on a fresh Debian/Ubuntu machine.
+#   make demo   install the package and run the whole chain on the embedded samples
+#   make test   install everything (extras included) and run the test suite
+# Override the interpreter or the torch build with e.g.  make test PYTHON=python3.12 TORCH_SPEC='torch==2.5.1'
+
+PYTHON     ?= python3
+VENV       ?= .venv
+TORCH_SPEC ?= torch==2.13.0
+DEMO_DIR   ?= demo-out
+BIN        := $(VENV)/bin
+# What open3d's offscreen renderer needs (DESIGN.md): import fails without libusb.
+APT_PACKAGES := libusb-1.0-0 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri
+
+.PHONY: all demo test lint bench system-deps venv clean
+
+all: test
+
+system-deps:
+	@missing=""; \
+	for p in $(APT_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	$(PYTHON) -c "import ensurepip, venv" 2>/dev/null || missing="$$missing python3-venv"; \
+	if [ -z "$$missing" ]; then echo "system packages: all present"; \
+	elif ! command -v apt-get >/dev/null 2>&1; then \
+	  echo "camsmooth: not a Debian/Ubuntu system; install the equivalents of:$$missing"; \
+	elif [ "$$(id -u)" = 0 ]; then \
+	  echo "installing:$$missing"; \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing) \
+	    || echo "camsmooth: apt-get failed; run: apt-get install -y$$missing"; \
+	elif command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then \
+	  echo "installing with sudo:$$missing"; \
+	  (sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing) \
+	    || echo "camsmooth: apt-get failed; run: sudo apt-get install -y$$missing"; \
+	else \
+	  echo "camsmooth: previews need system packages; run this, then make again:"; \
+	  echo "  sudo apt-get install -y$$missing"; \
+	fi
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+# The base install: what `camsmooth demo` needs.
+$(VENV)/.base: pyproject.toml | $(BIN)/python
+	@$(MAKE) --no-print-directory system-deps
+	$(BIN)/pip install --quiet -e .
+	@touch $@
+
+# Everything: dev tools, peers for cross-checks, torch (CPU build first) and kornia.
+$(VENV)/.full: pyproject.toml $(VENV)/.base
+	$(BIN)/pip install --quiet "$(TORCH_SPEC)" \
+	  || echo "camsmooth: could not install $(TORCH_SPEC); torch tests will be skipped"
+	$(BIN)/pip install --quiet -e ".[dev,torch]" \
+	  || $(BIN)/pip install --quiet -e ".[dev]"
+	@touch $@
+
+venv: $(VENV)/.full
+
+demo: $(VENV)/.base
+	$(BIN)/camsmooth demo -o $(DEMO_DIR)
+
+test: $(VENV)/.full
+	$(BIN)/python -m pytest -q
+
+lint: $(VENV)/.full
+	$(BIN)/ruff check .
+
+bench: $(VENV)/.full
+	$(BIN)/python benchmarks/run_all.py
+
+clean:
+	rm -rf $(VENV) $(DEMO_DIR) .pytest_cache .hypothesis build *.egg-info

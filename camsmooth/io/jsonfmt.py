@@ -1,0 +1,119 @@
+"""camsmooth JSON: a trajectory with names, intrinsics and metadata, losslessly.
+
+Layout (``format`` and ``version`` identify it)::
+
+    {"format": "camsmooth-trajectory", "version": 1,
+     "conventions": {"quaternion": "wxyz", "pose": "world_from_cam", "camera_axes": "opencv",
+                     "time": "seconds"},
+     "cameras": [ {width, height, fx, fy, cx, cy, model, distortion}, ... ],
+     "poses": [ {"t": s, "q": [w, x, y, z], "p": [x, y, z], "name": str?, "camera": index?} ],
+     "metadata": {...}}
+
+Floats are written with ``repr`` (shortest round-trip), so reading back is exact.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..trajectory import Camera, Trajectory
+from .atomic import atomic_path
+
+FORMAT = "camsmooth-trajectory"
+VERSION = 1
+
+
+def to_json_dict(traj: Trajectory) -> dict[str, Any]:
+    cams: list[Camera] = []
+    index: dict[Camera, int] = {}
+    poses = []
+    for i in range(len(traj)):
+        pose: dict[str, Any] = {
+            "t": float(traj.times[i]),
+            "q": [float(v) for v in traj.quaternions[i]],
+            "p": [float(v) for v in traj.positions[i]],
+        }
+        if traj.names is not None:
+            pose["name"] = traj.names[i]
+        if traj.cameras is not None:
+            cam = traj.cameras[i]
+            if cam not in index:
+                index[cam] = len(cams)
+                cams.append(cam)
+            pose["camera"] = index[cam]
+        poses.append(pose)
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "conventions": {
+            "quaternion": "wxyz",
+            "pose": "world_from_cam",
+            "camera_axes": "opencv (x right, y down, z forward)",
+            "time": "seconds",
+        },
+        "cameras": [c.to_dict() for c in cams],
+        "poses": poses,
+        "metadata": _jsonable(traj.metadata),
+    }
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, (str, int, float, bool)) or obj is None:
+        return obj
+    return str(obj)
+
+
+def from_json_dict(d: dict[str, Any], path: object = "<json>") -> Trajectory:
+    if d.get("format") != FORMAT:
+        raise InputError(f"not a camsmooth trajectory (format={d.get('format')!r})", path)
+    try:
+        cams = [Camera.from_dict(c) for c in d.get("cameras", [])]
+        poses = d["poses"]
+        if not poses:
+            raise InputError("no poses", path)
+        times = [p["t"] for p in poses]
+        quats = [p["q"] for p in poses]
+        pos = [p["p"] for p in poses]
+        names = [p["name"] for p in poses] if all("name" in p for p in poses) else None
+        cameras = [cams[p["camera"]] for p in poses] if cams and all("camera" in p for p in poses) else None
+    except (KeyError, IndexError, TypeError) as exc:
+        raise InputError(f"malformed camsmooth JSON ({type(exc).__name__}: {exc})", path) from None
+    from ..errors import CamsmoothError
+
+    try:
+        return Trajectory(times, quats, pos, names=names, cameras=cameras, metadata=d.get("metadata", {}))
+    except CamsmoothError as exc:
+        raise InputError(str(exc), path) from None
+
+
+def read_json(path: str | os.PathLike[str]) -> Trajectory:
+    path = Path(path)
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError("no such file", path) from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"invalid JSON: {exc.msg}", path, exc.lineno) from None
+    if not isinstance(d, dict):
+        raise InputError("JSON top level must be an object", path)
+    return from_json_dict(d, path)
+
+
+def write_json(traj: Trajectory, path: str | os.PathLike[str]) -> None:
+    text = json.dumps(to_json_dict(traj), indent=1)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text + "\n", encoding="utf-8")

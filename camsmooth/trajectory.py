@@ -1,0 +1,258 @@
+"""Camera intrinsics and trajectories: the plain data every camsmooth stage passes on.
+
+Conventions (DESIGN.md, binding):
+
+* poses are **world_from_cam**: ``quaternions`` (wxyz) rotate camera-frame vectors into the
+  world, ``positions`` are the camera centres in world coordinates (metres, or the model's
+  units);
+* camera axes are OpenCV/COLMAP: x right, y down, z forward;
+* ``times`` are seconds, float64, strictly increasing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import quaternion as qt
+from . import rotations as rt
+from .errors import CamsmoothError
+
+__all__ = ["Camera", "Trajectory"]
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Pinhole intrinsics in pixels, with optional OpenCV-style distortion.
+
+    ``model`` names the COLMAP camera model the parameters came from (``PINHOLE`` when
+    there is no distortion); ``distortion`` holds OpenCV's ``(k1, k2, p1, p2[, k3 ...])``.
+    """
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    model: str = "PINHOLE"
+    distortion: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        vals = (self.width, self.height, self.fx, self.fy, self.cx, self.cy)
+        if not all(math.isfinite(v) for v in vals):
+            raise CamsmoothError(f"camera intrinsics must be finite, got {vals}")
+        if self.width <= 0 or self.height <= 0 or self.fx <= 0 or self.fy <= 0:
+            raise CamsmoothError(
+                f"camera needs positive size and focal lengths, got {self.width}x{self.height}, "
+                f"fx={self.fx}, fy={self.fy}"
+            )
+
+    @property
+    def K(self) -> NDArray[np.float64]:
+        """The 3x3 calibration matrix."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @property
+    def vertical_fov_deg(self) -> float:
+        """Vertical field of view in degrees (from ``fy`` and ``height``)."""
+        return math.degrees(2.0 * math.atan2(0.5 * self.height, self.fy))
+
+    @property
+    def horizontal_fov_deg(self) -> float:
+        """Horizontal field of view in degrees (from ``fx`` and ``width``)."""
+        return math.degrees(2.0 * math.atan2(0.5 * self.width, self.fx))
+
+    @classmethod
+    def from_fov(cls, width: int, height: int, vertical_fov_deg: float) -> Camera:
+        """A centred pinhole camera with square pixels and the given vertical FOV."""
+        if not 0.0 < vertical_fov_deg < 180.0:
+            raise CamsmoothError(f"field of view must be in (0, 180) degrees, got {vertical_fov_deg}")
+        f = 0.5 * height / math.tan(math.radians(vertical_fov_deg) / 2.0)
+        return cls(int(width), int(height), f, f, width / 2.0, height / 2.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["distortion"] = list(self.distortion)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Camera:
+        d = dict(d)
+        d["distortion"] = tuple(d.get("distortion", ()))
+        return cls(**d)
+
+
+def _as_array(name: str, value: ArrayLike, shape_tail: tuple[int, ...]) -> NDArray[np.float64]:
+    try:
+        a = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise CamsmoothError(f"{name}: not numeric ({exc})") from None
+    if a.ndim != 1 + len(shape_tail) or a.shape[1:] != shape_tail:
+        want = "(N" + "".join(f", {s}" for s in shape_tail) + ")"
+        raise CamsmoothError(f"{name} must have shape {want}, got {a.shape}")
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A timed sequence of camera poses (world_from_cam), optionally named and calibrated.
+
+    Construction checks and normalises: ``times`` strictly increasing and finite,
+    ``quaternions`` non-zero and finite (normalised to unit length; the sign is kept),
+    ``positions`` finite. ``cameras`` is ``None`` or one :class:`Camera` per pose (the same
+    object may repeat); ``names`` is ``None`` or one string per pose. ``metadata`` carries
+    free-form facts about where the poses came from (JSON-serialisable values).
+    """
+
+    times: NDArray[np.float64]
+    quaternions: NDArray[np.float64]
+    positions: NDArray[np.float64]
+    names: tuple[str, ...] | None = None
+    cameras: tuple[Camera, ...] | None = None
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __init__(
+        self,
+        times: ArrayLike,
+        quaternions: ArrayLike,
+        positions: ArrayLike,
+        names: Sequence[str] | None = None,
+        cameras: Sequence[Camera] | Camera | None = None,
+        metadata: dict[str, Any] | None = None,
+    ) -> None:
+        t = _as_array("times", times, ())
+        q = _as_array("quaternions", quaternions, (4,))
+        p = _as_array("positions", positions, (3,))
+        n = len(t)
+        if len(q) != n or len(p) != n:
+            raise CamsmoothError(
+                f"times, quaternions and positions disagree in length: {n}, {len(q)}, {len(p)}"
+            )
+        for name, a in (("times", t), ("quaternions", q), ("positions", p)):
+            bad = ~np.isfinite(a.reshape(n, -1)).all(axis=1)
+            if bad.any():
+                raise CamsmoothError(f"{name}: NaN or infinite value at frame {int(np.argmax(bad))}")
+        if n > 1:
+            steps = np.diff(t)
+            if not (steps > 0).all():
+                i = int(np.argmax(steps <= 0)) + 1
+                raise CamsmoothError(
+                    f"times must increase strictly: frame {i} has t={t[i]!r} after t={t[i - 1]!r}"
+                )
+        qn = np.linalg.norm(q, axis=1) if n else np.zeros(0)
+        if (qn == 0).any():
+            raise CamsmoothError(f"quaternions: zero quaternion at frame {int(np.argmax(qn == 0))}")
+        q = q / qn[:, None] if n else q
+        if names is not None:
+            names = tuple(str(s) for s in names)
+            if len(names) != n:
+                raise CamsmoothError(f"names: {len(names)} given for {n} poses")
+        if isinstance(cameras, Camera):
+            cameras = (cameras,) * n
+        elif cameras is not None:
+            cameras = tuple(cameras)
+            if len(cameras) != n:
+                raise CamsmoothError(f"cameras: {len(cameras)} given for {n} poses")
+        for a in (t, q, p):
+            a.setflags(write=False)
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "quaternions", q)
+        object.__setattr__(self, "positions", p)
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "cameras", cameras)
+        object.__setattr__(self, "metadata", dict(metadata or {}))
+
+    # -- construction -------------------------------------------------------------------
+
+    @classmethod
+    def from_cam_from_world(
+        cls,
+        times: ArrayLike,
+        quaternions_cw: ArrayLike,
+        translations_cw: ArrayLike,
+        **kwargs: Any,
+    ) -> Trajectory:
+        """From COLMAP-style cam_from_world poses ``(R_cw, t)``: ``c = -R_cw^T t``."""
+        q_cw = qt.normalize(_as_array("quaternions", quaternions_cw, (4,)))
+        t_cw = _as_array("translations", translations_cw, (3,))
+        q_wc = qt.conjugate(q_cw)
+        return cls(times, q_wc, -qt.rotate(q_wc, t_cw), **kwargs)
+
+    @classmethod
+    def from_matrices(cls, times: ArrayLike, world_from_cam: ArrayLike, **kwargs: Any) -> Trajectory:
+        """From 4x4 (or 3x4) world_from_cam matrices; rotations are re-orthonormalised."""
+        m = np.asarray(world_from_cam, dtype=np.float64)
+        if m.ndim != 3 or m.shape[1:] not in ((4, 4), (3, 4)):
+            raise CamsmoothError(f"pose matrices must have shape (N, 4, 4) or (N, 3, 4), got {m.shape}")
+        return cls(times, rt.quat_from_matrix(m[:, :3, :3]), m[:, :3, 3], **kwargs)
+
+    # -- views --------------------------------------------------------------------------
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def __repr__(self) -> str:
+        if len(self) == 0:
+            return "Trajectory(0 poses)"
+        return (
+            f"Trajectory({len(self)} poses, t=[{self.times[0]:.6g}, {self.times[-1]:.6g}] s, "
+            f"cameras={'yes' if self.cameras else 'no'})"
+        )
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0]) if len(self) else 0.0
+
+    @property
+    def camera(self) -> Camera | None:
+        """The first pose's camera (``None`` when uncalibrated)."""
+        return self.cameras[0] if self.cameras else None
+
+    def rotation_matrices(self) -> NDArray[np.float64]:
+        """``R_wc`` as ``(N, 3, 3)``."""
+        return rt.matrix_from_quat(self.quaternions)
+
+    def matrices(self) -> NDArray[np.float64]:
+        """world_from_cam as ``(N, 4, 4)`` homogeneous matrices."""
+        m = np.zeros((len(self), 4, 4))
+        m[:, :3, :3] = self.rotation_matrices()
+        m[:, :3, 3] = self.positions
+        m[:, 3, 3] = 1.0
+        return m
+
+    def cam_from_world(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """COLMAP-style ``(q_cw (N, 4) wxyz, t_cw (N, 3))`` with ``t = -R_cw c``."""
+        q_cw = qt.conjugate(self.quaternions)
+        return q_cw, -qt.rotate(q_cw, self.positions)
+
+    def select(self, index: ArrayLike) -> Trajectory:
+        """The poses at ``index`` (indices, slice or boolean mask), metadata kept."""
+        idx = np.arange(len(self))[index]
+        return Trajectory(
+            self.times[idx],
+            self.quaternions[idx],
+            self.positions[idx],
+            names=None if self.names is None else [self.names[i] for i in idx],
+            cameras=None if self.cameras is None else [self.cameras[i] for i in idx],
+            metadata=self.metadata,
+        )
+
+    def replace(self, **changes: Any) -> Trajectory:
+        """A copy with some fields replaced (validated again)."""
+        fields = dict(
+            times=self.times,
+            quaternions=self.quaternions,
+            positions=self.positions,
+            names=self.names,
+            cameras=self.cameras,
+            metadata=self.metadata,
+        )
+        fields.update(changes)
+        return Trajectory(**fields)

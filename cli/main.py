@@ -1,0 +1,65 @@
+"""Entry point: builds the parser from the subcommand modules and turns user errors into
+one line on stderr and a non-zero exit, never a traceback."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from collections.abc import Sequence
+
+from camsmooth.errors import CamsmoothError
+
+from . import cmd_demo, cmd_detect, cmd_eval, cmd_fit, cmd_preview, cmd_synth
+
+SUBCOMMANDS = (cmd_fit, cmd_detect, cmd_synth, cmd_eval, cmd_preview, cmd_demo)
+
+EPILOG = """\
+conventions: poses are world_from_cam; quaternions wxyz inside camsmooth (TUM files are xyzw);
+camera axes x right, y down, z forward (OpenCV/COLMAP); time in seconds; angles in degrees
+on the command line.  Run 'camsmooth COMMAND --help' for each command."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="camsmooth",
+        description="Smooth camera trajectories: import COLMAP or AprilTag poses, fit Shoemake "
+        "spherical Bezier paths, sample fly-throughs, evaluate and preview them.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    from camsmooth import __version__
+
+    parser.add_argument("--version", action="version", version=f"camsmooth {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module in SUBCOMMANDS:
+        module.register(sub)
+    return parser
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001
+    print(f"camsmooth: warning: {message}", file=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    warnings.showwarning = _show_warning
+    try:
+        result = args.func(args)
+    except CamsmoothError as exc:
+        print(f"camsmooth {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"camsmooth {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    return int(result or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

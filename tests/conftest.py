@@ -1,0 +1,19 @@
+"""Shared fixtures. Real data lives in ../shared/data beside the repository; tests that need
+it skip cleanly (with the reason printed by ``-ra``) on a clone without it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = REPO.parent / "shared" / "data"
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    """``../shared/data``, or skip the test when this clone has none."""
+    if not SHARED_DATA.is_dir():
+        pytest.skip(f"real data not available: {SHARED_DATA} is missing (clone without ../shared)")
+    return SHARED_DATA
