@@ -1,0 +1,170 @@
+"""Where the preview camera stands: orbit, top, follow and fixed views (NumPy only).
+
+Every function returns world_from_cam matrices ``(N, 4, 4)`` with OpenCV camera axes
+(x right, y down, z forward), the convention of the whole package. "Up" is a world
+direction chosen by the caller or guessed by :func:`guess_up` from the cameras themselves.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import CamsmoothError
+from ..trajectory import Camera
+
+__all__ = [
+    "VIEWS",
+    "look_at",
+    "guess_up",
+    "scene_bounds",
+    "orbit_poses",
+    "top_pose",
+    "fit_camera",
+]
+
+Array = NDArray[np.float64]
+VIEWS = ("orbit", "top", "follow", "fixed")
+
+
+def _unit(v: ArrayLike) -> Array:
+    v = np.asarray(v, dtype=np.float64)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    if np.any(n == 0):
+        raise CamsmoothError("a view direction has zero length")
+    return v / n
+
+
+def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike) -> Array:
+    """world_from_cam ``(..., 4, 4)`` of cameras at ``eye`` looking at ``target``.
+
+    Camera +z points at the target, camera -y (image up) leans towards ``up``. Raises
+    :class:`CamsmoothError` when eye and target coincide or the view is parallel to ``up``.
+    """
+    eye = np.asarray(eye, dtype=np.float64)
+    target = np.asarray(target, dtype=np.float64)
+    eye, target = np.broadcast_arrays(eye, target)
+    d = target - eye
+    if np.any(np.linalg.norm(d, axis=-1) < 1e-12):
+        raise CamsmoothError("view: the eye and the target are the same point")
+    z = _unit(d)
+    up = np.broadcast_to(_unit(up), z.shape)
+    x = np.cross(z, up)
+    nx = np.linalg.norm(x, axis=-1, keepdims=True)
+    if np.any(nx < 1e-9):
+        raise CamsmoothError("view: the viewing direction is parallel to the up direction")
+    x = x / nx
+    y = np.cross(z, x)
+    m = np.zeros(z.shape[:-1] + (4, 4))
+    m[..., :3, 0], m[..., :3, 1], m[..., :3, 2] = x, y, z
+    m[..., :3, 3] = eye
+    m[..., 3, 3] = 1.0
+    return m
+
+
+def guess_up(world_from_cam: ArrayLike) -> Array:
+    """The world "up" of a capture: the mean of the cameras' -y axes, or +z if they disagree.
+
+    Hand-held and robot cameras are mostly upright, so their image-up directions agree; when
+    the mean is short (cameras rolled every which way) the world +z axis is used.
+    """
+    m = np.asarray(world_from_cam, dtype=np.float64).reshape(-1, 4, 4)
+    if len(m) == 0:
+        return np.array([0.0, 0.0, 1.0])
+    mean = -m[:, :3, 1].mean(axis=0)
+    n = np.linalg.norm(mean)
+    if n < 0.3:
+        return np.array([0.0, 0.0, 1.0])
+    return mean / n
+
+
+def scene_bounds(*point_sets: ArrayLike, robust: ArrayLike | None = None) -> tuple[Array, float]:
+    """Centre and radius of a sphere around all ``point_sets`` (kept whole) and the central
+    96 % of ``robust`` (a point cloud, whose stray points should not set the framing)."""
+    pts = [np.asarray(p, dtype=np.float64).reshape(-1, 3) for p in point_sets]
+    pts = [p for p in pts if len(p)]
+    if robust is not None and len(robust):
+        r = np.asarray(robust, dtype=np.float64).reshape(-1, 3)
+        lo, hi = np.percentile(r, [2, 98], axis=0)
+        pts.append(np.array([lo, hi]))
+    if not pts:
+        raise CamsmoothError("nothing to frame: no positions and no points")
+    allp = np.concatenate(pts)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = 0.5 * float(np.linalg.norm(hi - lo))
+    return centre, max(radius, 1e-3)
+
+
+def _horizontal_basis(up: Array) -> tuple[Array, Array]:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = helper - up * (helper @ up)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(up, e1)
+    return e1, e2
+
+
+def _distance(radius: float, camera: Camera, margin: float) -> float:
+    half = np.radians(min(camera.vertical_fov_deg, camera.horizontal_fov_deg)) / 2.0
+    return margin * radius / np.sin(half)
+
+
+def orbit_poses(
+    centre: ArrayLike,
+    radius: float,
+    up: ArrayLike,
+    camera: Camera,
+    n: int,
+    *,
+    elevation_deg: float = 30.0,
+    turns: float = 1.0,
+    start_deg: float = 0.0,
+    margin: float = 1.1,
+) -> Array:
+    """``n`` cameras circling ``centre`` at ``elevation_deg`` above the horizon, looking at it,
+    far enough that a sphere of ``radius`` fits the view; ``turns`` full circles in all."""
+    up = _unit(up)
+    c = np.asarray(centre, dtype=np.float64)
+    e1, e2 = _horizontal_basis(up)
+    dist = _distance(radius, camera, margin)
+    az = np.radians(start_deg) + 2.0 * np.pi * turns * np.arange(n) / max(n, 1)
+    el = np.radians(elevation_deg)
+    dirs = (np.cos(el) * (np.cos(az)[:, None] * e1 + np.sin(az)[:, None] * e2) + np.sin(el) * up)
+    return look_at(c + dist * dirs, c, up)
+
+
+def top_pose(
+    centre: ArrayLike, radius: float, up: ArrayLike, camera: Camera, *, margin: float = 1.1
+) -> Array:
+    """One camera straight above ``centre`` looking down (image up = a horizontal axis)."""
+    up = _unit(up)
+    c = np.asarray(centre, dtype=np.float64)
+    e1, _ = _horizontal_basis(up)
+    dist = _distance(radius, camera, margin)
+    # look_at with a fake up (the horizontal e1) so the view is not parallel to it
+    return look_at(c + dist * up, c, e1)
+
+
+def fit_camera(camera: Camera | None, width: int | None, height: int | None,
+               default_vfov_deg: float = 50.0) -> Camera:
+    """The intrinsics to render with at ``width x height``.
+
+    Without ``camera``: a centred pinhole with ``default_vfov_deg``. With one: its own size
+    when no size is asked; otherwise scaled uniformly by the height ratio and re-centred
+    horizontally, so that the vertical field of view is kept and pixels stay square.
+    Principal points follow COLMAP (and :class:`Camera`): pixel ``(i, j)`` spans
+    ``[i, i + 1) x [j, j + 1)``, so a centred camera has ``cx = width / 2``.
+    """
+    if camera is None:
+        w, h = width or 1280, height or 720
+        return Camera.from_fov(w, h, default_vfov_deg)
+    if width is None and height is None:
+        return camera
+    h = height or int(round(camera.height * (width / camera.width)))
+    w = width or int(round(camera.width * (h / camera.height)))
+    s = h / camera.height
+    return Camera(
+        w, h, camera.fx * s, camera.fy * s,
+        camera.cx * s + (w - camera.width * s) / 2.0,
+        camera.cy * s,
+    )
