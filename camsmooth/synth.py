@@ -179,8 +179,11 @@ def _unit(v: Array) -> Array:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
+_UP = np.array([0.0, 0.0, 1.0])
+
+
 def look_at(positions: Array, targets: Array, roll: Array | float = 0.0,
-            up: Array = np.array([0.0, 0.0, 1.0])) -> Array:
+            up: Array = _UP) -> Array:
     """world_from_cam quaternions of cameras at ``positions`` looking at ``targets``.
 
     The camera's z axis points at the target, x to the right with no roll (horizontal),
@@ -289,8 +292,8 @@ class _Cloud:
         w = np.array([p[0] for p in self.parts], float)
         counts = np.floor(w / w.sum() * self.n_total).astype(int)
         counts[np.argmax(w)] += self.n_total - counts.sum()
-        pts, cols = zip(*(s(max(int(c), 0)) for (_, s), c in zip(self.parts, counts)))
-        return np.concatenate(pts), np.concatenate(cols)
+        parts = [s(max(int(c), 0)) for (_, s), c in zip(self.parts, counts, strict=True)]
+        return np.concatenate([p for p, _ in parts]), np.concatenate([c for _, c in parts])
 
 
 _GROUND = (np.array([0.55, 0.55, 0.5]), np.array([0.35, 0.4, 0.35]))
@@ -307,16 +310,16 @@ def _ground(cloud: _Cloud, weight: float, lo: Array, hi: Array, z: float = 0.0) 
 def _objects(cloud: _Cloud, weight: float, centres: Array, sizes: Array) -> None:
     hues = cloud.rng.random(len(centres))
     kinds = cloud.rng.random(len(centres)) < 0.6
-    for c, s, h, box in zip(centres, sizes, hues, kinds):
+    for c, s, h, box in zip(centres, sizes, hues, kinds, strict=True):
         col = _hue(h)
         if box:
             cloud.add(weight * float(np.prod(s)) ** (2 / 3),
                       lambda n, c=c, s=s, col=col: _box(cloud.rng, n, c, s, col))
         else:
             r = float(s.mean() / 2)
+            centre = c + np.array([0.0, 0.0, r - s[2] / 2])  # resting on the box's base
             cloud.add(weight * r * r * 3,
-                      lambda n, c=c, r=r, col=col: _sphere(cloud.rng, n, c + [0, 0, r - s[2] / 2],
-                                                            r, col))
+                      lambda n, c=centre, r=r, col=col: _sphere(cloud.rng, n, c, r, col))
 
 
 # -- the scenes -----------------------------------------------------------------------------
@@ -456,7 +459,7 @@ def gimbal(t: Array, rng: np.random.Generator, n_points: int) -> Motion:
     _ground(cloud, 3.0, lo, hi)
     _ground(cloud, 3.0, lo, hi, z=top)  # ceiling
     corners = [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]
-    for (x0, y0), (x1, y1) in zip(corners, corners[1:] + corners[:1]):
+    for (x0, y0), (x1, y1) in zip(corners, corners[1:] + corners[:1], strict=True):
         o = np.array([x0, y0, 0.0])
         u = np.array([x1 - x0, y1 - y0, 0.0])
         cloud.add(2.0, lambda n, o=o, u=u: _plane(cloud.rng, n, o, u, np.array([0, 0, top]),
@@ -492,8 +495,9 @@ def observations(
     inside the image (pinhole, no distortion) and is not hidden: an approximate depth test on
     a grid of ``occlusion_cell_px`` pixel cells keeps points within 5 % (+5 cm) of the nearest
     point in their cell (0 turns occlusion off). At most ``max_per_image`` are kept per image
-    (a seeded random subset). ``xy`` are pixel coordinates with (0, 0) at the centre of the
-    top-left pixel, as OpenCV; vectorised over chunks of ``chunk`` frames.
+    (a seeded random subset). ``xy`` are pixel coordinates ``K X / z``
+    with (0, 0) at the top-left corner of the image, as COLMAP (OpenCV's pixel centres are
+    0.5 less); vectorised over chunks of ``chunk`` frames.
     """
     camera = camera or traj.camera or DEFAULT_CAMERA
     pts = np.asarray(points, float)
@@ -507,14 +511,14 @@ def observations(
         Xc = np.einsum("fij,mj->fmi", R[s:s + chunk], pts) + t_cw[s:s + chunk, None, :]
         z = Xc[..., 2]
         zs = np.where(z > 0, z, 1.0)
-        u = camera.fx * Xc[..., 0] / zs + camera.cx - 0.5
-        v = camera.fy * Xc[..., 1] / zs + camera.cy - 0.5
-        ok = (z > 0.05) & (z < max_depth) & (u >= -0.5) & (u < camera.width - 0.5) & (
-            v >= -0.5) & (v < camera.height - 0.5)
+        u = camera.fx * Xc[..., 0] / zs + camera.cx
+        v = camera.fy * Xc[..., 1] / zs + camera.cy
+        ok = (z > 0.05) & (z < max_depth) & (u >= 0) & (u < camera.width) & (v >= 0) & (
+            v < camera.height)
         if occlusion_cell_px:
             f, m = np.nonzero(ok)
-            cell = (f * gh + ((v[f, m] + 0.5) // occlusion_cell_px).astype(int)) * gw + (
-                (u[f, m] + 0.5) // occlusion_cell_px).astype(int)
+            cell = (f * gh + (v[f, m] // occlusion_cell_px).astype(int)) * gw + (
+                u[f, m] // occlusion_cell_px).astype(int)
             zmin = np.full(len(z) * gh * gw, np.inf)
             np.minimum.at(zmin, cell, z[f, m])
             hidden = z[f, m] > 1.05 * zmin[cell] + 0.05
