@@ -13,8 +13,10 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from .errors import CamsmoothError, InputError
+from .fitting import fit
 from .io import read, write
 from .lift import LiftReport, lift
+from .path import PosePath
 from .trajectory import Camera, Trajectory
 
 __all__ = [
@@ -22,17 +24,12 @@ __all__ = [
     "Camera",
     "CamsmoothError",
     "InputError",
+    "PosePath",
     "LiftReport",
     "Trajectory",
+    "fit",
     "lift",
     "read",
     "write",
 ]
 
-try:  # the curve engine (being built); exported when present
-    from .fitting import fit  # noqa: F401
-    from .path import PosePath  # noqa: F401
-
-    __all__ += ["fit", "PosePath"]
-except ImportError:  # pragma: no cover - only while the engine is missing
-    pass

@@ -1,0 +1,124 @@
+"""``fit``: from a trajectory of poses to a :class:`PosePath`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .errors import CamsmoothError
+from .hermite import TANGENTS, HermiteCurve
+from .path import PosePath
+from .sbezier import END_CONDITIONS, SphericalBezier
+from .trajectory import Camera, Trajectory
+
+
+def select_keys(traj: Trajectory, keys: str | ArrayLike = "all") -> np.ndarray:
+    """Indices of the poses used as keys.
+
+    ``"all"``; ``"every:K"`` (every K-th pose, the last one always included); or an
+    explicit array of indices (sorted, unique).
+    """
+    n = len(traj)
+    if isinstance(keys, str):
+        if keys == "all":
+            return np.arange(n)
+        if keys.startswith("every:"):
+            try:
+                k = int(keys.split(":", 1)[1])
+            except ValueError:
+                raise CamsmoothError(f"keys {keys!r}: expected every:K with an integer K") from None
+            if k < 1:
+                raise CamsmoothError(f"keys {keys!r}: K must be at least 1")
+            idx = np.arange(0, n, k)
+            return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
+        raise CamsmoothError(f"keys {keys!r}: expected 'all', 'every:K', 'auto' or indices")
+    idx = np.unique(np.asarray(keys, dtype=np.int64))
+    if len(idx) and (idx[0] < 0 or idx[-1] >= n):
+        raise CamsmoothError(f"key indices must be in [0, {n - 1}]")
+    return idx
+
+
+def close_loop(traj: Trajectory) -> Trajectory:
+    """Append the first pose after the last one (one median step later) to close a loop."""
+    step = float(np.median(np.diff(traj.times)))
+    return Trajectory(
+        np.append(traj.times, traj.times[-1] + step),
+        np.vstack([traj.quaternions, traj.quaternions[:1]]),
+        np.vstack([traj.positions, traj.positions[:1]]),
+        cameras=None if traj.cameras is None else traj.cameras + traj.cameras[:1],
+        metadata=traj.metadata,
+    )
+
+
+def fit(
+    traj: Trajectory,
+    *,
+    keys: str | ArrayLike = "all",
+    end: str = "natural",
+    position: str = "bessel",
+    smooth: float | str | None = None,
+    camera: Camera | None = None,
+    **smooth_options: Any,
+) -> PosePath:
+    """Fit a smooth :class:`PosePath` to ``traj``.
+
+    Without ``smooth`` the path interpolates the keys (Shoemake's spherical Bezier for
+    orientations, C1 Hermite cubics for positions, both time-aware). ``keys`` picks the keys
+    (``"all"``, ``"every:K"``, indices). ``end``: ``natural``, ``clamped`` (at rest at both
+    ends) or ``closed`` (a loop; the first pose is appended one median step after the last
+    when the input does not already end where it starts). ``position``: ``bessel`` or
+    ``pchip`` tangents (see :mod:`camsmooth.hermite`).
+
+    With ``smooth`` (a level >= 0 or ``"auto"``) the path approximates noisy poses instead
+    (see :mod:`camsmooth.smoothing`); ``smooth_options`` go there.
+    """
+    if end not in END_CONDITIONS:
+        raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CONDITIONS)}")
+    if position not in TANGENTS:
+        raise CamsmoothError(f"unknown position tangents {position!r}; choose one of {', '.join(TANGENTS)}")
+    if len(traj) < 2:
+        raise CamsmoothError(f"a path needs at least 2 poses, got {len(traj)}")
+    camera = camera if camera is not None else traj.camera
+    if smooth is not None:
+        from .smoothing import smooth_fit
+
+        return smooth_fit(traj, level=smooth, keys=keys, end=end, position=position,
+                          camera=camera, **smooth_options)
+    if smooth_options:
+        raise CamsmoothError(f"options {sorted(smooth_options)} only apply with smooth=...")
+    if isinstance(keys, str) and keys == "auto":
+        raise CamsmoothError("keys='auto' needs smoothing (smooth=LEVEL or 'auto')")
+    idx = select_keys(traj, keys)
+    if len(idx) < 2:
+        raise CamsmoothError(f"a path needs at least 2 keys, got {len(idx)}")
+    k = traj.select(idx)
+    info: dict[str, Any] = {"keys": len(idx), "input_poses": len(traj), "smooth": None}
+    if end == "closed":
+        if len(k) < 3 and not _is_closed(k):
+            k = close_loop(k)
+        elif not _is_closed(k):
+            k = close_loop(k)
+            info["closed_by_appending_first_pose"] = True
+        if len(k) < 3:
+            raise CamsmoothError("a closed path needs at least 2 distinct poses")
+    orientation = SphericalBezier(k.times, k.quaternions, end)
+    pos = HermiteCurve(k.times, k.positions, end, position)
+    if orientation.lift_report is not None:
+        info["lift"] = {
+            "flipped": len(orientation.lift_report.flipped),
+            "ambiguous": orientation.lift_report.ambiguous.tolist(),
+            "gaps": orientation.lift_report.gaps.tolist(),
+        }
+    return PosePath(orientation, pos, camera, info)
+
+
+def _is_closed(k: Trajectory) -> bool:
+    from .quaternion import angle
+
+    scale = max(1.0, float(np.abs(k.positions).max()))
+    return bool(
+        float(angle(k.quaternions[0], k.quaternions[-1])) <= 1e-6
+        and np.abs(k.positions[0] - k.positions[-1]).max() <= 1e-9 * scale
+    )

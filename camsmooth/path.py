@@ -1,0 +1,244 @@
+"""PosePath: orientation and position curves on the same knots, sampled into trajectories."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .arclength import MODES, ArcLengthTable, ease_profile
+from .errors import CamsmoothError
+from .hermite import HermiteCurve
+from .polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, fit_pieces
+from .quaternion import angle
+from .sbezier import SphericalBezier, check_range
+from .trajectory import Camera, Trajectory
+
+Array = NDArray[np.float64]
+
+
+class PosePath:
+    """A smooth camera path: a :class:`SphericalBezier` for orientation (world_from_cam) and
+    a :class:`HermiteCurve` for the camera centre, on the same key times (seconds).
+
+    Evaluate it at any times inside ``[t_start, t_end]``; outside, a clear error unless
+    ``clamp=True`` (which holds the end poses). :meth:`sample` returns a :class:`Trajectory`.
+    ``info`` records how the path was fitted (keys used, smoothing, outliers).
+    """
+
+    def __init__(
+        self,
+        orientation: SphericalBezier,
+        position: HermiteCurve,
+        camera: Camera | None = None,
+        info: dict[str, Any] | None = None,
+    ) -> None:
+        if not np.array_equal(np.asarray(orientation.times), np.asarray(position.times)):
+            raise ValueError("orientation and position curves must share their knots")
+        self.orientation_curve = orientation
+        self.position_curve = position
+        self.camera = camera
+        self.info = dict(info or {})
+        self._table: PiecewisePolynomial | None = None
+        self._arc: dict[tuple[str, float], ArcLengthTable] = {}
+
+    # -- basic facts --------------------------------------------------------------------
+
+    @property
+    def knots(self) -> Array:
+        return np.asarray(self.orientation_curve.times)
+
+    @property
+    def t_start(self) -> float:
+        return self.orientation_curve.t_start
+
+    @property
+    def t_end(self) -> float:
+        return self.orientation_curve.t_end
+
+    @property
+    def duration(self) -> float:
+        return self.t_end - self.t_start
+
+    @property
+    def keys(self) -> Trajectory:
+        """The keys the path interpolates (lifted quaternions)."""
+        return Trajectory(self.knots, self.orientation_curve.keys, self.position_curve.keys,
+                          cameras=self.camera)
+
+    def __repr__(self) -> str:
+        return (f"PosePath({len(self.knots)} keys, t=[{self.t_start:.6g}, {self.t_end:.6g}] s, "
+                f"end={self.orientation_curve.end!r})")
+
+    # -- evaluation ---------------------------------------------------------------------
+
+    def orientation(self, t: ArrayLike, clamp: bool = False, exact: bool = True) -> Array:
+        """Unit quaternions ``(M, 4)`` (world_from_cam) at times ``t``."""
+        if exact:
+            return self.orientation_curve.evaluate(t, clamp)
+        return self.evaluate_fast(t, clamp)[:, :4]
+
+    def position(self, t: ArrayLike, clamp: bool = False) -> Array:
+        """Camera centres ``(M, 3)`` at times ``t``."""
+        return self.position_curve.evaluate(t, clamp)
+
+    def angular_velocity(self, t: ArrayLike, clamp: bool = False) -> Array:
+        """World-frame angular velocity (rad/s), exact."""
+        return self.orientation_curve.angular_velocity(t, clamp)
+
+    def angular_acceleration(self, t: ArrayLike, clamp: bool = False) -> Array:
+        return self.orientation_curve.angular_acceleration(t, clamp)
+
+    def angular_jerk(self, t: ArrayLike, clamp: bool = False) -> Array:
+        return self.orientation_curve.angular_jerk(t, clamp)
+
+    def velocity(self, t: ArrayLike, clamp: bool = False) -> Array:
+        """Camera-centre velocity (m/s)."""
+        return self.position_curve.velocity(t, clamp)
+
+    def acceleration(self, t: ArrayLike, clamp: bool = False) -> Array:
+        return self.position_curve.acceleration(t, clamp)
+
+    def jerk(self, t: ArrayLike, clamp: bool = False) -> Array:
+        return self.position_curve.jerk(t, clamp)
+
+    def fast_table(self, tol_rad: float = DEFAULT_TOL_RAD) -> PiecewisePolynomial:
+        """The polynomial table behind fast sampling (built once, then cached)."""
+        if self._table is None:
+            def exact(t: Array) -> Array:
+                return np.concatenate(
+                    [self.orientation_curve.evaluate(t, True), self.position_curve.evaluate(t, True)],
+                    axis=1,
+                )
+
+            def err(a: Array, e: Array) -> Array:
+                rot = angle(a[:, :4], e[:, :4])
+                scale = max(1.0, float(np.abs(self.position_curve.keys).max()))
+                return np.maximum(rot, np.abs(a[:, 4:] - e[:, 4:]).max(axis=1) / scale)
+
+            self._table, worst = fit_pieces(self.knots, exact, tol=tol_rad, error=err,
+                                            normalize=slice(0, 4))
+            self.info["fast_table"] = {"pieces": len(self._table), "degree": self._table.degree,
+                                       "max_error_rad": worst}
+        return self._table
+
+    def evaluate_fast(self, t: ArrayLike, clamp: bool = False) -> Array:
+        """``(M, 7)``: quaternion and position, from the polynomial table (error < 1e-10 rad)."""
+        t = np.asarray(t, dtype=np.float64).reshape(-1)
+        check_range(t, self.t_start, self.t_end, clamp)
+        if clamp:
+            t = np.clip(t, self.t_start, self.t_end)
+        return self.fast_table()(t)
+
+    # -- arc length ---------------------------------------------------------------------
+
+    def speed(self, t: ArrayLike, mode: str = "both", length_scale: float | None = None) -> Array:
+        """Speed along the path: rad/s (rotation), m/s (position) or combined (m/s)."""
+        if mode not in MODES:
+            raise CamsmoothError(f"unknown speed mode {mode!r}; choose one of {', '.join(MODES)}")
+        t = np.asarray(t, dtype=np.float64)
+        if mode == "rotation":
+            return np.linalg.norm(self.angular_velocity(t, clamp=True), axis=1)
+        v = np.linalg.norm(self.velocity(t, clamp=True), axis=1)
+        if mode == "position":
+            return v
+        L = self.length_scale() if length_scale is None else float(length_scale)
+        w = np.linalg.norm(self.angular_velocity(t, clamp=True), axis=1)
+        return np.sqrt(v * v + (L * w) ** 2)
+
+    def length_scale(self) -> float:
+        """Metres per radian that weighs rotation like translation in ``both`` mode.
+
+        The ratio of the path's translation length to its rotation length (keys' chords), so
+        both contribute equally; 1.0 when either is zero.
+        """
+        k = self.keys
+        lp = float(np.linalg.norm(np.diff(k.positions, axis=0), axis=1).sum())
+        lr = float(angle(k.quaternions[1:], k.quaternions[:-1]).sum())
+        return lp / lr if lp > 0 and lr > 0 else 1.0
+
+    def arc_length(self, mode: str = "both", length_scale: float | None = None) -> ArcLengthTable:
+        key = (mode, -1.0 if length_scale is None else float(length_scale))
+        if key not in self._arc:
+            self._arc[key] = ArcLengthTable(self.knots, lambda t: self.speed(t, mode, length_scale))
+        return self._arc[key]
+
+    # -- sampling -----------------------------------------------------------------------
+
+    def sample(
+        self,
+        times: ArrayLike | None = None,
+        *,
+        n: int | None = None,
+        fps: float | None = None,
+        duration: float | None = None,
+        constant_speed: str | None = None,
+        length_scale: float | None = None,
+        ease: float = 0.0,
+        clamp: bool = False,
+        exact: bool = False,
+    ) -> Trajectory:
+        """Sample the path into a :class:`Trajectory`.
+
+        Which times: ``times`` (seconds on the path's clock), or ``n`` frames evenly from
+        ``t_start`` to ``t_end`` (both included), or every ``1/fps`` seconds from
+        ``t_start``; with none of them, the key times. With ``duration`` (seconds) the output
+        clock runs from 0 to ``duration`` instead, mapped onto the whole path (``n`` or
+        ``fps`` then count frames of that clock).
+
+        ``constant_speed`` (``rotation``, ``position`` or ``both``, with ``length_scale`` in
+        metres per radian for ``both``) re-times the path so that equal output steps cover
+        equal arc length; ``ease`` (fraction of the duration at each end, up to 0.5) ramps
+        the speed up from and down to rest. ``exact=True`` evaluates De Casteljau directly
+        instead of the polynomial table (same result within 1e-10 rad).
+        """
+        given = sum(x is not None for x in (times, n, fps))
+        if given > 1:
+            raise CamsmoothError("give at most one of times, n and fps")
+        span = self.duration if duration is None else float(duration)
+        if duration is not None and not (np.isfinite(span) and span > 0):
+            raise CamsmoothError(f"duration must be a positive number of seconds, got {duration}")
+        origin = self.t_start if duration is None else 0.0
+        if times is not None:
+            out_t = np.asarray(times, dtype=np.float64).reshape(-1)
+        elif n is not None:
+            if int(n) < 1:
+                raise CamsmoothError(f"the number of frames must be at least 1, got {n}")
+            out_t = origin + np.linspace(0.0, span, int(n)) if n > 1 else np.array([origin])
+        elif fps is not None:
+            if not (np.isfinite(fps) and fps > 0):
+                raise CamsmoothError(f"fps must be positive, got {fps}")
+            count = int(np.floor(span * fps * (1 + 1e-12))) + 1
+            out_t = origin + np.arange(count) / fps
+        else:
+            out_t = self.knots.copy() if duration is None else np.linspace(0.0, span, len(self.knots))
+        if len(out_t) == 0:
+            raise CamsmoothError("no sample times")
+        # Fraction of the output clock, then the path time it maps to.
+        if duration is not None:
+            check_range(out_t, 0.0, span, clamp)
+            frac = np.clip(out_t / span, 0.0, 1.0)
+        else:
+            check_range(out_t, self.t_start, self.t_end, clamp)
+            frac = np.clip((out_t - self.t_start) / self.duration, 0.0, 1.0)
+        reparam = constant_speed is not None or ease > 0 or duration is not None
+        if constant_speed is not None:
+            table = self.arc_length(constant_speed, length_scale)
+            if table.length <= 0:
+                raise CamsmoothError(f"the path does not move in {constant_speed}: constant speed is undefined")
+            path_t = table.time_at(ease_profile(frac, ease) * table.length)
+        elif reparam:
+            path_t = self.t_start + ease_profile(frac, ease) * self.duration
+        else:
+            path_t = out_t
+        if exact:
+            q = self.orientation(path_t, clamp=True)
+            p = self.position(path_t, clamp=True)
+        else:
+            qp = self.evaluate_fast(path_t, clamp=True)
+            q, p = qp[:, :4], qp[:, 4:]
+        meta = {"source": "camsmooth path", "end": self.orientation_curve.end}
+        if constant_speed is not None:
+            meta["constant_speed"] = constant_speed
+        return Trajectory(out_t, q, p, cameras=self.camera, metadata=meta)
