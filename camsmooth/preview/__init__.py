@@ -1,0 +1,30 @@
+"""Previews of camera paths: Open3D offscreen renders to H.264 MP4 or PNG.
+
+The path is a thick tube with camera frustums, beside the reference (ground truth) and the
+raw input in their own colours, over the scene's points, with a legend; views orbit, top,
+follow (through the path's own cameras) and fixed. Rendering uses Open3D's legacy
+``Visualizer`` offscreen through EGL (Mesa llvmpipe on CPU; DESIGN.md); where it cannot
+render, :class:`RenderError` names the Debian packages to install.
+
+Modules: :mod:`.geometry` (tube and frustum meshes, NumPy), :mod:`.views` (view cameras),
+:mod:`.renderer` (the only Open3D renderer code), :mod:`.scene` (trajectories to meshes),
+:mod:`.overlay` (legend), :mod:`.frames` (serial or multi-process frame loop),
+:mod:`.output` (MP4/PNG writers), :mod:`.api` (:func:`preview`).
+"""
+
+from __future__ import annotations
+
+from .api import PreviewResult, preview
+from .renderer import DEBIAN_PACKAGES, Points, Renderer, RenderError, Scene
+from .sources import load_points
+
+__all__ = [
+    "DEBIAN_PACKAGES",
+    "Points",
+    "PreviewResult",
+    "RenderError",
+    "Renderer",
+    "Scene",
+    "load_points",
+    "preview",
+]

@@ -47,7 +47,8 @@ class MeshData:
 
 
 def _empty() -> MeshData:
-    return MeshData(np.zeros((0, 3)), np.zeros((0, 3), np.int32), np.zeros((0, 3)), np.zeros((0, 3)))
+    z = np.zeros((0, 3))
+    return MeshData(z, np.zeros((0, 3), np.int32), z, z)
 
 
 def merge(meshes: list[MeshData]) -> MeshData:
@@ -58,7 +59,9 @@ def merge(meshes: list[MeshData]) -> MeshData:
     offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
     return MeshData(
         np.concatenate([m.vertices for m in meshes]),
-        np.concatenate([m.triangles + o for m, o in zip(meshes, offsets)]).astype(np.int32),
+        np.concatenate(
+            [m.triangles + o for m, o in zip(meshes, offsets, strict=True)]
+        ).astype(np.int32),
         np.concatenate([m.normals for m in meshes]),
         np.concatenate([m.colors for m in meshes]),
     )
@@ -102,7 +105,8 @@ def tube_segments(
     u, v = _perpendicular_frames(d)
     theta = np.linspace(0.0, 2.0 * np.pi, sides, endpoint=False)
     # ring normals (N, sides, 3)
-    ring = np.cos(theta)[None, :, None] * u[:, None, :] + np.sin(theta)[None, :, None] * v[:, None, :]
+    cos, sin = np.cos(theta)[None, :, None], np.sin(theta)[None, :, None]
+    ring = cos * u[:, None, :] + sin * v[:, None, :]
     verts = np.concatenate([a[:, None, :] + radius * ring, b[:, None, :] + radius * ring], axis=1)
     normals = np.concatenate([ring, ring], axis=1)
     j = np.arange(sides)
@@ -181,7 +185,8 @@ def frustums(
     rest = [i for i in range(8) if i != top]
     return merge(
         [
-            tube_segments(s[:, rest].reshape(-1, 3), e[:, rest].reshape(-1, 3), radius, color, sides),
+            tube_segments(s[:, rest].reshape(-1, 3), e[:, rest].reshape(-1, 3), radius, color,
+                          sides),
             tube_segments(s[:, top], e[:, top], 2.0 * radius, color, sides),
         ]
     )

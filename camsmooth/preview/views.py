@@ -21,6 +21,7 @@ __all__ = [
     "orbit_poses",
     "top_pose",
     "fit_camera",
+    "interpolate_poses",
 ]
 
 Array = NDArray[np.float64]
@@ -168,3 +169,36 @@ def fit_camera(camera: Camera | None, width: int | None, height: int | None,
         camera.cx * s + (w - camera.width * s) / 2.0,
         camera.cy * s,
     )
+
+
+def interpolate_poses(
+    times: ArrayLike, quaternions: ArrayLike, positions: ArrayLike, at: ArrayLike
+) -> Array:
+    """world_from_cam ``(M, 4, 4)`` at times ``at``: slerp and lerp between neighbouring poses.
+
+    For placing preview cameras and markers on an already dense path (not a fit): times
+    outside the range are clamped to the ends.
+    """
+    from .. import quaternion as qt
+    from .. import rotations as rt
+
+    t = np.asarray(times, dtype=np.float64)
+    q = np.asarray(quaternions, dtype=np.float64)
+    p = np.asarray(positions, dtype=np.float64)
+    s = np.clip(np.asarray(at, dtype=np.float64), t[0], t[-1])
+    if len(t) == 1:
+        i = np.zeros(len(s), dtype=int)
+        u = np.zeros(len(s))
+        j = i
+    else:
+        i = np.clip(np.searchsorted(t, s, side="right") - 1, 0, len(t) - 2)
+        j = i + 1
+        u = (s - t[i]) / (t[j] - t[i])
+    qa, qb = q[i], q[j]
+    qb = np.where((np.sum(qa * qb, axis=1) < 0)[:, None], -qb, qb)
+    qi = qt.normalize(qt.slerp(qa, qb, u))
+    m = np.zeros((len(s), 4, 4))
+    m[:, :3, :3] = rt.matrix_from_quat(qi)
+    m[:, :3, 3] = (1.0 - u)[:, None] * p[i] + u[:, None] * p[j]
+    m[:, 3, 3] = 1.0
+    return m

@@ -1,0 +1,252 @@
+"""``preview()``: one call from trajectories to an MP4 or PNG, the library behind
+``camsmooth preview``.
+
+Views (poses world_from_cam, OpenCV camera axes):
+
+``orbit``   a third-person camera circling the scene at ``elevation_deg`` while a marker
+            frustum travels along the path;
+``top``     looking straight down along -up, the marker travelling;
+``follow``  through the path's own cameras and intrinsics: the fly-through itself; only the
+            scene points are drawn (the paths would surround the camera);
+``fixed``   from ``eye`` towards ``target`` (default: the scene centre).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import CamsmoothError
+from ..trajectory import Trajectory
+from .frames import FramePlan, auto_workers, render_frames
+from .output import check_output, contact_sheet, write_mp4, write_png
+from .overlay import Overlay
+from .renderer import Points
+from .scene import SceneLayout, build_scene
+from .sources import as_points, load_points
+from .views import VIEWS, fit_camera, interpolate_poses, look_at, orbit_poses, top_pose
+
+__all__ = ["preview", "PreviewResult", "plan_view"]
+
+DEFAULT_SIZE = (1280, 720)
+DEFAULT_ORBIT_FRAMES = 120
+
+
+@dataclass(frozen=True)
+class PreviewResult:
+    """What was written: ``path``, ``frames`` rendered, ``width x height``, ``seconds`` taken,
+    ``workers`` used."""
+
+    path: Path
+    frames: int
+    width: int
+    height: int
+    seconds: float
+    workers: int
+
+
+def _parse_sheet(sheet: str | tuple[int, int] | None) -> tuple[int, int] | None:
+    if sheet is None:
+        return None
+    if isinstance(sheet, str):
+        try:
+            c, r = (int(v) for v in sheet.lower().split("x"))
+        except ValueError:
+            raise CamsmoothError(
+                f"contact sheet must be COLSxROWS like 3x2, got {sheet!r}"
+            ) from None
+    else:
+        c, r = sheet
+    if c < 1 or r < 1:
+        raise CamsmoothError(f"contact sheet needs at least 1x1, got {c}x{r}")
+    return c, r
+
+
+def plan_view(
+    layout: SceneLayout,
+    path: Trajectory,
+    view: str,
+    n: int | None,
+    *,
+    width: int | None,
+    height: int | None,
+    eye: ArrayLike | None = None,
+    target: ArrayLike | None = None,
+    elevation_deg: float = 30.0,
+    single_time: float | None = None,
+) -> tuple[FramePlan, np.ndarray]:
+    """Cameras for ``view`` and the path time each frame stands for.
+
+    ``n`` frames (None: the view's default; for ``follow`` every pose of ``path``).
+    ``single_time`` asks for one still at that time (PNG).
+    """
+    if view not in VIEWS:
+        raise CamsmoothError(f"unknown view {view!r}; use one of {', '.join(VIEWS)}")
+    t0, t1 = float(path.times[0]), float(path.times[-1])
+    if single_time is not None:
+        times = np.array([single_time])
+    elif view == "follow" and n is None:
+        times = path.times.copy()
+    else:
+        n = n or DEFAULT_ORBIT_FRAMES
+        times = np.linspace(t0, t1, n) if n > 1 else np.array([0.5 * (t0 + t1)])
+    n = len(times)
+    diam = 2.0 * layout.radius
+    if view == "follow":
+        cam = fit_camera(path.camera, width, height)
+        if single_time is None and len(times) == len(path) and np.array_equal(times, path.times):
+            poses = path.matrices()
+        else:
+            poses = interpolate_poses(path.times, path.quaternions, path.positions, times)
+        return FramePlan(poses, cam, None, near=0.002 * diam, far=50.0 * diam), times
+    cam = fit_camera(None, width or DEFAULT_SIZE[0], height or DEFAULT_SIZE[1])
+    if view == "orbit":
+        start = 0.0
+        if single_time is not None:  # a still: a three-quarter view
+            poses = orbit_poses(layout.centre, layout.radius, layout.up, cam, 1,
+                                elevation_deg=elevation_deg, start_deg=start - 45.0)
+        else:
+            poses = orbit_poses(layout.centre, layout.radius, layout.up, cam, n,
+                                elevation_deg=elevation_deg, start_deg=start)
+    elif view == "top":
+        poses = np.repeat(top_pose(layout.centre, layout.radius, layout.up, cam)[None], n, axis=0)
+    else:  # fixed
+        if eye is None:
+            raise CamsmoothError("--view fixed needs --eye X,Y,Z (and optionally --target)")
+        tgt = layout.centre if target is None else np.asarray(target, dtype=np.float64)
+        one = look_at(np.asarray(eye, dtype=np.float64), tgt, layout.up)
+        poses = np.repeat(one[None], n, axis=0)
+    markers = None
+    if layout.scene.marker is not None:
+        markers = interpolate_poses(path.times, path.quaternions, path.positions, times)
+    dist = float(np.linalg.norm(poses[0, :3, 3] - layout.centre))
+    return FramePlan(poses, cam, markers, near=0.002 * diam,
+                     far=4.0 * (dist + diam)), times
+
+
+def _progress(enabled: bool, total: int, label: str) -> Any:
+    if not enabled:
+        return None
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    return Progress(f"[bold]{label}", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                    console=Console(stderr=True), transient=True)
+
+
+def preview(
+    path: Trajectory,
+    output: str | os.PathLike[str],
+    *,
+    reference: Trajectory | None = None,
+    raw: Trajectory | None = None,
+    keys: Trajectory | None = None,
+    points: Points | str | os.PathLike[str] | Any | None = None,
+    view: str = "orbit",
+    frames: int | None = None,
+    fps: float = 30.0,
+    width: int | None = None,
+    height: int | None = None,
+    eye: ArrayLike | None = None,
+    target: ArrayLike | None = None,
+    up: ArrayLike | None = None,
+    elevation_deg: float = 30.0,
+    color_by: str | None = None,
+    frustum_every: int | None = None,
+    sheet: str | tuple[int, int] | None = None,
+    at_time: float | None = None,
+    workers: int | str = "auto",
+    point_size: float = 2.0,
+    title: str = "",
+    labels: dict[str, str] | None = None,
+    progress: bool = True,
+) -> PreviewResult:
+    """Render ``path`` (with optional reference, raw input, keys and scene points) to
+    ``output``: ``.mp4`` (H.264, ``frames`` at ``fps``) or ``.png`` (one still at
+    ``at_time`` seconds, default mid-path, or a ``sheet`` "COLSxROWS" contact sheet).
+
+    ``points``: a :class:`Points`, a :class:`camsmooth.points.PointCloud`, or a path to a PLY
+    file or COLMAP model folder. ``up``: the world up direction (default: guessed from the
+    cameras). ``workers``: render processes, or ``"auto"``. Sizes in pixels; ``fps`` frames
+    per second of video. Raises :class:`CamsmoothError` on bad input, before writing anything.
+    """
+    started = time.perf_counter()
+    out = Path(output)
+    if len(path) == 0:
+        raise CamsmoothError("the path to preview has no poses")
+    if len(path) < 2:
+        raise CamsmoothError("the path to preview has only one pose; a path needs at least two")
+    if view == "follow" and path.camera is not None and width is None and height is None:
+        w_out, h_out = path.camera.width, path.camera.height
+    else:
+        w_out, h_out = width or DEFAULT_SIZE[0], height or DEFAULT_SIZE[1]
+    kind = check_output(out, w_out, h_out)
+    if view == "follow" and kind == ".mp4" and (w_out % 2 or h_out % 2):
+        raise CamsmoothError(f"{out}: H.264 needs an even size; pass --size")
+    if not (math.isfinite(fps) and fps > 0):
+        raise CamsmoothError(f"fps must be positive, got {fps}")
+    if frames is not None and frames < 1:
+        raise CamsmoothError(f"frames must be at least 1, got {frames}")
+    grid = _parse_sheet(sheet)
+    if grid is not None and kind != ".png":
+        raise CamsmoothError("a contact sheet is a PNG: give an output ending in .png")
+    if isinstance(points, (str, os.PathLike)):
+        points = load_points(points)
+    elif points is not None and not isinstance(points, Points):
+        points = as_points(points.xyz, getattr(points, "rgb", None))
+    follow = view == "follow"
+    if follow and points is None:
+        raise CamsmoothError("the follow view renders the scene points: give --points (a PLY "
+                             "file or a COLMAP model)")
+    layout = build_scene(  # the follow camera flies inside the tubes: draw only the scene
+        path, reference=None if follow else reference, raw=None if follow else raw,
+        keys=None if follow else keys, points=points, color_by=None if follow else color_by,
+        frustum_every=frustum_every, show_path=view != "follow",
+        marker=view != "follow" and (kind == ".mp4" or grid is not None),
+        up=up, point_size=point_size, labels=labels,
+    )
+    single = None
+    n = frames
+    if kind == ".png" and grid is None:
+        single = at_time if at_time is not None else 0.5 * (path.times[0] + path.times[-1])
+    elif grid is not None:
+        n = grid[0] * grid[1]
+    plan, times = plan_view(layout, path, view, n,
+                            width=width or (None if follow else w_out),
+                            height=height or (None if follow else h_out),
+                            eye=eye, target=target, elevation_deg=elevation_deg, single_time=single)
+    cam = plan.camera
+    captions = tuple(f"t = {t - path.times[0]:.2f} s" for t in times)
+    overlay = Overlay(layout.entries, layout.colorbar, title or f"camsmooth preview: {view}",
+                      captions)
+    nw = auto_workers(len(plan)) if workers == "auto" else max(1, int(workers))
+    bar = _progress(progress and len(plan) > 1, len(plan), f"rendering {out.name}")
+    task = None
+
+    def advance(k: int) -> None:
+        bar.update(task, advance=k)
+
+    if bar is not None:
+        bar.start()
+        task = bar.add_task("render", total=len(plan))
+    try:
+        stream = render_frames(layout.scene, plan, overlay, workers=nw,
+                               progress=advance if bar is not None else None)
+        if kind == ".mp4":
+            count = write_mp4(stream, out, fps=fps, size=(cam.width, cam.height))
+        else:
+            images = list(stream)
+            count = len(images)
+            img = images[0] if grid is None else contact_sheet(images, grid[0])
+            write_png(img, out)
+    finally:
+        if bar is not None:
+            bar.stop()
+    return PreviewResult(out, count, cam.width, cam.height, time.perf_counter() - started, nw)

@@ -1,0 +1,110 @@
+"""Rendering a sequence of frames, in this process or in several, in order.
+
+A :class:`FramePlan` says what each frame shows (camera pose, optional marker pose) and how
+to caption it; :func:`render_frames` yields the finished ``(H, W, 3)`` uint8 RGB frames in
+order. With ``workers > 1`` each worker process opens its own offscreen window (the
+``spawn`` start method: no GL state is inherited) and renders frames handed out in chunks.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import CamsmoothError
+from ..trajectory import Camera
+from .overlay import Overlay, draw_overlay
+from .renderer import Renderer, Scene
+
+__all__ = ["FramePlan", "render_frames", "auto_workers"]
+
+
+@dataclass(frozen=True)
+class FramePlan:
+    """Per-frame cameras: ``poses`` (N, 4, 4) world_from_cam, ``markers`` (N, 4, 4) or None,
+    ``camera`` the intrinsics (output size), ``near``/``far`` clipping in scene units."""
+
+    poses: NDArray[np.float64]
+    camera: Camera
+    markers: NDArray[np.float64] | None = None
+    near: float = 0.01
+    far: float = 1e4
+
+    def __len__(self) -> int:
+        return len(self.poses)
+
+
+def auto_workers(n_frames: int) -> int:
+    """Processes worth starting for ``n_frames``: one for short jobs (a worker takes about a
+    second to start), else up to two (the measured gain flattens beyond the core count)."""
+    cores = os.cpu_count() or 1
+    if n_frames < 40 or cores < 2:
+        return 1
+    return min(2, cores)
+
+
+def _render_one(renderer: Renderer, plan: FramePlan, overlay: Overlay | None, i: int) -> NDArray:
+    marker = None if plan.markers is None else plan.markers[i]
+    img = renderer.render(plan.poses[i], marker)
+    return draw_overlay(img, overlay, i) if overlay is not None else img
+
+
+# -- worker side ---------------------------------------------------------------------------
+
+_STATE: dict[str, Any] = {}
+
+
+def _init(scene: Scene, plan: FramePlan, overlay: Overlay | None) -> None:
+    _STATE.update(scene=scene, plan=plan, overlay=overlay, renderer=None)
+
+
+def _work(i: int) -> tuple[int, NDArray]:
+    if _STATE["renderer"] is None:  # opened lazily: an error here reaches the parent
+        p = _STATE["plan"]
+        _STATE["renderer"] = Renderer(_STATE["scene"], p.camera.K, p.camera.width,
+                                      p.camera.height, near=p.near, far=p.far)
+    return i, _render_one(_STATE["renderer"], _STATE["plan"], _STATE["overlay"], i)
+
+
+# -- parent side ---------------------------------------------------------------------------
+
+
+def render_frames(
+    scene: Scene,
+    plan: FramePlan,
+    overlay: Overlay | None = None,
+    *,
+    workers: int = 1,
+    progress: Any = None,
+) -> Iterator[NDArray[np.uint8]]:
+    """Yield the frames of ``plan`` in order; ``progress`` is a callable ``advance(n)`` or None.
+
+    ``workers`` processes render (1: this process). Errors in workers (for example a machine
+    without EGL) are raised here as :class:`CamsmoothError`.
+    """
+    n = len(plan)
+    if n == 0:
+        raise CamsmoothError("no frames to render")
+    workers = max(1, min(int(workers), n))
+    if workers == 1:
+        with Renderer(scene, plan.camera.K, plan.camera.width, plan.camera.height,
+                      near=plan.near, far=plan.far) as r:
+            for i in range(n):
+                img = _render_one(r, plan, overlay, i)
+                if progress is not None:
+                    progress(1)
+                yield img
+        return
+    ctx = mp.get_context("spawn")
+    chunk = max(1, min(8, n // (4 * workers)))
+    with ctx.Pool(workers, initializer=_init, initargs=(scene, plan, overlay)) as pool:
+        for _, img in pool.imap(_work, range(n), chunksize=chunk):
+            if progress is not None:
+                progress(1)
+            yield img

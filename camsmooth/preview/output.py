@@ -1,0 +1,98 @@
+"""Writing rendered frames: H.264 MP4 (imageio-ffmpeg), PNG, and PNG contact sheets.
+
+Every writer is atomic (a temporary file beside the target, renamed on success), so a failed
+or interrupted render never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import CamsmoothError
+from ..io.atomic import atomic_path
+
+__all__ = ["write_mp4", "write_png", "contact_sheet", "check_output"]
+
+OUTPUT_KINDS = (".mp4", ".png")
+
+
+def check_output(path: str | os.PathLike[str], width: int, height: int) -> str:
+    """The output kind (``".mp4"`` or ``".png"``) of ``path``; checks the folder and size."""
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext not in OUTPUT_KINDS:
+        raise CamsmoothError(
+            f"{p}: the preview output must end in .mp4 or .png, not {ext or 'nothing'!r}"
+        )
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise CamsmoothError(f"{p}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise CamsmoothError(f"{p}: folder {parent} is not writable")
+    if ext == ".mp4" and (width % 2 or height % 2):
+        raise CamsmoothError(
+            f"{p}: H.264 video needs an even width and height, got {width}x{height}"
+        )
+    return ext
+
+
+def write_mp4(
+    frames: Iterable[NDArray[np.uint8]],
+    path: str | os.PathLike[str],
+    *,
+    fps: float,
+    size: tuple[int, int],
+    quality: int = 7,
+) -> int:
+    """Encode ``frames`` (each ``(H, W, 3)`` uint8 RGB, ``size = (W, H)``) as browser-playable
+    H.264 (yuv420p, +faststart) at ``fps``; returns the number of frames written."""
+    import imageio_ffmpeg
+
+    w, h = size
+    count = 0
+    with atomic_path(path, suffix=".mp4") as tmp:
+        gen = imageio_ffmpeg.write_frames(
+            str(tmp), (w, h), fps=float(fps), codec="libx264", pix_fmt_in="rgb24",
+            pix_fmt_out="yuv420p", quality=quality, macro_block_size=1,
+            output_params=["-movflags", "+faststart"], ffmpeg_log_level="error",
+        )
+        gen.send(None)
+        try:
+            for f in frames:
+                if f.shape != (h, w, 3):
+                    raise CamsmoothError(f"frame {count} has shape {f.shape}, expected {(h, w, 3)}")
+                gen.send(np.ascontiguousarray(f))
+                count += 1
+        finally:
+            gen.close()
+        if count == 0:
+            raise CamsmoothError(f"{path}: no frames to write")
+    return count
+
+
+def write_png(image: NDArray[np.uint8], path: str | os.PathLike[str]) -> None:
+    """Write one RGB image as PNG, atomically."""
+    import imageio.v3 as iio
+
+    with atomic_path(path, suffix=".png") as tmp:
+        iio.imwrite(tmp, np.ascontiguousarray(image), extension=".png")
+
+
+def contact_sheet(images: Sequence[NDArray[np.uint8]], cols: int, gap: int = 4,
+                  background: int = 255) -> NDArray[np.uint8]:
+    """Tile equally sized images row by row, ``cols`` per row, ``gap`` pixels apart."""
+    if not images:
+        raise CamsmoothError("a contact sheet needs at least one image")
+    h, w = images[0].shape[:2]
+    rows = -(-len(images) // cols)
+    sheet = np.full((rows * h + (rows - 1) * gap, cols * w + (cols - 1) * gap, 3), background,
+                    dtype=np.uint8)
+    for k, im in enumerate(images):
+        r, c = divmod(k, cols)
+        sheet[r * (h + gap):r * (h + gap) + h, c * (w + gap):c * (w + gap) + w] = im
+    return sheet

@@ -1,0 +1,138 @@
+"""From trajectories and points to a drawable :class:`~camsmooth.preview.renderer.Scene`.
+
+The estimate (the path being previewed) is a thick orange tube with frustums at its keys and
+at every k-th pose; the reference (ground truth) is green, the raw input blue; a legend names
+them. Sizes are fractions of the scene's diameter so that any unit (metres, COLMAP units)
+looks the same. Poses are world_from_cam with OpenCV camera axes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import CamsmoothError
+from ..trajectory import Trajectory
+from .geometry import MeshData, frustums, merge, polyline_tube, speed_colors
+from .overlay import LegendEntry
+from .renderer import Points, Scene
+from .views import guess_up, scene_bounds
+
+__all__ = ["COLORS", "SceneLayout", "build_scene", "marker_mesh"]
+
+COLORS: dict[str, tuple[float, float, float]] = {
+    "estimate": (0.95, 0.45, 0.0),
+    "keys": (0.55, 0.2, 0.0),
+    "reference": (0.05, 0.65, 0.15),
+    "raw": (0.15, 0.35, 0.95),
+    "marker": (0.85, 0.0, 0.35),
+}
+
+
+@dataclass(frozen=True)
+class SceneLayout:
+    """A scene ready to render plus what views and legends need to know about it."""
+
+    scene: Scene
+    entries: tuple[LegendEntry, ...]
+    colorbar: tuple[str, float, float, str] | None
+    centre: NDArray[np.float64]
+    radius: float
+    up: NDArray[np.float64]
+
+
+def _frustum_shape(traj: Trajectory) -> tuple[float, float]:
+    cam = traj.camera
+    if cam is None:
+        return 4.0 / 3.0, 50.0
+    return cam.width / cam.height, min(cam.vertical_fov_deg, 90.0)
+
+
+def marker_mesh(traj: Trajectory, size: float, radius: float) -> MeshData:
+    """A frustum at the origin (camera-local), drawn where the current pose is."""
+    aspect, fov = _frustum_shape(traj)
+    return frustums(np.eye(4)[None], size, radius, COLORS["marker"], aspect=aspect,
+                    vertical_fov_deg=fov)
+
+
+def build_scene(
+    path: Trajectory,
+    *,
+    reference: Trajectory | None = None,
+    raw: Trajectory | None = None,
+    keys: Trajectory | None = None,
+    points: Points | None = None,
+    color_by: str | None = None,
+    frustum_every: int | None = None,
+    show_path: bool = True,
+    marker: bool = False,
+    up: NDArray[np.float64] | None = None,
+    point_size: float = 2.0,
+    labels: dict[str, str] | None = None,
+) -> SceneLayout:
+    """Meshes for ``path`` (and optional reference, raw input, keys) and the point cloud.
+
+    ``frustum_every``: a frustum every k-th pose of ``path`` (default: about 24 in all; 0 for
+    none); ``keys`` get darker frustums. ``color_by="speed"`` colours the path tube by speed
+    (scene units per second) with a colour bar. ``show_path=False`` leaves the path out
+    (the follow view flies along it). ``marker`` adds a moving current-pose frustum.
+    """
+    if len(path) == 0:
+        raise CamsmoothError("the path to preview has no poses")
+    if len(path) < 2:
+        raise CamsmoothError("the path to preview has only one pose; a path needs at least two")
+    if color_by not in (None, "speed"):
+        raise CamsmoothError(f"unknown colouring {color_by!r}; use 'speed'")
+    names = {"estimate": "estimate", "keys": "keys", "reference": "reference", "raw": "raw input"}
+    names.update(labels or {})
+    centre, radius = scene_bounds(
+        path.positions,
+        *(t.positions for t in (reference, keys) if t is not None and len(t)),
+        robust=np.concatenate(
+            [a for a in ((raw.positions if raw is not None else None),
+                         (points.xyz if points is not None else None)) if a is not None]
+        ) if (raw is not None or points is not None) else None,
+    )
+    diameter = 2.0 * radius
+    up = guess_up(path.matrices()) if up is None else np.asarray(up, dtype=np.float64)
+    aspect, fov = _frustum_shape(path)
+    fsize = 0.035 * diameter
+    frad = 0.0009 * diameter
+    meshes: list[MeshData] = []
+    entries: list[LegendEntry] = []
+    colorbar = None
+    if show_path:
+        if color_by == "speed":
+            cols, _, (lo, hi) = speed_colors(path.times, path.positions)
+            colorbar = ("speed (units/s)", lo, hi, "viridis")
+        else:
+            cols = np.asarray(COLORS["estimate"])
+        meshes.append(polyline_tube(path.positions, 0.0035 * diameter, cols))
+        k = frustum_every if frustum_every is not None else max(1, len(path) // 24)
+        if k > 0:
+            sel = path.matrices()[::k]
+            meshes.append(frustums(sel, fsize, frad, COLORS["estimate"], aspect=aspect,
+                                   vertical_fov_deg=fov))
+        entries.append(LegendEntry(names["estimate"], COLORS["estimate"]))
+        if keys is not None and len(keys):
+            meshes.append(frustums(keys.matrices(), 1.3 * fsize, 1.5 * frad, COLORS["keys"],
+                                   aspect=aspect, vertical_fov_deg=fov))
+            entries.append(LegendEntry(f"{names['keys']} ({len(keys)})", COLORS["keys"]))
+    if reference is not None and len(reference) >= 2:
+        meshes.append(polyline_tube(reference.positions, 0.0025 * diameter, COLORS["reference"]))
+        entries.append(LegendEntry(names["reference"], COLORS["reference"]))
+    if raw is not None and len(raw) >= 2:
+        meshes.append(polyline_tube(raw.positions, 0.0012 * diameter, COLORS["raw"], sides=6))
+        entries.append(LegendEntry(names["raw"], COLORS["raw"]))
+    mk = None
+    if marker:
+        mk = marker_mesh(path, 1.6 * fsize, 2.0 * frad)
+        entries.append(LegendEntry("current pose", COLORS["marker"]))
+    pts = (points,) if points is not None and len(points.xyz) else ()
+    if not meshes and not pts:
+        raise CamsmoothError("nothing to draw: give scene points (--points) or other paths")
+    scene = Scene(meshes=(merge(meshes),) if meshes else (), points=pts, marker=mk,
+                  point_size=point_size)
+    return SceneLayout(scene, tuple(entries), colorbar, centre, radius, up)
