@@ -169,8 +169,9 @@ def preview(
     progress: bool = True,
 ) -> PreviewResult:
     """Render ``path`` (with optional reference, raw input, keys and scene points) to
-    ``output``: ``.mp4`` (H.264, ``frames`` at ``fps``) or ``.png`` (one still at
-    ``at_time`` seconds, default mid-path, or a ``sheet`` "COLSxROWS" contact sheet).
+    ``output``: ``.mp4`` (H.264, ``frames`` at ``fps``) or ``.png`` (one still ``at_time``
+    seconds after the path's start, default mid-path, or a ``sheet`` "COLSxROWS" contact
+    sheet).
 
     ``points``: a :class:`Points`, a :class:`camsmooth.points.PointCloud`, or a path to a PLY
     file or COLMAP model folder. ``up``: the world up direction (default: guessed from the
@@ -215,7 +216,10 @@ def preview(
     single = None
     n = frames
     if kind == ".png" and grid is None:
-        single = at_time if at_time is not None else 0.5 * (path.times[0] + path.times[-1])
+        t0, t1 = float(path.times[0]), float(path.times[-1])
+        if at_time is not None and not 0.0 <= at_time <= t1 - t0:
+            raise CamsmoothError(f"--time {at_time:g} s is outside the path (0 to {t1 - t0:g} s)")
+        single = t0 + at_time if at_time is not None else 0.5 * (t0 + t1)
     elif grid is not None:
         n = grid[0] * grid[1]
     plan, times = plan_view(layout, path, view, n,
