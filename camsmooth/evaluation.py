@@ -99,7 +99,9 @@ class Matched:
         return d
 
 
-def _nearest_indices(s1: Array, s2: Array, max_diff: float) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+def _nearest_indices(
+    s1: Array, s2: Array, max_diff: float
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     """evo's ``matching_time_indices`` for sorted ``s2``, vectorised: for each ``s1`` the
     nearest ``s2`` within ``max_diff`` (ties to the earlier one)."""
     inside = (s1 >= s2[0] - max_diff) & (s1 <= s2[-1] + max_diff)
@@ -501,8 +503,10 @@ def key_hit_error(path: Any, keys: Trajectory) -> dict[str, float]:
     of the rotation angle (degrees) and the position distance (metres)."""
     rot = np.degrees(rotation_angle(path.orientation(keys.times), keys.quaternions))
     pos = np.linalg.norm(path.position(keys.times) - keys.positions, axis=1)
-    return {"rotation_max_deg": float(rot.max()), "rotation_rms_deg": float(np.sqrt(np.mean(rot**2))),
-            "position_max_m": float(pos.max()), "position_rms_m": float(np.sqrt(np.mean(pos**2)))}
+    return {"rotation_max_deg": float(rot.max()),
+            "rotation_rms_deg": float(np.sqrt(np.mean(rot**2))),
+            "position_max_m": float(pos.max()),
+            "position_rms_m": float(np.sqrt(np.mean(pos**2)))}
 
 
 # -- the whole evaluation ------------------------------------------------------------------

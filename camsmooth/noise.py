@@ -71,7 +71,8 @@ class NoiseModel:
         for name in ("outlier_fraction", "planar_flip_fraction", "sign_flip_fraction",
                      "drop_fraction"):
             if getattr(self, name) > 1:
-                raise CamsmoothError(f"noise {name} is a fraction in [0, 1], got {getattr(self, name)}")
+                v = getattr(self, name)
+                raise CamsmoothError(f"noise {name} is a fraction in [0, 1], got {v}")
         if self.drop_fraction >= 1:
             raise CamsmoothError("noise drop_fraction must be below 1 (some frames must remain)")
 

@@ -34,6 +34,7 @@ from . import quaternion as qt
 from . import rotations as rt
 from .errors import CamsmoothError
 from .lift import lift
+from .points import PointCloud
 from .trajectory import Camera, Trajectory
 
 __all__ = [
@@ -106,6 +107,11 @@ class Scene:
     colors: Array
     targets: Array | None
     params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def cloud(self) -> PointCloud:
+        """The geometry as a :class:`~camsmooth.points.PointCloud` (colours 0-255)."""
+        return PointCloud(self.points, np.rint(np.clip(self.colors, 0, 1) * 255))
 
 
 def scene_times(fps: float, frames: int | None = None, duration: float | None = None) -> Array:
