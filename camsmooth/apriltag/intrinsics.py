@@ -54,7 +54,8 @@ def _colmap(path: Path, image_size: tuple[int, int] | None) -> Camera:
             raise InputError(f"camera model {model} not supported (one of {', '.join(need)})",
                              path, lineno)
         if len(p) != need[model]:
-            raise InputError(f"{model} needs {need[model]} parameters, found {len(p)}", path, lineno)
+            raise InputError(f"{model} needs {need[model]} parameters, found {len(p)}",
+                             path, lineno)
         if model == "SIMPLE_PINHOLE":
             fx = fy = p[0]
             cx, cy, dist = p[1], p[2], ()

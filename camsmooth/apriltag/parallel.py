@@ -1,0 +1,139 @@
+"""Run per-frame work in worker processes or on a dask cluster, results in input order.
+
+:func:`ordered_map` takes any :class:`concurrent.futures.Executor` (a process pool, a thread
+pool, ``distributed.Client.get_executor()``) or builds a process pool of ``workers``
+processes; ``workers=1`` without an executor runs in this process. Items are sent in
+batches (fewer, larger messages) with a bounded number in flight, so a long video is never
+held in memory whole. A rich progress bar on stderr shows frames done.
+
+:func:`executor_from_spec` turns ``--executor`` values into executors: ``process`` (default)
+or ``dask://HOST:PORT`` (a running dask.distributed scheduler; dask is an optional extra).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Executor, ProcessPoolExecutor
+from typing import Any, TypeVar
+
+from ..errors import CamsmoothError
+
+__all__ = ["ordered_map", "executor_from_spec", "default_workers"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def default_workers() -> int:
+    """The CPU cores this process may use."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+def _init_worker() -> None:
+    try:
+        import cv2
+
+        cv2.setNumThreads(1)  # one process per core; OpenCV's own threads would oversubscribe
+    except ImportError:  # pragma: no cover
+        pass
+
+
+def _run_batch(fn: Callable[[Any], Any], batch: list[Any]) -> list[Any]:
+    return [fn(x) for x in batch]
+
+
+def _batches(items: Iterable[T], size: int) -> Iterator[list[T]]:
+    batch: list[T] = []
+    for x in items:
+        batch.append(x)
+        if len(batch) >= size:
+            yield batch
+            batch = []
+    if batch:
+        yield batch
+
+
+@contextlib.contextmanager
+def executor_from_spec(spec: str | None, workers: int | None = None) -> Iterator[Executor | None]:
+    """An executor for ``spec``: ``None``/``'process'`` -> a process pool (or ``None`` for one
+    worker: run inline), ``'dask://HOST:PORT'`` -> a dask.distributed client's executor."""
+    workers = workers or default_workers()
+    if spec in (None, "", "process"):
+        if workers <= 1:
+            yield None
+            return
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                 initializer=_init_worker) as ex:
+            yield ex
+        return
+    if spec.startswith("dask://"):
+        try:
+            from distributed import Client
+        except ImportError:
+            raise CamsmoothError("--executor dask:// needs dask: pip install 'camsmooth[dask]'"
+                                 ) from None
+        address = "tcp://" + spec[len("dask://"):]
+        try:
+            client = Client(address, timeout=10)
+        except (OSError, TimeoutError) as exc:
+            raise CamsmoothError(f"cannot reach the dask scheduler at {address}: {exc}") from None
+        try:
+            yield client.get_executor()
+        finally:
+            client.close()
+        return
+    raise CamsmoothError(f"unknown executor {spec!r}; use 'process' or 'dask://HOST:PORT'")
+
+
+def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, executor: Executor | None = None,
+                workers: int | None = None, batch_size: int = 4, total: int | None = None,
+                progress: bool = True, description: str = "frames") -> Iterator[R]:
+    """``fn`` over ``items``, yielding results in the order of ``items``.
+
+    ``fn`` must be picklable (a module-level function or a ``functools.partial`` of one)
+    when it runs in other processes. Without ``executor``, ``workers`` (default: all cores)
+    processes are started for the call, or none when ``workers == 1``.
+    """
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                   TimeRemainingColumn(), console=Console(stderr=True), transient=True,
+                   disable=not progress)
+    with bar, contextlib.ExitStack() as stack:
+        task = bar.add_task(description, total=total)
+        if executor is None and (workers or default_workers()) > 1:
+            executor = stack.enter_context(ProcessPoolExecutor(
+                max_workers=workers or default_workers(),
+                mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker))
+        if executor is None:
+            for x in items:
+                yield fn(x)
+                bar.advance(task)
+            return
+        limit = 4 * (workers or default_workers())
+        pending: deque[Any] = deque()
+        for batch in _batches(items, max(int(batch_size), 1)):
+            pending.append(executor.submit(_run_batch, fn, batch))
+            while len(pending) >= limit:
+                done = pending.popleft().result()
+                bar.advance(task, len(done))
+                yield from done
+        while pending:
+            done = pending.popleft().result()
+            bar.advance(task, len(done))
+            yield from done

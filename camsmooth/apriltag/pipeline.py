@@ -1,0 +1,164 @@
+"""Frames -> tag detections -> pose candidates (in workers) -> one pose per frame -> Trajectory.
+
+The per-frame work (decode, detect, undistort, IPPE / layout PnP) runs in
+:func:`process_frame`, in worker processes or on a dask cluster
+(:mod:`camsmooth.apriltag.parallel`); the choice between the two IPPE candidates of
+single-tag frames runs afterwards over the whole sequence (:mod:`.ambiguity`).
+
+The resulting :class:`~camsmooth.Trajectory` is world_from_cam in the layout's world frame
+(single-tag mode: the tag's frame, :mod:`.layouts`), one pose per frame that saw a known tag.
+Frames without a pose are gaps: listed in the diagnostics and counted in the summary.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+from collections.abc import Iterable
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from typing import Any
+
+import cv2
+import numpy as np
+
+from .. import rotations as rt
+from ..errors import CamsmoothError
+from ..trajectory import Camera, Trajectory
+from .ambiguity import choose_path, choose_per_frame
+from .detect import TagDetector
+from .layouts import Layout
+from .pose import Candidates, layout_candidates
+from .sources import Frame
+
+__all__ = ["FrameResult", "DetectionResult", "process_frame", "detect_trajectory"]
+
+
+@dataclass
+class FrameResult:
+    """What one frame gave: the tags seen and the pose candidates (world_from_cam)."""
+
+    index: int
+    name: str
+    time: float
+    readable: bool
+    ids: np.ndarray
+    candidates: Candidates
+    image_size: tuple[int, int] | None = None
+
+
+def process_frame(frame: Frame, *, detector: TagDetector, camera: Camera, layout: Layout,
+                  reject_px: float = 4.0) -> FrameResult:
+    """Decode, detect and solve one frame (runs in a worker; everything here pickles)."""
+    data = frame.data
+    img = None
+    if isinstance(data, bytes | bytearray):
+        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_GRAYSCALE)
+    elif data is not None:
+        img = np.asarray(data)
+    if img is None or img.size == 0:
+        return FrameResult(frame.index, frame.name, frame.time, False, np.zeros(0, np.int64),
+                           Candidates.empty())
+    ids, corners = detector.detect(img)
+    cands = layout_candidates(ids, corners, layout, camera, reject_px=reject_px)
+    return FrameResult(frame.index, frame.name, frame.time, True, ids, cands,
+                       (int(img.shape[1]), int(img.shape[0])))
+
+
+@dataclass
+class DetectionResult:
+    """The trajectory, one diagnostics record per input frame, and a summary."""
+
+    trajectory: Trajectory
+    frames: list[dict[str, Any]]
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *,
+                      detector: TagDetector | None = None, executor: Executor | None = None,
+                      workers: int | None = None, progress: bool = True,
+                      total: int | None = None, disambiguation: str = "path",
+                      rotation_rate: float = 1.0, speed: float = 1.0,
+                      sigma_px: float | None = None, reject_px: float = 4.0) -> DetectionResult:
+    """Camera trajectory from tag images.
+
+    ``disambiguation``: ``path`` (shortest path over time, :func:`.ambiguity.choose_path`,
+    with ``rotation_rate`` rad/s and ``speed`` m/s as the expected motion per second) or
+    ``frame`` (each frame's lower reprojection error). Unreadable frames are warned about
+    and counted; raises :class:`CamsmoothError` when no frame has a known tag.
+    """
+    from .parallel import ordered_map
+
+    if disambiguation not in ("path", "frame"):
+        raise CamsmoothError(f"disambiguation must be 'path' or 'frame', got {disambiguation!r}")
+    detector = detector or TagDetector(family=layout.family or "36h11")
+    fn = functools.partial(process_frame, detector=detector, camera=camera, layout=layout,
+                           reject_px=reject_px)
+    results: list[FrameResult] = []
+    for r in ordered_map(fn, frames, executor=executor, workers=workers, total=total,
+                         progress=progress, description="detecting tags"):
+        if not r.readable:
+            warnings.warn(f"{r.name}: unreadable image, skipped", stacklevel=2)
+        elif r.image_size is not None and r.image_size != (camera.width, camera.height):
+            raise CamsmoothError(f"{r.name}: image is {r.image_size[0]}x{r.image_size[1]} but the "
+                                 f"intrinsics are for {camera.width}x{camera.height}")
+        results.append(r)
+    n = len(results)
+    if n == 0:
+        raise CamsmoothError("no frames to process")
+    posed = [r for r in results if len(r.candidates.rms)]
+    if not posed:
+        seen = sorted({int(i) for r in results for i in r.ids})
+        hint = f" (tags seen: {', '.join(map(str, seen[:10]))}, none in the layout)" if seen else ""
+        raise CamsmoothError(f"no known tags found in any of the {n} frames{hint}")
+    times = np.array([r.time for r in posed])
+    Rs = [r.candidates.R_wc for r in posed]
+    cs = [r.candidates.c for r in posed]
+    es = [r.candidates.rms for r in posed]
+    per_frame = choose_per_frame(es)
+    if disambiguation == "path":
+        choice = choose_path(times, Rs, cs, es, sigma_px=sigma_px, rate=rotation_rate,
+                             speed=speed)
+        chosen, margin = choice.chosen, choice.margin
+    else:
+        chosen = per_frame
+        margin = np.array([float(np.diff(np.sort(e)[:2])[0]) if len(e) > 1 else 0.0 for e in es])
+    R = np.stack([Rs[f][k] for f, k in enumerate(chosen)])
+    c = np.stack([cs[f][k] for f, k in enumerate(chosen)])
+    traj = Trajectory(times, rt.quat_from_matrix(R), c, names=[r.name for r in posed],
+                      cameras=camera,
+                      metadata={"source": "apriltag", "layout": layout.name,
+                                "disambiguation": disambiguation})
+    by_index = {r.index: f for f, r in enumerate(posed)}
+    records = []
+    for r in results:
+        rec: dict[str, Any] = {"index": r.index, "name": r.name, "time": r.time,
+                               "tags_seen": [int(i) for i in r.ids]}
+        f = by_index.get(r.index)
+        if not r.readable:
+            rec["status"] = "unreadable"
+        elif f is None:
+            rec["status"] = "no tags" if len(r.ids) == 0 else "no known tags"
+        else:
+            cand = r.candidates
+            k = int(chosen[f])
+            rec.update(status="pose", tags_used=[int(i) for i in cand.used],
+                       tags_rejected=[int(i) for i in cand.rejected],
+                       reprojection_px=float(cand.rms[k]),
+                       candidates=len(cand.rms), candidate_rms_px=[float(e) for e in cand.rms],
+                       chosen=k, per_frame_choice=int(per_frame[f]), margin=float(margin[f]))
+        records.append(rec)
+    gaps = [rec["index"] for rec in records if rec["status"] != "pose"]
+    summary = {
+        "frames": n,
+        "posed": len(posed),
+        "gaps": len(gaps),
+        "gap_frames": gaps,
+        "unreadable": sum(rec["status"] == "unreadable" for rec in records),
+        "ambiguous_frames": int(sum(len(e) > 1 for e in es)),
+        "changed_by_path": int(np.sum(chosen != per_frame)),
+        "rejected_tags": int(sum(len(r.candidates.rejected) for r in posed)),
+        "median_reprojection_px": float(np.median([es[f][k] for f, k in enumerate(chosen)])),
+        "disambiguation": disambiguation,
+    }
+    return DetectionResult(traj, records, summary)

@@ -1,0 +1,174 @@
+"""Camera poses from tag corners: both IPPE solutions of one tag, and layout PnP with rejection.
+
+Conventions: corners are in camsmooth's order and pixel convention
+(:mod:`camsmooth.apriltag.detect`); tag frames are camsmooth's (:mod:`.layouts`); results are
+**world_from_cam** poses as rotation matrices ``R_wc`` and camera centres ``c`` (metres),
+with OpenCV camera axes (x right, y down, z forward). Reprojection errors are RMS over the
+corners, in pixels of the undistorted (pinhole) image.
+
+Lens distortion is removed from the corners first (``cv2.undistortPoints`` back onto the
+pixel grid of ``K``), so every PnP below is pinhole.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from ..trajectory import Camera
+from .layouts import TAG_CORNERS, Layout
+
+__all__ = ["undistort_corners", "tag_candidates", "project", "layout_candidates", "Candidates"]
+
+
+def undistort_corners(corners: NDArray[np.float64], camera: Camera) -> NDArray[np.float64]:
+    """Corners ``(..., 2)`` moved from the distorted image onto the pinhole image of ``K``."""
+    c = np.asarray(corners, dtype=np.float64)
+    if not camera.distortion or len(c) == 0:
+        return c
+    pts = c.reshape(-1, 1, 2)
+    out = cv2.undistortPoints(pts, camera.K, np.asarray(camera.distortion), P=camera.K)
+    return out.reshape(c.shape)
+
+
+def project(K: NDArray[np.float64], R_cw: NDArray[np.float64], t_cw: NDArray[np.float64],
+            points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Pinhole projection of world ``points (..., 3)`` for poses ``R_cw (H, 3, 3)``, ``t (H, 3)``.
+
+    Returns ``(H, ..., 2)`` pixels; points behind the camera come out at infinity.
+    """
+    p = np.einsum("hij,...j->h...i", R_cw, points)
+    p = p + t_cw.reshape((len(t_cw),) + (1,) * (points.ndim - 1) + (3,))
+    z = p[..., 2:3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = p[..., :2] / np.where(z > 1e-9, z, np.nan)
+    uv = np.where(np.isfinite(uv), uv, np.inf)
+    return uv * np.array([K[0, 0], K[1, 1]]) + np.array([K[0, 2], K[1, 2]])
+
+
+def tag_candidates(corners: NDArray[np.float64], sizes: NDArray[np.float64],
+                   K: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
+    """Both IPPE solutions for each tag: ``R_ct (M, 2, 3, 3)``, ``t_ct (M, 2, 3)``, ``rms (M, 2)``.
+
+    ``corners (M, 4, 2)`` undistorted pixels, ``sizes (M,)`` tag edges in metres. ``R_ct, t_ct``
+    map tag-frame points into the camera (cam_from_tag). Solution 0 has the lower error.
+    Where OpenCV returns a single solution, the second repeats it with an infinite error.
+    """
+    m = len(corners)
+    R = np.tile(np.eye(3), (m, 2, 1, 1))
+    t = np.zeros((m, 2, 3))
+    err = np.full((m, 2), np.inf)
+    for k in range(m):  # one OpenCV call per tag: no batched IPPE in OpenCV
+        obj = TAG_CORNERS * (0.5 * float(sizes[k]))
+        n, rvecs, tvecs, errs = cv2.solvePnPGeneric(
+            obj, corners[k].reshape(4, 1, 2), K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        for j in range(min(n, 2)):
+            R[k, j] = cv2.Rodrigues(rvecs[j])[0]
+            t[k, j] = tvecs[j].reshape(3)
+        if n:
+            uv = project(K, R[k, :n], t[k, :n], obj)
+            err[k, :n] = np.sqrt(np.mean(np.sum((uv - corners[k]) ** 2, axis=-1), axis=-1))
+        if n == 1:
+            R[k, 1], t[k, 1] = R[k, 0], t[k, 0]
+    order = np.argsort(err, axis=1)
+    take = np.arange(m)[:, None]
+    return R[take, order], t[take, order], err[take, order]
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """Pose candidates of one frame, world_from_cam: ``R_wc (K, 3, 3)``, ``c (K, 3)``, ``rms (K,)``.
+
+    ``used`` / ``rejected``: the tag ids that entered the final pose / were rejected as
+    disagreeing with the others; ``unknown``: ids seen but not in the layout.
+    """
+
+    R_wc: NDArray[np.float64]
+    c: NDArray[np.float64]
+    rms: NDArray[np.float64]
+    used: NDArray[np.int64]
+    rejected: NDArray[np.int64]
+    unknown: NDArray[np.int64]
+
+    @classmethod
+    def empty(cls, unknown: NDArray[np.int64] | None = None) -> Candidates:
+        z = np.zeros(0, np.int64)
+        return cls(np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros(0), z, z,
+                   z if unknown is None else unknown)
+
+
+def _invert(R: NDArray, t: NDArray) -> tuple[NDArray, NDArray]:
+    Rt = np.swapaxes(R, -1, -2)
+    return Rt, -np.einsum("...ij,...j->...i", Rt, t)
+
+
+def _per_tag_rms(K: NDArray, R_cw: NDArray, t_cw: NDArray, world: NDArray,
+                 pix: NDArray) -> NDArray:
+    """RMS error ``(H, M)`` of each tag under each hypothesis."""
+    uv = project(K, R_cw, t_cw, world)  # (H, M, 4, 2)
+    with np.errstate(invalid="ignore"):
+        e = np.sqrt(np.mean(np.sum((uv - pix[None]) ** 2, axis=-1), axis=-1))
+    return np.where(np.isfinite(e), e, np.inf)
+
+
+def layout_candidates(ids: NDArray[np.int64], corners: NDArray[np.float64], layout: Layout,
+                      camera: Camera, *, reject_px: float = 4.0) -> Candidates:
+    """World_from_cam candidates of one frame from the layout tags it sees.
+
+    One known tag: both IPPE solutions (the ambiguity is settled over time later). Several:
+    every tag's two IPPE poses are hypotheses for the camera; the one that most tags agree
+    with (per-tag RMS error below ``reject_px``; ties: lower error) seeds a joint PnP over the
+    agreeing tags, refined with Levenberg-Marquardt (``cv2.solvePnPRefineLM``); agreement is
+    re-checked under the refined pose and tags that still disagree are rejected.
+    """
+    ids = np.asarray(ids, dtype=np.int64)
+    rows = layout.index(ids)
+    known = rows >= 0
+    unknown = ids[~known]
+    if not known.any():
+        return Candidates.empty(unknown)
+    ids, rows = ids[known], rows[known]
+    pix = undistort_corners(corners[known], camera)
+    K = camera.K
+    R_ct, t_ct, err = tag_candidates(pix, layout.sizes[rows], K)
+    T_wt = layout.world_from_tag[rows]
+    R_tw, t_tw = _invert(T_wt[:, :3, :3], T_wt[:, :3, 3])
+    # cam_from_world = cam_from_tag @ tag_from_world, for each tag and each IPPE solution
+    R_cw = np.einsum("mkij,mjl->mkil", R_ct, R_tw)
+    t_cw = np.einsum("mkij,mj->mki", R_ct, t_tw) + t_ct
+    none = np.zeros(0, np.int64)
+    if len(ids) == 1:
+        R_wc, c = _invert(R_cw[0], t_cw[0])
+        ok = np.isfinite(err[0])
+        return Candidates(R_wc[ok], c[ok], err[0][ok], ids, none, unknown)
+    world = layout.corners(rows)  # (M, 4, 3)
+    hyp_R = R_cw.reshape(-1, 3, 3)
+    hyp_t = t_cw.reshape(-1, 3)
+    e = _per_tag_rms(K, hyp_R, hyp_t, world, pix)  # (2M, M)
+    agree = e < reject_px
+    score = agree.sum(axis=1) - 1e-6 * np.where(agree, e, 0).sum(axis=1)
+    best = int(np.argmax(score))
+    inl = agree[best]
+    if inl.sum() < 1:
+        inl = np.zeros(len(ids), bool)
+        inl[best // 2] = True
+    rvec = cv2.Rodrigues(hyp_R[best])[0]
+    tvec = hyp_t[best].reshape(3, 1).copy()
+    for _ in range(2):
+        if inl.sum() >= 2:
+            rvec, tvec = cv2.solvePnPRefineLM(world[inl].reshape(-1, 1, 3),
+                                              pix[inl].reshape(-1, 1, 2), K, None, rvec, tvec)
+        Rj = cv2.Rodrigues(rvec)[0][None]
+        ej = _per_tag_rms(K, Rj, tvec.reshape(1, 3), world, pix)[0]
+        new = ej < reject_px
+        if not new.any():
+            new = inl
+        if (new == inl).all():
+            break
+        inl = new
+    used_rms = float(np.sqrt(np.mean(ej[inl] ** 2)))
+    R_wc, c = _invert(Rj, tvec.reshape(1, 3))
+    return Candidates(R_wc, c, np.array([used_rms]), ids[inl], ids[~inl], unknown)
