@@ -59,6 +59,23 @@ class PiecewisePolynomial:
     def __len__(self) -> int:
         return len(self.mid)
 
+    def derivative(self) -> PiecewisePolynomial:
+        """The table of ``d/dt`` of every component (before any normalisation)."""
+        deg = self.degree
+        j = np.arange(1, deg + 1)[None, :, None]
+        coef = self.coefficients[:, 1:] * j * self.scale[:, None, None]
+        if deg == 0:
+            coef = np.zeros_like(self.coefficients)
+        return PiecewisePolynomial(self.breaks, coef, None)
+
+    def raw(self, t: Array) -> Array:
+        """Values without the normalisation step."""
+        saved, self.normalize = self.normalize, None
+        try:
+            return self(t)
+        finally:
+            self.normalize = saved
+
     def __call__(self, t: Array) -> Array:
         t = np.asarray(t, dtype=np.float64).reshape(-1)
         # Components first: every inner loop below runs over contiguous rows.
