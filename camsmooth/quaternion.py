@@ -180,14 +180,15 @@ def power(q: ArrayLike, t: ArrayLike) -> Any:
 def angle(p: ArrayLike, q: ArrayLike) -> Any:
     """Geodesic distance in SO(3) between the rotations ``p`` and ``q``, in radians.
 
-    Sign-blind (``q`` and ``-q`` are the same rotation); in ``[0, pi]``. Computed as
-    ``2 atan2(|p - q|, |p + q|)`` on the nearer sign, which is accurate for tiny angles
-    (``arccos`` of the dot product loses half the digits there).
+    Sign-blind (``q`` and ``-q`` are the same rotation); in ``[0, pi]``. The arc between
+    ``p`` and ``q`` on S^3 is ``2 atan2(|p - q|, |p + q|)`` and the rotation angle twice that;
+    the chord form is accurate for tiny angles (``arccos`` of the dot product loses half the
+    digits there).
     """
     p, q = asquat(p), asquat(q)
     xp = _xp(p, q)
     q = xp.where(dot(p, q)[..., None] < 0, -q, q)
-    return 2.0 * xp.atan2(_norm(xp, p - q), _norm(xp, p + q))
+    return 4.0 * xp.atan2(_norm(xp, p - q), _norm(xp, p + q))
 
 
 def slerp(p: ArrayLike, q: ArrayLike, u: ArrayLike) -> Any:

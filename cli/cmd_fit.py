@@ -1,0 +1,169 @@
+"""``camsmooth fit INPUT -o OUTPUT``: fit a smooth path to poses and sample it."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import camsmooth
+from camsmooth.errors import CamsmoothError
+from camsmooth.io import FORMATS
+
+from .common import nonnegative_float, positive_float, positive_int
+
+DESCRIPTION = """\
+Fit a smooth camera path to the poses in INPUT and write it, sampled, to OUTPUT.
+
+INPUT: a TUM file (timestamp tx ty tz qx qy qz qw), camsmooth JSON, or a COLMAP model
+folder. OUTPUT: the format comes from the extension (.tum/.txt, .json, a folder for COLMAP)
+or from --format.
+
+Without --smooth the path passes through every key (Shoemake's spherical Bezier for the
+orientation, C1 cubics for the positions, both aware of uneven key times). Without --frames,
+--fps or --duration the path is sampled at the input's own times."""
+
+EXAMPLES = """\
+examples:
+  camsmooth fit poses.tum -o smooth.tum --frames 900 --constant-speed
+  camsmooth fit poses.tum -o loop.json --end closed --fps 30
+  camsmooth fit noisy.tum -o clean.tum --smooth auto"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "fit",
+        help="fit a smooth path to poses and sample it",
+        description=DESCRIPTION,
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("input", metavar="INPUT", help="TUM file, camsmooth JSON or COLMAP model folder")
+    p.add_argument("-o", "--output", required=True, metavar="OUTPUT", help="where to write the sampled path")
+    p.add_argument("--format", choices=FORMATS, help="output format (default: from OUTPUT's extension)")
+
+    g = p.add_argument_group("sampling")
+    when = g.add_mutually_exclusive_group()
+    when.add_argument("--frames", type=positive_int, metavar="N",
+                      help="N frames evenly from the first to the last key time, both included")
+    when.add_argument("--fps", type=positive_float, metavar="F", help="one frame every 1/F seconds")
+    g.add_argument("--duration", type=positive_float, metavar="S",
+                   help="output clock runs from 0 to S seconds over the whole path (with --fps or --frames)")
+    g.add_argument("--constant-speed", nargs="?", const="both", choices=("rotation", "position", "both"),
+                   help="re-time to constant speed along the path (default when given: both)")
+    g.add_argument("--length-scale", type=positive_float, metavar="M",
+                   help="metres per radian weighing rotation against translation for --constant-speed both "
+                        "(default: the path's translation length over its rotation length)")
+    g.add_argument("--ease", type=nonnegative_float, default=0.0, metavar="FRAC",
+                   help="ease in and out: fraction of the duration spent speeding up / slowing down at each end "
+                        "(0 to 0.5; default 0)")
+    g.add_argument("--exact", action="store_true",
+                   help="evaluate De Casteljau exactly instead of the 1e-10 rad polynomial table")
+
+    g = p.add_argument_group("the curve")
+    g.add_argument("--end", choices=("natural", "clamped", "closed"), default="natural",
+                   help="end condition: natural (zero acceleration), clamped (at rest), closed (loop)")
+    g.add_argument("--position-tangents", choices=("bessel", "pchip"), default="bessel",
+                   help="bessel (smooth, default) or pchip (no overshoot between close keys, per axis)")
+    g.add_argument("--keys", default="all", metavar="all|every:K|auto",
+                   help="which poses are keys: all (default), every K-th, or auto (with --smooth: "
+                        "the fewest keys within --tolerance)")
+    g.add_argument("--smooth", metavar="LEVEL|auto",
+                   help="approximate noisy poses instead of interpolating: a level >= 0 or auto")
+    g.add_argument("--tolerance", metavar="DEG,M",
+                   help="with --keys auto: how far (degrees, metres) the curve may stray from the smoothed data")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    _add_extension_options(p)
+    p.set_defaults(func=run)
+
+
+def _add_extension_options(p: argparse.ArgumentParser) -> None:
+    """Options of the COLMAP importer and the fly-through exporters, when available."""
+    try:
+        from . import colmap_options
+    except ImportError:  # not part of this build
+        return
+    colmap_options.add_import_arguments(p)
+    colmap_options.add_export_arguments(p)
+
+
+def _parse_smooth(text: str | None) -> float | str | None:
+    if text is None:
+        return None
+    if text == "auto":
+        return "auto"
+    try:
+        v = float(text)
+    except ValueError:
+        raise CamsmoothError(f"--smooth: expected a level >= 0 or 'auto', got {text!r}") from None
+    if not v >= 0:
+        raise CamsmoothError(f"--smooth: expected a level >= 0, got {text!r}")
+    return v
+
+
+def _parse_tolerance(text: str | None) -> tuple[float, float] | None:
+    if text is None:
+        return None
+    try:
+        deg, m = (float(v) for v in text.split(","))
+    except ValueError:
+        raise CamsmoothError(f"--tolerance: expected DEG,M (for example 0.5,0.01), got {text!r}") from None
+    if not (deg > 0 and m > 0):
+        raise CamsmoothError(f"--tolerance: both parts must be positive, got {text!r}")
+    return deg, m
+
+
+def run(args: argparse.Namespace) -> int:
+    smooth = _parse_smooth(args.smooth)
+    tolerance = _parse_tolerance(args.tolerance)
+    if args.duration is not None and args.frames is None and args.fps is None:
+        raise CamsmoothError("--duration needs --fps or --frames to say how many frames to write")
+    read_options, export_options = {}, {}
+    try:
+        from . import colmap_options
+    except ImportError:
+        colmap_options = None
+    if colmap_options is not None:
+        read_options = colmap_options.import_options(args)
+    traj = camsmooth.read(args.input, **read_options)
+    smooth_options = {}
+    if tolerance is not None:
+        if args.keys != "auto":
+            raise CamsmoothError("--tolerance applies to --keys auto")
+        smooth_options["tolerance"] = (tolerance[0], tolerance[1])
+    path = camsmooth.fit(traj, keys=args.keys, end=args.end, position=args.position_tangents,
+                         smooth=smooth, **smooth_options)
+    if colmap_options is not None:
+        path, export_options = colmap_options.export_options(args, path, traj)
+    out = path.sample(
+        n=args.frames,
+        fps=args.fps,
+        duration=args.duration,
+        constant_speed=args.constant_speed,
+        length_scale=args.length_scale,
+        ease=args.ease,
+        exact=args.exact,
+    )
+    camsmooth.write(out, args.output, format=args.format, **export_options)
+    if not args.quiet:
+        _summary(traj, path, out, args)
+    return 0
+
+
+def _summary(traj: camsmooth.Trajectory, path: camsmooth.PosePath, out: camsmooth.Trajectory,
+             args: argparse.Namespace) -> None:
+    info = path.info
+    lines = [f"read {len(traj)} poses from {args.input} (t = {traj.times[0]:.6g} .. {traj.times[-1]:.6g} s)"]
+    lift = info.get("lift")
+    if lift:
+        extra = ""
+        if lift["ambiguous"]:
+            extra += f", {len(lift['ambiguous'])} steps near 180 deg (ambiguous)"
+        if lift["gaps"]:
+            extra += f", {len(lift['gaps'])} large time gaps"
+        lines.append(f"lift: {lift['flipped']} quaternion signs corrected{extra}")
+    if info.get("smooth") is not None:
+        lines.append(f"smoothing: {info['smooth']}")
+    lines.append(f"path: {len(path.knots)} keys, end={args.end}, t = {path.t_start:.6g} .. {path.t_end:.6g} s")
+    how = f", constant {args.constant_speed} speed" if args.constant_speed else ""
+    lines.append(f"wrote {len(out)} frames{how} to {args.output}")
+    print("\n".join(lines), file=sys.stderr)
