@@ -159,8 +159,10 @@ def apply_noise(
     gap_starts = rng.uniform(traj.times[0], traj.times[-1], size=model.gaps)
 
     # 1-2: Gaussian noise (rotation in the camera frame, position in the world).
-    q = qt.multiply(q, rt.quat_from_rotvec(w))
-    p = p + dp
+    if model.rotation_deg > 0:
+        q = qt.multiply(q, rt.quat_from_rotvec(w))
+    if model.position_m > 0:
+        p = p + dp
     # 3: outliers.
     if outliers.any():
         k = outliers
