@@ -250,6 +250,8 @@ def preview(
             count = len(images)
             img = images[0] if grid is None else contact_sheet(images, grid[0])
             write_png(img, out)
+    except OSError as exc:  # disk full, folder removed meanwhile: one line, nothing written
+        raise CamsmoothError(f"{out}: cannot write: {exc.strerror or exc}") from None
     finally:
         if bar is not None:
             bar.stop()

@@ -7,6 +7,7 @@ or interrupted render never leaves a half-written file.
 from __future__ import annotations
 
 import os
+import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -32,6 +33,11 @@ def check_output(path: str | os.PathLike[str], width: int, height: int) -> str:
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise CamsmoothError(f"{p}: folder {parent} does not exist")
+    try:  # a real probe: os.access says yes to root even where writing fails
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise CamsmoothError(f"{p}: folder {parent} is not writable ({exc.strerror})") from None
     if not os.access(parent, os.W_OK):
         raise CamsmoothError(f"{p}: folder {parent} is not writable")
     if ext == ".mp4" and (width % 2 or height % 2):

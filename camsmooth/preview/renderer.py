@@ -88,7 +88,8 @@ class Scene:
 
 def _o3d_mesh(o3d: Any, m: MeshData) -> Any:
     mesh = o3d.geometry.TriangleMesh(
-        o3d.utility.Vector3dVector(m.vertices), o3d.utility.Vector3iVector(m.triangles)
+        o3d.utility.Vector3dVector(np.array(m.vertices, dtype=np.float64)),
+        o3d.utility.Vector3iVector(np.array(m.triangles, dtype=np.int32)),
     )
     mesh.vertex_normals = o3d.utility.Vector3dVector(m.normals)
     mesh.vertex_colors = o3d.utility.Vector3dVector(np.clip(m.colors, 0.0, 1.0))
@@ -181,7 +182,9 @@ class Renderer:
                 added += 1
         for p in scene.points:
             if len(p.xyz):
-                pc = self.o3d.geometry.PointCloud(self.o3d.utility.Vector3dVector(p.xyz))
+                pc = self.o3d.geometry.PointCloud(
+                    self.o3d.utility.Vector3dVector(np.array(p.xyz, dtype=np.float64))
+                )
                 pc.colors = self.o3d.utility.Vector3dVector(np.clip(p.rgb, 0.0, 1.0))
                 self.vis.add_geometry(pc, reset_bounding_box=True)
                 added += 1

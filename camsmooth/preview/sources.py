@@ -7,13 +7,19 @@ this module only turns them into the renderer's :class:`~camsmooth.preview.rende
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
+import re
+import sys
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import CamsmoothError, InputError
 from .renderer import Points
 
 __all__ = ["load_points", "as_points", "MAX_POINTS"]
@@ -47,6 +53,60 @@ def _colmap_points(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return xyz, rgb
 
 
+@contextlib.contextmanager
+def _captured_output() -> Iterator[list[str]]:
+    """Capture C-level writes to stdout and stderr (open3d's PLY reader reports failures
+    only there: its logger on stdout, the rply parser on stderr)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = {fd: os.dup(fd) for fd in (1, 2)}
+    lines: list[str] = []
+    py_out = io.StringIO()  # open3d's Python logger prints through sys.stdout
+    with tempfile.TemporaryFile(mode="w+b") as buf:
+        for fd in saved:
+            os.dup2(buf.fileno(), fd)
+        try:
+            with contextlib.redirect_stdout(py_out):
+                yield lines
+        finally:
+            for fd, keep in saved.items():
+                os.dup2(keep, fd)
+                os.close(keep)
+            buf.seek(0)
+            text = buf.read().decode("utf-8", "replace") + "\n" + py_out.getvalue()
+            lines.extend(ln.strip() for ln in text.splitlines() if ln.strip())
+
+
+def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    with open(path, "rb") as f:
+        head = f.read(4)
+    if head not in (b"ply\n", b"ply\r"):
+        raise InputError("not a PLY file (it does not start with 'ply')", path, 1)
+    from ..points import read_ply
+    from .renderer import import_open3d
+
+    o3d = import_open3d()
+    o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Warning)
+    failure = None
+    try:
+        with _captured_output() as log:
+            try:
+                cloud = read_ply(path)
+            except CamsmoothError as exc:  # e.g. the NaN garbage of a half-read file
+                failure = exc
+    finally:
+        o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
+    # open3d returns whatever it had read (even garbage) when parsing fails half-way
+    bad = [ln for ln in log if "RPly" in ln or "Read PLY failed" in ln]
+    if bad:
+        detail = next((ln for ln in bad if ln.startswith("RPly")), bad[0])
+        detail = re.sub(r"\x1b\[[0-9;]*m", "", detail).removeprefix("RPly: ")
+        raise InputError(f"PLY does not parse: {detail}", path)
+    if failure is not None:
+        raise InputError(str(failure), path) from None
+    return np.asarray(cloud.xyz), np.asarray(cloud.rgb)
+
+
 def as_points(xyz: Any, rgb: Any = None) -> Points:
     """Points from arrays: ``rgb`` uint8 (0..255) or floats in [0, 1]; default grey."""
     p = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
@@ -69,10 +129,7 @@ def load_points(path: str | os.PathLike[str]) -> Points:
     if p.is_dir():
         xyz, rgb = _colmap_points(p)
     elif p.suffix.lower() == ".ply":
-        from ..points import read_ply
-
-        cloud = read_ply(p)
-        xyz, rgb = cloud.xyz, cloud.rgb
+        xyz, rgb = _read_ply(p)
     else:
         raise InputError("points must be a .ply file or a COLMAP model folder", p)
     if len(xyz) == 0:
