@@ -20,18 +20,28 @@ Conventions at this boundary (DESIGN.md):
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Sequence
-from pathlib import Path
+from pathlib import Path, PurePosixPath
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import CamsmoothError
-from ..rotations import xyzw_from_quat
+from .. import quaternion as qt
+from ..errors import CamsmoothError, InputError
+from ..points import PointCloud
+from ..rotations import quat_from_xyzw, xyzw_from_quat
 from ..trajectory import Camera, Trajectory
 from .atomic import atomic_dir
+from .colmap_files import load_reconstruction, locate_model, read_points3d
 
 __all__ = [
+    "read_colmap",
+    "read_points",
+    "from_reconstruction",
+    "natural_key",
+    "time_from_image_name",
     "build_reconstruction",
     "write_colmap",
     "colmap_camera",
@@ -259,3 +269,206 @@ def write_colmap(
                 rec.write(str(tmp))
         except Exception as exc:  # pycolmap reports I/O failures as RuntimeError/ValueError
             raise CamsmoothError(f"{path}: could not write the COLMAP model ({exc})") from None
+
+
+# -- reading ---------------------------------------------------------------------------
+
+_DIGITS = re.compile(r"(\d+)")
+_EXTENSION = re.compile(r"\.[A-Za-z][A-Za-z0-9]*$")
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def natural_key(name: str) -> tuple[list[Any], str]:
+    """Sort key that orders digit runs by value: ``img2.png`` before ``img10.png``.
+
+    Case-insensitive, ties broken by the exact name. (Decimal fractions in names are
+    compared digit run by digit run: use ``time_from_name`` for names that are times.)
+    """
+    parts: list[Any] = _DIGITS.split(name.lower())
+    parts[1::2] = [int(p) for p in parts[1::2]]
+    return parts, name
+
+
+def time_from_image_name(name: str) -> float | None:
+    """The last number in the file name without its folder and extension, in seconds.
+
+    ``"rgb/5.106.png"`` -> 5.106; ``"frame_000120.jpg"`` -> 120.0; ``None`` without a number.
+    """
+    stem = _EXTENSION.sub("", PurePosixPath(name.replace("\\", "/")).name)
+    found = _NUMBER.findall(stem)
+    if not found:
+        return None
+    return float(found[-1])
+
+
+def read_points(path: str | os.PathLike[str]) -> PointCloud:
+    """The 3D points (world xyz, rgb, point ids) of the COLMAP model at ``path``."""
+    folder, ext = locate_model(path)
+    return read_points3d(folder, ext)
+
+
+def read_colmap(
+    path: str | os.PathLike[str],
+    *,
+    order: str = "name",
+    time_from_name: bool = False,
+    fps: float = 30.0,
+    camera: int | None = None,
+    points: bool = True,
+    tour_angle_weight: float = 1.0,
+) -> Trajectory:
+    """Read a COLMAP model (binary or text, with or without rigs.bin/frames.bin).
+
+    * Registered images only; unregistered ones are skipped and counted
+      (``metadata["skipped_unregistered"]``, names in ``..._names``).
+    * Rigs: by default the images of each rig's reference (first) sensor; ``camera`` picks
+      the images of one camera id instead. Images of other sensors are counted in
+      ``metadata["skipped_other_sensors"]``.
+    * ``order="name"``: natural sort of the image names (``img2`` before ``img10``); times
+      are ``index / fps`` seconds. ``time_from_name=True``: times are the last number in each
+      name (seconds), images ordered by them. ``order="tour"``: a short tour over the views
+      (:func:`camsmooth.ordering.tour`, ``tour_angle_weight`` is its ``angle_weight``),
+      beginning near the first image by name; times ``index / fps``.
+    * Poses world_from_cam (see the module notes), names, one :class:`Camera` per pose,
+      and ``metadata``: source, layout, counts, ``image_ids``, ``camera_ids`` and, with
+      ``points=True``, ``"points"``: a :class:`camsmooth.points.PointCloud`.
+    """
+    folder, ext = locate_model(path)
+    _check_read_options(order, time_from_name, fps)
+    rec, hint = load_reconstruction(folder, ext)
+    traj = from_reconstruction(
+        rec, order=order, time_from_name=time_from_name, fps=fps, camera=camera,
+        tour_angle_weight=tour_angle_weight, cameras_file=folder / f"cameras{ext}",
+        images_file=folder / f"images{ext}",
+    )
+    meta = dict(traj.metadata)
+    meta.update(source=str(folder), layout="binary" if ext == ".bin" else "text")
+    if points:
+        cloud = read_points3d(folder, ext, hint)
+        meta["points"] = cloud
+        meta["num_points3D"] = len(cloud)
+    return traj.replace(metadata=meta)
+
+
+def _check_read_options(order: str, time_from_name: bool, fps: float) -> None:
+    if order not in ("name", "tour"):
+        raise CamsmoothError(f"order must be 'name' or 'tour', got {order!r}")
+    if time_from_name and order == "tour":
+        raise CamsmoothError("time from names and a tour order exclude each other")
+    if not (np.isfinite(fps) and fps > 0):
+        raise CamsmoothError(f"fps must be positive, got {fps}")
+
+
+def from_reconstruction(
+    rec: Any,
+    *,
+    order: str = "name",
+    time_from_name: bool = False,
+    fps: float = 30.0,
+    camera: int | None = None,
+    tour_angle_weight: float = 1.0,
+    cameras_file: object = "cameras",
+    images_file: object = "images",
+) -> Trajectory:
+    """The trajectory of a ``pycolmap.Reconstruction`` in memory (see :func:`read_colmap`;
+    no points). ``cameras_file``/``images_file`` only name the source in error messages."""
+    _check_read_options(order, time_from_name, fps)
+    rig_refs = {int(r.ref_sensor_id.id) for r in rec.rigs.values() if r.num_sensors() > 0}
+    if camera is not None:
+        if not rec.exists_camera(int(camera)):
+            have = ", ".join(str(c) for c in sorted(rec.cameras.keys()))
+            raise InputError(f"no camera with id {camera} (cameras: {have})", cameras_file)
+        wanted = {int(camera)}
+    else:
+        wanted = rig_refs if rig_refs else set(int(c) for c in rec.cameras.keys())
+
+    total = rec.num_images()
+    names: list[str] = []
+    image_ids: list[int] = []
+    camera_ids: list[int] = []
+    quats: list[Any] = []
+    trans: list[Any] = []
+    unregistered: list[str] = []
+    other_sensor = 0
+    for image_id, im in rec.images.items():
+        if im.camera_id not in wanted:
+            other_sensor += 1
+            continue
+        if not im.has_pose:
+            unregistered.append(im.name)
+            continue
+        pose = im.cam_from_world()
+        names.append(im.name)
+        image_ids.append(int(image_id))
+        camera_ids.append(int(im.camera_id))
+        quats.append(pose.rotation.quat)
+        trans.append(pose.translation)
+    if not names:
+        why = f"{total} images, none registered" if total else "no images"
+        if other_sensor and total:
+            why = f"{total} images, none registered for camera(s) {sorted(wanted)}"
+        raise InputError(f"no registered images to import ({why})", images_file)
+    if len(set(names)) != len(names):
+        seen: set[str] = set()
+        dup = next(s for s in names if s in seen or seen.add(s))
+        raise InputError(f"image name {dup!r} appears twice", images_file)
+
+    q_cw = quat_from_xyzw(np.asarray(quats, dtype=np.float64))
+    t_cw = np.asarray(trans, dtype=np.float64)
+    cam_cache = {}
+    for cid in set(camera_ids):
+        try:
+            cam_cache[cid] = camera_from_colmap(rec.cameras[cid])
+        except (CamsmoothError, IndexError) as exc:
+            raise InputError(f"camera {cid}: {exc}", cameras_file) from None
+
+    n = len(names)
+    if time_from_name:
+        times = np.empty(n)
+        for i, nm in enumerate(names):
+            t = time_from_image_name(nm)
+            if t is None:
+                raise InputError(f"image {nm!r} has no number in its name to use as time",
+                                 images_file)
+            times[i] = t
+        idx = np.argsort(times, kind="stable")
+        ts = times[idx]
+        same = np.flatnonzero(np.diff(ts) <= 0)
+        if len(same):
+            a, b = names[idx[same[0]]], names[idx[same[0] + 1]]
+            raise InputError(f"images {a!r} and {b!r} have the same time {ts[same[0]]!r} "
+                             "from their names", images_file)
+        how = "time_from_name"
+    else:
+        idx = np.array(sorted(range(n), key=lambda i: natural_key(names[i])), dtype=np.int64)
+        how = "name"
+        if order == "tour" and n > 2:
+            from ..ordering import tour
+
+            q_wc = qt.conjugate(q_cw)
+            c = -qt.rotate(q_wc, t_cw)
+            sub = tour(c[idx], q_wc[idx], angle_weight=tour_angle_weight, start=0)
+            idx = idx[sub]
+            how = "tour"
+        ts = np.arange(n) / fps
+
+    meta: dict[str, Any] = {
+        "format": "colmap",
+        "order": how,
+        "num_images": int(total),
+        "num_imported": int(n),
+        "skipped_unregistered": len(unregistered),
+        "skipped_unregistered_names": sorted(unregistered, key=natural_key),
+        "skipped_other_sensors": int(other_sensor),
+        "image_ids": [image_ids[i] for i in idx],
+        "camera_ids": [camera_ids[i] for i in idx],
+        "num_cameras": len(cam_cache),
+    }
+    if not time_from_name:
+        meta["fps"] = float(fps)
+    return Trajectory.from_cam_from_world(
+        ts, q_cw[idx], t_cw[idx],
+        names=[names[i] for i in idx],
+        cameras=[cam_cache[camera_ids[i]] for i in idx],
+        metadata=meta,
+    )
