@@ -21,6 +21,9 @@ from numpy.typing import NDArray
 from ..trajectory import Camera
 from .layouts import TAG_CORNERS, Layout
 
+#: IPPE solutions that polish to within this (matrix entries; relative translation) are one
+MERGE_TOL = 0.01
+
 __all__ = ["undistort_corners", "tag_candidates", "project", "layout_candidates", "Candidates"]
 
 
@@ -53,9 +56,12 @@ def tag_candidates(corners: NDArray[np.float64], sizes: NDArray[np.float64],
                    K: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
     """Both IPPE solutions for each tag: ``R_ct (M, 2, 3, 3)``, ``t_ct (M, 2, 3)``, ``rms (M, 2)``.
 
+    Each IPPE solution is polished by Levenberg-Marquardt on the reprojection error.
+
     ``corners (M, 4, 2)`` undistorted pixels, ``sizes (M,)`` tag edges in metres. ``R_ct, t_ct``
     map tag-frame points into the camera (cam_from_tag). Solution 0 has the lower error.
-    Where OpenCV returns a single solution, the second repeats it with an infinite error.
+    Where OpenCV returns a single solution, or both polish into the same minimum, the
+    second repeats the first with an infinite error.
     """
     m = len(corners)
     R = np.tile(np.eye(3), (m, 2, 1, 1))
@@ -66,11 +72,19 @@ def tag_candidates(corners: NDArray[np.float64], sizes: NDArray[np.float64],
         n, rvecs, tvecs, errs = cv2.solvePnPGeneric(
             obj, corners[k].reshape(4, 1, 2), K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
         for j in range(min(n, 2)):
-            R[k, j] = cv2.Rodrigues(rvecs[j])[0]
-            t[k, j] = tvecs[j].reshape(3)
+            # IPPE is exact for the homography, not the reprojection error: polish each
+            # solution to its own least-squares minimum (the two stay distinct)
+            rv, tv = cv2.solvePnPRefineLM(obj, corners[k].reshape(4, 1, 2), K, None,
+                                          rvecs[j].copy(), tvecs[j].copy())
+            R[k, j] = cv2.Rodrigues(rv)[0]
+            t[k, j] = tv.reshape(3)
         if n:
             uv = project(K, R[k, :n], t[k, :n], obj)
             err[k, :n] = np.sqrt(np.mean(np.sum((uv - corners[k]) ** 2, axis=-1), axis=-1))
+        if n == 2 and np.abs(R[k, 0] - R[k, 1]).max() < MERGE_TOL and \
+                np.linalg.norm(t[k, 0] - t[k, 1]) < MERGE_TOL * np.linalg.norm(t[k, 0]):
+            n = 1  # both polished into one minimum: the frame is not ambiguous
+            err[k, 1] = np.inf
         if n == 1:
             R[k, 1], t[k, 1] = R[k, 0], t[k, 0]
     order = np.argsort(err, axis=1)
