@@ -595,6 +595,10 @@ def evaluate(
 
 
 def _smooth_arrays(t: Array, q: Array, p: Array) -> dict[str, float | int]:
+    t, first = np.unique(t, return_index=True)  # nearest matching may repeat a pose
+    q, p = q[first], p[first]
+    if len(t) < 4:
+        return {}
     mp = motion_profile(t, q, p)
     return _smooth_dict(mp.angular_velocity, mp.angular_acceleration, mp.angular_jerk,
                         mp.velocity, mp.acceleration, mp.jerk,

@@ -149,10 +149,11 @@ def plot_evaluation(
     _error_panels(axes[:2], report)
     m = report.matched
     eq, ep = report.estimate_aligned
+    t, first = np.unique(m.times, return_index=True)  # nearest matching may repeat a pose
     for label, q, p in (("reference", m.ref_quaternions, m.ref_positions),
                         ("estimate", eq, ep)):
-        if len(m) >= 4:
-            mp = motion_profile(m.times, q, p)
+        if len(t) >= 4:
+            mp = motion_profile(t, q[first], p[first])
             axes[2].plot(mp.t_mid, np.degrees(mp.angular_speed), label=label, **_STYLE[label])
     axes[2].set_ylabel(QUANTITIES["angular_speed"][0])
     axes[2].legend(loc="upper right", fontsize="small")
