@@ -1,0 +1,489 @@
+"""COLMAP import and export, checked against pycolmap's own reading and OpenCV projection."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pycolmap
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+import camsmooth
+from camsmooth import Camera, CamsmoothError, InputError, Trajectory
+from camsmooth.io import colmap_files
+from camsmooth.io.colmap import (
+    build_reconstruction,
+    camera_from_colmap,
+    colmap_camera,
+    from_reconstruction,
+    natural_key,
+    read_colmap,
+    read_points,
+    time_from_image_name,
+    write_colmap,
+)
+
+SPLATAM = Path("colmap/splatam/sparse/0")
+
+
+# -- models built with pycolmap alone (the peer), never with the code under test ----------
+
+
+def _pose(rng: np.random.Generator) -> pycolmap.Rigid3d:
+    return pycolmap.Rigid3d(pycolmap.Rotation3d(Rotation.random(random_state=rng).as_quat()),
+                            rng.normal(size=3))
+
+
+def peer_model(n_images: int = 6, n_points: int = 40, cameras: int = 1, seed: int = 0,
+               names: list[str] | None = None) -> pycolmap.Reconstruction:
+    """A model with random poses, points and tracks (every point seen by 2-3 images)."""
+    rng = np.random.default_rng(seed)
+    rec = pycolmap.Reconstruction()
+    models = [("OPENCV", [500.0, 510.0, 320.0, 240.0, 0.01, -0.02, 0.001, 0.002]),
+              ("SIMPLE_RADIAL", [400.0, 160.0, 120.0, 0.03])]
+    for c in range(cameras):
+        model, params = models[c % 2]
+        w, h = (640, 480) if c % 2 == 0 else (320, 240)
+        rec.add_camera_with_trivial_rig(
+            pycolmap.Camera(camera_id=c + 1, model=model, width=w, height=h, params=params))
+    names = names or [f"img{i:03d}.png" for i in range(n_images)]
+    obs: list[list[int]] = [[] for _ in range(n_images)]
+    for j in range(n_points):
+        for i in rng.choice(n_images, size=min(n_images, 2 + j % 2), replace=False):
+            obs[i].append(j)
+    for i in range(n_images):
+        im = pycolmap.Image(name=names[i], keypoints=rng.uniform(0, 300, size=(len(obs[i]), 2)),
+                            camera_id=1 + i % cameras, image_id=i + 1)
+        rec.add_image_with_trivial_frame(im, _pose(rng))
+    for j in range(n_points):
+        els = [pycolmap.TrackElement(i + 1, obs[i].index(j)) for i in range(n_images)
+               if j in obs[i]]
+        rec.add_point3D(rng.normal(size=3), pycolmap.Track(els),
+                        rng.integers(0, 256, size=3).astype(np.uint8))
+    return rec
+
+
+def write_peer(rec: pycolmap.Reconstruction, path: Path, text: bool = False) -> Path:
+    path.mkdir(parents=True, exist_ok=True)
+    (rec.write_text if text else rec.write)(str(path))
+    return path
+
+
+def peer_poses(rec: pycolmap.Reconstruction) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """name -> (R_wc, centre) as pycolmap computes them."""
+    out = {}
+    for im in rec.images.values():
+        if im.has_pose:
+            cfw = im.cam_from_world()
+            out[im.name] = (cfw.rotation.matrix().T, np.asarray(im.projection_center()))
+    return out
+
+
+def assert_matches_peer(traj: Trajectory, rec: pycolmap.Reconstruction, tol: float = 1e-12):
+    peer = peer_poses(rec)
+    assert set(traj.names) <= set(peer)
+    R = traj.rotation_matrices()
+    for i, name in enumerate(traj.names):
+        np.testing.assert_allclose(R[i], peer[name][0], atol=tol)
+        np.testing.assert_allclose(traj.positions[i], peer[name][1], atol=tol * 10)
+
+
+# -- real data -------------------------------------------------------------------------------
+
+
+def test_real_model_matches_pycolmap(shared_data):
+    path = shared_data / SPLATAM
+    traj = read_colmap(path, time_from_name=True)
+    rec = pycolmap.Reconstruction(str(path))
+    assert len(traj) == rec.num_reg_images() == 50
+    assert_matches_peer(traj, rec)
+    # times are the numbers in the names, strictly increasing
+    np.testing.assert_allclose(traj.times, [float(n[:-4]) for n in traj.names])
+    assert traj.times[0] == pytest.approx(0.306) and traj.times[-1] == pytest.approx(10.107)
+    cam = rec.cameras[1]
+    c = traj.cameras[0]
+    assert (c.width, c.height, c.model) == (640, 480, "OPENCV")
+    np.testing.assert_array_equal([c.fx, c.fy, c.cx, c.cy, *c.distortion], cam.params)
+    pts = traj.metadata["points"]
+    assert len(pts) == rec.num_points3D() == 5255
+    for k in [0, 17, 5254]:
+        p = rec.points3D[int(pts.ids[k])]
+        np.testing.assert_array_equal(pts.xyz[k], p.xyz)
+        np.testing.assert_array_equal(pts.rgb[k], p.color)
+    assert traj.metadata["skipped_unregistered"] == 0
+
+
+def test_real_model_round_trip_binary_and_text(shared_data, tmp_path):
+    src = shared_data / SPLATAM
+    traj = read_colmap(src, time_from_name=True)
+    for text in (False, True):
+        out = tmp_path / f"model_{text}"
+        write_colmap(traj, out, text=text)
+        ext = ".txt" if text else ".bin"
+        assert (out / f"images{ext}").is_file() and (out / f"rigs{ext}").is_file()
+        back = read_colmap(out, time_from_name=True)
+        np.testing.assert_allclose(back.positions, traj.positions, atol=1e-9)
+        np.testing.assert_allclose(np.abs(np.sum(back.quaternions * traj.quaternions, 1)), 1.0,
+                                   atol=1e-12)
+        assert back.names == traj.names and back.cameras == traj.cameras
+        # pycolmap sees the same cam_from_world as in the source model, to 1e-9
+        a, b = pycolmap.Reconstruction(str(src)), pycolmap.Reconstruction(str(out))
+        for im in a.images.values():
+            other = b.find_image_with_name(im.name)
+            np.testing.assert_allclose(other.cam_from_world().matrix(),
+                                       im.cam_from_world().matrix(), atol=1e-9)
+        np.testing.assert_allclose(back.metadata["points"].xyz, traj.metadata["points"].xyz,
+                                   atol=1e-12)
+
+
+def test_read_dispatch_and_tour_on_real_model(shared_data):
+    traj = camsmooth.read(shared_data / SPLATAM, order="tour")
+    assert sorted(traj.names) == sorted(read_colmap(shared_data / SPLATAM).names)
+    np.testing.assert_allclose(np.diff(traj.times), 1 / 30.0)
+    assert traj.metadata["order"] == "tour"
+
+
+# -- hand-made models ------------------------------------------------------------------------
+
+
+def test_points_fast_path_and_walk_agree_with_pycolmap(tmp_path):
+    rec = peer_model(n_images=8, n_points=300, seed=3)
+    rec.write(str(tmp_path))
+    hint = colmap_files.check_binary_model(tmp_path)
+    fast = colmap_files.read_points3d(tmp_path, ".bin", hint)
+    walk = colmap_files.read_points3d(tmp_path, ".bin", None)
+    buf = (tmp_path / "points3D.bin").read_bytes()
+    assert colmap_files._starts_from_hint(buf, 300, hint) is not None  # fast path taken
+    for cloud in (fast, walk):
+        assert len(cloud) == rec.num_points3D()
+        for k in range(len(cloud)):
+            p = rec.points3D[int(cloud.ids[k])]
+            np.testing.assert_array_equal(cloud.xyz[k], p.xyz)
+            np.testing.assert_array_equal(cloud.rgb[k], p.color)
+
+
+def test_text_and_binary_identical(tmp_path):
+    rec = peer_model(n_images=7, n_points=50, cameras=2, seed=1)
+    write_peer(rec, tmp_path / "bin")
+    write_peer(rec, tmp_path / "txt", text=True)
+    a, b = read_colmap(tmp_path / "bin"), read_colmap(tmp_path / "txt")
+    assert a.names == b.names and a.cameras == b.cameras
+    np.testing.assert_allclose(a.positions, b.positions, atol=1e-9)
+    np.testing.assert_allclose(a.rotation_matrices(), b.rotation_matrices(), atol=1e-12)
+    np.testing.assert_allclose(a.metadata["points"].xyz, b.metadata["points"].xyz, atol=1e-9)
+    np.testing.assert_array_equal(a.metadata["points"].rgb, b.metadata["points"].rgb)
+    assert (a.metadata["layout"], b.metadata["layout"]) == ("binary", "text")
+    assert_matches_peer(a, rec)
+
+
+def test_one_image_model(tmp_path):
+    rec = peer_model(n_images=1, n_points=0)
+    rec.write(str(tmp_path))
+    traj = read_colmap(tmp_path, order="tour")
+    assert len(traj) == 1 and traj.times[0] == 0.0
+    assert_matches_peer(traj, rec)
+
+
+def test_two_cameras_keep_per_image_intrinsics(tmp_path):
+    rec = peer_model(n_images=6, n_points=10, cameras=2)
+    rec.write(str(tmp_path))
+    traj = read_colmap(tmp_path)
+    for name, cam in zip(traj.names, traj.cameras, strict=True):
+        peer = rec.cameras[rec.find_image_with_name(name).camera_id]
+        assert cam.model == peer.model.name and (cam.width, cam.height) == (peer.width,
+                                                                           peer.height)
+        assert cam.fx == peer.focal_length_x and cam.cy == peer.principal_point_y
+    assert len(set(traj.cameras)) == 2 and traj.metadata["num_cameras"] == 2
+
+
+def _rig_model() -> pycolmap.Reconstruction:
+    rec = pycolmap.Reconstruction()
+    rec.add_camera(pycolmap.Camera(camera_id=1, model="PINHOLE", width=640, height=480,
+                                   params=[500, 500, 320, 240]))
+    rec.add_camera(pycolmap.Camera(camera_id=2, model="PINHOLE", width=320, height=240,
+                                   params=[250, 250, 160, 120]))
+    rig = pycolmap.Rig(rig_id=1)
+    rig.add_ref_sensor(pycolmap.sensor_t(pycolmap.SensorType.CAMERA, 1))
+    rig.add_sensor(pycolmap.sensor_t(pycolmap.SensorType.CAMERA, 2), pycolmap.Rigid3d(
+        pycolmap.Rotation3d(Rotation.from_euler("y", 30, degrees=True).as_quat()),
+        np.array([0.1, 0.0, 0.0])))
+    rec.add_rig(rig)
+    for k in range(4):
+        fr = pycolmap.Frame(frame_id=k + 1, rig_id=1)
+        fr.rig_from_world = pycolmap.Rigid3d(
+            pycolmap.Rotation3d(Rotation.from_euler("z", 10 * k, degrees=True).as_quat()),
+            np.array([k, 0.0, 0.0]))
+        for cid in (1, 2):
+            fr.add_data_id(pycolmap.data_t(pycolmap.sensor_t(pycolmap.SensorType.CAMERA, cid),
+                                           2 * k + cid))
+        rec.add_frame(fr)
+        for cid in (1, 2):
+            im = pycolmap.Image(name=f"cam{cid}/{k:03d}.png", camera_id=cid,
+                                image_id=2 * k + cid)
+            im.frame_id = k + 1
+            rec.add_image(im)
+        rec.register_frame(k + 1)
+    return rec
+
+
+def test_rig_with_two_sensors(tmp_path):
+    rec = _rig_model()
+    rec.write(str(tmp_path))
+    ref = read_colmap(tmp_path)
+    assert ref.names == tuple(f"cam1/{k:03d}.png" for k in range(4))
+    assert ref.metadata["skipped_other_sensors"] == 4
+    other = read_colmap(tmp_path, camera=2)
+    assert other.names == tuple(f"cam2/{k:03d}.png" for k in range(4))
+    back = pycolmap.Reconstruction(str(tmp_path))
+    assert_matches_peer(ref, back)
+    assert_matches_peer(other, back)  # sensor_from_rig composed by pycolmap
+    with pytest.raises(InputError, match="no camera with id 7"):
+        read_colmap(tmp_path, camera=7)
+
+
+def test_unregistered_images_skipped_and_counted():
+    rec = peer_model(n_images=5, n_points=0)
+    rec.deregister_frame(2)
+    rec.deregister_frame(4)
+    traj = from_reconstruction(rec)
+    assert traj.names == ("img000.png", "img002.png", "img004.png")
+    assert traj.metadata["skipped_unregistered"] == 2
+    assert traj.metadata["skipped_unregistered_names"] == ["img001.png", "img003.png"]
+    assert_matches_peer(traj, rec)
+
+
+def test_natural_order_and_fps(tmp_path):
+    names = ["img10.png", "img2.png", "img1.png", "IMG3.png", "img0010b.png"]
+    rec = peer_model(n_images=5, n_points=0, names=names)
+    rec.write(str(tmp_path))
+    traj = read_colmap(tmp_path, fps=10)
+    assert traj.names == ("img1.png", "img2.png", "IMG3.png", "img10.png", "img0010b.png")
+    np.testing.assert_allclose(traj.times, np.arange(5) / 10)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.integers(0, 10**9), min_size=1, max_size=30, unique=True))
+def test_natural_key_orders_numbers_by_value(nums):
+    names = [f"frame_{n}.jpg" for n in nums]
+    assert sorted(names, key=natural_key) == [f"frame_{n}.jpg" for n in sorted(nums)]
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.floats(0, 1e6, allow_nan=False), st.sampled_from(["", "rgb/", "a/b/"]),
+       st.sampled_from([".png", ".jpg", ""]))
+def test_time_from_image_name(t, folder, ext):
+    name = f"{folder}{t!r}{ext}"
+    assert time_from_image_name(name) == pytest.approx(t, rel=1e-15)
+
+
+def test_time_from_name_errors(tmp_path):
+    rec = peer_model(n_images=3, n_points=0, names=["1.0.png", "01.png", "2.png"])
+    write_peer(rec, tmp_path / "dup")
+    with pytest.raises(InputError, match="same time"):
+        read_colmap(tmp_path / "dup", time_from_name=True)
+    rec = peer_model(n_images=2, n_points=0, names=["a.png", "b1.png"])
+    write_peer(rec, tmp_path / "none")
+    with pytest.raises(InputError, match="'a.png' has no number"):
+        read_colmap(tmp_path / "none", time_from_name=True)
+    with pytest.raises(CamsmoothError, match="exclude"):
+        read_colmap(tmp_path / "none", time_from_name=True, order="tour")
+
+
+# -- cameras ---------------------------------------------------------------------------------
+
+CAMERA_CASES = [
+    ("SIMPLE_PINHOLE", [500.0, 320.0, 240.0]),
+    ("PINHOLE", [500.0, 520.0, 320.0, 240.0]),
+    ("SIMPLE_RADIAL", [500.0, 320.0, 240.0, -0.05]),
+    ("RADIAL", [500.0, 320.0, 240.0, -0.05, 0.01]),
+    ("OPENCV", [500.0, 520.0, 320.0, 240.0, -0.05, 0.01, 0.001, -0.002]),
+    ("FULL_OPENCV", [500.0, 520.0, 320.0, 240.0, -0.05, 0.01, 0.001, -0.002, 0.003, 0.01,
+                     -0.002, 0.0005]),
+    ("OPENCV_FISHEYE", [500.0, 520.0, 320.0, 240.0, 0.01, -0.02, 0.003, -0.001]),
+]
+
+
+@pytest.mark.parametrize("model,params", CAMERA_CASES)
+def test_camera_round_trip(model, params):
+    peer = pycolmap.Camera(camera_id=1, model=model, width=640, height=480, params=params)
+    cam = camera_from_colmap(peer)
+    back = colmap_camera(cam, 1)
+    assert back.model.name == model
+    np.testing.assert_array_equal(back.params, peer.params)
+
+
+@pytest.mark.parametrize("model,params", [c for c in CAMERA_CASES if "FISHEYE" not in c[0]])
+def test_distortion_is_opencv_order(model, params):
+    """Our Camera's distortion projects like pycolmap's camera model, through OpenCV."""
+    peer = pycolmap.Camera(camera_id=1, model=model, width=640, height=480, params=params)
+    cam = camera_from_colmap(peer)
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(-0.4, 0.4, (50, 2)), np.ones(50)])
+    ours, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), cam.K,
+                                np.array(cam.distortion) if cam.distortion else None)
+    np.testing.assert_allclose(ours[:, 0], peer.img_from_cam(pts), atol=1e-8)
+
+
+def test_camera_variants_when_writing():
+    c = Camera(640, 480, 500, 520, 320, 240, model="SIMPLE_PINHOLE")
+    assert colmap_camera(c, 1).model.name == "PINHOLE"
+    c = Camera(640, 480, 500, 500, 320, 240, model="PINHOLE", distortion=(0.1, 0, 0, 0))
+    assert colmap_camera(c, 1).model.name == "OPENCV"
+    with pytest.raises(CamsmoothError, match="holds 4"):
+        colmap_camera(Camera(640, 480, 500, 500, 320, 240, model="OPENCV",
+                             distortion=(0.1, 0, 0, 0, 0.2)), 1)
+
+
+# -- writing ---------------------------------------------------------------------------------
+
+
+def _random_traj(n: int, seed: int = 0, cameras: bool = True) -> Trajectory:
+    rng = np.random.default_rng(seed)
+    q = Rotation.random(n, random_state=seed).as_quat()[:, [3, 0, 1, 2]]
+    cam = Camera(640, 480, 500, 500, 320, 240)
+    return Trajectory(np.arange(n) * 0.1, q, rng.normal(size=(n, 3)),
+                      names=[f"v{i}.png" for i in range(n)], cameras=cam if cameras else None)
+
+
+def test_write_with_observations_matches_projection(tmp_path):
+    traj = _random_traj(5, seed=4)
+    rng = np.random.default_rng(1)
+    # points in front of every camera: 2 m along each optical axis plus scatter
+    pts = np.concatenate([traj.positions[i] + 2 * traj.rotation_matrices()[i][:, 2]
+                          + 0.1 * rng.normal(size=(6, 3)) for i in range(5)])
+    q_cw, t_cw = traj.cam_from_world()
+    obs = []
+    for i in range(5):
+        rvec = Rotation.from_quat(q_cw[i][[1, 2, 3, 0]]).as_rotvec()
+        px, _ = cv2.projectPoints(pts, rvec, t_cw[i], traj.cameras[i].K, None)
+        keep = np.arange(i * 6, i * 6 + 6)
+        obs.append((keep, px[keep, 0]))
+    write_colmap(traj, tmp_path / "m", points=pts, observations=obs)
+    rec = pycolmap.Reconstruction(str(tmp_path / "m"))
+    assert rec.num_points3D() == 30 and rec.compute_num_observations() == 30
+    assert rec.compute_mean_reprojection_error() < 1e-9
+    for im in rec.images.values():
+        for p2 in im.points2D:
+            proj = im.project_point(rec.points3D[p2.point3D_id].xyz)
+            np.testing.assert_allclose(proj, p2.xy, atol=1e-8)
+    assert_matches_peer(read_colmap(tmp_path / "m"), rec, tol=1e-12)
+
+
+def test_build_reconstruction_checks():
+    traj = _random_traj(3, cameras=False)
+    with pytest.raises(CamsmoothError, match="needs camera intrinsics"):
+        build_reconstruction(traj)
+    cam = Camera(100, 100, 50, 50, 50, 50)
+    rec = build_reconstruction(traj, camera=cam)
+    assert rec.num_cameras() == 1 and rec.num_reg_images() == 3
+    with pytest.raises(CamsmoothError, match="observations of frame 1"):
+        build_reconstruction(traj, camera=cam, points=np.zeros((2, 3)),
+                             observations=[([], []), ([5], [[1.0, 2.0]]), ([], [])])
+    dup = traj.replace(names=["a", "a", "b"])
+    with pytest.raises(CamsmoothError, match="'a' repeats"):
+        build_reconstruction(dup, camera=cam)
+
+
+def test_write_is_atomic(tmp_path):
+    out = tmp_path / "model"
+    write_colmap(_random_traj(3), out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    bad = _random_traj(3).replace(names=["a", "a", "b"])
+    with pytest.raises(CamsmoothError):
+        write_colmap(bad, out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model"]  # no temporary left
+    with pytest.raises(CamsmoothError, match="does not exist"):
+        write_colmap(_random_traj(2), tmp_path / "missing" / "model")
+
+
+def test_write_dispatch_by_folder(tmp_path):
+    traj = _random_traj(4, seed=2)
+    camsmooth.write(traj, tmp_path / "out", format="colmap")
+    back = camsmooth.read(tmp_path / "out")
+    np.testing.assert_allclose(back.positions, traj.positions, atol=1e-12)
+
+
+# -- bad input -------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def model_dir(tmp_path):
+    rec = peer_model(n_images=4, n_points=20, seed=5)
+    write_peer(rec, tmp_path / "m")
+    return tmp_path / "m"
+
+
+def test_not_a_model(tmp_path):
+    with pytest.raises(InputError, match="no such file"):
+        read_colmap(tmp_path / "nothing")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="not a COLMAP model") as e:
+        read_colmap(tmp_path / "empty")
+    assert str(tmp_path / "empty") in str(e.value)
+
+
+@pytest.mark.parametrize("missing", ["cameras.bin", "images.bin"])
+def test_missing_file(model_dir, missing):
+    (model_dir / missing).unlink()
+    with pytest.raises(InputError, match=f"{missing} missing"):
+        read_colmap(model_dir)
+
+
+@pytest.mark.parametrize("name", ["cameras.bin", "images.bin", "points3D.bin", "frames.bin",
+                                  "rigs.bin"])
+@pytest.mark.parametrize("keep", [0.5, 0.97])
+def test_truncated_file_named(model_dir, name, keep):
+    f = model_dir / name
+    data = f.read_bytes()
+    f.write_bytes(data[: int(len(data) * keep)])
+    with pytest.raises(InputError) as e:
+        read_colmap(model_dir)
+    msg = str(e.value)
+    assert str(f) in msg and ("truncated" in msg or "corrupt" in msg)
+    assert "\n" not in msg
+
+
+def test_garbage_and_padding(model_dir):
+    (model_dir / "images.bin").write_bytes(b"not a colmap file at all" * 4)
+    with pytest.raises(InputError, match="images.bin"):
+        read_colmap(model_dir)
+
+
+def test_padded_points_file(model_dir):
+    f = model_dir / "points3D.bin"
+    f.write_bytes(f.read_bytes() + b"\0\0\0")
+    with pytest.raises(InputError, match="3 unexpected bytes"):
+        read_colmap(model_dir)
+
+
+def test_no_registered_images(tmp_path):
+    rec = pycolmap.Reconstruction()
+    rec.add_camera_with_trivial_rig(pycolmap.Camera(camera_id=1, model="PINHOLE", width=10,
+                                                    height=10, params=[5, 5, 5, 5]))
+    rec.write(str(tmp_path))
+    with pytest.raises(InputError, match="no registered images") as e:
+        read_colmap(tmp_path)
+    assert "images.bin" in str(e.value)
+
+
+def test_text_model_errors_are_one_line(tmp_path):
+    rec = peer_model(n_images=3, n_points=5)
+    rec.write_text(str(tmp_path))
+    (tmp_path / "images.txt").write_text("# broken\n1 0.5 x y\n", encoding="utf-8")
+    with pytest.raises(InputError) as e:
+        read_colmap(tmp_path)
+    assert str(tmp_path) in str(e.value) and "\n" not in str(e.value)
+
+
+def test_read_points_and_project_layout(tmp_path):
+    rec = peer_model(n_images=3, n_points=12)
+    write_peer(rec, tmp_path / "sparse" / "0")
+    cloud = read_points(tmp_path)  # the project folder: sparse/0 is found
+    assert len(cloud) == 12 and cloud.rgb.dtype == np.uint8
+    shutil.rmtree(tmp_path / "sparse")
