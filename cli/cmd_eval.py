@@ -87,10 +87,13 @@ def _fmt(v: Any) -> str:
 
 
 def _print_table(d: dict[str, Any]) -> None:
+    import sys
+
     from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    # a pipe or a file gets the whole table, not rich's 80-column default
+    console = Console(width=None if sys.stdout.isatty() else 120)
     a = d["association"]
     al = d["alignment"]
     lines = [
@@ -114,7 +117,7 @@ def _print_table(d: dict[str, Any]) -> None:
     cols = ("rmse", "mean", "median", "max", "count")
     t = Table()
     for col in ("error", "unit", *cols):
-        t.add_column(col, justify="left" if col in ("error", "unit") else "right")
+        t.add_column(col, justify="left" if col in ("error", "unit") else "right", no_wrap=True)
     for name, block in (("APE", d["ape"]), ("RPE", r)):
         for part in ("translation", "rotation"):
             s = block[part]
