@@ -17,7 +17,9 @@ Backends and what is converted:
     :data:`OPENCV_CORNER_SHIFT` undoes that. Checked in the tests against pupil-apriltags and
     against the AprilTag C library's reference corners on real photos. Refinement:
     ``subpix`` (default), ``apriltag`` (OpenCV's AprilTag edge refinement: slower, more
-    accurate; its corners sit +0.5 px off and are shifted back) or ``none``.
+    accurate; its corners sit +0.5 px off and are shifted back) or ``none``. The default,
+    ``edges``, is ``subpix`` followed by :func:`camsmooth.apriltag.edges.refine_edges`
+    (lines fitted to the four edges), which removes subpix's inward bias of 0.1-0.3 px.
 ``pupil``
     ``pupil_apriltags.Detector`` (optional extra). Its corners are ordered bottom-left,
     bottom-right, top-right, top-left and use pixel-edge coordinates (+0.5 px); both are
@@ -50,7 +52,13 @@ FAMILIES: dict[str, int] = {
 #: 16h5, 25h9 and 36h11 against pupil-apriltags (36h10 assumed to match: pupil lacks it).
 OPENCV_CORNER_SHIFT = 2 if cv2.__version__.startswith("5.1.") else 0
 
-REFINES = ("subpix", "apriltag", "none")
+#: edge of the black square in cells (data bits plus the one-cell black border)
+CELLS = {"16h5": 6, "25h9": 7, "36h10": 8, "36h11": 8}
+
+#: pupil detections with a lower decision margin (or any bit corrected) are dropped
+PUPIL_MIN_MARGIN = 20.0
+
+REFINES = ("edges", "subpix", "apriltag", "none")
 BACKENDS = ("opencv", "pupil")
 
 
@@ -82,13 +90,13 @@ class TagDetector:
     """A picklable detector configuration; the backend object is built on first use.
 
     ``family``: one of :data:`FAMILIES`; ``backend``: ``opencv`` or ``pupil``;
-    ``refine`` (OpenCV only): ``subpix``, ``apriltag`` or ``none``; ``decimate``: the
+    ``refine`` (OpenCV only): ``edges``, ``subpix``, ``apriltag`` or ``none``; ``decimate``: the
     quad-detection decimation (OpenCV ``aprilTagQuadDecimate`` / pupil ``quad_decimate``).
     """
 
     family: str = "36h11"
     backend: str = "opencv"
-    refine: str = "subpix"
+    refine: str = "edges"
     decimate: float = 1.0
     threads: int = 1
     _impl: Any = field(default=None, init=False, repr=False, compare=False)
@@ -124,6 +132,7 @@ class TagDetector:
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = {
             "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
+            "edges": cv2.aruco.CORNER_REFINE_SUBPIX,
             "apriltag": cv2.aruco.CORNER_REFINE_APRILTAG,
             "none": cv2.aruco.CORNER_REFINE_NONE,
         }[self.refine]
@@ -136,7 +145,9 @@ class TagDetector:
             self._impl = self._build()
         gray = to_gray(image)
         if self.backend == "pupil":
-            found = self._impl.detect(gray)
+            # pupil reports weak and error-corrected decodes that OpenCV would drop
+            found = [d for d in self._impl.detect(gray)
+                     if d.hamming == 0 and d.decision_margin >= PUPIL_MIN_MARGIN]
             ids = np.array([d.tag_id for d in found], dtype=np.int64)
             corners = np.array([d.corners for d in found], dtype=np.float64).reshape(-1, 4, 2)
             corners = corners[:, [3, 2, 1, 0]] - 0.5  # BL,BR,TR,TL edge coords -> TL..BL centres
@@ -149,5 +160,9 @@ class TagDetector:
             corners = np.roll(corners, -OPENCV_CORNER_SHIFT, axis=1)
             if self.refine == "apriltag":
                 corners -= 0.5
+            elif self.refine == "edges":
+                from .edges import refine_edges
+
+                corners = refine_edges(gray, corners, cells=CELLS[self.family])
         order = np.argsort(ids, kind="stable")
         return ids[order], corners[order]

@@ -25,15 +25,13 @@ from numpy.typing import NDArray
 
 from ..errors import CamsmoothError
 from ..trajectory import Camera, Trajectory
-from .detect import OPENCV_CORNER_SHIFT, family_name, opencv_dictionary
+from .detect import CELLS, OPENCV_CORNER_SHIFT, family_name, opencv_dictionary
 from .layouts import Layout, read_layout, write_layout
 
 __all__ = ["tag_texture", "render_frame", "write_tag_sequence", "DEFAULT_CAMERA", "default_layout"]
 
 #: 1280x720, about 64 degrees horizontal field of view
 DEFAULT_CAMERA = Camera(1280, 720, 1000.0, 1000.0, 639.5, 359.5)
-
-_CELLS = {"16h5": 6, "25h9": 7, "36h10": 8, "36h11": 8}  # black-border edge in cells
 
 
 def default_layout() -> Layout:
@@ -50,7 +48,7 @@ def tag_texture(tag_id: int, family: str = "36h11", cell_px: int = 16) -> tuple[
     spans ``black_fraction`` of the texture's edge, centred.
     """
     fam = family_name(family)
-    cells = _CELLS[fam]
+    cells = CELLS[fam]
     try:
         marker = cv2.aruco.generateImageMarker(opencv_dictionary(fam), int(tag_id), cells * cell_px)
     except cv2.error:
