@@ -6,7 +6,7 @@ format         read                                    write
 ``tum``        ``*.tum``, ``*.txt``                    ``*.tum``, ``*.txt``
 ``json``       camsmooth JSON (``*.json``)             ``*.json``
 ``colmap``     a model folder (``.bin`` or ``.txt``)   a model folder (``--format colmap``)
-``nerfstudio`` —                                       ``camera_path.json`` for ns-render
+``nerfstudio`` ``camera_path.json`` (back to COLMAP world)  ``camera_path*.json`` for ns-render
 ``transforms`` ``transforms.json`` (instant-ngp/ns)    ``transforms.json``
 =============  ======================================  ================================
 
@@ -25,8 +25,17 @@ from ..trajectory import Trajectory
 from .jsonfmt import read_json, write_json
 from .tum import read_tum, write_tum
 
-__all__ = ["read", "write", "read_tum", "write_tum", "read_json", "write_json", "FORMATS",
-           "guess_read_format", "guess_write_format"]
+__all__ = [
+    "read",
+    "write",
+    "read_tum",
+    "write_tum",
+    "read_json",
+    "write_json",
+    "FORMATS",
+    "guess_read_format",
+    "guess_write_format",
+]
 
 FORMATS = ("tum", "json", "colmap", "nerfstudio", "transforms")
 
@@ -65,7 +74,9 @@ def guess_write_format(path: str | os.PathLike[str]) -> str:
     if ext in (".tum", ".txt"):
         return "tum"
     if ext == ".json":
-        return "transforms" if p.name == "transforms.json" else "json"
+        if p.name == "transforms.json":
+            return "transforms"
+        return "nerfstudio" if p.name.startswith("camera_path") else "json"
     if ext == "" or str(path).endswith(os.sep):
         return "colmap"
     raise CamsmoothError(
@@ -92,12 +103,14 @@ def read(path: str | os.PathLike[str], format: str | None = None, **options: Any
         from .nerfstudio import read_transforms
 
         return read_transforms(path, **options)
+    if fmt == "nerfstudio":
+        from .nerfstudio import read_camera_path
+
+        return read_camera_path(path, **options)
     raise CamsmoothError(f"{path}: cannot read format {fmt!r} (readable: tum, json, colmap, transforms)")
 
 
-def write(
-    traj: Trajectory, path: str | os.PathLike[str], format: str | None = None, **options: Any
-) -> None:
+def write(traj: Trajectory, path: str | os.PathLike[str], format: str | None = None, **options: Any) -> None:
     """Write ``traj`` to ``path`` atomically; the format comes from ``format`` or the extension."""
     fmt = format or guess_write_format(path)
     if len(traj) == 0:
