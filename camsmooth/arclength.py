@@ -100,9 +100,7 @@ class ArcLengthTable:
         if len(ss) < 2:
             return np.full_like(s, self.t[0])
         i = np.clip(np.searchsorted(ss, s, side="right") - 1, 0, len(ss) - 2)
-        return ts[i] + _hermite_inverse(
-            s - ss[i], ss[i + 1] - ss[i], ts[i + 1] - ts[i], vs[i], vs[i + 1]
-        )
+        return ts[i] + _hermite_inverse(s - ss[i], ss[i + 1] - ss[i], ts[i + 1] - ts[i], vs[i], vs[i + 1])
 
 
 def _hermite_inverse(s: Array, ds: Array, dt: Array, v0: Array, v1: Array) -> Array:

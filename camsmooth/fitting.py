@@ -84,8 +84,9 @@ def fit(
     if smooth is not None:
         from .smoothing import smooth_fit
 
-        return smooth_fit(traj, level=smooth, keys=keys, end=end, position=position,
-                          camera=camera, **smooth_options)
+        return smooth_fit(
+            traj, level=smooth, keys=keys, end=end, position=position, camera=camera, **smooth_options
+        )
     if smooth_options:
         raise CamsmoothError(f"options {sorted(smooth_options)} only apply with smooth=...")
     if isinstance(keys, str) and keys == "auto":

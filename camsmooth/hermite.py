@@ -95,13 +95,23 @@ class HermiteCurve:
     def __init__(
         self, times: ArrayLike, positions: ArrayLike, end: str = "natural", tangents: str = "bessel"
     ) -> None:
-        t = times if hasattr(times, "__array_namespace__") or _is_tensor(times) else np.asarray(times, dtype=np.float64)
-        p = positions if hasattr(positions, "__array_namespace__") or _is_tensor(positions) else np.asarray(positions, dtype=np.float64)
+        t = (
+            times
+            if hasattr(times, "__array_namespace__") or _is_tensor(times)
+            else np.asarray(times, dtype=np.float64)
+        )
+        p = (
+            positions
+            if hasattr(positions, "__array_namespace__") or _is_tensor(positions)
+            else np.asarray(positions, dtype=np.float64)
+        )
         xp = array_namespace(t, p)
         if end not in END_CONDITIONS:
             raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CONDITIONS)}")
         if tangents not in TANGENTS:
-            raise CamsmoothError(f"unknown position tangents {tangents!r}; choose one of {', '.join(TANGENTS)}")
+            raise CamsmoothError(
+                f"unknown position tangents {tangents!r}; choose one of {', '.join(TANGENTS)}"
+            )
         n = p.shape[0]
         if n < 2:
             raise CamsmoothError(f"a position curve needs at least 2 keys, got {n}")

@@ -65,12 +65,15 @@ class PosePath:
     @property
     def keys(self) -> Trajectory:
         """The keys the path interpolates (lifted quaternions)."""
-        return Trajectory(self.knots, self.orientation_curve.keys, self.position_curve.keys,
-                          cameras=self.camera)
+        return Trajectory(
+            self.knots, self.orientation_curve.keys, self.position_curve.keys, cameras=self.camera
+        )
 
     def __repr__(self) -> str:
-        return (f"PosePath({len(self.knots)} keys, t=[{self.t_start:.6g}, {self.t_end:.6g}] s, "
-                f"end={self.orientation_curve.end!r})")
+        return (
+            f"PosePath({len(self.knots)} keys, t=[{self.t_start:.6g}, {self.t_end:.6g}] s, "
+            f"end={self.orientation_curve.end!r})"
+        )
 
     # -- evaluation ---------------------------------------------------------------------
 
@@ -107,6 +110,7 @@ class PosePath:
     def fast_table(self, tol_rad: float = DEFAULT_TOL_RAD) -> PiecewisePolynomial:
         """The polynomial table behind fast sampling (built once, then cached)."""
         if self._table is None:
+
             def exact(t: Array) -> Array:
                 return np.concatenate(
                     [self.orientation_curve.evaluate(t, True), self.position_curve.evaluate(t, True)],
@@ -118,10 +122,12 @@ class PosePath:
                 scale = max(1.0, float(np.abs(self.position_curve.keys).max()))
                 return np.maximum(rot, np.abs(a[:, 4:] - e[:, 4:]).max(axis=1) / scale)
 
-            self._table, worst = fit_pieces(self.knots, exact, tol=tol_rad, error=err,
-                                            normalize=slice(0, 4))
-            self.info["fast_table"] = {"pieces": len(self._table), "degree": self._table.degree,
-                                       "max_error_rad": worst}
+            self._table, worst = fit_pieces(self.knots, exact, tol=tol_rad, error=err, normalize=slice(0, 4))
+            self.info["fast_table"] = {
+                "pieces": len(self._table),
+                "degree": self._table.degree,
+                "max_error_rad": worst,
+            }
         return self._table
 
     def evaluate_fast(self, t: ArrayLike, clamp: bool = False) -> Array:
@@ -150,7 +156,10 @@ class PosePath:
         return 2.0 * np.linalg.norm(w, axis=1) / np.einsum("ij,ij->i", P, P)
 
     def speed(
-        self, t: ArrayLike, mode: str = "both", length_scale: float | None = None,
+        self,
+        t: ArrayLike,
+        mode: str = "both",
+        length_scale: float | None = None,
         exact: bool = False,
     ) -> Array:
         """Speed along the path: rad/s (rotation), m/s (position) or combined (m/s).
@@ -254,7 +263,9 @@ class PosePath:
         if constant_speed is not None:
             table = self.arc_length(constant_speed, length_scale)
             if table.length <= 0:
-                raise CamsmoothError(f"the path does not move in {constant_speed}: constant speed is undefined")
+                raise CamsmoothError(
+                    f"the path does not move in {constant_speed}: constant speed is undefined"
+                )
             path_t = table.time_at(ease_profile(frac, ease) * table.length)
         elif reparam:
             path_t = self.t_start + ease_profile(frac, ease) * self.duration

@@ -148,8 +148,7 @@ _AXES = {"x": 0, "y": 1, "z": 2}
 def _parse_sequence(seq: str) -> tuple[list[int], bool]:
     if len(seq) != 3 or not (seq.isupper() or seq.islower()):
         raise ValueError(
-            f"Euler sequence {seq!r}: three axes, all lower case (extrinsic) "
-            "or all upper case (intrinsic)"
+            f"Euler sequence {seq!r}: three axes, all lower case (extrinsic) or all upper case (intrinsic)"
         )
     axes = [_AXES.get(c.lower(), -1) for c in seq]
     if -1 in axes or axes[0] == axes[1] or axes[1] == axes[2]:

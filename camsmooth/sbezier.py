@@ -56,9 +56,7 @@ END_CONDITIONS = ("natural", "clamped", "closed")
 CLOSED_TOL_RAD = 1e-6  # how close the last key must be to the first for a closed curve
 
 
-def tangent_control_points(
-    q_prev: Any, q_mid: Any, q_next: Any, h_in: Any, h_out: Any
-) -> tuple[Any, Any]:
+def tangent_control_points(q_prev: Any, q_mid: Any, q_next: Any, h_in: Any, h_out: Any) -> tuple[Any, Any]:
     """The control points ``(a_n, b_n)`` around keys ``q_mid`` (time-aware Shoemake).
 
     ``h_in``, ``h_out``: the time steps before and after each key (seconds).
@@ -70,9 +68,7 @@ def tangent_control_points(
     hbar = span / 2.0
     w_in = (h_out / span)[..., None]
     w_out = (h_in / span)[..., None]
-    m = w_in * qt.exp(v_in * (hbar / h_in)[..., None]) + w_out * qt.exp(
-        v_out * (hbar / h_out)[..., None]
-    )
+    m = w_in * qt.exp(v_in * (hbar / h_in)[..., None]) + w_out * qt.exp(v_out * (hbar / h_out)[..., None])
     L = qt.log(m / xp.sqrt(xp.sum(m * m, axis=-1, keepdims=True)))
     a = qt.multiply(q_mid, qt.exp(L * (h_out / hbar)[..., None] / 3.0))
     b = qt.multiply(q_mid, qt.exp(-L * (h_in / hbar)[..., None] / 3.0))
@@ -100,9 +96,7 @@ def control_points(times: Any, keys: Any, end: str = "natural") -> tuple[Any, An
     a_mid, b_mid = tangent_control_points(keys[:-2], keys[1:-1], keys[2:], h[:-1], h[1:])
     if end == "closed":
         s = xp.where(qt.dot(keys[-1], keys[0]) < 0, -1.0, 1.0)
-        a_j, b_j = tangent_control_points(
-            keys[-2:-1], keys[-1:], s * keys[1:2], h[-1:], h[:1]
-        )
+        a_j, b_j = tangent_control_points(keys[-2:-1], keys[-1:], s * keys[1:2], h[-1:], h[:1])
         a0, b_last = s * a_j, b_j
     elif end == "clamped":
         a0, b_last = keys[:1], keys[-1:]
@@ -145,7 +139,11 @@ class SphericalBezier:
 
     def __init__(self, times: ArrayLike, quaternions: ArrayLike, end: str = "natural") -> None:
         xp = array_namespace(times, quaternions) if hasattr(times, "shape") else np
-        t = times if hasattr(times, "__array_namespace__") or qt._is_tensor(times) else np.asarray(times, dtype=np.float64)
+        t = (
+            times
+            if hasattr(times, "__array_namespace__") or qt._is_tensor(times)
+            else np.asarray(times, dtype=np.float64)
+        )
         q = qt.asquat(quaternions)
         n = q.shape[0]
         if n < 2:
@@ -239,7 +237,9 @@ def _lift_tensor(q: Any) -> tuple[Any, None]:
     import torch
 
     d = (q[1:] * q[:-1]).sum(-1)
-    sign = torch.cat([torch.ones(1, dtype=q.dtype), torch.cumprod(torch.where(d < 0, -1.0, 1.0).to(q.dtype), 0)])
+    sign = torch.cat(
+        [torch.ones(1, dtype=q.dtype), torch.cumprod(torch.where(d < 0, -1.0, 1.0).to(q.dtype), 0)]
+    )
     return q * sign[:, None], None
 
 

@@ -43,34 +43,77 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     g = p.add_argument_group("sampling")
     when = g.add_mutually_exclusive_group()
-    when.add_argument("--frames", type=positive_int, metavar="N",
-                      help="N frames evenly from the first to the last key time, both included")
+    when.add_argument(
+        "--frames",
+        type=positive_int,
+        metavar="N",
+        help="N frames evenly from the first to the last key time, both included",
+    )
     when.add_argument("--fps", type=positive_float, metavar="F", help="one frame every 1/F seconds")
-    g.add_argument("--duration", type=positive_float, metavar="S",
-                   help="output clock runs from 0 to S seconds over the whole path (with --fps or --frames)")
-    g.add_argument("--constant-speed", nargs="?", const="both", choices=("rotation", "position", "both"),
-                   help="re-time to constant speed along the path (default when given: both)")
-    g.add_argument("--length-scale", type=positive_float, metavar="M",
-                   help="metres per radian weighing rotation against translation for --constant-speed both "
-                        "(default: the path's translation length over its rotation length)")
-    g.add_argument("--ease", type=nonnegative_float, default=0.0, metavar="FRAC",
-                   help="ease in and out: fraction of the duration spent speeding up / slowing down at each end "
-                        "(0 to 0.5; default 0)")
-    g.add_argument("--exact", action="store_true",
-                   help="evaluate De Casteljau exactly instead of the 1e-10 rad polynomial table")
+    g.add_argument(
+        "--duration",
+        type=positive_float,
+        metavar="S",
+        help="output clock runs from 0 to S seconds over the whole path (with --fps or --frames)",
+    )
+    g.add_argument(
+        "--constant-speed",
+        nargs="?",
+        const="both",
+        choices=("rotation", "position", "both"),
+        help="re-time to constant speed along the path (default when given: both)",
+    )
+    g.add_argument(
+        "--length-scale",
+        type=positive_float,
+        metavar="M",
+        help="metres per radian weighing rotation against translation for --constant-speed both "
+        "(default: the path's translation length over its rotation length)",
+    )
+    g.add_argument(
+        "--ease",
+        type=nonnegative_float,
+        default=0.0,
+        metavar="FRAC",
+        help="ease in and out: fraction of the duration spent speeding up / slowing down at each end "
+        "(0 to 0.5; default 0)",
+    )
+    g.add_argument(
+        "--exact",
+        action="store_true",
+        help="evaluate De Casteljau exactly instead of the 1e-10 rad polynomial table",
+    )
 
     g = p.add_argument_group("the curve")
-    g.add_argument("--end", choices=("natural", "clamped", "closed"), default="natural",
-                   help="end condition: natural (zero acceleration), clamped (at rest), closed (loop)")
-    g.add_argument("--position-tangents", choices=("bessel", "pchip"), default="bessel",
-                   help="bessel (smooth, default) or pchip (no overshoot between close keys, per axis)")
-    g.add_argument("--keys", default="all", metavar="all|every:K|auto",
-                   help="which poses are keys: all (default), every K-th, or auto (with --smooth: "
-                        "the fewest keys within --tolerance)")
-    g.add_argument("--smooth", metavar="LEVEL|auto",
-                   help="approximate noisy poses instead of interpolating: a level >= 0 or auto")
-    g.add_argument("--tolerance", metavar="DEG,M",
-                   help="with --keys auto: how far (degrees, metres) the curve may stray from the smoothed data")
+    g.add_argument(
+        "--end",
+        choices=("natural", "clamped", "closed"),
+        default="natural",
+        help="end condition: natural (zero acceleration), clamped (at rest), closed (loop)",
+    )
+    g.add_argument(
+        "--position-tangents",
+        choices=("bessel", "pchip"),
+        default="bessel",
+        help="bessel (smooth, default) or pchip (no overshoot between close keys, per axis)",
+    )
+    g.add_argument(
+        "--keys",
+        default="all",
+        metavar="all|every:K|auto",
+        help="which poses are keys: all (default), every K-th, or auto (with --smooth: "
+        "the fewest keys within --tolerance)",
+    )
+    g.add_argument(
+        "--smooth",
+        metavar="LEVEL|auto",
+        help="approximate noisy poses instead of interpolating: a level >= 0 or auto",
+    )
+    g.add_argument(
+        "--tolerance",
+        metavar="DEG,M",
+        help="with --keys auto: how far (degrees, metres) the curve may stray from the smoothed data",
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     _add_extension_options(p)
     p.set_defaults(func=run)
@@ -130,8 +173,9 @@ def run(args: argparse.Namespace) -> int:
         if args.keys != "auto":
             raise CamsmoothError("--tolerance applies to --keys auto")
         smooth_options["tolerance"] = (tolerance[0], tolerance[1])
-    path = camsmooth.fit(traj, keys=args.keys, end=args.end, position=args.position_tangents,
-                         smooth=smooth, **smooth_options)
+    path = camsmooth.fit(
+        traj, keys=args.keys, end=args.end, position=args.position_tangents, smooth=smooth, **smooth_options
+    )
     if colmap_options is not None:
         path, export_options = colmap_options.export_options(args, path, traj)
     out = path.sample(
@@ -149,8 +193,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _summary(traj: camsmooth.Trajectory, path: camsmooth.PosePath, out: camsmooth.Trajectory,
-             args: argparse.Namespace) -> None:
+def _summary(
+    traj: camsmooth.Trajectory, path: camsmooth.PosePath, out: camsmooth.Trajectory, args: argparse.Namespace
+) -> None:
     info = path.info
     lines = [f"read {len(traj)} poses from {args.input} (t = {traj.times[0]:.6g} .. {traj.times[-1]:.6g} s)"]
     lift = info.get("lift")
@@ -163,7 +208,9 @@ def _summary(traj: camsmooth.Trajectory, path: camsmooth.PosePath, out: camsmoot
         lines.append(f"lift: {lift['flipped']} quaternion signs corrected{extra}")
     if info.get("smooth") is not None:
         lines.append(f"smoothing: {info['smooth']}")
-    lines.append(f"path: {len(path.knots)} keys, end={args.end}, t = {path.t_start:.6g} .. {path.t_end:.6g} s")
+    lines.append(
+        f"path: {len(path.knots)} keys, end={args.end}, t = {path.t_start:.6g} .. {path.t_end:.6g} s"
+    )
     how = f", constant {args.constant_speed} speed" if args.constant_speed else ""
     lines.append(f"wrote {len(out)} frames{how} to {args.output}")
     print("\n".join(lines), file=sys.stderr)

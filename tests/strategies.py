@@ -20,8 +20,9 @@ def unit_quaternions(draw: st.DrawFn, n: int | None = None) -> np.ndarray:
 
 
 @st.composite
-def key_sequences(draw: st.DrawFn, min_keys: int = 3, max_keys: int = 8, even: bool = False,
-                  max_step_deg: float = 120.0):
+def key_sequences(
+    draw: st.DrawFn, min_keys: int = 3, max_keys: int = 8, even: bool = False, max_step_deg: float = 120.0
+):
     """``(times, quaternions)``: a random walk of rotations with steps below ``max_step_deg``."""
     n = draw(st.integers(min_keys, max_keys))
     seed = draw(st.integers(0, 2**31 - 1))

@@ -22,7 +22,9 @@ def test_lift_restores_a_chain_from_scrambled_signs(keys, seed):
     signs[0] = 1.0
     again, _ = lift(q * signs)
     np.testing.assert_allclose(again, lifted, atol=0)
-    np.testing.assert_array_equal(np.flatnonzero(np.sign(np.einsum("ij,ij->i", lifted, q)) < 0), report.flipped)
+    np.testing.assert_array_equal(
+        np.flatnonzero(np.sign(np.einsum("ij,ij->i", lifted, q)) < 0), report.flipped
+    )
 
 
 def test_lift_reports_ambiguous_steps_and_gaps():

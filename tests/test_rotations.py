@@ -12,9 +12,7 @@ from strategies import unit_quaternions
 from camsmooth import quaternion as qt
 from camsmooth import rotations as rt
 
-SEQUENCES = [
-    "".join(a) for a in itertools.product("xyz", repeat=3) if a[0] != a[1] and a[1] != a[2]
-]
+SEQUENCES = ["".join(a) for a in itertools.product("xyz", repeat=3) if a[0] != a[1] and a[1] != a[2]]
 SEQUENCES += [s.upper() for s in SEQUENCES]
 
 
@@ -79,7 +77,9 @@ def test_euler_vs_scipy(seq):
     q = rt.quat_from_xyzw(r.as_quat())
     np.testing.assert_allclose(rt.euler_from_quat(seq, q), r.as_euler(seq), atol=1e-12)
     angles = r.as_euler(seq)
-    same_rotation(rt.quat_from_euler(seq, angles), rt.quat_from_xyzw(Rotation.from_euler(seq, angles).as_quat()))
+    same_rotation(
+        rt.quat_from_euler(seq, angles), rt.quat_from_xyzw(Rotation.from_euler(seq, angles).as_quat())
+    )
 
 
 @pytest.mark.parametrize("seq", SEQUENCES)
@@ -101,12 +101,14 @@ def test_paper_roll_pitch_yaw_is_intrinsic_zyx():
     yaw, pitch, roll = 0.7, -0.4, 1.1
     c = np.cos(np.array([roll, pitch, yaw]) / 2)
     s = np.sin(np.array([roll, pitch, yaw]) / 2)
-    paper = np.array([
-        c[0] * c[1] * c[2] + s[0] * s[1] * s[2],
-        s[0] * c[1] * c[2] - c[0] * s[1] * s[2],
-        c[0] * s[1] * c[2] + s[0] * c[1] * s[2],
-        c[0] * c[1] * s[2] - s[0] * s[1] * c[2],
-    ])
+    paper = np.array(
+        [
+            c[0] * c[1] * c[2] + s[0] * s[1] * s[2],
+            s[0] * c[1] * c[2] - c[0] * s[1] * s[2],
+            c[0] * s[1] * c[2] + s[0] * c[1] * s[2],
+            c[0] * c[1] * s[2] - s[0] * s[1] * c[2],
+        ]
+    )
     np.testing.assert_allclose(rt.quat_from_euler("ZYX", [yaw, pitch, roll]), paper, atol=1e-15)
 
 
@@ -114,11 +116,13 @@ def test_paper_matrix_is_the_transpose_of_ours():
     # Section 2.3 prints the row-vector matrix: M[0,1] = 2xy + 2wz; ours has 2xy - 2wz.
     q = qt.normalize(np.array([0.8, 0.1, -0.3, 0.5]))
     w, x, y, z = q
-    paper = np.array([
-        [1 - 2 * y * y - 2 * z * z, 2 * x * y + 2 * w * z, 2 * x * z - 2 * w * y],
-        [2 * x * y - 2 * w * z, 1 - 2 * x * x - 2 * z * z, 2 * y * z + 2 * w * x],
-        [2 * x * z + 2 * w * y, 2 * y * z - 2 * w * x, 1 - 2 * x * x - 2 * y * y],
-    ])
+    paper = np.array(
+        [
+            [1 - 2 * y * y - 2 * z * z, 2 * x * y + 2 * w * z, 2 * x * z - 2 * w * y],
+            [2 * x * y - 2 * w * z, 1 - 2 * x * x - 2 * z * z, 2 * y * z + 2 * w * x],
+            [2 * x * z + 2 * w * y, 2 * y * z - 2 * w * x, 1 - 2 * x * x - 2 * y * y],
+        ]
+    )
     np.testing.assert_allclose(rt.matrix_from_quat(q), paper.T, atol=1e-15)
 
 

@@ -45,7 +45,8 @@ def read_tum(path: str | os.PathLike[str]) -> Trajectory:
         if len(fields) != 8:
             raise InputError(
                 f"expected 8 values 'timestamp tx ty tz qx qy qz qw', found {len(fields)}",
-                path, lineno,
+                path,
+                lineno,
             )
         try:
             vals = [float(f) for f in fields]
@@ -59,15 +60,14 @@ def read_tum(path: str | os.PathLike[str]) -> Trajectory:
             raise InputError(
                 f"{kind} timestamp {fields[0]} (previous line {lines[-1]} has {rows[-1][0]!r}); "
                 "timestamps must increase strictly",
-                path, lineno,
+                path,
+                lineno,
             )
         qn = float(np.linalg.norm(vals[4:8]))
         if qn == 0.0:
             raise InputError("zero quaternion", path, lineno)
         if abs(qn - 1.0) > UNIT_TOL:
-            warnings.warn(
-                f"{path}:{lineno}: quaternion norm {qn:.6g}, normalised", stacklevel=2
-            )
+            warnings.warn(f"{path}:{lineno}: quaternion norm {qn:.6g}, normalised", stacklevel=2)
         rows.append(vals)
         lines.append(lineno)
     if not rows:
@@ -87,9 +87,7 @@ def _is_float(s: str) -> bool:
 
 def format_tum(traj: Trajectory, header: str | None = None) -> str:
     """The TUM text of ``traj``, with full float64 precision (17 significant digits)."""
-    a = np.column_stack(
-        [traj.times, traj.positions, traj.quaternions[:, 1:4], traj.quaternions[:, :1]]
-    )
+    a = np.column_stack([traj.times, traj.positions, traj.quaternions[:, 1:4], traj.quaternions[:, :1]])
     out = []
     if header:
         out.extend(f"# {h}" for h in header.splitlines())
