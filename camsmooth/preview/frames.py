@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 
 from ..errors import CamsmoothError
 from ..trajectory import Camera
-from .overlay import Overlay, draw_overlay
+from .geometry import frustum_segments
+from .overlay import Overlay, draw_overlay, draw_segments
 from .renderer import Renderer, Scene
 
 __all__ = ["FramePlan", "render_frames", "auto_workers"]
@@ -49,9 +50,15 @@ def auto_workers(n_frames: int) -> int:
     return min(2, cores)
 
 
-def _render_one(renderer: Renderer, plan: FramePlan, overlay: Overlay | None, i: int) -> NDArray:
-    marker = None if plan.markers is None else plan.markers[i]
-    img = renderer.render(plan.poses[i], marker)
+def _render_one(renderer: Renderer, scene: Scene, plan: FramePlan, overlay: Overlay | None,
+                i: int) -> NDArray:
+    img = renderer.render(plan.poses[i])
+    if scene.marker is not None and plan.markers is not None:
+        mk = scene.marker
+        s, e = frustum_segments(plan.markers[i][None], mk.size, aspect=mk.aspect,
+                                vertical_fov_deg=mk.vertical_fov_deg)
+        thick = max(2, int(round(plan.camera.height / 240)))
+        draw_segments(img, s, e, plan.poses[i], plan.camera.K, mk.color, thick, plan.near)
     return draw_overlay(img, overlay, i) if overlay is not None else img
 
 
@@ -69,7 +76,8 @@ def _work(i: int) -> tuple[int, NDArray]:
         p = _STATE["plan"]
         _STATE["renderer"] = Renderer(_STATE["scene"], p.camera.K, p.camera.width,
                                       p.camera.height, near=p.near, far=p.far)
-    return i, _render_one(_STATE["renderer"], _STATE["plan"], _STATE["overlay"], i)
+    return i, _render_one(_STATE["renderer"], _STATE["scene"], _STATE["plan"], _STATE["overlay"],
+                          i)
 
 
 # -- parent side ---------------------------------------------------------------------------
@@ -96,7 +104,7 @@ def render_frames(
         with Renderer(scene, plan.camera.K, plan.camera.width, plan.camera.height,
                       near=plan.near, far=plan.far) as r:
             for i in range(n):
-                img = _render_one(r, plan, overlay, i)
+                img = _render_one(r, scene, plan, overlay, i)
                 if progress is not None:
                     progress(1)
                 yield img

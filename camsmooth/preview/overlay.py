@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["LegendEntry", "Overlay", "draw_overlay", "LEGEND_MARGIN"]
+__all__ = ["LegendEntry", "Overlay", "draw_overlay", "draw_segments", "LEGEND_MARGIN"]
 
 LEGEND_MARGIN = 10  # pixels at 720 lines between the image edge and the legend box
 
@@ -115,3 +115,44 @@ def draw_overlay(
     if index is not None and index < len(overlay.captions) and overlay.captions[index]:
         _text(out, overlay.captions[index], (int(12 * k), h - int(14 * k)), scale, ink, halo)
     return out
+
+
+def draw_segments(
+    img: NDArray[np.uint8],
+    starts: NDArray[np.float64],
+    ends: NDArray[np.float64],
+    world_from_cam: NDArray[np.float64],
+    K: NDArray[np.float64],
+    color: tuple[float, float, float],
+    thickness: int = 2,
+    near: float = 1e-6,
+) -> NDArray[np.uint8]:
+    """Draw world segments projected through the pinhole camera (``K`` as in
+    :class:`camsmooth.Camera`: pixel centres at +0.5), in place; segments reaching behind
+    ``near`` are clipped to it. No occlusion: the lines are drawn over the image."""
+    import cv2
+
+    R, c = world_from_cam[:3, :3], world_from_cam[:3, 3]
+    a = (starts - c) @ R  # camera coordinates (R^T (X - c), row-wise)
+    b = (ends - c) @ R
+    za, zb = a[:, 2], b[:, 2]
+    keep = (za > near) | (zb > near)
+    a, b, za, zb = a[keep], b[keep], za[keep], zb[keep]
+    # clip to the near plane
+    s = np.clip((near - za) / np.where(zb != za, zb - za, 1.0), 0.0, 1.0)
+    a = np.where((za < near)[:, None], a + s[:, None] * (b - a), a)
+    s = np.clip((near - zb) / np.where(za != zb, za - zb, 1.0), 0.0, 1.0)
+    b = np.where((zb < near)[:, None], b + s[:, None] * (a - b), b)
+    shift = 4  # sub-pixel precision for cv2.line
+    scale = float(1 << shift)
+
+    def px(x: NDArray[np.float64]) -> NDArray[np.int64]:
+        uv = (x @ K.T)[:, :2] / x[:, 2:3] - 0.5  # to OpenCV's integer pixel centres
+        return np.round(np.clip(uv, -1e5, 1e5) * scale).astype(np.int64)
+
+    pa, pb = px(a), px(b)
+    col = _rgb255(color)
+    for p, q in zip(pa, pb, strict=True):  # a marker has a dozen edges
+        cv2.line(img, (int(p[0]), int(p[1])), (int(q[0]), int(q[1])), col, thickness,
+                 cv2.LINE_AA, shift)
+    return img

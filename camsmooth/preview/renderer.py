@@ -30,7 +30,9 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import CamsmoothError
 from .geometry import MeshData
 
-__all__ = ["RenderError", "Renderer", "Points", "Scene", "DEBIAN_PACKAGES", "MAX_VFOV_DEG"]
+__all__ = [
+    "RenderError", "Renderer", "Marker", "Points", "Scene", "DEBIAN_PACKAGES", "MAX_VFOV_DEG",
+]
 
 DEBIAN_PACKAGES = "libusb-1.0-0 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri"
 MAX_VFOV_DEG = 90.0  # open3d's legacy ViewControl clamps its field of view to [5, 90]
@@ -70,17 +72,29 @@ class Points:
 
 
 @dataclass(frozen=True)
-class Scene:
-    """What a renderer draws: static meshes and point clouds, plus an optional moving marker.
+class Marker:
+    """The current-pose frustum, drawn over each frame as 2D lines (not by open3d: updating
+    a mesh every frame cost more than the rest of the frame). ``size`` in scene units,
+    ``vertical_fov_deg`` and ``aspect`` of the frustum, ``color`` RGB in [0, 1]."""
 
-    ``marker`` is a mesh in camera-local coordinates (e.g. a frustum at the origin) that each
-    frame may place at a world_from_cam pose. ``point_size`` is in pixels. ``background`` RGB
-    in [0, 1].
+    size: float
+    aspect: float = 4.0 / 3.0
+    vertical_fov_deg: float = 50.0
+    color: tuple[float, float, float] = (0.85, 0.0, 0.35)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """What a renderer draws: static meshes and point clouds, plus an optional marker.
+
+    ``marker`` (a :class:`Marker`) is placed per frame at a world_from_cam pose and drawn by
+    :mod:`camsmooth.preview.frames`. ``point_size`` is in pixels; ``background`` RGB in
+    [0, 1]. Meshes are drawn with back faces culled (tubes are closed to the eye outside).
     """
 
     meshes: tuple[MeshData, ...] = ()
     points: tuple[Points, ...] = ()
-    marker: MeshData | None = None
+    marker: Marker | None = None
     point_size: float = 2.0
     background: tuple[float, float, float] = (1.0, 1.0, 1.0)
     lighting: bool = True
@@ -173,7 +187,7 @@ class Renderer:
         opt = self.vis.get_render_option()
         opt.background_color = np.asarray(scene.background, dtype=np.float64)
         opt.point_size = float(scene.point_size)
-        opt.mesh_show_back_face = True
+        opt.mesh_show_back_face = False  # culling: about 25 % faster
         opt.light_on = bool(scene.lighting)
         added = 0
         for m in scene.meshes:
@@ -188,11 +202,6 @@ class Renderer:
                 pc.colors = self.o3d.utility.Vector3dVector(np.clip(p.rgb, 0.0, 1.0))
                 self.vis.add_geometry(pc, reset_bounding_box=True)
                 added += 1
-        self._marker_local = scene.marker
-        self._marker = None
-        if scene.marker is not None and not scene.marker.empty:
-            self._marker = _o3d_mesh(self.o3d, scene.marker)
-            self.vis.add_geometry(self._marker, reset_bounding_box=False)
         if added == 0:
             raise CamsmoothError("nothing to render: the scene is empty")
         self._params = self.o3d.camera.PinholeCameraParameters()
@@ -212,23 +221,9 @@ class Renderer:
             vis.destroy_window()
             self.vis = None
 
-    def render(
-        self, world_from_cam: ArrayLike, marker_pose: ArrayLike | None = None
-    ) -> NDArray[np.uint8]:
+    def render(self, world_from_cam: ArrayLike) -> NDArray[np.uint8]:
         """The scene seen from the camera ``world_from_cam`` (4x4), as (H, W, 3) uint8 RGB."""
         m = np.asarray(world_from_cam, dtype=np.float64)
-        if self._marker is not None and self._marker_local is not None:
-            if marker_pose is None:
-                # collapsed onto the eye, inside the near plane: invisible
-                verts = np.broadcast_to(m[:3, 3], self._marker_local.vertices.shape).copy()
-            else:
-                mp = np.asarray(marker_pose, dtype=np.float64)
-                verts = self._marker_local.vertices @ mp[:3, :3].T + mp[:3, 3]
-                self._marker.vertex_normals = self.o3d.utility.Vector3dVector(
-                    self._marker_local.normals @ mp[:3, :3].T
-                )
-            self._marker.vertices = self.o3d.utility.Vector3dVector(verts)
-            self.vis.update_geometry(self._marker)
         ext = np.eye(4)
         R = m[:3, :3]
         ext[:3, :3] = R.T
@@ -239,8 +234,8 @@ class Renderer:
             raise CamsmoothError("open3d refused the camera parameters")  # pragma: no cover
         ctr.set_constant_z_near(self.near)
         ctr.set_constant_z_far(self.far)
-        self.vis.poll_events()
-        self.vis.update_renderer()
+        # capture(do_render=True) draws once; poll_events + update_renderer before it would
+        # draw the same frame a second time
         buf = np.asarray(self.vis.capture_screen_float_buffer(do_render=True))
         img = (np.clip(buf, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
         return self.plan.finish(img)

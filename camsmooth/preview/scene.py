@@ -17,10 +17,10 @@ from ..errors import CamsmoothError
 from ..trajectory import Trajectory
 from .geometry import MeshData, frustums, merge, polyline_tube, speed_colors
 from .overlay import LegendEntry
-from .renderer import Points, Scene
+from .renderer import Marker, Points, Scene
 from .views import guess_up, scene_bounds
 
-__all__ = ["COLORS", "SceneLayout", "build_scene", "marker_mesh"]
+__all__ = ["COLORS", "SceneLayout", "build_scene", "marker_for"]
 
 COLORS: dict[str, tuple[float, float, float]] = {
     "estimate": (0.95, 0.45, 0.0),
@@ -50,11 +50,10 @@ def _frustum_shape(traj: Trajectory) -> tuple[float, float]:
     return cam.width / cam.height, min(cam.vertical_fov_deg, 90.0)
 
 
-def marker_mesh(traj: Trajectory, size: float, radius: float) -> MeshData:
-    """A frustum at the origin (camera-local), drawn where the current pose is."""
+def marker_for(traj: Trajectory, size: float) -> Marker:
+    """The current-pose frustum's shape, from the path's camera."""
     aspect, fov = _frustum_shape(traj)
-    return frustums(np.eye(4)[None], size, radius, COLORS["marker"], aspect=aspect,
-                    vertical_fov_deg=fov)
+    return Marker(size, aspect, fov, COLORS["marker"])
 
 
 def build_scene(
@@ -128,7 +127,7 @@ def build_scene(
         entries.append(LegendEntry(names["raw"], COLORS["raw"]))
     mk = None
     if marker:
-        mk = marker_mesh(path, 1.6 * fsize, 2.0 * frad)
+        mk = marker_for(path, 1.6 * fsize)
         entries.append(LegendEntry("current pose", COLORS["marker"]))
     pts = (points,) if points is not None and len(points.xyz) else ()
     if not meshes and not pts:
