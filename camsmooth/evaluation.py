@@ -58,6 +58,7 @@ __all__ = [
     "smoothness",
     "path_smoothness",
     "key_hit_error",
+    "key_hit_error_samples",
     "evaluate",
 ]
 
@@ -509,6 +510,19 @@ def key_hit_error(path: Any, keys: Trajectory) -> dict[str, float]:
             "position_rms_m": float(np.sqrt(np.mean(pos**2)))}
 
 
+def key_hit_error_samples(samples: Trajectory, keys: Trajectory) -> dict[str, float | int]:
+    """:func:`key_hit_error` for a path given as samples: the samples are interpolated
+    (slerp, linear) at the keys' times; keys outside the samples' span are not counted."""
+    m = associate(keys, samples, method="interpolate", max_gap=np.inf)
+    tr, rot = ape(m.est_quaternions, m.est_positions, m.ref_quaternions, m.ref_positions)
+    rot = np.degrees(rot)
+    return {"keys": len(m), "keys_outside": m.unmatched_estimate,
+            "rotation_max_deg": float(rot.max()),
+            "rotation_rms_deg": float(np.sqrt(np.mean(rot**2))),
+            "position_max_m": float(tr.max()),
+            "position_rms_m": float(np.sqrt(np.mean(tr**2)))}
+
+
 # -- the whole evaluation ------------------------------------------------------------------
 
 
@@ -532,6 +546,7 @@ class Report:
     estimate_aligned: tuple[Array, Array]
     smoothness: dict[str, dict[str, float | int]]
     sources: dict[str, str] = field(default_factory=dict)
+    key_hit: dict[str, float | int] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         def pair(tr: Array, rot: Array) -> dict[str, Any]:
@@ -546,6 +561,7 @@ class Report:
             "ape": pair(self.ape_translation, self.ape_rotation),
             "rpe": {**self.rpe_params, **pair(self.rpe_translation, self.rpe_rotation)},
             "smoothness": self.smoothness,
+            **({"key_hit": self.key_hit} if self.key_hit is not None else {}),
         }
 
 
@@ -562,11 +578,14 @@ def evaluate(
     delta_unit: Literal["frames", "seconds"] = "frames",
     all_pairs: bool = False,
     with_smoothness: bool = True,
+    keys: Trajectory | None = None,
 ) -> Report:
     """Associate, align, then APE, RPE and smoothness of ``estimate`` against ``reference``.
 
     Smoothness is measured on the estimate's matched poses and on the reference at the same
-    times (so both are sampled alike).
+    times (so both are sampled alike). ``keys``: the keys an interpolating estimate was
+    fitted to; their key-hit error (:func:`key_hit_error_samples`, on the estimate as given,
+    before alignment) is added to the report.
     """
     m = associate(estimate, reference, method=association, max_diff=max_diff, offset=offset,
                   max_gap=max_gap)
@@ -585,13 +604,14 @@ def evaluate(
         smooth["estimate"] = _smooth_arrays(m.times, eq, ep)
         # the reference at the matched times (nearest matches may repeat a reference pose)
         smooth["reference"] = _smooth_arrays(m.times, m.ref_quaternions, m.ref_positions)
+    hits = key_hit_error_samples(estimate, keys) if keys is not None else None
     return Report(m, al, at, ar, rt_, rr, m.times[i],
                   {"delta": delta, "delta_unit": delta_unit,
                    "pairs": "all" if all_pairs else "consecutive", "count": int(len(i))},
                   (eq, ep), smooth,
                   {k: str(v) for k, v in (("estimate", estimate.metadata.get("source")),
                                           ("reference", reference.metadata.get("source")))
-                   if v is not None})
+                   if v is not None}, hits)
 
 
 def _smooth_arrays(t: Array, q: Array, p: Array) -> dict[str, float | int]:

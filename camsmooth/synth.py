@@ -43,6 +43,8 @@ __all__ = [
     "Scene",
     "SceneFunction",
     "register_scene",
+    "load_plugins",
+    "PLUGIN_MODULES",
     "make_scene",
     "scene_times",
     "look_at",
@@ -85,6 +87,26 @@ class Motion(NamedTuple):
 SceneFunction = Callable[[Array, np.random.Generator, int], Motion]
 
 SCENES: dict[str, SceneFunction] = {}
+
+#: Modules that register more scenes when imported (see :func:`load_plugins`).
+PLUGIN_MODULES: list[str] = ["camsmooth.apriltag.scenes"]
+_plugins_loaded = False
+
+
+def load_plugins() -> None:
+    """Import :data:`PLUGIN_MODULES` once so their scenes join :data:`SCENES`; a module that
+    is missing or fails to import is skipped (its scenes are then just not offered)."""
+    global _plugins_loaded
+    if _plugins_loaded:
+        return
+    _plugins_loaded = True
+    import importlib
+
+    for name in PLUGIN_MODULES:
+        try:
+            importlib.import_module(name)
+        except Exception:  # noqa: BLE001 - an optional plugin must not break the built-ins
+            pass
 
 
 def register_scene(name: str) -> Callable[[SceneFunction], SceneFunction]:
@@ -148,6 +170,7 @@ def make_scene(
     The trajectory's times start at 0 s; every pose carries ``camera`` (default
     :data:`DEFAULT_CAMERA`). Quaternions are lifted onto one hemisphere.
     """
+    load_plugins()
     if name not in SCENES:
         raise CamsmoothError(f"unknown scene {name!r}; available: {', '.join(sorted(SCENES))}")
     if n_points < 1:

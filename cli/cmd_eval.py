@@ -41,6 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--delta-unit", choices=("frames", "seconds"), default="frames")
     p.add_argument("--all-pairs", action="store_true",
                    help="RPE over all pairs (i, i+delta) instead of consecutive ones")
+    p.add_argument("--keys", metavar="KEYS",
+                   help="the keys ESTIMATE was interpolated through: report how far it misses "
+                   "them (key-hit error; ESTIMATE interpolated at the key times)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("-o", "--output", metavar="REPORT.json", help="also write the JSON report")
     p.add_argument("--plot", metavar="FILE.png",
@@ -57,10 +60,11 @@ def run(args: argparse.Namespace) -> int:
         raise CamsmoothError(f"--delta in frames must be a whole number, got {args.delta:g}")
     est = read(args.estimate)
     ref = read(args.reference)
+    keys = read(args.keys) if args.keys else None
     report = evaluate(est, ref, association=args.associate, max_diff=args.max_diff,
                       offset=args.offset, max_gap=args.max_gap, alignment=args.align,
                       delta=int(args.delta) if args.delta_unit == "frames" else args.delta,
-                      delta_unit=args.delta_unit, all_pairs=args.all_pairs)
+                      delta_unit=args.delta_unit, all_pairs=args.all_pairs, keys=keys)
     d = report.to_dict()
     d["sources"] = {"estimate": str(args.estimate), "reference": str(args.reference)}
     if args.output:
@@ -123,6 +127,12 @@ def _print_table(d: dict[str, Any]) -> None:
             s = block[part]
             t.add_row(f"{name} {part}", s["unit"], *(_fmt(s[k]) for k in cols))
     console.print(t)
+    if d.get("key_hit"):
+        k = d["key_hit"]
+        console.print(f"key-hit error over {k['keys']} keys ({k['keys_outside']} outside): "
+                      f"rotation max {k['rotation_max_deg']:.4g} deg, RMS "
+                      f"{k['rotation_rms_deg']:.4g} deg; position max {k['position_max_m']:.4g} m, "
+                      f"RMS {k['position_rms_m']:.4g} m", highlight=False, markup=False)
     if d.get("smoothness"):
         s = Table(title="smoothness (divided differences at the matched times)")
         keys = list(next(iter(d["smoothness"].values())))

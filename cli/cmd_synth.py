@@ -41,8 +41,9 @@ def fraction(text: str) -> float:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from camsmooth.synth import SCENES
+    from camsmooth.synth import SCENES, load_plugins
 
+    load_plugins()
     p = sub.add_parser(
         "synth",
         help="synthetic scene: ground truth, noisy poses, points, COLMAP model",

@@ -193,3 +193,43 @@ def test_synth_bad_input_leaves_nothing(tmp_path: Path, capsys: pytest.CaptureFi
            capsys, "disk full")
     assert not (tmp_path / "half").exists()
     assert [p.name for p in tmp_path.iterdir()] == ["busy"]
+
+
+def test_eval_key_hits_and_path_association(scene_dir: Path, tmp_path: Path,
+                                            capsys: pytest.CaptureFixture) -> None:
+    camsmooth = pytest.importorskip("camsmooth")
+    if not hasattr(camsmooth, "fit"):
+        pytest.skip("camsmooth.fit not available yet")
+    from camsmooth.io import write_tum
+
+    gt = read_tum(scene_dir / "gt.tum")
+    keys = gt.select(slice(0, None, 5))
+    write_tum(keys, tmp_path / "keys.tum")
+    path = camsmooth.fit(keys)
+    write_tum(path.sample(times=gt.times[: 5 * (len(keys) - 1) + 1]), tmp_path / "est.tum")
+    assert _main(["eval", str(tmp_path / "est.tum"), "-r", str(scene_dir / "gt.tum"),
+                  "--keys", str(tmp_path / "keys.tum"), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["key_hit"]["keys"] == len(keys)
+    assert d["key_hit"]["rotation_max_deg"] < 1e-6 and d["key_hit"]["position_max_m"] < 1e-6
+    assert d["ape"]["rotation"]["max"] > 1e-4  # between the keys it is not the truth
+    noisy = str(scene_dir / "noisy.tum")
+    assert _main(["eval", noisy, "-r", str(scene_dir / "gt.tum"), "--keys",
+                  str(tmp_path / "keys.tum"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["key_hit"]["rotation_rms_deg"] > 0.2
+    # the reference evaluated as a camsmooth path at the estimate's times
+    assert _main(["eval", noisy, "-r", str(scene_dir / "gt.tum"), "--associate", "path",
+                  "--json"]) == 0
+    p = json.loads(capsys.readouterr().out)
+    assert p["association"]["method"] == "path"
+    assert p["ape"]["rotation"]["rmse"] == pytest.approx(np.sqrt(3) * 0.5, rel=0.35)
+
+
+def test_synth_images(tmp_path: Path) -> None:
+    pytest.importorskip("camsmooth.apriltag.synth_images")
+    out = tmp_path / "tags"
+    assert _main(["synth", "tags", "-o", str(out), "--frames", "3", "--images",
+                  "--no-colmap", "--points", "100"]) == 0
+    assert len(list((out / "images").glob("*.png"))) == 3
+    info = json.loads((out / "scene.json").read_text())
+    assert "images/" in info["files"] and info["images"]["frames"] == 3
