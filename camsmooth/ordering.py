@@ -8,8 +8,9 @@ direction; the distance is the Euclidean one between those points::
     d(i, j) = sqrt(|c_i - c_j|^2 / L^2 + w^2 |v_i - v_j|^2),   |v_i - v_j| = 2 sin(theta_ij / 2)
 
 so ``theta`` radians of turn (small) cost as much as ``w * theta * L`` of travel. ``L``
-defaults to the median distance from each camera to its nearest neighbour (scale-free: the
-result does not depend on the model's units). It is a metric, so a k-d tree finds candidate
+defaults to the median distance from each camera to its nearest neighbour among those
+looking the same way (within 30 degrees): scale-free, so the result does not depend on the
+model's units. It is a metric, so a k-d tree finds candidate
 neighbours.
 
 The tour is an open path (a fly-through has two ends). It is built by nearest neighbour from
@@ -19,6 +20,8 @@ a cycle so that 2-opt may also move the ends.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -33,19 +36,34 @@ def _directions(quaternions: NDArray[np.float64]) -> NDArray[np.float64]:
     return qt.rotate(quaternions, np.array([0.0, 0.0, 1.0]))
 
 
-def default_length_scale(positions: ArrayLike) -> float:
-    """Median nearest-neighbour distance between camera centres (1.0 when all coincide)."""
+def default_length_scale(positions: ArrayLike, quaternions: ArrayLike | None = None,
+                         *, max_angle: float = math.radians(30.0), k: int = 16) -> float:
+    """The typical spacing between neighbouring views: the median, over the views, of the
+    distance to the nearest other view that looks the same way (viewing directions within
+    ``max_angle`` radians; any direction when ``quaternions`` is None).
+
+    Requiring a similar viewing direction keeps a capture that passes the same places twice
+    in opposite directions from taking the small distance between its two passes as its
+    spacing. 1.0 when no such pair exists or all centres coincide.
+    """
     from scipy.spatial import cKDTree
 
-    c = np.asarray(positions, dtype=np.float64)
-    if len(c) < 2:
+    c = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    n = len(c)
+    if n < 2:
         return 1.0
-    d, _ = cKDTree(c).query(c, k=2)
-    nn = d[:, 1]
-    nn = nn[nn > 0]
-    if len(nn) == 0:
+    kk = min(k, n - 1)
+    d, j = cKDTree(c).query(c, k=kk + 1)
+    d, j = np.asarray(d).reshape(n, -1)[:, 1:], np.asarray(j).reshape(n, -1)[:, 1:]
+    ok = d > 0
+    if quaternions is not None:
+        v = _directions(qt.normalize(np.asarray(quaternions, dtype=np.float64).reshape(-1, 4)))
+        ok &= np.einsum("ij,ikj->ik", v, v[j]) >= math.cos(max_angle)
+    has = ok.any(axis=1)
+    if not has.any():
         return 1.0
-    return float(np.median(nn))
+    first = np.argmax(ok, axis=1)
+    return float(np.median(d[has, first[has]]))
 
 
 def pose_embedding(
@@ -58,8 +76,8 @@ def pose_embedding(
     """The ``(N, 6)`` points ``(c / L, w v)`` whose Euclidean distances are the pose distances.
 
     ``quaternions`` are world_from_cam (wxyz); ``angle_weight`` is ``w`` (per radian of
-    viewing angle, in units of ``L``); ``length_scale`` is ``L`` (default: median
-    nearest-neighbour distance of the centres).
+    viewing angle, in units of ``L``); ``length_scale`` is ``L`` (default:
+    :func:`default_length_scale`).
     """
     c = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     q = qt.normalize(np.asarray(quaternions, dtype=np.float64).reshape(-1, 4))
@@ -67,7 +85,7 @@ def pose_embedding(
         raise CamsmoothError(f"{len(c)} positions but {len(q)} orientations")
     if not angle_weight >= 0:
         raise CamsmoothError(f"angle weight must be >= 0, got {angle_weight}")
-    L = default_length_scale(c) if length_scale is None else float(length_scale)
+    L = default_length_scale(c, q) if length_scale is None else float(length_scale)
     if not L > 0:
         raise CamsmoothError(f"length scale must be positive, got {L}")
     return np.hstack([c / L, angle_weight * _directions(q)])
