@@ -30,6 +30,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 SIGMA_FROM_RMS = 1.7  # corner sigma from the median best RMS: 4 corners, 2 residual dof
+#: the motion costs add measurement noise: this many times the median smallest step
+#: (first order) and second difference (second order); tuned on benchmarks/bench_flips.py
+#: seeds 0-4 (principled Gaussian values would be 1 and 1.7), checked on seeds 5-9
+NOISE_SCALE_1 = 2.0
+NOISE_SCALE_2 = 3.0
 
 __all__ = ["PathChoice", "choose_path", "choose_per_frame", "rotation_angle"]
 
@@ -93,8 +98,8 @@ def choose_path(times: NDArray[np.float64], cands_R: Sequence[NDArray],
     # measurement noise also moves consecutive poses: add the typical smallest step
     s_ang = float(np.median(ang.reshape(n - 1, -1).min(axis=1)))
     s_pos = float(np.median(dist.reshape(n - 1, -1).min(axis=1)))
-    sig_ang = np.sqrt((rate * dt) ** 2 + s_ang**2)
-    sig_pos = np.sqrt((speed * dt) ** 2 + s_pos**2)
+    sig_ang = np.sqrt((rate * dt) ** 2 + (NOISE_SCALE_1 * s_ang) ** 2)
+    sig_pos = np.sqrt((speed * dt) ** 2 + (NOISE_SCALE_1 * s_pos) ** 2)
     pair = 0.5 * (ang / sig_ang) ** 2 + 0.5 * (dist / sig_pos) ** 2
     pair = np.minimum(pair, cap)
     if order == 1 or n == 2:
@@ -176,5 +181,6 @@ def _triple(times: NDArray, R: NDArray, c: NDArray, cap: float) -> NDArray:
     dist = np.linalg.norm(ck - (cj + (cj - ci) * ratio[..., None]), axis=-1)
     s_ang = max(float(np.median(ang.reshape(n - 2, -1).min(axis=1))), 1e-6)
     s_pos = max(float(np.median(dist.reshape(n - 2, -1).min(axis=1))), 1e-9)
-    return np.minimum(0.5 * (ang / (2 * s_ang)) ** 2 + 0.5 * (dist / (2 * s_pos)) ** 2, cap)
+    a, d = ang / (NOISE_SCALE_2 * s_ang), dist / (NOISE_SCALE_2 * s_pos)
+    return np.minimum(0.5 * a**2 + 0.5 * d**2, cap)
 

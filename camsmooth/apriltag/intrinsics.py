@@ -128,8 +128,9 @@ def _opencv_yaml(path: Path, image_size: tuple[int, int] | None) -> Camera:
 
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
-        msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else "parse error"
+    except (cv2.error, SystemError) as exc:  # cv2 wraps its parse error in a SystemError
+        cause = exc.__cause__ or exc.__context__ or exc
+        msg = str(cause).strip().split("error: ")[-1].replace("\n", " ")
         raise InputError(f"not a readable OpenCV YAML file ({msg})", path) from None
     try:
         if not fs.isOpened():
