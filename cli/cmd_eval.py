@@ -30,8 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-diff", type=nonnegative_float, default=0.01,
                    help="seconds: largest time difference for nearest association")
     p.add_argument("--max-gap", type=positive_float, default=None,
-                   help="seconds: reference gaps longer than this are not interpolated "
-                   "(default 5x the median reference interval)")
+                   help="seconds: reference gaps longer than this are not interpolated; "
+                   "None: 5x the median reference interval")
     p.add_argument("--offset", type=float, default=0.0,
                    help="seconds added to the estimate's timestamps before association")
     p.add_argument("--align", choices=("none", "se3", "sim3"), default="none",
