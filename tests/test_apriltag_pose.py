@@ -18,11 +18,11 @@ from camsmooth.trajectory import Camera
 CAM = Camera(640, 480, 600.0, 605.0, 319.5, 241.0)
 
 
-def _random_view(rng: np.random.Generator, target=np.zeros(3), dist=(0.3, 1.5)) -> np.ndarray:
+def _random_view(rng: np.random.Generator, target=(0.0, 0.0, 0.0), dist=(0.3, 1.5)) -> np.ndarray:
     """world_from_cam looking at ``target`` from the +z side of the tag plane."""
     d = rng.uniform(*dist)
     direction = np.array([rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), 1.0])
-    c = target + d * direction / np.linalg.norm(direction)
+    c = np.asarray(target) + d * direction / np.linalg.norm(direction)
     z = target - c
     z /= np.linalg.norm(z)
     x = np.cross(z, rng.normal(size=3))
