@@ -216,6 +216,46 @@ def test_chain_follows_pointers(steps: list[int], start_extra: int) -> None:
     np.testing.assert_array_equal(got, want)
 
 
+def _pairs_by_loop(t: np.ndarray, delta: float, all_pairs: bool, tol: float = 0.1
+                   ) -> list[tuple[int, int]]:
+    """The RPE pairs in seconds as the docstring defines them, one pose at a time."""
+    def partner(i: int) -> tuple[int | None, bool]:
+        if i + 1 >= len(t):
+            return None, False
+        target = t[i] + delta
+        if target > t[-1] + tol * delta:
+            return None, False
+        d = np.abs(t[i + 1:] - target)
+        j = i + 1 + int(np.argmin(d))
+        return j, bool(d[j - i - 1] <= tol * delta)
+
+    out = []
+    if all_pairs:
+        for i in range(len(t)):
+            j, ok = partner(i)
+            if ok:
+                out.append((i, j))
+        return out
+    i = 0
+    while True:
+        j, ok = partner(i)
+        if j is None:
+            return out
+        if ok:
+            out.append((i, j))
+        i = j
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**31), st.integers(2, 60), st.floats(0.05, 3.0), st.booleans())
+def test_rpe_pairs_in_seconds_match_the_definition(seed: int, n: int, delta: float,
+                                                   all_pairs: bool) -> None:
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.uniform(0.02, 0.5, n))
+    i, j = ev.rpe_pairs(t, delta, "seconds", all_pairs=all_pairs)
+    assert list(zip(i.tolist(), j.tolist(), strict=True)) == _pairs_by_loop(t, delta, all_pairs)
+
+
 def test_rpe_seconds_skip_pairs_across_gaps() -> None:
     t = np.r_[np.arange(0, 5, 0.1), np.arange(7, 10, 0.1)]
     i, j = ev.rpe_pairs(t, 1.0, "seconds")
