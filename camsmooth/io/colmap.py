@@ -230,6 +230,7 @@ def build_reconstruction(
                 [pycolmap.TrackElement(img_l[k], p2d_l[k]) for k in range(a, b)]
             )
             rec.add_point3D(xyz[j], track, rgb[j])
+        rec.update_point_3d_errors()  # per-point mean reprojection error, as COLMAP keeps it
     else:
         empty = pycolmap.Track()
         for j in range(m):
