@@ -74,7 +74,7 @@ def build_scene(
     """Meshes for ``path`` (and optional reference, raw input, keys) and the point cloud.
 
     ``frustum_every``: a frustum every k-th pose of ``path`` (default: about 24 in all; 0 for
-    none); ``keys`` get darker frustums. ``color_by="speed"`` colours the path tube by speed
+    none; about 12 when ``keys`` are given); ``keys`` get darker frustums. ``color_by="speed"`` colours the path tube by speed
     (scene units per second) with a colour bar. ``show_path=False`` leaves the path out
     (the follow view flies along it). ``marker`` adds a moving current-pose frustum.
     """
@@ -86,19 +86,22 @@ def build_scene(
         raise CamsmoothError(f"unknown colouring {color_by!r}; use 'speed'")
     names = {"estimate": "estimate", "keys": "keys", "reference": "reference", "raw": "raw input"}
     names.update(labels or {})
-    centre, radius = scene_bounds(
+    # frame the paths (with a margin for context), not the whole point cloud
+    centre, path_radius = scene_bounds(
         path.positions,
         *(t.positions for t in (reference, keys) if t is not None and len(t)),
-        robust=np.concatenate(
-            [a for a in ((raw.positions if raw is not None else None),
-                         (points.xyz if points is not None else None)) if a is not None]
-        ) if (raw is not None or points is not None) else None,
+        robust=raw.positions if raw is not None and len(raw) else None,
     )
+    radius = (1.5 if points is not None else 1.15) * path_radius
+    if points is not None and len(points.xyz):
+        _, cloud_radius = scene_bounds(robust=points.xyz)
+        if radius < 0.25 * cloud_radius:  # a camera turning on the spot: show the room
+            centre, radius = scene_bounds(path.positions, robust=points.xyz)
     diameter = 2.0 * radius
     up = guess_up(path.matrices()) if up is None else np.asarray(up, dtype=np.float64)
     aspect, fov = _frustum_shape(path)
-    fsize = 0.035 * diameter
-    frad = 0.0009 * diameter
+    fsize = 0.05 * max(2.0 * path_radius, 0.2 * diameter)
+    frad = 0.0008 * diameter
     meshes: list[MeshData] = []
     entries: list[LegendEntry] = []
     colorbar = None
@@ -108,22 +111,23 @@ def build_scene(
             colorbar = ("speed (units/s)", lo, hi, "viridis")
         else:
             cols = np.asarray(COLORS["estimate"])
-        meshes.append(polyline_tube(path.positions, 0.0035 * diameter, cols))
-        k = frustum_every if frustum_every is not None else max(1, len(path) // 24)
+        meshes.append(polyline_tube(path.positions, 0.0022 * diameter, cols))
+        per = 12 if keys is not None and len(keys) else 24  # fewer beside the key frustums
+        k = frustum_every if frustum_every is not None else max(1, len(path) // per)
         if k > 0:
             sel = path.matrices()[::k]
-            meshes.append(frustums(sel, fsize, frad, COLORS["estimate"], aspect=aspect,
+            meshes.append(frustums(sel, 0.7 * fsize, frad, COLORS["estimate"], aspect=aspect,
                                    vertical_fov_deg=fov))
         entries.append(LegendEntry(names["estimate"], COLORS["estimate"]))
         if keys is not None and len(keys):
-            meshes.append(frustums(keys.matrices(), 1.3 * fsize, 1.5 * frad, COLORS["keys"],
+            meshes.append(frustums(keys.matrices(), fsize, 1.5 * frad, COLORS["keys"],
                                    aspect=aspect, vertical_fov_deg=fov))
             entries.append(LegendEntry(f"{names['keys']} ({len(keys)})", COLORS["keys"]))
     if reference is not None and len(reference) >= 2:
-        meshes.append(polyline_tube(reference.positions, 0.0025 * diameter, COLORS["reference"]))
+        meshes.append(polyline_tube(reference.positions, 0.0016 * diameter, COLORS["reference"]))
         entries.append(LegendEntry(names["reference"], COLORS["reference"]))
     if raw is not None and len(raw) >= 2:
-        meshes.append(polyline_tube(raw.positions, 0.0012 * diameter, COLORS["raw"], sides=6))
+        meshes.append(polyline_tube(raw.positions, 0.0009 * diameter, COLORS["raw"], sides=6))
         entries.append(LegendEntry(names["raw"], COLORS["raw"]))
     mk = None
     if marker:
