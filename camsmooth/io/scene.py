@@ -138,5 +138,16 @@ def write_scene_dir(
                               "note": "tracks from the true poses; approximate occlusion"}
             info["files"].append("sparse/0/")
         (tmp / "scene.json").write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
+        _default_permissions(tmp)
     return info
+
+
+def _default_permissions(root: Path) -> None:
+    """Temporary files and folders are private (0600/0700); give the finished folder the
+    permissions a plain ``mkdir``/``open`` would have had under the current umask."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(root, 0o777 & ~umask)
+    for p in root.rglob("*"):
+        os.chmod(p, (0o777 if p.is_dir() else 0o666) & ~umask)
 
