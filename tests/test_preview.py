@@ -243,7 +243,13 @@ def test_png_shows_estimate_and_reference_colours(tmp_path):
     body = img.copy()
     body[y0:y1 + 1, x0:x1 + 1] = 255
     assert _hue_mask(body, COLORS["estimate"]).sum() > 100
-    assert _hue_mask(body, COLORS["reference"]).sum() > 100
+    assert _hue_mask(body, COLORS["reference"]).sum() > 30
+    # without the reference, its colour is gone (so the count above is the reference's)
+    preview(est, out, width=W, height=H, progress=False)
+    alone = iio.imread(out)
+    alone[y0:y1 + 1, x0:x1 + 1] = 255
+    assert _hue_mask(alone, COLORS["reference"]).sum() < 5
+    assert _hue_mask(alone, COLORS["estimate"]).sum() > 100
 
 
 def test_video_reads_back_with_frame_count_and_size(tmp_path):
