@@ -323,3 +323,37 @@ def test_report_keys_and_units(pair: tuple[Path, Path]) -> None:
     g = Rotation.from_euler("xyz", [10, -20, 30], degrees=True)
     assert d["alignment"]["rotation_angle_deg"] == pytest.approx(np.degrees(g.magnitude()),
                                                                  abs=1.0)
+
+
+def test_cli_numbers_match_the_evo_command_line(pair: tuple[Path, Path], tmp_path: Path,
+                                                capsys: pytest.CaptureFixture) -> None:
+    """`camsmooth eval --json` against `evo_ape` / `evo_rpe` themselves (Sim(3), delta 2)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    import zipfile
+
+    pytest.importorskip("evo")
+    bindir = Path(sys.executable).parent
+    if not (bindir / "evo_ape").exists():
+        pytest.skip("evo's command-line tools are not installed beside this Python")
+    from camsmooth_cli.main import main
+
+    gt, est = pair
+    assert main(["eval", str(est), "-r", str(gt), "--align", "sim3", "--delta", "2",
+                 "--json"]) == 0
+    ours = json.loads(capsys.readouterr().out)
+    env = {**os.environ, "HOME": str(tmp_path), "MPLBACKEND": "Agg"}  # evo writes ~/.evo
+    for tool, block in (("evo_ape", "ape"), ("evo_rpe", "rpe")):
+        for rel, part in (("trans_part", "translation"), ("angle_deg", "rotation")):
+            z = tmp_path / f"{tool}-{rel}.zip"
+            cmd = [str(bindir / tool), "tum", str(gt), str(est), "-as", "-r", rel,
+                   "--save_results", str(z), "--no_warnings"]
+            if tool == "evo_rpe":
+                cmd += ["--delta", "2", "--delta_unit", "f"]
+            subprocess.run(cmd, check=True, env=env, capture_output=True, timeout=120)
+            with zipfile.ZipFile(z) as f:
+                stats = json.loads(f.read("stats.json"))
+            for k in ("rmse", "mean", "median", "std", "min", "max"):
+                assert ours[block][part][k] == pytest.approx(stats[k], abs=1e-6), (tool, rel, k)
