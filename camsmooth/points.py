@@ -25,7 +25,8 @@ __all__ = ["PointCloud", "read_ply", "write_ply"]
 class PointCloud:
     """``xyz`` ``(M, 3)`` float64 world points and ``rgb`` ``(M, 3)`` uint8 colours.
 
-    Both arrays are read-only. ``ids`` optionally keeps the source's point ids (COLMAP
+    Both arrays are read-only (open3d's ``Vector3dVector`` refuses read-only arrays: pass
+    ``np.array(cloud.xyz)``). ``ids`` optionally keeps the source's point ids (COLMAP
     ``point3D_id``), ``(M,)`` int64.
     """
 
@@ -107,7 +108,7 @@ def write_ply(cloud: PointCloud, path: str | os.PathLike[str]) -> None:
     from .io.atomic import atomic_path
 
     pcd = o3d.geometry.PointCloud()
-    pcd.points = o3d.utility.Vector3dVector(cloud.xyz)
+    pcd.points = o3d.utility.Vector3dVector(np.array(cloud.xyz))  # open3d needs writeable arrays
     pcd.colors = o3d.utility.Vector3dVector(cloud.rgb.astype(np.float64) / 255.0)
     with atomic_path(path, suffix=".ply") as tmp:
         if not o3d.io.write_point_cloud(str(tmp), pcd, write_ascii=False):

@@ -487,3 +487,20 @@ def test_read_points_and_project_layout(tmp_path):
     cloud = read_points(tmp_path)  # the project folder: sparse/0 is found
     assert len(cloud) == 12 and cloud.rgb.dtype == np.uint8
     shutil.rmtree(tmp_path / "sparse")
+
+
+def test_point_cloud_ply_round_trip(tmp_path):
+    from camsmooth.points import PointCloud, read_ply, write_ply
+
+    rng = np.random.default_rng(0)
+    cloud = PointCloud(rng.normal(size=(50, 3)), rng.integers(0, 256, (50, 3)))
+    write_ply(cloud, tmp_path / "p.ply")
+    back = read_ply(tmp_path / "p.ply")
+    np.testing.assert_allclose(back.xyz, cloud.xyz, atol=1e-12)
+    np.testing.assert_array_equal(back.rgb, cloud.rgb)
+    assert repr(back) == "PointCloud(50 points)" and len(back.select(back.xyz[:, 0] > 0)) == int(
+        (cloud.xyz[:, 0] > 0).sum())
+    with pytest.raises(InputError, match="no such file"):
+        read_ply(tmp_path / "missing.ply")
+    with pytest.raises(CamsmoothError, match="colours must have shape"):
+        PointCloud(np.zeros((3, 3)), np.zeros((2, 3)))
