@@ -517,6 +517,7 @@ def observations(
     occlusion_cell_px: int = 24,
     seed: int = 0,
     chunk: int = 64,
+    progress: bool = False,
 ) -> list[tuple[NDArray[np.intp], Array]]:
     """Pixel observations of ``points`` by every pose of ``traj``: ``[(indices, xy), ...]``.
 
@@ -526,7 +527,8 @@ def observations(
     point in their cell (0 turns occlusion off). At most ``max_per_image`` are kept per image
     (a seeded random subset). ``xy`` are pixel coordinates ``K X / z``
     with (0, 0) at the top-left corner of the image, as COLMAP (OpenCV's pixel centres are
-    0.5 less); vectorised over chunks of ``chunk`` frames.
+    0.5 less); vectorised over chunks of ``chunk`` frames (``progress``: a rich progress bar
+    on stderr).
     """
     camera = camera or traj.camera or DEFAULT_CAMERA
     pts = np.asarray(points, float)
@@ -536,7 +538,14 @@ def observations(
     out: list[tuple[NDArray[np.intp], Array]] = []
     gw = max(1, -(-camera.width // occlusion_cell_px)) if occlusion_cell_px else 1
     gh = max(1, -(-camera.height // occlusion_cell_px)) if occlusion_cell_px else 1
-    for s in range(0, len(traj), chunk):
+    starts = range(0, len(traj), chunk)
+    if progress:
+        from rich.console import Console
+        from rich.progress import track
+
+        starts = track(starts, description="observations", console=Console(stderr=True),
+                       transient=True)
+    for s in starts:
         Xc = np.einsum("fij,mj->fmi", R[s:s + chunk], pts) + t_cw[s:s + chunk, None, :]
         z = Xc[..., 2]
         zs = np.where(z > 0, z, 1.0)

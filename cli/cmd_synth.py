@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from camsmooth.errors import CamsmoothError
 
@@ -120,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
         images = {"layout_path": args.layout, "blur_px": args.blur, "noise_std": args.image_noise}
     info = write_scene_dir(args.output, scene, noisy, colmap=not args.no_colmap,
                            max_observations=args.max_observations,
-                           pixel_noise_px=args.pixel_noise, images=images, force=args.force)
+                           pixel_noise_px=args.pixel_noise, images=images, force=args.force,
+                           progress=sys.stderr.isatty() and len(scene.trajectory) > 2000)
     if args.json:
         print(json.dumps(info, indent=2))
     else:

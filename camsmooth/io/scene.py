@@ -73,6 +73,7 @@ def write_scene_dir(
     images: dict[str, Any] | None = None,
     params: dict[str, Any] | None = None,
     force: bool = False,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Write ``scene`` and its ``noisy`` observations into ``out_dir`` (see the module doc).
 
@@ -80,7 +81,8 @@ def write_scene_dir(
     ``images``: options for :func:`camsmooth.apriltag.synth_images.write_tag_sequence`
     (``layout_path``, ``blur_px``, ``noise_std``), or ``None`` for no images. An existing
     non-empty folder is replaced only when it holds a ``scene.json`` (an earlier scene) or
-    ``force`` is set. Returns what was written (the ``scene.json`` content).
+    ``force`` is set. ``progress``: a progress bar while computing the observations.
+    Returns what was written (the ``scene.json`` content).
     """
     out = Path(out_dir)
     _check_target(out, force)
@@ -122,7 +124,7 @@ def write_scene_dir(
             from .colmap import write_colmap
 
             obs = observations(scene.trajectory, scene.points, max_per_image=max_observations,
-                               seed=int(scene.params.get("seed", 0)))
+                               seed=int(scene.params.get("seed", 0)), progress=progress)
             obs = [obs[i] for i in noisy.kept]
             if pixel_noise_px > 0:
                 rng = np.random.default_rng(int(scene.params.get("seed", 0)) + 7)
