@@ -121,7 +121,7 @@ def add_export_arguments(parser: argparse.ArgumentParser) -> None:
                    "orientation, centring and scale)")
     g.add_argument("--nerfstudio-chain", choices=("auto", "modern", "legacy"), default="auto",
                    help="with both files: does the dataparser transform include the "
-                   "applied_transform (modern, nerfstudio >= 0.3) or not (legacy); default: "
+                   "applied_transform (modern: current nerfstudio) or not (legacy); default: "
                    "decided from the training cameras")
     g.add_argument("--colmap-text", action="store_true",
                    help="write the COLMAP model as text (.txt) instead of binary")

@@ -119,7 +119,7 @@ def write_ns_files(tmp_path: Path, traj: Trajectory, legacy: bool, seed: int = 0
     rot = Rotation.random(random_state=seed + 7).as_matrix()
     final, transform, scale = ns_dataparser(np.array(frames), rot)
     stored = transform
-    if not legacy:  # nerfstudio >= 0.3 composes the applied transform into the stored one
+    if not legacy:  # current nerfstudio composes the applied transform into the stored one
         stored = transform @ np.vstack([ns_applied_transform(), [0, 0, 0, 1]])
     (tmp_path / "dp.json").write_text(json.dumps({"transform": stored.tolist(),
                                                   "scale": scale}))

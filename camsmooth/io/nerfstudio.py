@@ -16,7 +16,7 @@ model renders in through two maps::
   ``applied_scale`` (default 1).
 * ``D = [D_R | D_t]`` (``transform``) and ``s`` (``scale``) are in
   ``outputs/.../dataparser_transforms.json``: auto-orientation, centring and scaling.
-  nerfstudio >= 0.3 stores ``D`` already composed with ``A`` (and ``s`` with ``a``), so
+  Current nerfstudio stores ``D`` already composed with ``A`` (and ``s`` with ``a``), so
   that it maps the COLMAP world straight to the model world: ``x_N = s (D_R x + D_t)``.
   Older versions stored the part after the transforms.json world only. With both files
   given, camsmooth tells the two apart by which of them reproduces nerfstudio's own
@@ -184,7 +184,7 @@ def nerfstudio_world(
 
     * neither file: ``W = I`` (the COLMAP world, OpenGL camera axes);
     * ``transforms`` only: the transforms.json world, ``W = a A``;
-    * ``dataparser_transforms`` only: the model world, ``W = s D`` (nerfstudio >= 0.3);
+    * ``dataparser_transforms`` only: the model world, ``W = s D`` (current nerfstudio);
     * both: ``W = s D`` or, for an older nerfstudio whose ``D`` starts from the
       transforms.json world, ``W = s D a A``. ``legacy`` forces the choice; by default the
       one under which the transforms.json frames land centred with largest coordinate 1
