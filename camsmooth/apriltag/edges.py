@@ -44,9 +44,16 @@ def refine_edges(gray: NDArray[np.uint8], corners: NDArray[np.float64], *, cells
     prof_off = reach[..., None] * offs  # (M, 4, 1, P)
     pts = base[..., None, :] + prof_off[..., None] * nrm[:, :, None, None, :]  # (M,4,S,P,2)
     shape = pts.shape[:-1]
-    mx = pts[..., 0].reshape(-1, len(offs)).astype(np.float32)
-    my = pts[..., 1].reshape(-1, len(offs)).astype(np.float32)
-    vals = cv2.remap(gray.astype(np.float32), mx, my, cv2.INTER_LINEAR,
+    # sample only the region the profiles cover (no full-frame float copy)
+    h, w = gray.shape[:2]
+    x0 = int(np.clip(np.floor(pts[..., 0].min()) - 1, 0, w - 1))
+    y0 = int(np.clip(np.floor(pts[..., 1].min()) - 1, 0, h - 1))
+    x1 = int(np.clip(np.ceil(pts[..., 0].max()) + 2, x0 + 1, w))
+    y1 = int(np.clip(np.ceil(pts[..., 1].max()) + 2, y0 + 1, h))
+    roi = gray[y0:y1, x0:x1].astype(np.float32)
+    mx = (pts[..., 0] - x0).reshape(-1, len(offs)).astype(np.float32)
+    my = (pts[..., 1] - y0).reshape(-1, len(offs)).astype(np.float32)
+    vals = cv2.remap(roi, mx, my, cv2.INTER_LINEAR,
                      borderMode=cv2.BORDER_REPLICATE).reshape(shape)
     g = np.diff(vals, axis=-1)  # dark inside -> bright outside: positive
     g = np.where(g > 0, g, 0.0)
