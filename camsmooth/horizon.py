@@ -12,9 +12,10 @@ i.e. the rotation about ``f`` that makes the camera's x axis horizontal with y p
 down. Where ``f`` is within ``min_tilt`` of straight up or down the roll is undefined and the
 camera is left as it is (reported in ``metadata["level_horizon"]["undefined"]``).
 
-The up vector, when not given, is estimated as the normalised mean of the cameras' own up
-axes (``-y``), the same guess COLMAP users and nerfstudio's ``orientation_method="up"`` make:
-people hold cameras roughly upright. Levelling is a smooth map of orientations away from
+The up vector, when not given, is estimated from the cameras' x axes, which stay horizontal
+when a level camera pitches (see :func:`estimate_up`); nerfstudio's
+``orientation_method="up"`` takes the mean of the up axes instead, which pitch biases.
+Levelling is a smooth map of orientations away from
 vertical views, so levelling samples of a smooth path keeps it smooth.
 """
 
@@ -33,10 +34,15 @@ __all__ = ["estimate_up", "roll_angles", "level_orientations", "level_horizon"]
 
 
 def estimate_up(quaternions: ArrayLike) -> NDArray[np.float64]:
-    """World up as the normalised mean of the cameras' ``-y`` axes (world_from_cam, wxyz).
+    """World up from upright-ish cameras (world_from_cam, wxyz).
 
-    Raises when the cameras disagree so much that the mean is shorter than 0.1 (e.g. a
-    camera rolled through every angle): then the up direction must be given.
+    People hold cameras level more than they hold them unpitched: a camera pitched up or
+    down still has a horizontal x axis. So up is the direction most orthogonal to all the
+    cameras' x axes (the eigenvector of ``sum x x^T`` with the smallest eigenvalue), signed
+    to agree with the mean of their up axes (``-y``). When the x axes do not span the
+    horizontal plane (all cameras facing one way), the mean up axis is projected onto the
+    plane orthogonal to them instead. Raises when the cameras disagree so much that the mean
+    up axis is shorter than 0.1 (e.g. a camera rolled through every angle).
     """
     R = rt.matrix_from_quat(np.asarray(quaternions, dtype=np.float64).reshape(-1, 4))
     if len(R) == 0:
@@ -48,7 +54,17 @@ def estimate_up(quaternions: ArrayLike) -> NDArray[np.float64]:
             "cannot estimate the up direction: the cameras' up axes point every way "
             f"(mean length {n:.3f}); give it explicitly (--up x,y,z)"
         )
-    return m / n
+    x = R[:, :, 0]
+    lam, vec = np.linalg.eigh(x.T @ x / len(x))
+    if lam[1] - lam[0] > 0.05:  # the x axes span a plane: its normal is up
+        up = vec[:, 0]
+    else:  # one horizontal direction only: keep the mean up, minus its part along x
+        basis = vec[:, :2]
+        up = basis @ (basis.T @ m)
+        if np.linalg.norm(up) < 1e-9:
+            up = m
+    up = up / np.linalg.norm(up)
+    return up if up @ m >= 0 else -up
 
 
 def _unit_up(up: ArrayLike) -> NDArray[np.float64]:

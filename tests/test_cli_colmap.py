@@ -15,7 +15,7 @@ from camsmooth_cli.main import main
 from scipy.spatial.transform import Rotation
 
 import camsmooth
-from camsmooth.horizon import roll_angles
+from camsmooth.horizon import estimate_up, roll_angles
 from camsmooth.io.nerfstudio import write_transforms
 
 
@@ -70,9 +70,7 @@ def test_level_horizon_fov_resolution_and_colmap_output(scene, tmp_path):
     assert (cam.model.name, cam.width, cam.height) == ("PINHOLE", 1280, 720)
     assert cam.focal_length_y == pytest.approx(360 / np.tan(np.radians(30)))
     traj = camsmooth.read(out)
-    up = -Rotation.from_quat(
-        camsmooth.read(scene / "sparse/0").quaternions[:, [1, 2, 3, 0]]).as_matrix()[:, :, 1]
-    up = up.mean(axis=0) / np.linalg.norm(up.mean(axis=0))
+    up = estimate_up(camsmooth.read(scene / "sparse/0").quaternions)
     assert np.abs(roll_angles(traj.quaternions, up)).max() < 1e-9
     txt = tmp_path / "txt"
     assert run("fit", scene / "sparse/0", "--format", "colmap", "-o", txt, "--colmap-text",

@@ -504,3 +504,19 @@ def test_point_cloud_ply_round_trip(tmp_path):
         read_ply(tmp_path / "missing.ply")
     with pytest.raises(CamsmoothError, match="colours must have shape"):
         PointCloud(np.zeros((3, 3)), np.zeros((2, 3)))
+
+
+def test_legacy_layout_and_missing_points_file(tmp_path):
+    """Models from COLMAP 3 have no rigs/frames files; a model may lack points3D."""
+    rec = peer_model(n_images=5, n_points=30, cameras=2, seed=8)
+    write_peer(rec, tmp_path / "new")
+    write_peer(rec, tmp_path / "old")
+    (tmp_path / "old" / "rigs.bin").unlink()
+    (tmp_path / "old" / "frames.bin").unlink()
+    new, old = read_colmap(tmp_path / "new"), read_colmap(tmp_path / "old")
+    assert old.names == new.names and old.cameras == new.cameras
+    np.testing.assert_allclose(old.positions, new.positions, atol=1e-12)
+    assert_matches_peer(old, rec)
+    (tmp_path / "old" / "points3D.bin").unlink()
+    bare = read_colmap(tmp_path / "old")
+    assert len(bare.metadata["points"]) == 0 and len(bare) == 5

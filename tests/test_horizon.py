@@ -109,6 +109,27 @@ def test_estimated_up_and_trajectory():
         level_horizon(traj, up=[0, 0, 0])
 
 
+@pytest.mark.parametrize("pitch", [-0.6, -0.2, 0.3])
+def test_estimated_up_not_biased_by_pitch(pitch):
+    """Cameras circling an object, all pitched the same way: the mean of their up axes
+    tilts towards the centre; their x axes stay horizontal."""
+    rng = np.random.default_rng(5)
+    yaw = np.linspace(0, np.pi, 40)  # half an orbit: the mean up would lean sideways
+    R = cameras(yaw, np.full(40, pitch), rng.normal(0, 0.02, 40))
+    G = Rotation.random(random_state=9).as_matrix()
+    up = estimate_up(quats(G @ R))
+    assert math.degrees(math.acos(np.clip(up @ (G @ UP), -1, 1))) < 1.5
+    mean_up = -(G @ R)[:, :, 1].mean(axis=0)
+    mean_up /= np.linalg.norm(mean_up)
+    assert math.degrees(math.acos(np.clip(mean_up @ (G @ UP), -1, 1))) > 3 * abs(pitch)
+
+
+def test_estimated_up_one_viewing_direction():
+    R = cameras(np.zeros(10), np.zeros(10), np.random.default_rng(1).normal(0, 0.05, 10))
+    up = estimate_up(quats(R))
+    assert math.degrees(math.acos(np.clip(up @ UP, -1, 1))) < 3
+
+
 def test_real_model_levelled(shared_data):
     traj = read_colmap(shared_data / "colmap/splatam/sparse/0", time_from_name=True)
     out = level_horizon(traj)
