@@ -38,11 +38,14 @@ def estimate_up(quaternions: ArrayLike) -> NDArray[np.float64]:
 
     People hold cameras level more than they hold them unpitched: a camera pitched up or
     down still has a horizontal x axis. So up is the direction most orthogonal to all the
-    cameras' x axes (the eigenvector of ``sum x x^T`` with the smallest eigenvalue), signed
-    to agree with the mean of their up axes (``-y``). When the x axes do not span the
-    horizontal plane (all cameras facing one way), the mean up axis is projected onto the
-    plane orthogonal to them instead. Raises when the cameras disagree so much that the mean
-    up axis is shorter than 0.1 (e.g. a camera rolled through every angle).
+    cameras' x axes (the eigenvector of ``mean(x x^T)`` with the smallest eigenvalue),
+    signed to agree with the mean of their up axes (``-y``). When the x axes do not span the
+    horizontal plane (the middle eigenvalue at most ``0.17**2``: an RMS angle error under
+    about 10 degrees, e.g. all cameras facing one way), the mean up axis is projected onto
+    the plane orthogonal to the dominant x direction instead. This is nerfstudio's
+    ``orientation_method="vertical"`` (``camera_utils.auto_orient_and_center_poses``), with
+    the same threshold. Raises when the mean up axis is shorter than 0.1 (e.g. a camera
+    rolled through every angle).
     """
     R = rt.matrix_from_quat(np.asarray(quaternions, dtype=np.float64).reshape(-1, 4))
     if len(R) == 0:
@@ -54,13 +57,13 @@ def estimate_up(quaternions: ArrayLike) -> NDArray[np.float64]:
             "cannot estimate the up direction: the cameras' up axes point every way "
             f"(mean length {n:.3f}); give it explicitly (--up x,y,z)"
         )
+    m = m / n
     x = R[:, :, 0]
-    lam, vec = np.linalg.eigh(x.T @ x / len(x))
-    if lam[1] - lam[0] > 0.05:  # the x axes span a plane: its normal is up
+    lam, vec = np.linalg.eigh(x.T @ x / len(x))  # ascending
+    if lam[1] > 0.17**2:  # the x axes span a plane: its normal is up
         up = vec[:, 0]
-    else:  # one horizontal direction only: keep the mean up, minus its part along x
-        basis = vec[:, :2]
-        up = basis @ (basis.T @ m)
+    else:  # one horizontal direction only: the mean up, minus its part along it
+        up = m - vec[:, 2] * (vec[:, 2] @ m)
         if np.linalg.norm(up) < 1e-9:
             up = m
     up = up / np.linalg.norm(up)

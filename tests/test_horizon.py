@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -122,6 +122,36 @@ def test_estimated_up_not_biased_by_pitch(pitch):
     mean_up = -(G @ R)[:, :, 1].mean(axis=0)
     mean_up /= np.linalg.norm(mean_up)
     assert math.degrees(math.acos(np.clip(mean_up @ (G @ UP), -1, 1))) > 3 * abs(pitch)
+
+
+def ns_vertical_up(R: np.ndarray) -> np.ndarray:
+    """nerfstudio's orientation_method="vertical" up vector (camera_utils), transcribed to
+    numpy. nerfstudio's poses are OpenGL (y up), so its "up" column is our -y. (It needs at
+    least 3 cameras: with full_matrices=False, Vh has only 2 rows for 2 cameras.)"""
+    up = np.mean(-R[:, :, 1], axis=0)
+    up = up / np.linalg.norm(up)
+    x_axis_matrix = R[:, :, 0]
+    _, S, Vh = np.linalg.svd(x_axis_matrix, full_matrices=False)
+    if S[1] > 0.17 * math.sqrt(R.shape[0]):
+        up_vertical = Vh[2, :]
+        up = up_vertical if np.dot(up_vertical, up) > 0 else -up_vertical
+    else:
+        up = up - Vh[0, :] * np.dot(up, Vh[0, :])
+        up = up / np.linalg.norm(up)
+    return up
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10**6), st.integers(3, 60), st.floats(0.0, 3.0), st.floats(0.0, 0.3))
+def test_estimated_up_equals_nerfstudio_vertical(seed, n, yaw_spread, roll_noise):
+    rng = np.random.default_rng(seed)
+    R = cameras(rng.uniform(-yaw_spread, yaw_spread, n), rng.uniform(-0.8, 0.8, n),
+                rng.normal(0, roll_noise, n))
+    R = Rotation.random(random_state=seed).as_matrix() @ R
+    x = R[:, :, 0]
+    lam = np.linalg.eigvalsh(x.T @ x / n)
+    assume(abs(lam[1] - 0.17**2) > 1e-6)  # not on the branch threshold itself
+    np.testing.assert_allclose(estimate_up(quats(R)), ns_vertical_up(R), atol=1e-9)
 
 
 def test_estimated_up_one_viewing_direction():
