@@ -138,7 +138,8 @@ def run(args: argparse.Namespace) -> int:
         write(result.trajectory, args.output, format=fmt, header=header)
     else:
         write(result.trajectory, args.output, format=fmt)
-    write_text(diag, json.dumps({"summary": s, "frames": result.frames}, indent=1) + "\n")
+    frames = ",\n  ".join(json.dumps(f, separators=(",", ":")) for f in result.frames)
+    write_text(diag, '{"summary": ' + json.dumps(s) + ',\n "frames": [\n  ' + frames + "\n ]}\n")
     print(f"{s['posed']} of {s['frames']} frames posed, {s['gaps']} gaps"
           f"{' (' + str(s['unreadable']) + ' unreadable)' if s['unreadable'] else ''}; "
           f"median reprojection {s['median_reprojection_px']:.3f} px; "
