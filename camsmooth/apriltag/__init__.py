@@ -1,0 +1,40 @@
+"""AprilTag trajectories: images or video -> tag corners -> camera poses -> Trajectory.
+
+Modules, one job each:
+
+=================  ===================================================================
+``detect``         detectors (OpenCV aruco default, OpenCV AprilTag refinement,
+                   pupil-apriltags) with one corner order and pixel convention
+``edges``          sub-pixel corners from lines fitted to the tag edges (the default polish)
+``layouts``        tag id -> pose: WPILib field JSON (both schemas), camsmooth JSON, grid
+                   boards; camsmooth's tag frame
+``intrinsics``     OpenCV YAML/JSON and COLMAP ``cameras.txt`` -> :class:`camsmooth.Camera`
+``pose``           both IPPE solutions per tag; layout PnP with rejection of disagreeing tags
+``ambiguity``      the shortest path (Viterbi) over the IPPE candidates of every frame
+``sources``        image folders, globs and videos, with frame times
+``parallel``       ordered map over worker processes or any ``concurrent.futures.Executor``
+                   (dask.distributed included)
+``pipeline``       :func:`detect_trajectory`, the whole chain, with per-frame diagnostics
+``synth_images``   rendering tag image sequences with ground truth (``write_tag_sequence``)
+``scenes``         the ``tags`` synthetic scene and its wall layout
+=================  ===================================================================
+
+Poses are world_from_cam with OpenCV camera axes (x right, y down, z forward), metres,
+seconds. Import the submodules directly (they load OpenCV).
+"""
+
+from __future__ import annotations
+
+__all__ = ["detect_trajectory", "write_tag_sequence"]
+
+
+def __getattr__(name: str):  # noqa: ANN202 - lazy: importing camsmooth must not load OpenCV
+    if name == "detect_trajectory":
+        from .pipeline import detect_trajectory
+
+        return detect_trajectory
+    if name == "write_tag_sequence":
+        from .synth_images import write_tag_sequence
+
+        return write_tag_sequence
+    raise AttributeError(name)
