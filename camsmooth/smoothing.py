@@ -30,6 +30,7 @@ turn, and the level that predicts held-out inliers best wins.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import comb
 from typing import Any
 
 import numpy as np
@@ -85,14 +86,16 @@ def hermite_basis(knots: Array, times: Array, end: str) -> Basis:
     return Basis(cc, vals, k)
 
 
-def second_difference(knots: Array) -> tuple[NDArray[np.intp], Array, Array]:
-    """Rows of the second divided difference: ``(cols (K-2, 3), coefficients, weights hbar)``."""
-    h = np.diff(knots)
-    hi, ho = h[:-1], h[1:]
-    hbar = 0.5 * (hi + ho)
-    coef = np.stack([1.0 / (hi * hbar), -(1.0 / hi + 1.0 / ho) / hbar, 1.0 / (ho * hbar)], axis=1)
-    cols = np.arange(len(h) - 1)[:, None] + np.arange(3)[None, :]
-    return cols, coef, hbar
+def difference_operator(knots: Array, order: int) -> tuple[NDArray[np.intp], Array, Array]:
+    """Rows of the ``order``-th divided difference on regular knots:
+    ``(cols (K-order, order+1), coefficients, weights h)``, so ``sum_rows w |D x|^2``
+    approximates ``integral |x^(order)|^2 dt``."""
+    h = float(knots[1] - knots[0])
+    binom = np.array([(-1.0) ** (order - j) * comb(order, j) for j in range(order + 1)])
+    rows = len(knots) - order
+    cols = np.arange(rows)[:, None] + np.arange(order + 1)[None, :]
+    coef = np.tile(binom / h**order, (rows, 1))
+    return cols, coef, np.full(rows, h)
 
 
 def _accumulate_banded(ab: Array, cols: NDArray[np.intp], vals: Array, w: Array) -> None:
@@ -116,12 +119,13 @@ def _accumulate_banded(ab: Array, cols: NDArray[np.intp], vals: Array, w: Array)
 class PenalisedSystem:
     """Banded normal equations ``(B^T W B + lam P) x = B^T W y - lam c`` for one problem."""
 
-    def __init__(self, basis: Basis, knots: Array) -> None:
+    def __init__(self, basis: Basis, knots: Array, order: int) -> None:
         self.basis = basis
-        self.dcols, self.dcoef, self.dweight = second_difference(knots)
+        self.order = order
         self.n = basis.n_keys
         pen = np.zeros((4, self.n))
-        if self.n > 2:
+        if self.n > order:
+            self.dcols, self.dcoef, self.dweight = difference_operator(knots, order)
             _accumulate_banded(pen, self.dcols, self.dcoef, self.dweight)
         self.penalty = pen
 
@@ -141,7 +145,7 @@ class PenalisedSystem:
     def penalty_rhs(self, g: Array) -> Array:
         """``P``-side offset ``D^T H g`` for an offset ``g (K-2, d)`` of the differences."""
         out = np.zeros((self.n, g.shape[1]))
-        for a in range(3):
+        for a in range(self.order + 1):
             for d in range(g.shape[1]):
                 out[:, d] += np.bincount(self.dcols[:, a], weights=self.dweight * self.dcoef[:, a] * g[:, d],
                                          minlength=self.n)
@@ -162,9 +166,16 @@ class PenalisedSystem:
         return np.einsum("nk,nkd->nd", self.basis.vals, x[self.basis.cols])
 
 
+MAX_REJECT = 0.2  # never reject more than about this fraction: beyond it, the model is off
+
+
 def tukey_weights(r: Array, sigma: float) -> Array:
-    """Tukey's biweight of residual norms ``r`` at scale ``sigma`` (zero beyond ``TUKEY_C sigma``)."""
-    x = r / (TUKEY_C * max(sigma, 1e-300))
+    """Tukey's biweight of residual norms ``r`` at scale ``sigma``: zero beyond
+    ``TUKEY_C sigma``, or beyond 1.5 times the 80th percentile of ``r`` if that is larger
+    (when a fifth of the frames look like outliers, the motion, not the frames, is what
+    the fit misses: sparse, jerky real data)."""
+    cut = max(TUKEY_C * sigma, 1.5 * float(np.quantile(r, 1.0 - MAX_REJECT)) if len(r) else 0.0, 1e-300)
+    x = r / cut
     return np.where(x < 1.0, (1.0 - x * x) ** 2, 0.0)
 
 
@@ -176,9 +187,10 @@ def robust_sigma(r: Array, w: Array | None = None) -> float:
     return float(np.median(keep)) / MAXWELL_MEDIAN
 
 
-def level_to_lambda(tau: float, rate: float) -> float:
-    """Penalty weight for a smoothing time scale ``tau`` (s) at ``rate`` samples per second."""
-    return rate * (tau / (2.0 * np.pi)) ** 4
+def level_to_lambda(tau: float, rate: float, order: int = 3) -> float:
+    """Penalty weight for a smoothing time scale ``tau`` (s) at ``rate`` samples per second:
+    the fit's response ``1/(1 + lam_c omega^(2 order))`` is one half at period ``tau``."""
+    return rate * (tau / (2.0 * np.pi)) ** (2 * order)
 
 
 # -- the two fits -----------------------------------------------------------------------------
@@ -192,13 +204,15 @@ def _rotation_residuals(curve: SphericalBezier, t: Array, y: Array) -> Array:
     return 2.0 * qt.log(d)
 
 
-def _key_curvature(keys: Array, knots: Array) -> Array:
-    """Angular-acceleration estimate ``(v_k/h_k - v_{k-1}/h_{k-1})/hbar_k`` at interior keys."""
-    v = 2.0 * qt.log(qt.multiply(qt.conjugate(keys[:-1]), keys[1:]))
-    h = np.diff(knots)[:, None]
-    w = v / h
-    hbar = 0.5 * (h[:-1] + h[1:])
-    return (w[1:] - w[:-1]) / hbar
+def _key_roughness(keys: Array, knots: Array, order: int) -> Array:
+    """The ``order``-th divided difference of the keys on the rotation group, from the
+    angular-velocity samples ``w_k = 2 log(Q_k^-1 Q_{k+1}) / h`` (differenced ``order - 1``
+    times). Increments are subtracted as vectors: exact for the neighbouring pair (a rotation
+    increment is the same vector in the body frames at both of its ends), first-order
+    otherwise, which is all a penalty needs."""
+    h = float(knots[1] - knots[0])
+    w = 2.0 * qt.log(qt.multiply(qt.conjugate(keys[:-1]), keys[1:])) / h
+    return np.diff(w, n=order - 1, axis=0) / h ** (order - 1)
 
 
 @dataclass
@@ -213,25 +227,29 @@ class FitResult:
 class Smoother:
     """Robust penalised fits of orientations and positions on one knot grid."""
 
-    def __init__(self, times: Array, quaternions: Array, positions: Array, knots: Array, end: str) -> None:
+    def __init__(
+        self, times: Array, quaternions: Array, positions: Array, knots: Array, end: str, order: int = 3
+    ) -> None:
         self.t = times
         self.q = quaternions
         self.p = positions
         self.knots = knots
         self.end = end
         self.rate = (len(times) - 1) / max(times[-1] - times[0], 1e-300)
-        self.system = PenalisedSystem(hermite_basis(knots, times, end), knots)
+        self.order = order
+        self.system = PenalisedSystem(hermite_basis(knots, times, end), knots, order)
 
     # positions ------------------------------------------------------------------------
-    def fit_positions(self, tau: float, w0: Array, iterations: int = 6, robust: bool = True) -> FitResult:
-        lam = level_to_lambda(tau, self.rate)
+    def fit_positions(self, tau: float, w0: Array, iterations: int = 10, robust: bool = True) -> FitResult:
+        """Linear penalised least squares, reweighted (Tukey) until the weights settle."""
+        lam = level_to_lambda(tau, self.rate, self.order)
         w = w0.copy()
         keys = np.zeros((len(self.knots), 3))
         sigma = 0.0
         for _ in range(iterations):
             keys = self.system.solve(self.system.data_matrix(w), self.system.rhs(w, self.p), lam)
             r = np.linalg.norm(self.system.predict(keys) - self.p, axis=1)
-            sigma = robust_sigma(r, w)
+            sigma = robust_sigma(r)
             if not robust:
                 break
             w_new = tukey_weights(r, sigma)
@@ -242,14 +260,18 @@ class Smoother:
         return FitResult(keys, w, sigma, tau)
 
     def cv_positions(self, taus: Array, w: Array) -> dict[float, float]:
+        """Held-out error of each level; each fold's banded matrices are built once."""
+        folds = []
+        for fold in range(FOLDS):
+            wf = self._fold_weights(w, fold)
+            held = (w > 0) & (wf == 0)
+            folds.append((self.system.data_matrix(wf), self.system.rhs(wf, self.p), held))
         scores = {}
-        data = [(fold, self._fold_weights(w, fold)) for fold in range(FOLDS)]
         for tau in taus:
-            lam = level_to_lambda(tau, self.rate)
+            lam = level_to_lambda(tau, self.rate, self.order)
             err = 0.0
-            for fold, wf in data:
-                keys = self.system.solve(self.system.data_matrix(wf), self.system.rhs(wf, self.p), lam)
-                held = (w > 0) & (wf == 0)
+            for ab, rhs, held in folds:
+                keys = self.system.solve(ab, rhs, lam)
                 r = self.system.predict(keys)[held] - self.p[held]
                 err += float((w[held] * np.sum(r * r, axis=1)).sum())
             scores[float(tau)] = err
@@ -261,59 +283,50 @@ class Smoother:
         keys, _ = lift(curve.evaluate(self.knots, clamp=True))
         return keys
 
-    def _gn_step(self, keys: Array, w: Array, lam: float) -> tuple[Array, Array]:
-        curve = SphericalBezier(self.knots, keys, self.end)
-        e = _rotation_residuals(curve, self.t, self.q)
-        g = _key_curvature(curve.keys, self.knots) if len(keys) > 2 else np.zeros((0, 3))
-        rhs = self.system.rhs(w, e)
-        if len(g):
-            rhs -= lam * self.system.penalty_rhs(g)
-        delta = self.system.solve(self.system.data_matrix(w), rhs, lam)
-        return delta, e
-
     def fit_rotations(
-        self, tau: float, keys0: Array, w0: Array, iterations: int = 8, robust: bool = True
+        self, tau: float, keys0: Array, w0: Array, iterations: int = 12, robust: bool = True,
+        tol_rad: float = 1e-8,
     ) -> FitResult:
-        lam = level_to_lambda(tau, self.rate)
-        keys = keys0.copy()
+        """Gauss-Newton in the key tangent spaces, reweighting (Tukey) from the second step."""
+        lam = level_to_lambda(tau, self.rate, self.order)
+        curve = SphericalBezier(self.knots, keys0, self.end)
+        e = _rotation_residuals(curve, self.t, self.q)
         w = w0.copy()
-        sigma = 0.0
         for it in range(iterations):
-            delta, _ = self._gn_step(keys, w, lam)
-            keys = qt.multiply(keys, qt.exp(0.5 * delta))
-            curve = SphericalBezier(self.knots, keys, self.end)
-            keys = curve.keys
-            r = np.linalg.norm(_rotation_residuals(curve, self.t, self.q), axis=1)
-            sigma = robust_sigma(r, w)
-            w_new = tukey_weights(r, sigma)
-            small = float(np.abs(delta).max()) < 1e-10
-            if small and np.allclose(w_new, w, atol=1e-6):
+            rhs = self.system.rhs(w, e)
+            if len(self.knots) > self.order:
+                rhs -= lam * self.system.penalty_rhs(_key_roughness(curve.keys, self.knots, self.order))
+            delta = self.system.solve(self.system.data_matrix(w), rhs, lam)
+            curve = SphericalBezier(self.knots, qt.multiply(curve.keys, qt.exp(0.5 * delta)), self.end)
+            e = _rotation_residuals(curve, self.t, self.q)
+            converged = float(np.abs(delta).max()) < tol_rad
+            if robust and it >= 1:  # let the chart settle before reweighting
+                r = np.linalg.norm(e, axis=1)
+                w_new = tukey_weights(r, robust_sigma(r))
+                converged = converged and np.allclose(w_new, w, atol=1e-6)
                 w = w_new
+            if converged:
                 break
-            if not robust:
-                if small:
-                    break
-                continue
-            if it >= 2:  # let the chart settle before reweighting
-                w = w_new
-        return FitResult(keys, w, sigma, tau)
+        r = np.linalg.norm(e, axis=1)
+        return FitResult(curve.keys, w, robust_sigma(r), tau)
 
     def cv_rotations(self, taus: Array, keys: Array, w: Array) -> dict[float, float]:
         """Held-out error of one linearised step from ``keys`` (the chart of a good fit)."""
         curve = SphericalBezier(self.knots, keys, self.end)
         e = _rotation_residuals(curve, self.t, self.q)
-        g = _key_curvature(curve.keys, self.knots) if len(keys) > 2 else np.zeros((0, 3))
+        g = _key_roughness(curve.keys, self.knots, self.order) if len(keys) > self.order else np.zeros((0, 3))
+        pen_rhs = self.system.penalty_rhs(g) if len(g) else np.zeros((len(keys), 3))
+        folds = []
+        for fold in range(FOLDS):
+            wf = self._fold_weights(w, fold)
+            held = (w > 0) & (wf == 0)
+            folds.append((self.system.data_matrix(wf), self.system.rhs(wf, e), held))
         scores = {}
-        data = [(fold, self._fold_weights(w, fold)) for fold in range(FOLDS)]
         for tau in taus:
-            lam = level_to_lambda(tau, self.rate)
+            lam = level_to_lambda(tau, self.rate, self.order)
             err = 0.0
-            for fold, wf in data:
-                rhs = self.system.rhs(wf, e)
-                if len(g):
-                    rhs -= lam * self.system.penalty_rhs(g)
-                delta = self.system.solve(self.system.data_matrix(wf), rhs, lam)
-                held = (w > 0) & (wf == 0)
+            for ab, rhs, held in folds:
+                delta = self.system.solve(ab, rhs - lam * pen_rhs, lam)
                 r = self.system.predict(delta)[held] - e[held]
                 err += float((w[held] * np.sum(r * r, axis=1)).sum())
             scores[float(tau)] = err
@@ -333,6 +346,29 @@ def _running_median(x: Array, width: int) -> Array:
     from scipy.ndimage import median_filter
 
     return median_filter(x, size=(width, 1), mode="nearest")
+
+
+_PAIRS = ((-1, 1), (-2, 2), (-2, -1), (1, 2), (-2, 1), (-1, 2))
+
+
+def neighbour_prediction(times: Array, x: Array) -> Array:
+    """Each frame predicted from its neighbours alone: the component-wise median of the
+    six straight lines through two of the frames at offsets -2, -1, +1, +2.
+
+    An outlier never predicts itself and spoils at most half of its neighbours'
+    predictions, and a straight line follows steady motion, unlike a running median (which
+    lags behind fast turns and would flag them as outliers).
+    """
+    n = len(times)
+    idx = np.arange(n)
+    preds = []
+    for a, b in _PAIRS:
+        ia, ib = np.clip(idx + a, 0, n - 1), np.clip(idx + b, 0, n - 1)
+        ta, tb = times[ia], times[ib]
+        same = ia == ib
+        lam = np.where(same, 0.0, (times - ta) / np.where(same, 1.0, tb - ta))
+        preds.append(x[ia] + lam[:, None] * (x[ib] - x[ia]))
+    return np.median(np.stack(preds), axis=0)
 
 
 def make_knots(times: Array, step: int) -> Array:
@@ -384,7 +420,9 @@ def smooth_fit(
     if end == "closed":
         raise CamsmoothError("smoothing supports end='natural' or 'clamped', not 'closed'")
     if position != "bessel":
-        raise CamsmoothError("smoothing fits Bessel-tangent positions; position='pchip' applies to interpolation")
+        raise CamsmoothError(
+            "smoothing fits Bessel-tangent positions; position='pchip' applies to interpolation"
+        )
     n = len(traj)
     if n < 4:
         raise CamsmoothError(f"smoothing needs at least 4 poses, got {n}")
@@ -412,13 +450,11 @@ def smooth_fit(
         raise CamsmoothError("too few frames for the smoothing knots")
     sm = Smoother(t, q, p, knots, end)
 
-    # Robust start: running medians knock out isolated outliers before any fit.
-    width = 9
-    q_med = qt.normalize(_running_median(q, width))
-    p_med = _running_median(p, width)
-    w0 = np.ones(n)
-    r_rot = qt.angle(q_med, q)
-    r_pos = np.linalg.norm(p_med - p, axis=1)
+    # Robust start: frames far from what their neighbours predict get low starting weights;
+    # a running median gives the first chart for the rotations.
+    q_med = qt.normalize(_running_median(q, 5))
+    r_rot = qt.angle(qt.normalize(neighbour_prediction(t, q)), q)
+    r_pos = np.linalg.norm(neighbour_prediction(t, p) - p, axis=1)
     w_rot0 = tukey_weights(r_rot, max(robust_sigma(r_rot), 1e-12) * 2.0)
     w_pos0 = tukey_weights(r_pos, max(robust_sigma(r_pos), 1e-15) * 2.0)
     if (w_rot0 > 0).sum() < 4 or (w_pos0 > 0).sum() < 4:
@@ -432,11 +468,11 @@ def smooth_fit(
     fixed = None if level == "auto" else float(level)
     if fixed is not None and not (np.isfinite(fixed) and fixed >= 0):
         raise CamsmoothError(f"smoothing level must be >= 0 seconds or 'auto', got {level!r}")
-    mid = float(np.sqrt(taus[0] * taus[-1])) if fixed is None else max(fixed, 1e-9)
 
     # Orientations: a first robust fit, then (auto) cross-validated level, then the final fit.
     keys0 = sm.initial_keys(q_med)
-    first = sm.fit_rotations(rotation_level or (fixed if fixed else min(mid, 0.5)), keys0, w_rot0 * w0)
+    start_tau = 0.5
+    first = sm.fit_rotations(rotation_level or (fixed if fixed else start_tau), keys0, w_rot0)
     rot_cv = None
     if auto_rot:
         rot_cv = sm.cv_rotations(taus, first.keys, first.weights)
@@ -444,9 +480,9 @@ def smooth_fit(
         tau_r = _pick_tau(rot_cv)
     else:
         tau_r = float(rotation_level if rotation_level is not None else fixed)
-    rot = sm.fit_rotations(max(tau_r, 1e-9), first.keys, w_rot0 * w0)
+    rot = sm.fit_rotations(max(tau_r, 1e-9), first.keys, first.weights)
 
-    first_p = sm.fit_positions(position_level or (fixed if fixed else min(mid, 0.5)), w_pos0 * w0)
+    first_p = sm.fit_positions(position_level or (fixed if fixed else start_tau), w_pos0)
     pos_cv = None
     if auto_pos:
         pos_cv = sm.cv_positions(taus, first_p.weights)
@@ -454,7 +490,9 @@ def smooth_fit(
         tau_p = _pick_tau(pos_cv)
     else:
         tau_p = float(position_level if position_level is not None else fixed)
-    pos = sm.fit_positions(max(tau_p, 1e-9), w_pos0 * w0)
+    pos = sm.fit_positions(max(tau_p, 1e-9), first_p.weights)
+    if (rot.weights > 0).sum() < 4 or (pos.weights > 0).sum() < 4:
+        raise CamsmoothError("almost every pose is an outlier: nothing consistent to smooth")
 
     rejected = np.flatnonzero((rot.weights == 0) | (pos.weights == 0))
     info: dict[str, Any] = {
