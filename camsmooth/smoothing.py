@@ -6,23 +6,27 @@ the data in the least-squares sense with a roughness penalty, robustly:
 
 * **Positions**: the C1 Hermite curve with Bessel tangents is linear in its key values, so
   ``p(t_i) = sum_k B_ik P_k`` with a banded ``B`` (four keys per sample). The fit minimises
-  ``sum_i w_i |p(t_i) - y_i|^2 + lam * sum_k hbar_k |D2 P_k|^2`` where ``D2`` is the second
-  divided difference of the keys (an estimate of the acceleration, so the penalty is about
-  ``lam integral |p''|^2 dt``). The normal equations are banded: O(N) work and memory.
+  ``sum_i w_i |p(t_i) - y_i|^2 + lam * sum_k h |D3 P_k|^2`` where ``D3`` is the third
+  divided difference of the keys (a jerk estimate: the penalty is about ``lam`` times the
+  integral of the squared third derivative). Penalising jerk rather than acceleration
+  leaves steady turns alone (a circle at constant speed has acceleration but little jerk),
+  so the fit is not pulled inwards on fast turns. The normal equations are banded: O(N)
+  work and memory.
 * **Orientations**: the same problem on the rotation group, by Gauss-Newton in the tangent
   spaces of the current keys: corrections ``delta_k`` (rotation vectors, key body frames)
   fit the residual rotation vectors ``2 log(R(t_i)^-1 y_i)`` through the same ``B``, and the
-  penalty acts on the keys' angular acceleration ``(v_k/h_k - v_{k-1}/h_{k-1})/hbar_k`` with
-  ``v_k = 2 log(Q_k^-1 Q_{k+1})`` (a rotation increment is the same vector in the body frames
-  at both of its ends, so the two increments can be subtracted). A few iterations converge.
-* **Robustness**: iteratively reweighted with Tukey's biweight on the residual norm, the
-  scale from the median residual; frames whose weight reaches zero are the rejected outliers
-  (listed). Quaternion signs are lifted first. Frames missing for a while (gaps) simply have
-  no data near some knots: the penalty bridges them with the smoothest motion (reported).
+  penalty acts on the second differences of the keys' angular velocities
+  ``w_k = 2 log(Q_k^-1 Q_{k+1}) / h``. A few iterations converge.
+* **Robustness**: starting weights come from how far each frame is from what its
+  neighbours predict; then iteratively reweighted with Tukey's biweight on the residual
+  norm, the scale from the median residual; frames whose weight reaches zero are the
+  rejected outliers (listed). Quaternion signs are lifted first. Frames missing for a while
+  (gaps) simply have no data near some knots: the penalty bridges them with the smoothest
+  motion (reported).
 
 The smoothing level is a time scale ``tau`` in seconds: motions with periods shorter than
 ``tau`` are attenuated by more than half (the penalised fit's response is
-``1/(1 + lam_c omega^4)`` with ``lam_c = (tau/2 pi)^4``). ``auto`` picks ``tau`` for
+``1/(1 + lam_c omega^6)`` with ``lam_c = (tau/2 pi)^6``). ``auto`` picks ``tau`` for
 rotation and position separately by cross-validation: every fifth frame is held out in
 turn, and the level that predicts held-out inliers best wins.
 """
