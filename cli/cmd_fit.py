@@ -206,8 +206,23 @@ def _summary(
         if lift["gaps"]:
             extra += f", {len(lift['gaps'])} large time gaps"
         lines.append(f"lift: {lift['flipped']} quaternion signs corrected{extra}")
-    if info.get("smooth") is not None:
-        lines.append(f"smoothing: {info['smooth']}")
+    sm = info.get("smooth")
+    if sm is not None:
+        lines.append(
+            f"smoothing ({sm['chosen_by']}): rotation level {sm['rotation_level_s']:.3g} s, position level "
+            f"{sm['position_level_s']:.3g} s; residual noise about {sm['rotation_noise_deg']:.3g} deg and "
+            f"{sm['position_noise_m'] * 100:.3g} cm per axis; {sm['knots']} knots"
+        )
+        rejected = info.get("rejected_frames", [])
+        if rejected:
+            shown = ", ".join(str(i) for i in rejected[:10]) + (", ..." if len(rejected) > 10 else "")
+            lines.append(f"outliers: {len(rejected)} frames rejected (indices {shown})")
+        if info.get("gaps"):
+            lines.append(f"gaps: {len(info['gaps'])} bridged, before frames {info['gaps'][:10]}")
+    if "keyframes" in info:
+        kf = info["keyframes"]
+        lines.append(f"keyframes: {kf['keys']} of {kf['candidates']} keys keep the path within "
+                     f"{kf['tolerance_deg']} deg and {kf['tolerance_m']} m")
     lines.append(
         f"path: {len(path.knots)} keys, end={args.end}, t = {path.t_start:.6g} .. {path.t_end:.6g} s"
     )
