@@ -216,7 +216,9 @@ def _key_roughness(keys: Array, knots: Array, order: int) -> Array:
     otherwise, which is all a penalty needs."""
     h = float(knots[1] - knots[0])
     w = 2.0 * qt.log(qt.multiply(qt.conjugate(keys[:-1]), keys[1:])) / h
-    return np.diff(w, n=order - 1, axis=0) / h ** (order - 1)
+    for _ in range(order - 1):  # slicing, not np.diff: the same code serves torch tensors
+        w = (w[1:] - w[:-1]) / h
+    return w
 
 
 @dataclass

@@ -61,7 +61,9 @@ def test_auto_smoothing_halves_the_error_and_finds_the_outliers():
 def test_sign_flips_do_not_change_the_result():
     gt = truth(150)
     obs, _ = noisy(gt, outliers=0.0)
-    flipped = obs.replace(quaternions=obs.quaternions * np.where(np.arange(len(obs)) % 3 == 0, -1.0, 1.0)[:, None])
+    flipped = obs.replace(
+        quaternions=obs.quaternions * np.where(np.arange(len(obs)) % 3 == 0, -1.0, 1.0)[:, None]
+    )
     a = cs.fit(obs, smooth=0.5).sample(obs.times)
     b = cs.fit(flipped, smooth=0.5).sample(obs.times)
     assert float(qt.angle(a.quaternions, b.quaternions).max()) < 1e-9
