@@ -25,6 +25,7 @@ def read_tum(path: str | os.PathLike[str]) -> Trajectory:
 
     Rejected: lines without 8 numbers, NaN/inf, zero quaternions, timestamps that do not
     increase strictly. Non-unit quaternions are normalised with a warning.
+    Parsing is vectorised; only a file with a bad line is re-read line by line, to say where.
     """
     path = Path(path)
     try:
@@ -35,46 +36,56 @@ def read_tum(path: str | os.PathLike[str]) -> Trajectory:
         raise InputError("is a folder, not a TUM file", path) from None
     except UnicodeDecodeError:
         raise InputError("not a text file", path) from None
-    rows: list[list[float]] = []
-    lines: list[int] = []
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        line = raw.split("#", 1)[0].strip()
-        if not line:
-            continue
-        fields = line.replace(",", " ").split()
-        if len(fields) != 8:
-            raise InputError(
-                f"expected 8 values 'timestamp tx ty tz qx qy qz qw', found {len(fields)}",
-                path,
-                lineno,
-            )
-        try:
-            vals = [float(f) for f in fields]
-        except ValueError:
-            bad = next(f for f in fields if not _is_float(f))
-            raise InputError(f"not a number: {bad!r}", path, lineno) from None
-        if not all(np.isfinite(vals)):
-            raise InputError("NaN or infinite value", path, lineno)
-        if rows and vals[0] <= rows[-1][0]:
-            kind = "duplicate" if vals[0] == rows[-1][0] else "decreasing"
-            raise InputError(
-                f"{kind} timestamp {fields[0]} (previous line {lines[-1]} has {rows[-1][0]!r}); "
-                "timestamps must increase strictly",
-                path,
-                lineno,
-            )
-        qn = float(np.linalg.norm(vals[4:8]))
-        if qn == 0.0:
-            raise InputError("zero quaternion", path, lineno)
-        if abs(qn - 1.0) > UNIT_TOL:
-            warnings.warn(f"{path}:{lineno}: quaternion norm {qn:.6g}, normalised", stacklevel=2)
-        rows.append(vals)
-        lines.append(lineno)
-    if not rows:
+    raw = text.splitlines()
+    lines = [line.split("#", 1)[0].replace(",", " ").strip() for line in raw]
+    linenos = np.array([i + 1 for i, line in enumerate(lines) if line])
+    body = [line for line in lines if line]
+    if not body:
         raise InputError("no poses (empty or only comments)", path)
-    a = np.array(rows)
+    try:
+        a = np.array(" ".join(body).split(), dtype=np.float64)
+        ok = a.size == 8 * len(body) and all(len(line.split()) == 8 for line in body)
+    except ValueError:
+        ok = False
+    if not ok:
+        _locate_bad_line(path, body, linenos)
+    a = a.reshape(-1, 8)
+    bad = ~np.isfinite(a).all(axis=1)
+    if bad.any():
+        raise InputError("NaN or infinite value", path, int(linenos[np.argmax(bad)]))
+    steps = np.diff(a[:, 0])
+    if (steps <= 0).any():
+        i = int(np.argmax(steps <= 0)) + 1
+        kind = "duplicate" if steps[i - 1] == 0 else "decreasing"
+        raise InputError(
+            f"{kind} timestamp {body[i].split()[0]} (previous line {linenos[i - 1]} has {a[i - 1, 0]!r}); "
+            "timestamps must increase strictly",
+            path, int(linenos[i]),
+        )
+    qn = np.linalg.norm(a[:, 4:8], axis=1)
+    if (qn == 0).any():
+        raise InputError("zero quaternion", path, int(linenos[np.argmax(qn == 0)]))
+    off = np.abs(qn - 1.0) > UNIT_TOL
+    if off.any():
+        i = int(np.argmax(off))
+        more = f" (and {int(off.sum()) - 1} more lines)" if off.sum() > 1 else ""
+        warnings.warn(f"{path}:{linenos[i]}: quaternion norm {qn[i]:.6g}, normalised{more}", stacklevel=2)
     q_wxyz = a[:, [7, 4, 5, 6]]
     return Trajectory(a[:, 0], q_wxyz, a[:, 1:4], metadata={"source": str(path), "format": "tum"})
+
+
+def _locate_bad_line(path: Path, body: list[str], linenos: np.ndarray) -> None:
+    """Raise the error for the first line that is not 8 numbers."""
+    for line, lineno in zip(body, linenos):
+        fields = line.split()
+        if len(fields) != 8:
+            raise InputError(
+                f"expected 8 values 'timestamp tx ty tz qx qy qz qw', found {len(fields)}", path, int(lineno)
+            )
+        bad = next((f for f in fields if not _is_float(f)), None)
+        if bad is not None:
+            raise InputError(f"not a number: {bad!r}", path, int(lineno))
+    raise InputError("could not parse the file", path)  # pragma: no cover - defensive
 
 
 def _is_float(s: str) -> bool:
