@@ -81,8 +81,10 @@ def hermite_basis(knots: Array, times: Array, end: str) -> Basis:
     valid = (cols >= 0) & (cols < k)
     colours = np.arange(k) % 5
     per_colour = np.stack(
-        [HermiteCurve(knots, (colours == c).astype(float)[:, None], end).evaluate(times, clamp=True)[:, 0]
-         for c in range(5)]
+        [
+            HermiteCurve(knots, (colours == c).astype(float)[:, None], end).evaluate(times, clamp=True)[:, 0]
+            for c in range(5)
+        ]
     )  # (5, N)
     cc = np.clip(cols, 0, k - 1)
     vals = per_colour[cc % 5, np.arange(len(times))[:, None]]
@@ -142,8 +144,9 @@ class PenalisedSystem:
         out = np.zeros((self.n, y.shape[1]))
         for a in range(4):
             for d in range(y.shape[1]):
-                out[:, d] += np.bincount(self.basis.cols[:, a], weights=w * self.basis.vals[:, a] * y[:, d],
-                                         minlength=self.n)
+                out[:, d] += np.bincount(
+                    self.basis.cols[:, a], weights=w * self.basis.vals[:, a] * y[:, d], minlength=self.n
+                )
         return out
 
     def penalty_rhs(self, g: Array) -> Array:
@@ -151,8 +154,9 @@ class PenalisedSystem:
         out = np.zeros((self.n, g.shape[1]))
         for a in range(self.order + 1):
             for d in range(g.shape[1]):
-                out[:, d] += np.bincount(self.dcols[:, a], weights=self.dweight * self.dcoef[:, a] * g[:, d],
-                                         minlength=self.n)
+                out[:, d] += np.bincount(
+                    self.dcols[:, a], weights=self.dweight * self.dcoef[:, a] * g[:, d], minlength=self.n
+                )
         return out
 
     def solve(self, data_ab: Array, rhs: Array, lam: float) -> Array:
@@ -239,6 +243,7 @@ class Smoother:
         self.t = times
         self.q = quaternions
         self.p = positions
+        self.q0, self.p0 = quaternions, positions  # the primary candidates, kept when swapping
         self.knots = knots
         self.end = end
         self.rate = (len(times) - 1) / max(times[-1] - times[0], 1e-300)
@@ -290,7 +295,12 @@ class Smoother:
         return keys
 
     def fit_rotations(
-        self, tau: float, keys0: Array, w0: Array, iterations: int = 12, robust: bool = True,
+        self,
+        tau: float,
+        keys0: Array,
+        w0: Array,
+        iterations: int = 12,
+        robust: bool = True,
         tol_rad: float = 1e-8,
     ) -> FitResult:
         """Gauss-Newton in the key tangent spaces, reweighting (Tukey) from the second step."""
@@ -377,6 +387,28 @@ def neighbour_prediction(times: Array, x: Array) -> Array:
     return np.median(np.stack(preds), axis=0)
 
 
+def _check_alternatives(alt: Trajectory, traj: Trajectory) -> tuple[Array, Array]:
+    if len(alt) != len(traj) or not np.array_equal(alt.times, traj.times):
+        raise CamsmoothError("alternatives must have one pose per frame, at the same times")
+    q, _ = lift(traj.quaternions)
+    aq = alt.quaternions * np.where(np.einsum("ij,ij->i", alt.quaternions, q) < 0, -1.0, 1.0)[:, None]
+    return aq, alt.positions
+
+
+def _prefer_alternative(sm: Smoother, rot: FitResult, pos: FitResult, alt_q: Array, alt_p: Array) -> NDArray:
+    """Frames whose alternative candidate fits the current smooth path better (in noise units)."""
+    curve = SphericalBezier(sm.knots, rot.keys, sm.end)
+    r = curve.evaluate(sm.t, clamp=True)
+    p = sm.system.predict(pos.keys)
+    sr, sp = max(rot.sigma, 1e-12), max(pos.sigma, 1e-12)
+    cost_a = (qt.angle(r, alt_q) / sr) ** 2 + (np.linalg.norm(p - alt_p, axis=1) / sp) ** 2
+    return cost_a < _cost_primary(sm, r, p, sr, sp)
+
+
+def _cost_primary(sm: Smoother, r: Array, p: Array, sr: float, sp: float) -> Array:
+    return (qt.angle(r, sm.q0) / sr) ** 2 + (np.linalg.norm(p - sm.p0, axis=1) / sp) ** 2
+
+
 def make_knots(times: Array, step: int) -> Array:
     """A regular knot grid of about ``step`` median frame intervals, ending on the last frame."""
     dt = float(np.median(np.diff(times)))
@@ -412,6 +444,7 @@ def smooth_fit(
     rotation_level: float | None = None,
     position_level: float | None = None,
     tolerance: tuple[float, float] | None = None,
+    alternatives: Trajectory | None = None,
 ) -> PosePath:
     """An approximating :class:`PosePath` through noisy poses (see the module docstring).
 
@@ -420,6 +453,10 @@ def smooth_fit(
     every ``knot_step`` frames (default 2; ``keys="every:K"`` sets it to K). With
     ``keys="auto"`` and ``tolerance=(deg, m)`` the result is then thinned to the fewest keys
     whose curve stays within the tolerance of the smoothed path.
+
+    ``alternatives``: a second candidate pose per frame (same times), as a single AprilTag's
+    two planar (IPPE) solutions give; each frame then uses whichever candidate agrees with
+    the smooth fit (listed in ``info["alternatives_chosen"]``).
     """
     from .fitting import select_keys  # noqa: F401  (keys syntax is shared with fit)
 
@@ -475,10 +512,25 @@ def smooth_fit(
     if fixed is not None and not (np.isfinite(fixed) and fixed >= 0):
         raise CamsmoothError(f"smoothing level must be >= 0 seconds or 'auto', got {level!r}")
 
-    # Orientations: a first robust fit, then (auto) cross-validated level, then the final fit.
+    # First robust fits at a moderate level; then (auto) cross-validated levels; final fits.
     keys0 = sm.initial_keys(q_med)
     start_tau = 0.5
-    first = sm.fit_rotations(rotation_level or (fixed if fixed else start_tau), keys0, w_rot0)
+    tau_r0 = rotation_level or (fixed if fixed else start_tau)
+    tau_p0 = position_level or (fixed if fixed else start_tau)
+    first = sm.fit_rotations(tau_r0, keys0, w_rot0)
+    first_p = sm.fit_positions(tau_p0, w_pos0)
+    swapped = np.zeros(n, bool)
+    if alternatives is not None:
+        alt_q, alt_p = _check_alternatives(alternatives, traj)
+        for _ in range(3):  # choose each frame's candidate against the current fit, refit
+            pick = _prefer_alternative(sm, first, first_p, alt_q, alt_p)
+            if np.array_equal(pick, swapped):
+                break
+            swapped = pick
+            sm.q = np.where(swapped[:, None], alt_q, q)
+            sm.p = np.where(swapped[:, None], alt_p, p)
+            first = sm.fit_rotations(tau_r0, first.keys, np.maximum(first.weights, swapped))
+            first_p = sm.fit_positions(tau_p0, np.maximum(first_p.weights, swapped))
     rot_cv = None
     if auto_rot:
         rot_cv = sm.cv_rotations(taus, first.keys, first.weights)
@@ -487,8 +539,6 @@ def smooth_fit(
     else:
         tau_r = float(rotation_level if rotation_level is not None else fixed)
     rot = sm.fit_rotations(max(tau_r, 1e-9), first.keys, first.weights)
-
-    first_p = sm.fit_positions(position_level or (fixed if fixed else start_tau), w_pos0)
     pos_cv = None
     if auto_pos:
         pos_cv = sm.cv_positions(taus, first_p.weights)
@@ -512,10 +562,14 @@ def smooth_fit(
             "knot_step_frames": step,
         },
         "rejected_frames": rejected.tolist(),
+        "alternatives_chosen": np.flatnonzero(swapped).tolist(),
         "gaps": report.gaps.tolist(),
         "input_poses": n,
-        "lift": {"flipped": len(report.flipped), "ambiguous": report.ambiguous.tolist(),
-                 "gaps": report.gaps.tolist()},
+        "lift": {
+            "flipped": len(report.flipped),
+            "ambiguous": report.ambiguous.tolist(),
+            "gaps": report.gaps.tolist(),
+        },
     }
     orientation = SphericalBezier(knots, rot.keys, end)
     positions = HermiteCurve(knots, pos.keys, end)

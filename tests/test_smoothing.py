@@ -166,3 +166,33 @@ def test_bad_input():
     junk = cs.Trajectory(gt.times, qt.normalize(rng.normal(size=(30, 4))), rng.normal(size=(30, 3)) * 100)
     path = cs.fit(junk, smooth="auto")
     assert np.isfinite(path.sample(n=10).positions).all()
+
+
+def test_planar_flip_alternatives_are_resolved():
+    gt = truth(300)
+    obs, _ = noisy(gt, outliers=0.0)
+    rng = np.random.default_rng(7)
+    # The other planar solution: tilted by 30 degrees and displaced 20 cm, every frame.
+    tilt = rt.quat_from_axis_angle(np.array([1.0, 0.0, 0.0]), np.radians(30.0))
+    alt_q = qt.multiply(obs.quaternions, tilt)
+    alt_p = obs.positions + np.array([0.2, 0.0, 0.0])
+    flip = rng.random(len(obs)) < 0.15  # a detector's per-frame choice is wrong here
+    primary = cs.Trajectory(
+        obs.times,
+        np.where(flip[:, None], alt_q, obs.quaternions),
+        np.where(flip[:, None], alt_p, obs.positions),
+    )
+    other = cs.Trajectory(
+        obs.times,
+        np.where(flip[:, None], obs.quaternions, alt_q),
+        np.where(flip[:, None], obs.positions, alt_p),
+    )
+    path = cs.fit(primary, smooth="auto", alternatives=other)
+    chosen = np.zeros(len(obs), bool)
+    chosen[path.info["alternatives_chosen"]] = True
+    assert (chosen == flip).mean() > 0.98
+    clean = cs.fit(obs, smooth="auto").sample(obs.times)
+    est = path.sample(obs.times)
+    assert rms(qt.angle(est.quaternions, gt.quaternions)) < 1.2 * rms(
+        qt.angle(clean.quaternions, gt.quaternions)
+    )
