@@ -182,9 +182,11 @@ def test_keys_on_one_arc_follow_the_product_formula_of_section_5_2(n, seed):
     for seg in range(n - 1):
         for u in [0.0, 0.2, 0.5, 0.77, 1.0]:
             w = np.array([(1 - u) ** 3, 3 * (1 - u) ** 2 * u, 3 * (1 - u) * u**2, u**3])
-            pts = [curve.keys[seg], curve.a[seg], curve.b[seg], curve.keys[seg + 1]]
-            # Commuting factors: the product of powers is exp of the weighted sum of logs.
-            want = qt.exp(sum(wi * qt.log(p) for wi, p in zip(w, pts)))
+            pts = np.stack([curve.keys[seg], curve.a[seg], curve.b[seg], curve.keys[seg + 1]])
+            # All on the great circle cos(phi) + sin(phi) n: commuting factors, so the product
+            # of powers is exp of the weighted sum of the (unwrapped, signed) half-angles.
+            phi = np.unwrap(np.arctan2(pts[:, 1:] @ axis, pts[:, 0]))
+            want = qt.exp((w @ phi) * axis)
             t = times[seg] + u * (times[seg + 1] - times[seg])
             close(curve(np.array([t])), want[None], 1e-12)
 
