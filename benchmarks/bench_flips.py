@@ -42,17 +42,17 @@ def flipped(Rs, chosen, truth) -> int:  # noqa: ANN001
 
 
 def run_sequence(seed: int, n: int, near: float, far: float, size: float,
-                 noise: float | None) -> tuple[int, int, int, float]:
+                 noise: float | None, tags: int = 1) -> tuple[int, int, int, float]:
     """(per-frame flips, path flips, frames posed, path time in ms)."""
-    lay = wall_layout(size)
+    lay = wall_layout(size, ids=tuple(range(tags)), spacing=1.5 * size)
     tr = tag_trajectory(n, 30.0, seed=seed, near=near, far=far)
     M = tr.matrices()
     if noise is not None:
         rng = np.random.default_rng(1000 + seed)
         R_cw = np.swapaxes(M[:, :3, :3], 1, 2)
         t_cw = -np.einsum("nij,nj->ni", R_cw, M[:, :3, 3])
-        uv = project(CAM.K, R_cw, t_cw, lay.corners([0]))[:, 0]
-        obs = [(np.array([0]), (uv[f] + rng.normal(0, noise, (4, 2)))[None]) for f in range(n)]
+        uv = project(CAM.K, R_cw, t_cw, lay.corners())
+        obs = [(lay.ids, uv[f] + rng.normal(0, noise, uv[f].shape)) for f in range(n)]
     else:
         det = TagDetector()
         obs = [det.detect(img) for img, _ in render_sequence(tr, CAM, lay, seed=seed)]
@@ -76,26 +76,28 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=300)
     ap.add_argument("--rendered", type=int, default=150)
     a = ap.parse_args()
-    regimes = [  # (label, near, far, size, corner noise px or None for rendered)
-        ("10 cm tag at 2-4 m, corner noise 0.2 px", 2.0, 4.0, 0.10, 0.2),
-        ("5 cm tag at 1.5-3 m, corner noise 0.1 px", 1.5, 3.0, 0.05, 0.1),
-        ("5 cm tag at 2-4 m, corner noise 0.2 px", 2.0, 4.0, 0.05, 0.2),
-        ("10 cm tag at 0.5-2 m, corner noise 0.2 px", 0.5, 2.0, 0.10, 0.2),
-        ("5 cm tag at 1.5-3 m, rendered + detected", 1.5, 3.0, 0.05, None),
-        ("5 cm tag at 2-4 m, rendered + detected", 2.0, 4.0, 0.05, None),
+    regimes = [  # (label, near, far, size, corner noise px or None for rendered, tags)
+        ("10 cm tag at 2-4 m, corner noise 0.2 px", 2.0, 4.0, 0.10, 0.2, 1),
+        ("5 cm tag at 1.5-3 m, corner noise 0.1 px", 1.5, 3.0, 0.05, 0.1, 1),
+        ("5 cm tag at 2-4 m, corner noise 0.2 px", 2.0, 4.0, 0.05, 0.2, 1),
+        ("10 cm tag at 0.5-2 m, corner noise 0.2 px", 0.5, 2.0, 0.10, 0.2, 1),
+        ("layout of two 4 cm tags 6 cm apart at 3-5 m, corner noise 0.2 px", 3.0, 5.0, 0.04,
+         0.2, 2),
+        ("5 cm tag at 1.5-3 m, rendered + detected", 1.5, 3.0, 0.05, None, 1),
+        ("5 cm tag at 2-4 m, rendered + detected", 2.0, 4.0, 0.05, None, 1),
     ]
     print(f"1280x720, f=1000 px, 30 frames/s; corner-noise rows: {a.seeds} sequences x "
           f"{a.frames} frames; rendered rows: 2 sequences x {a.rendered} frames\n")
     print("| regime | frames | flipped, per-frame choice | flipped, shortest path | "
           "reduction | path time per 1000 frames |")
     print("|---|---:|---:|---:|---:|---:|")
-    for label, near, far, size, noise in regimes:
+    for label, near, far, size, noise, tags in regimes:
         seeds = range(a.seeds) if noise is not None else range(2)
         n = a.frames if noise is not None else a.rendered
         pf = pa = frames = 0
         ms = 0.0
         for s in seeds:
-            x, y, k, t = run_sequence(s, n, near, far, size, noise)
+            x, y, k, t = run_sequence(s, n, near, far, size, noise, tags)
             pf, pa, frames, ms = pf + x, pa + y, frames + k, ms + t
         red = f"{100 * (1 - pa / pf):.1f} %" if pf else "n/a (no flips)"
         print(f"| {label} | {frames} | {pf} | {pa} | {red} | {1000 * ms / frames:.1f} ms |")

@@ -76,19 +76,19 @@ def test_single_frame_and_per_frame_choice():
     assert one.chosen.tolist() == [1] and one.margin[0] > 0
 
 
-def _flip_counts(seed, n=150, near=2.0, far=4.0, size=0.10, noise=0.2):
+def _flip_counts(seed, n=150, near=2.0, far=4.0, size=0.10, noise=0.2, layout=None):
     """Per-frame and path choices on corner-noise sequences: frames whose chosen candidate is
     more than 1 degree further from the truth than the other one."""
     cam = DEFAULT_CAMERA
-    lay: Layout = wall_layout(size)
+    lay: Layout = layout or wall_layout(size)
     tr = tag_trajectory(n, 30.0, seed=seed, near=near, far=far)
     rng = np.random.default_rng(100 + seed)
     M = tr.matrices()
     R_cw = np.swapaxes(M[:, :3, :3], 1, 2)
     t_cw = -np.einsum("nij,nj->ni", R_cw, M[:, :3, 3])
-    uv = project(cam.K, R_cw, t_cw, lay.corners([0]))[:, 0]
+    uv = project(cam.K, R_cw, t_cw, lay.corners())  # (n, tags, 4, 2)
     uv = uv + rng.normal(0, noise, uv.shape)
-    cands = [layout_candidates(np.array([0]), uv[f][None], lay, cam) for f in range(n)]
+    cands = [layout_candidates(lay.ids, uv[f], lay, cam) for f in range(n)]
     Rs, cs, es = [c.R_wc for c in cands], [c.c for c in cands], [c.rms for c in cands]
 
     def flips(chosen):
@@ -110,3 +110,13 @@ def test_path_removes_most_flips_of_small_distant_tags():
         path += b
     assert per_frame >= 40  # the regime really is ambiguous
     assert path <= 0.25 * per_frame, (per_frame, path)
+
+
+def test_small_distant_board_keeps_the_mirror_pose_and_the_path_settles_it():
+    """Two coplanar 4 cm tags 6 cm apart at 3-5 m: the joint pose is ambiguous too, so the
+    layout solver keeps both planar solutions, and the path removes the flips (measured
+    56 -> 0)."""
+    board = wall_layout(0.04, ids=(0, 1), spacing=0.06)
+    per_frame, path = _flip_counts(1, n=150, near=3.0, far=5.0, layout=board)
+    assert per_frame >= 30, per_frame
+    assert path <= 0.1 * per_frame, (per_frame, path)

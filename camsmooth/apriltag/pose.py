@@ -136,7 +136,9 @@ def layout_candidates(ids: NDArray[np.int64], corners: NDArray[np.float64], layo
     every tag's two IPPE poses are hypotheses for the camera; the one that most tags agree
     with (per-tag RMS error below ``reject_px``; ties: lower error) seeds a joint PnP over the
     agreeing tags, refined with Levenberg-Marquardt (``cv2.solvePnPRefineLM``); agreement is
-    re-checked under the refined pose and tags that still disagree are rejected.
+    re-checked under the refined pose and tags that still disagree are rejected. When the
+    agreeing tags also fit a mirrored pose (a small, distant board), that pose is the second
+    candidate, for the path to settle.
     """
     ids = np.asarray(ids, dtype=np.int64)
     rows = layout.index(ids)
@@ -184,5 +186,43 @@ def layout_candidates(ids: NDArray[np.int64], corners: NDArray[np.float64], layo
             break
         inl = new
     used_rms = float(np.sqrt(np.mean(ej[inl] ** 2)))
-    R_wc, c = _invert(Rj, tvec.reshape(1, 3))
-    return Candidates(R_wc, c, np.array([used_rms]), ids[inl], ids[~inl], unknown)
+    Rs, ts, rms = [Rj[0]], [tvec.reshape(3)], [used_rms]
+    alt = _alternative(K, Rj[0], world[inl], pix[inl], reject_px) if inl.sum() >= 2 else None
+    if alt is not None:
+        Rs.append(alt[0])
+        ts.append(alt[1])
+        rms.append(alt[2])
+    order = np.argsort(rms)
+    R_wc, c = _invert(np.array(Rs)[order], np.array(ts)[order])
+    return Candidates(R_wc, c, np.array(rms)[order], ids[inl], ids[~inl], unknown)
+
+
+def _alternative(K: NDArray, R_best: NDArray, world: NDArray, pix: NDArray,
+                 reject_px: float) -> tuple[NDArray, NDArray, float] | None:
+    """The mirror pose of a small, distant set of coplanar tags, when it also fits.
+
+    Coplanar corners have two planar-pose solutions (``SOLVEPNP_IPPE`` over all of them); the
+    one further from ``R_best`` is polished jointly and kept when every tag fits it within
+    ``reject_px`` and it is more than 1 degree from ``R_best``. Tags off one plane: none.
+    """
+    from .ambiguity import rotation_angle
+
+    pts = world.reshape(-1, 3)
+    sv = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
+    if sv[2] > 1e-6 * sv[0]:
+        return None
+    n, rvecs, tvecs, _ = cv2.solvePnPGeneric(pts.reshape(-1, 1, 3), pix.reshape(-1, 1, 2), K,
+                                             None, flags=cv2.SOLVEPNP_IPPE)
+    best = None
+    for j in range(n):
+        rvec, tvec = cv2.solvePnPRefineLM(pts.reshape(-1, 1, 3), pix.reshape(-1, 1, 2), K, None,
+                                          rvecs[j].copy(), tvecs[j].copy())
+        R = cv2.Rodrigues(rvec)[0]
+        if rotation_angle(R, R_best) < np.radians(1.0):
+            continue
+        ej = _per_tag_rms(K, R[None], tvec.reshape(1, 3), world, pix)[0]
+        if (ej < reject_px).all():
+            rms = float(np.sqrt(np.mean(ej**2)))
+            if best is None or rms < best[2]:
+                best = (R, tvec.reshape(3), rms)
+    return best
