@@ -27,7 +27,7 @@ from array_api_compat import array_namespace
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import CamsmoothError
-from .sbezier import END_CONDITIONS, check_range
+from .sbezier import END_CONDITIONS, locate_segments
 
 TANGENTS = ("bessel", "pchip")
 
@@ -156,24 +156,10 @@ class HermiteCurve:
     def t_end(self) -> float:
         return float(self.times[-1])
 
-    def _locate(self, t: Any, clamp: bool) -> tuple[Any, Any, Any]:
-        xp = array_namespace(self.times)
-        if _is_tensor(self.times):
-            import torch
-
-            t = torch.as_tensor(t, dtype=self.times.dtype).reshape(-1)
-        else:
-            t = np.asarray(t, dtype=np.float64).reshape(-1)
-        check_range(t, self.t_start, self.t_end, clamp)
-        idx = xp.clip(xp.searchsorted(self.times, t, side="right") - 1, 0, len(self) - 2)
-        t0 = xp.take(self.times, idx)
-        h = xp.take(self.times, idx + 1) - t0
-        return idx, xp.clip((t - t0) / h, 0.0, 1.0), h
-
     def derivative(self, t: Any, order: int = 0, clamp: bool = False) -> Any:
         """The ``order``-th time derivative (0: position, m; 1: velocity, m/s; ...)."""
         xp = array_namespace(self.times)
-        idx, u, h = self._locate(t, clamp)
+        idx, u, h = locate_segments(self.times, t, clamp)
         c = xp.take(self.coefficients, idx, axis=0)  # (M, 4, 3)
         # d^k/du^k of sum c_j u^j, then divide by h^k for time.
         out = xp.zeros_like(c[:, 0])

@@ -181,14 +181,7 @@ class SphericalBezier:
 
     def locate(self, t: Any, clamp: bool = False) -> tuple[Any, Any]:
         """Segment indices and local parameters ``u`` in [0, 1] of times ``t``."""
-        xp = array_namespace(self.times)
-        t = _as_times(t, self.times)
-        check_range(t, self.t_start, self.t_end, clamp)
-        idx = xp.searchsorted(self.times, t, side="right") - 1
-        idx = xp.clip(idx, 0, len(self) - 2)
-        t0 = xp.take(self.times, idx)
-        h = xp.take(self.times, idx + 1) - t0
-        u = xp.clip((t - t0) / h, 0.0, 1.0)
+        idx, u, _ = locate_segments(self.times, t, clamp)
         return idx, u
 
     def evaluate(self, t: Any, clamp: bool = False) -> Any:
@@ -241,6 +234,21 @@ def _lift_tensor(q: Any) -> tuple[Any, None]:
         [torch.ones(1, dtype=q.dtype), torch.cumprod(torch.where(d < 0, -1.0, 1.0).to(q.dtype), 0)]
     )
     return q * sign[:, None], None
+
+
+def locate_segments(knots: Any, t: Any, clamp: bool = False) -> tuple[Any, Any, Any]:
+    """For times ``t``: segment indices, local parameters ``u`` in [0, 1] and segment lengths.
+
+    Shared by every curve on knots. Times outside ``[knots[0], knots[-1]]`` are an error
+    unless ``clamp`` (then they hold the end values).
+    """
+    xp = array_namespace(knots)
+    t = _as_times(t, knots)
+    check_range(t, float(knots[0]), float(knots[-1]), clamp)
+    idx = xp.clip(xp.searchsorted(knots, t, side="right") - 1, 0, knots.shape[0] - 2)
+    t0 = xp.take(knots, idx)
+    h = xp.take(knots, idx + 1) - t0
+    return idx, xp.clip((t - t0) / h, 0.0, 1.0), h
 
 
 def _as_times(t: Any, like: Any) -> Any:

@@ -23,33 +23,14 @@ import numpy as np
 
 from ..errors import CamsmoothError
 from ..noise import NoisyTrajectory
+from ..points import write_ply
 from ..synth import Scene, observations
-from .atomic import atomic_dir, atomic_path
+from .atomic import atomic_dir
 from .tum import write_tum
 
-__all__ = ["write_scene_dir", "write_points_ply", "SCENE_FILES"]
+__all__ = ["write_scene_dir", "SCENE_FILES"]
 
 SCENE_FILES = ("gt.tum", "noisy.tum", "points.ply", "scene.json")
-
-
-def write_points_ply(path: str | os.PathLike[str], points: np.ndarray, rgb: np.ndarray) -> None:
-    """A binary little-endian PLY of ``points (M, 3)`` float64 and ``rgb (M, 3)`` uint8,
-    atomically (a small writer: float ``x y z`` and uchar ``red green blue`` per vertex)."""
-    pts = np.asarray(points, dtype="<f8").reshape(-1, 3)
-    col = np.asarray(rgb, dtype=np.uint8).reshape(-1, 3)
-    rec = np.empty(len(pts), dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"),
-                                    ("red", "u1"), ("green", "u1"), ("blue", "u1")])
-    rec["x"], rec["y"], rec["z"] = pts.T
-    rec["red"], rec["green"], rec["blue"] = col.T
-    header = (
-        "ply\nformat binary_little_endian 1.0\ncomment camsmooth synth\n"
-        f"element vertex {len(pts)}\nproperty double x\nproperty double y\nproperty double z\n"
-        "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n"
-    )
-    with atomic_path(path, suffix=".ply") as tmp:
-        with open(tmp, "wb") as f:
-            f.write(header.encode("ascii"))
-            f.write(rec.tobytes())
 
 
 def _check_target(out: Path, force: bool) -> None:
@@ -119,7 +100,7 @@ def write_scene_dir(
         write_tum(scene.trajectory, tmp / "gt.tum", header=header)
         write_tum(noisy.trajectory, tmp / "noisy.tum",
                   header=f"camsmooth synth {scene.name}: noisy observations")
-        write_points_ply(tmp / "points.ply", scene.points, scene.cloud.rgb)
+        write_ply(scene.cloud, tmp / "points.ply")
         if colmap:
             from .colmap import write_colmap
 
