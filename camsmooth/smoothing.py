@@ -174,6 +174,7 @@ class PenalisedSystem:
         return np.einsum("nk,nkd->nd", self.basis.vals, x[self.basis.cols])
 
 
+INCONSISTENT_DEG = 15.0  # residual noise per axis beyond which there is no motion to smooth
 MAX_REJECT = 0.2  # never reject more than about this fraction: beyond it, the model is off
 
 
@@ -519,6 +520,11 @@ def smooth_fit(
     tau_p0 = position_level or (fixed if fixed else start_tau)
     first = sm.fit_rotations(tau_r0, keys0, w_rot0)
     first_p = sm.fit_positions(tau_p0, w_pos0)
+    if np.degrees(first.sigma) > INCONSISTENT_DEG:
+        raise CamsmoothError(
+            f"the poses do not form a consistent motion: even a smooth fit leaves rotation residuals "
+            f"of {np.degrees(first.sigma):.0f} deg per axis (median); is every pose an outlier?"
+        )
     swapped = np.zeros(n, bool)
     if alternatives is not None:
         alt_q, alt_p = _check_alternatives(alternatives, traj)

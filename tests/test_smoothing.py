@@ -161,11 +161,11 @@ def test_bad_input():
         cs.fit(gt, smooth="auto", end="closed")
     with pytest.raises(cs.CamsmoothError, match="level"):
         cs.fit(gt, smooth=-1.0)
-    # Pure noise of huge amplitude everywhere: nothing consistent to smooth, or at least no crash.
+    # Every pose an outlier (random rotations): a clear message, not a fit of noise.
     rng = np.random.default_rng(3)
     junk = cs.Trajectory(gt.times, qt.normalize(rng.normal(size=(30, 4))), rng.normal(size=(30, 3)) * 100)
-    path = cs.fit(junk, smooth="auto")
-    assert np.isfinite(path.sample(n=10).positions).all()
+    with pytest.raises(cs.CamsmoothError, match="consistent motion"):
+        cs.fit(junk, smooth="auto")
 
 
 def test_planar_flip_alternatives_are_resolved():
