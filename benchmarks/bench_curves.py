@@ -55,14 +55,24 @@ def main() -> None:
     path.fast_table()
     setup = time.perf_counter() - t0
     fast = path.fast_table()
-    rows.append(("camsmooth fast (orientation + position)", best_rate(lambda: fast(t), len(t)),
-                 f"table {setup * 1e3:.0f} ms, {len(fast)} pieces, checked error "
-                 f"{path.info['fast_table']['max_error_rad']:.1e} rad"))
+    rows.append(
+        (
+            "camsmooth fast (orientation + position)",
+            best_rate(lambda: fast(t), len(t)),
+            f"table {setup * 1e3:.0f} ms, {len(fast)} pieces, checked error "
+            f"{path.info['fast_table']['max_error_rad']:.1e} rad",
+        )
+    )
     sub = t[:: max(1, len(t) // 200_000)]
     exact = path.orientation(sub)
     err = float(qt.angle(fast(sub)[:, :4], exact).max())
-    rows.append(("camsmooth exact De Casteljau", best_rate(lambda: path.orientation(sub), len(sub), 2),
-                 f"fast vs exact max {err:.1e} rad on {len(sub)} samples"))
+    rows.append(
+        (
+            "camsmooth exact De Casteljau",
+            best_rate(lambda: path.orientation(sub), len(sub), 2),
+            f"fast vs exact max {err:.1e} rad on {len(sub)} samples",
+        )
+    )
 
     from scipy.spatial.transform import Rotation, RotationSpline, Slerp
 
@@ -92,13 +102,20 @@ def main() -> None:
         segs = [[uq(oc.keys[i]), uq(oc.a[i]), uq(oc.b[i]), uq(oc.keys[i + 1])] for i in range(len(keys) - 1)]
         ref = sq.DeCasteljau(segs, grid=list(keys.times))
         few = t[:: max(1, len(t) // 5000)]
-        rows.append(("splines DeCasteljau (same control points)", best_rate(lambda: ref.evaluate(few), len(few), 1),
-                     f"on {len(few)} samples"))
+        rows.append(
+            (
+                "splines DeCasteljau (same control points)",
+                best_rate(lambda: ref.evaluate(few), len(few), 1),
+                f"on {len(few)} samples",
+            )
+        )
     except ImportError:
         rows.append(("splines DeCasteljau", float("nan"), "not installed"))
 
-    print(f"# Orientation curve throughput ({platform.processor() or platform.machine()}, "
-          f"{len(keys)} keys, {len(t):,} samples)\n")
+    print(
+        f"# Orientation curve throughput ({platform.processor() or platform.machine()}, "
+        f"{len(keys)} keys, {len(t):,} samples)\n"
+    )
     print("| method | samples/s | x RotationSpline | note |")
     print("|---|---:|---:|---|")
     for name, rate, note in rows:

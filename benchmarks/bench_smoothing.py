@@ -38,16 +38,22 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def noise_model(outlier_deg: float) -> noise.NoiseModel:
-    return noise.NoiseModel(rotation_deg=1.0, position_m=0.01, outlier_fraction=0.05,
-                            outlier_rotation_deg=outlier_deg, outlier_position_m=0.5,
-                            sign_flip_fraction=0.5)
+    return noise.NoiseModel(
+        rotation_deg=1.0,
+        position_m=0.01,
+        outlier_fraction=0.05,
+        outlier_rotation_deg=outlier_deg,
+        outlier_position_m=0.5,
+        sign_flip_fraction=0.5,
+    )
 
 
 def make_noisy(gt: cs.Trajectory, seed: int) -> tuple[cs.Trajectory, np.ndarray, cs.Trajectory]:
     """1 deg / 1 cm noise and sign flips (camsmooth.noise), then 5 % outliers whose rotation
     error is uniform in 10 to 90 degrees (random axes) and position error 0.5 m."""
-    base = noise.apply_noise(gt, noise.NoiseModel(rotation_deg=1.0, position_m=0.01,
-                                                  sign_flip_fraction=0.5), seed=seed)
+    base = noise.apply_noise(
+        gt, noise.NoiseModel(rotation_deg=1.0, position_m=0.01, sign_flip_fraction=0.5), seed=seed
+    )
     rng = np.random.default_rng(seed)
     n = len(gt)
     out = np.zeros(n, bool)
@@ -143,12 +149,20 @@ def evaluate(name, obs, inlier, gt):
     dt = time.perf_counter() - t0
     est = path.sample(obs.times)
     sm = path.info["smooth"]
-    add("camsmooth --smooth auto", est.quaternions, est.positions,
+    add(
+        "camsmooth --smooth auto",
+        est.quaternions,
+        est.positions,
         f"{dt:.2f} s; levels {sm['rotation_level_s']:.2g} s / {sm['position_level_s']:.2g} s; "
-        f"{len(path.info['rejected_frames'])} rejected ({(~inlier).sum()} true outliers)")
+        f"{len(path.info['rejected_frames'])} rejected ({(~inlier).sum()} true outliers)",
+    )
     orc, oinfo = oracle_fit(obs, inlier, gt)
-    add("oracle (true outliers, knots by truth)", orc.quaternions, orc.positions,
-        f"knot every {oinfo['rotation_knot_step']} / {oinfo['position_knot_step']} frames")
+    add(
+        "oracle (true outliers, knots by truth)",
+        orc.quaternions,
+        orc.positions,
+        f"knot every {oinfo['rotation_knot_step']} / {oinfo['position_knot_step']} frames",
+    )
     add("scipy RotationSpline through all raw", *baseline_rotation_spline(obs))
     add("Gaussian on lifted quaternions (best width)", *best_gaussian(obs, gt))
     add("scipy make_smoothing_spline on rotvecs", *baseline_smoothing_spline(obs))
