@@ -4,7 +4,8 @@
 
 The issue's targets: a 10 cm tag at 0.5-2 m, 1280x720: median rotation error <= 0.3 deg and
 translation error <= 1 % of the distance per frame; after ``camsmooth.fit(traj,
-smooth="auto")`` (the lead's smoothing) at most half of each. Renders ``--seeds`` sequences
+smooth="auto")`` at most half of each (also shown with ``position_frame="camera"``, which
+smooths the tag's position in the camera frame: what a single tag measures well). Renders ``--seeds`` sequences
 of the ``tags`` scene at 30 frames/s (blur 0.5 px, noise 2 grey levels), detects them with
 each corner refinement, fits, samples the fit at the frame times and compares with the
 ground truth. Prints a markdown table.
@@ -54,26 +55,28 @@ def main() -> None:
             est = res.trajectory
             idx = [int(n) for n in est.names]
             r0, t0 = errors(est, gt, idx)
-            try:
-                smooth = camsmooth.fit(est, smooth="auto").sample(times=est.times)
-                r1, t1 = errors(smooth, gt, idx)
-            except Exception as exc:  # noqa: BLE001 - report, do not hide
-                print(f"fit(smooth='auto') failed: {exc}", file=sys.stderr)
-                r1 = t1 = np.full_like(r0, np.nan)
-            for key, v in ((f"{refine} rot", (r0, r1)), (f"{refine} trans", (t0, t1))):
-                rows.setdefault(key, [np.array([]), np.array([])])
-                rows[key] = [np.concatenate([rows[key][0], v[0]]),
-                             np.concatenate([rows[key][1], v[1]])]
+            after = []
+            for frame in ("world", "camera"):
+                try:
+                    smooth = camsmooth.fit(est, smooth="auto", position_frame=frame).sample(times=est.times)
+                    after.append(errors(smooth, gt, idx))
+                except Exception as exc:  # noqa: BLE001 - report, do not hide
+                    print(f"fit(smooth='auto') failed: {exc}", file=sys.stderr)
+                    after.append((np.full_like(r0, np.nan), np.full_like(t0, np.nan)))
+            (r1, t1), (r2, t2) = after
+            for key, v in ((f"{refine} rot", (r0, r1, r2)), (f"{refine} trans", (t0, t1, t2))):
+                rows.setdefault(key, [np.array([])] * 3)
+                rows[key] = [np.concatenate([a, b]) for a, b in zip(rows[key], v, strict=True)]
     print(f"{a.seeds} rendered sequences x {a.frames} frames, 1280x720, 10 cm tag at 0.5-2 m\n")
-    print("| refinement | error | median per frame | median after fit(smooth='auto') | "
-          "after / before | target |")
-    print("|---|---|---:|---:|---:|---|")
-    for key, (before, after) in rows.items():
+    print("| refinement | error | median per frame | after fit(smooth='auto') | after / before | "
+          "with position_frame='camera' | after / before | target |")
+    print("|---|---|---:|---:|---:|---:|---:|---|")
+    for key, (before, after, after_cam) in rows.items():
         refine, kind = key.split()
         unit = "deg" if kind == "rot" else "% of distance"
         target = "<= 0.3 deg, then <= half" if kind == "rot" else "<= 1 %, then <= half"
-        b, f = np.median(before), np.median(after)
-        print(f"| {refine} | {kind} ({unit}) | {b:.4f} | {f:.4f} | {f / b:.2f} | {target} |")
+        b, f, g = np.median(before), np.median(after), np.median(after_cam)
+        print(f"| {refine} | {kind} ({unit}) | {b:.4f} | {f:.4f} | {f / b:.2f} | {g:.4f} | {g / b:.2f} | {target} |")
 
 
 if __name__ == "__main__":

@@ -446,6 +446,7 @@ def smooth_fit(
     position_level: float | None = None,
     tolerance: tuple[float, float] | None = None,
     alternatives: Trajectory | None = None,
+    position_frame: str = "world",
 ) -> PosePath:
     """An approximating :class:`PosePath` through noisy poses (see the module docstring).
 
@@ -458,6 +459,13 @@ def smooth_fit(
     ``alternatives``: a second candidate pose per frame (same times), as a single AprilTag's
     two planar (IPPE) solutions give; each frame then uses whichever candidate agrees with
     the smooth fit (listed in ``info["alternatives_chosen"]``).
+
+    ``position_frame``: ``"world"`` smooths the camera centres; ``"camera"`` smooths the
+    translation in the camera frame (``t = -R_cw c``, COLMAP's) and rebuilds the centres from
+    the smoothed rotation. For poses measured relative to one tag or object at the world
+    origin (a single AprilTag), the centre's error is mostly the rotation's error times the
+    distance, while ``t`` is measured well: there "camera" removes the rotation noise from
+    the centres too.
     """
     from .fitting import select_keys  # noqa: F401  (keys syntax is shared with fit)
 
@@ -488,7 +496,10 @@ def smooth_fit(
 
     t = traj.times
     q, report = lift(traj.quaternions, t)
-    p = traj.positions
+    if position_frame not in ("world", "camera"):
+        raise CamsmoothError(f"position_frame must be 'world' or 'camera', got {position_frame!r}")
+    in_camera = position_frame == "camera"
+    p = -qt.rotate(qt.conjugate(q), traj.positions) if in_camera else traj.positions
     knots = make_knots(t, step)
     if len(knots) < 2:
         raise CamsmoothError("too few frames for the smoothing knots")
@@ -528,6 +539,8 @@ def smooth_fit(
     swapped = np.zeros(n, bool)
     if alternatives is not None:
         alt_q, alt_p = _check_alternatives(alternatives, traj)
+        if in_camera:
+            alt_p = -qt.rotate(qt.conjugate(alt_q), alt_p)
         for _ in range(3):  # choose each frame's candidate against the current fit, refit
             pick = _prefer_alternative(sm, first, first_p, alt_q, alt_p)
             if np.array_equal(pick, swapped):
@@ -564,6 +577,7 @@ def smooth_fit(
             "chosen_by": "cross-validation" if (auto_rot or auto_pos) else "given",
             "rotation_noise_deg": float(np.degrees(rot.sigma)),
             "position_noise_m": pos.sigma,
+            "position_frame": position_frame,
             "knots": len(knots),
             "knot_step_frames": step,
         },
@@ -578,7 +592,8 @@ def smooth_fit(
         },
     }
     orientation = SphericalBezier(knots, rot.keys, end)
-    positions = HermiteCurve(knots, pos.keys, end)
+    centres = -qt.rotate(orientation.keys, pos.keys) if in_camera else pos.keys
+    positions = HermiteCurve(knots, centres, end)
     path = PosePath(orientation, positions, camera, info)
     if reduce_to_tolerance:
         from .keyframes import reduce_keys

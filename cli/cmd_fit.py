@@ -169,6 +169,10 @@ def run(args: argparse.Namespace) -> int:
         read_options = colmap_options.import_options(args)
     traj = camsmooth.read(args.input, **read_options)
     smooth_options = {}
+    if args.smooth_frame != "world":
+        if smooth is None:
+            raise CamsmoothError("--smooth-frame applies with --smooth")
+        smooth_options["position_frame"] = args.smooth_frame
     if tolerance is not None:
         if args.keys != "auto":
             raise CamsmoothError("--tolerance applies to --keys auto")

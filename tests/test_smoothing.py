@@ -196,3 +196,33 @@ def test_planar_flip_alternatives_are_resolved():
     assert rms(qt.angle(est.quaternions, gt.quaternions)) < 1.2 * rms(
         qt.angle(clean.quaternions, gt.quaternions)
     )
+
+
+def test_camera_frame_positions_remove_rotation_noise_from_tag_relative_centres():
+    # A camera 1.5 m from a tag at the origin, looking at it. A single-tag pose measures the
+    # tag's position in the camera (t) well and the rotation less well; the centre
+    # c = -R^T t then inherits the rotation error times the distance.
+    n = 300
+    t = np.arange(n) / 30.0
+    ang = 0.4 * np.sin(0.5 * t)
+    c_true = np.c_[1.5 * np.sin(ang), 0.2 * np.sin(0.3 * t), -1.5 * np.cos(ang)]
+    z = -c_true / np.linalg.norm(c_true, axis=1, keepdims=True)  # optical axis towards the tag
+    x = np.cross([0.0, 1.0, 0.0], z)
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    R_wc = np.stack([x, np.cross(z, x), z], axis=2)
+    q_true = rt.quat_from_matrix(R_wc)
+    gt = cs.Trajectory(t, q_true, c_true)
+    rng = np.random.default_rng(5)
+    q_obs = qt.multiply(q_true, rt.quat_from_rotvec(rng.normal(scale=np.radians(0.5), size=(n, 3))))
+    t_cw = -qt.rotate(qt.conjugate(q_true), c_true) + rng.normal(scale=0.0005, size=(n, 3))
+    obs = cs.Trajectory(t, q_obs, -qt.rotate(q_obs, t_cw))  # centres from the noisy rotation
+    err = {}
+    for frame in ("world", "camera"):
+        est = cs.fit(obs, smooth="auto", position_frame=frame).sample(t)
+        err[frame] = rms(np.linalg.norm(est.positions - gt.positions, axis=1))
+    raw = rms(np.linalg.norm(obs.positions - gt.positions, axis=1))
+    # Both are limited by the smoothed rotation times the distance; the camera frame is at
+    # least as good here (on rendered tags it is clearly better: benchmarks/bench_tag_accuracy.py).
+    assert err["camera"] <= err["world"] and err["camera"] < 0.35 * raw
+    with pytest.raises(cs.CamsmoothError, match="position_frame"):
+        cs.fit(obs, smooth="auto", position_frame="tag")
