@@ -5,10 +5,10 @@
 The issue's targets: a 10 cm tag at 0.5-2 m, 1280x720: median rotation error <= 0.3 deg and
 translation error <= 1 % of the distance per frame; after ``camsmooth.fit(traj,
 smooth="auto")`` at most half of each (also shown with ``position_frame="camera"``, which
-smooths the tag's position in the camera frame: what a single tag measures well). Renders ``--seeds`` sequences
-of the ``tags`` scene at 30 frames/s (blur 0.5 px, noise 2 grey levels), detects them with
-each corner refinement, fits, samples the fit at the frame times and compares with the
-ground truth. Prints a markdown table.
+smooths the tag's position in the camera frame: what a single tag measures well).
+Renders ``--seeds`` sequences of the ``tags`` scene at 30 frames/s (blur 0.5 px, noise 2
+grey levels), detects them with each corner refinement, fits, samples the fit at the frame
+times and compares with the ground truth. Prints a markdown table.
 """
 
 from __future__ import annotations
@@ -45,13 +45,16 @@ def main() -> None:
     rows: dict[str, list[np.ndarray]] = {}
     for seed in range(a.seeds):
         gt = tag_trajectory(a.frames, 30.0, seed=seed)
-        frames = [Frame(i, f"{i}", float(t), img) for i, (t, (img, _)) in
-                  enumerate(zip(gt.times, render_sequence(gt, DEFAULT_CAMERA, lay, seed=seed),
-                                strict=True))]
+        frames = [
+            Frame(i, f"{i}", float(t), img)
+            for i, (t, (img, _)) in enumerate(
+                zip(gt.times, render_sequence(gt, DEFAULT_CAMERA, lay, seed=seed), strict=True)
+            )
+        ]
         for refine in ("edges", "subpix", "apriltag"):
-            res = detect_trajectory(frames, DEFAULT_CAMERA, lay,
-                                    detector=TagDetector(refine=refine), workers=1,
-                                    progress=False)
+            res = detect_trajectory(
+                frames, DEFAULT_CAMERA, lay, detector=TagDetector(refine=refine), workers=1, progress=False
+            )
             est = res.trajectory
             idx = [int(n) for n in est.names]
             r0, t0 = errors(est, gt, idx)
@@ -68,15 +71,20 @@ def main() -> None:
                 rows.setdefault(key, [np.array([])] * 3)
                 rows[key] = [np.concatenate([a, b]) for a, b in zip(rows[key], v, strict=True)]
     print(f"{a.seeds} rendered sequences x {a.frames} frames, 1280x720, 10 cm tag at 0.5-2 m\n")
-    print("| refinement | error | median per frame | after fit(smooth='auto') | after / before | "
-          "with position_frame='camera' | after / before | target |")
+    print(
+        "| refinement | error | median per frame | after fit(smooth='auto') | after / before | "
+        "with position_frame='camera' | after / before | target |"
+    )
     print("|---|---|---:|---:|---:|---:|---:|---|")
     for key, (before, after, after_cam) in rows.items():
         refine, kind = key.split()
         unit = "deg" if kind == "rot" else "% of distance"
         target = "<= 0.3 deg, then <= half" if kind == "rot" else "<= 1 %, then <= half"
         b, f, g = np.median(before), np.median(after), np.median(after_cam)
-        print(f"| {refine} | {kind} ({unit}) | {b:.4f} | {f:.4f} | {f / b:.2f} | {g:.4f} | {g / b:.2f} | {target} |")
+        print(
+            f"| {refine} | {kind} ({unit}) | {b:.4f} | {f:.4f} | {f / b:.2f} | {g:.4f} | {g / b:.2f} "
+            f"| {target} |"
+        )
 
 
 if __name__ == "__main__":
