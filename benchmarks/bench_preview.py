@@ -10,7 +10,10 @@ the same run). Rows:
 * camsmooth to MP4, 1 and 2 processes: the whole :func:`camsmooth.preview.preview` call,
   scene building and H.264 encoding included.
 
-Usage: ``.venv/bin/python benchmarks/bench_preview.py [--frames 120]``
+Usage: ``.venv/bin/python benchmarks/bench_preview.py [--frames 120] [--repeat 3]``
+
+The multi-process rows run first: workers are forked only while the parent has not rendered
+(later rows spawn theirs, a second or so of start-up included in their time).
 """
 
 from __future__ import annotations
@@ -98,17 +101,30 @@ def camsmooth_mp4(traj, pts, frames: int, workers: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=120)
+    ap.add_argument("--repeat", type=int, default=1, help="best of this many runs per row")
     args = ap.parse_args()
     traj, pts = scene_inputs()
     layout = build_scene(traj, points=pts, frustum_every=1, marker=True)
     plan, times = plan_view(layout, traj, "orbit", args.frames, width=W, height=H)
     overlay = Overlay(layout.entries, None, "bench", tuple(f"t = {t:.2f} s" for t in times))
-    rows = [("bare open3d Visualizer loop (peer)", bare_open3d(layout, plan))]
-    rows.append(("camsmooth frames, 1 process", camsmooth_frames(layout, plan, overlay, 1)))
-    rows.append(("camsmooth frames, 2 processes", camsmooth_frames(layout, plan, overlay, 2)))
-    rows.append(("camsmooth preview to MP4, 1 process", camsmooth_mp4(traj, pts, args.frames, 1)))
-    rows.append(("camsmooth preview to MP4, 2 processes", camsmooth_mp4(traj, pts, args.frames, 2)))
-    base = rows[0][1]
+    # multi-process runs first: workers are forked only while this process has not rendered
+    # (camsmooth.preview.frames), as in a `camsmooth preview` run
+    def best(fn, *a):  # noqa: ANN001, ANN202 - best of --repeat: the machine is shared
+        return max(fn(*a) for _ in range(args.repeat))
+
+    two = best(camsmooth_frames, layout, plan, overlay, 2)
+    two_mp4 = best(camsmooth_mp4, traj, pts, args.frames, 2)
+    one = best(camsmooth_frames, layout, plan, overlay, 1)
+    one_mp4 = best(camsmooth_mp4, traj, pts, args.frames, 1)
+    bare = best(bare_open3d, layout, plan)
+    rows = [
+        ("bare open3d Visualizer loop (peer)", bare),
+        ("camsmooth frames, 1 process", one),
+        ("camsmooth frames, 2 processes", two),
+        ("camsmooth preview to MP4, 1 process", one_mp4),
+        ("camsmooth preview to MP4, 2 processes", two_mp4),
+    ]
+    base = bare
     print(f"\n{W}x{H}, {len(pts.xyz):,} points, {len(traj)} frustums, {args.frames} frames, "
           f"{os.cpu_count()} CPU cores\n")
     print("| pipeline | frames/s | vs bare open3d |")

@@ -187,7 +187,8 @@ def run_demo(
         plot_errors(reports["raw (noisy input)"], tmp / "errors_raw.png",
                     title=f"{scene}: raw input against ground truth")
         step("plots", t0)
-        # 6. previews
+        # 6. previews: the videos first, so that their worker processes can be forked (see
+        # camsmooth.preview.frames), then the stills in this process
         t0 = time.perf_counter()
         pts = as_points(sc.points, sc.colors)
         common = dict(points=pts, width=w, height=h, workers=workers, progress=progress)
@@ -195,15 +196,17 @@ def run_demo(
                    labels={"estimate": "camsmooth path", "reference": "ground truth"})
         preview(fly, tmp / "orbit.mp4", **ren, **common, frames=orbit_frames, fps=fps,
                 title="orbit: camsmooth vs ground truth")
-        preview(fly, tmp / "orbit.png", **ren, **common, title="camsmooth demo")
-        preview(fly, tmp / "sheet.png", **ren, **{**common, "width": w // 2, "height": h // 2},
-                sheet="3x2", title="")
         step("orbit video", t0)
         t0 = time.perf_counter()
         preview(fly, tmp / "follow.mp4", **common, view="follow", fps=fps,
                 title="follow: the smoothed fly-through")
-        preview(fly, tmp / "follow.png", **common, view="follow", title="follow")
         step("follow video", t0)
+        t0 = time.perf_counter()
+        preview(fly, tmp / "orbit.png", **ren, **common, title="camsmooth demo")
+        preview(fly, tmp / "sheet.png", **ren, **{**common, "width": w // 2, "height": h // 2},
+                sheet="3x2", title="")
+        preview(fly, tmp / "follow.png", **common, view="follow", title="follow")
+        step("stills", t0)
         # 7. page and report
         files = {
             "index": "index.html", "orbit_video": "orbit.mp4", "follow_video": "follow.mp4",

@@ -2,15 +2,19 @@
 
 A :class:`FramePlan` says what each frame shows (camera pose, optional marker pose) and how
 to caption it; :func:`render_frames` yields the finished ``(H, W, 3)`` uint8 RGB frames in
-order. With ``workers > 1`` each worker process opens its own offscreen window (the
-``spawn`` start method: no GL state is inherited) and renders frames handed out in chunks.
+order. With ``workers > 1`` each worker process opens its own offscreen window and renders
+frames handed out in chunks. Workers are forked while this process has never rendered, else
+spawned (then a calling script needs the ``if __name__ == "__main__"`` guard).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import sys
 from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,12 +46,17 @@ class FramePlan:
 
 
 def auto_workers(n_frames: int) -> int:
-    """Processes worth starting for ``n_frames``: one for short jobs (a worker takes about a
-    second to start), else up to two (the measured gain flattens beyond the core count)."""
+    """Processes worth starting for ``n_frames``.
+
+    Measured on 2 cores (benchmarks/bench_preview.py): open3d's llvmpipe already spreads one
+    render over both cores, and the H.264 encoder needs CPU too, so a second process gave
+    no gain for video there; so: one process below 4 cores or for short jobs (a worker takes
+    about a second to start), else one per two cores, at most 4.
+    """
     cores = os.cpu_count() or 1
-    if n_frames < 40 or cores < 2:
+    if n_frames < 60 or cores < 4:
         return 1
-    return min(2, cores)
+    return min(4, cores // 2)
 
 
 def _render_one(renderer: Renderer, scene: Scene, plan: FramePlan, overlay: Overlay | None,
@@ -83,6 +92,16 @@ def _work(i: int) -> tuple[int, NDArray]:
 # -- parent side ---------------------------------------------------------------------------
 
 
+def _start_method() -> str:
+    """``fork`` where it works (Linux, and this process has never opened an EGL window: a
+    forked child of one cannot create its own): fast, and it does not re-import the caller's
+    ``__main__``, which ``spawn`` does (scripts then need ``if __name__ == "__main__"``).
+    Otherwise ``spawn``."""
+    if sys.platform.startswith("linux") and not Renderer.ever_opened:
+        return "fork"
+    return "spawn"
+
+
 def render_frames(
     scene: Scene,
     plan: FramePlan,
@@ -109,10 +128,21 @@ def render_frames(
                     progress(1)
                 yield img
         return
-    ctx = mp.get_context("spawn")
+    ctx = mp.get_context(_start_method())
     chunk = max(1, min(8, n // (4 * workers)))
-    with ctx.Pool(workers, initializer=_init, initargs=(scene, plan, overlay)) as pool:
-        for _, img in pool.imap(_work, range(n), chunksize=chunk):
+    # an executor, not a Pool: a worker that dies (or cannot start) breaks it with an error
+    # instead of being replaced for ever
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init,
+                               initargs=(scene, plan, overlay))
+    try:
+        for _, img in pool.map(_work, range(n), chunksize=chunk):
             if progress is not None:
                 progress(1)
             yield img
+    except BrokenProcessPool:
+        raise CamsmoothError(
+            "the render worker processes stopped; render with one process (--workers 1), or "
+            "in a script put the call under  if __name__ == '__main__':"
+        ) from None
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)

@@ -53,10 +53,14 @@ def write_mp4(
     *,
     fps: float,
     size: tuple[int, int],
-    quality: int = 7,
+    crf: int = 23,
+    preset: str = "veryfast",
 ) -> int:
     """Encode ``frames`` (each ``(H, W, 3)`` uint8 RGB, ``size = (W, H)``) as browser-playable
-    H.264 (yuv420p, +faststart) at ``fps``; returns the number of frames written."""
+    H.264 (yuv420p, +faststart) at ``fps``; returns the number of frames written.
+
+    ``crf`` is x264's constant rate factor (0 lossless .. 51 worst; 23 is its default) and
+    ``preset`` its speed/size trade-off: ``veryfast`` leaves the CPU to the renderer."""
     import imageio_ffmpeg
 
     w, h = size
@@ -64,8 +68,9 @@ def write_mp4(
     with atomic_path(path, suffix=".mp4") as tmp:
         gen = imageio_ffmpeg.write_frames(
             str(tmp), (w, h), fps=float(fps), codec="libx264", pix_fmt_in="rgb24",
-            pix_fmt_out="yuv420p", quality=quality, macro_block_size=1,
-            output_params=["-movflags", "+faststart"], ffmpeg_log_level="error",
+            pix_fmt_out="yuv420p", quality=None, macro_block_size=1,
+            output_params=["-crf", str(int(crf)), "-preset", preset, "-movflags", "+faststart"],
+            ffmpeg_log_level="error",
         )
         gen.send(None)
         try:

@@ -163,6 +163,8 @@ class Renderer:
     distances in scene units.
     """
 
+    ever_opened = False  # EGL state survives destroy_window: forked children cannot render
+
     def __init__(
         self,
         scene: Scene,
@@ -178,6 +180,7 @@ class Renderer:
         self.near, self.far = float(near), float(far)
         wr, hr = self.plan.window
         self.vis = self.o3d.visualization.Visualizer()
+        Renderer.ever_opened = True
         try:
             ok = self.vis.create_window(width=wr, height=hr, visible=False)
         except RuntimeError as exc:  # pragma: no cover - depends on the machine

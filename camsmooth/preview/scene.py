@@ -73,9 +73,9 @@ def build_scene(
 ) -> SceneLayout:
     """Meshes for ``path`` (and optional reference, raw input, keys) and the point cloud.
 
-    ``frustum_every``: a frustum every k-th pose of ``path`` (default: about 24 in all; 0 for
-    none; about 12 when ``keys`` are given); ``keys`` get darker frustums. ``color_by="speed"`` colours the path tube by speed
-    (scene units per second) with a colour bar. ``show_path=False`` leaves the path out
+    ``frustum_every``: a frustum every k-th pose of ``path`` (default: about 24 in all, 12
+    beside ``keys``; 0 for none); ``keys`` get darker frustums. ``color_by="speed"`` colours
+    the path tube by speed (scene units per second) with a colour bar. ``show_path=False`` leaves the path out
     (the follow view flies along it). ``marker`` adds a moving current-pose frustum.
     """
     if len(path) == 0:
