@@ -96,6 +96,18 @@ def _metrics_rows(reports: dict[str, Any]) -> list[dict[str, Any]]:
             "angular_acceleration_rms_deg_s2": sm.get("angular_acceleration_rms_deg_s2"),
             "angular_jerk_rms_deg_s3": sm.get("angular_jerk_rms_deg_s3"),
         })
+    # the ground truth's own smoothness, for scale: from the last report, whose estimate was
+    # sampled at the ground truth's own times (the raw input's jittered times would add
+    # jerk to the truth's divided differences)
+    ref = list(reports.values())[-1].to_dict().get("smoothness", {}).get("reference")
+    if ref:
+        rows.append({
+            "trajectory": "ground truth", "matched": ref.get("samples"),
+            "ape_translation_rmse_m": None, "ape_rotation_rmse_deg": None,
+            "rpe_translation_rmse_m": None, "rpe_rotation_rmse_deg": None,
+            "angular_acceleration_rms_deg_s2": ref.get("angular_acceleration_rms_deg_s2"),
+            "angular_jerk_rms_deg_s3": ref.get("angular_jerk_rms_deg_s3"),
+        })
     return rows
 
 
@@ -280,8 +292,9 @@ Path: <code>{html.escape(metrics['fit'])}</code>, {metrics['keys']} keys from
 {note_html}
 <h2>Errors against the ground truth</h2>
 <table><tr>{head}</tr>{body}</table>
-<p>Smoothness columns: RMS over the matched poses, by divided differences (the same for
-both rows). Full numbers in <a href="report.json">report.json</a>.</p>
+<p>Smoothness columns: RMS over the matched poses, by divided differences (computed alike
+for every row; the ground-truth row is the truth's own motion, for scale). Full numbers
+in <a href="report.json">report.json</a>.</p>
 <h2>Orbit preview</h2>
 <p>Orange: the camsmooth path with frustums at its keys; green: ground truth; blue: the raw
 noisy input; the magenta frustum rides the path.</p>

@@ -48,11 +48,13 @@ def run(args: argparse.Namespace) -> int:
     rows = res.metrics["rows"]
     print()
     print(f"{'':<20}{'APE transl. RMSE':>18}{'APE rot. RMSE':>15}{'ang. jerk RMS':>16}")
+    def num(v: float | None, fmt: str, unit: str, width: int) -> str:
+        return f"{format(v, fmt)} {unit}".rjust(width) if v is not None else "–".rjust(width)
+
     for r in rows:
-        jerk = r["angular_jerk_rms_deg_s3"]
-        print(f"{r['trajectory']:<20}{r['ape_translation_rmse_m']:>16.4f} m"
-              f"{r['ape_rotation_rmse_deg']:>11.3f} deg"
-              f"{(jerk if jerk is not None else float('nan')):>10.0f} deg/s³")
+        print(f"{r['trajectory']:<20}{num(r['ape_translation_rmse_m'], '.4f', 'm', 18)}"
+              f"{num(r['ape_rotation_rmse_deg'], '.3f', 'deg', 15)}"
+              f"{num(r['angular_jerk_rms_deg_s3'], '.0f', 'deg/s³', 16)}")
     print(f"\ndone in {res.timings_s['total']:.1f} s; results in {res.out_dir}/")
     print(f"open {res.index_html} in a browser (videos: orbit.mp4, follow.mp4; plots: "
           f"motion.png, errors.png)")

@@ -57,7 +57,8 @@ def test_videos_are_h264_with_the_asked_size_and_length(demo_dir):
 
 def test_smoothed_path_beats_the_raw_input_and_the_page_shows_the_numbers(demo_dir):
     report = json.loads((demo_dir / "report.json").read_text())
-    raw, ours = report["metrics"]["rows"]
+    raw, ours, truth = report["metrics"]["rows"]
+    assert truth["trajectory"] == "ground truth"
     assert raw["trajectory"].startswith("raw") and ours["trajectory"] == "camsmooth"
     # errors recomputed here from the files the demo wrote, not taken from its report
     from camsmooth.evaluation import evaluate

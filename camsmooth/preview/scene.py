@@ -31,6 +31,9 @@ COLORS: dict[str, tuple[float, float, float]] = {
 }
 
 
+MAX_KEY_FRUSTUMS = 30
+
+
 @dataclass(frozen=True)
 class SceneLayout:
     """A scene ready to render plus what views and legends need to know about it."""
@@ -74,7 +77,8 @@ def build_scene(
     """Meshes for ``path`` (and optional reference, raw input, keys) and the point cloud.
 
     ``frustum_every``: a frustum every k-th pose of ``path`` (default: about 24 in all, 12
-    beside ``keys``; 0 for none); ``keys`` get darker frustums. ``color_by="speed"`` colours
+    beside ``keys``; 0 for none); ``keys`` get darker frustums (at most
+    :data:`MAX_KEY_FRUSTUMS`, spread evenly). ``color_by="speed"`` colours
     the path tube by speed (scene units per second) with a colour bar. ``show_path=False`` leaves the path out
     (the follow view flies along it). ``marker`` adds a moving current-pose frustum.
     """
@@ -120,9 +124,11 @@ def build_scene(
                                    vertical_fov_deg=fov))
         entries.append(LegendEntry(names["estimate"], COLORS["estimate"]))
         if keys is not None and len(keys):
-            meshes.append(frustums(keys.matrices(), fsize, 1.5 * frad, COLORS["keys"],
+            step = -(-len(keys) // MAX_KEY_FRUSTUMS)  # many keys would wall the path in
+            meshes.append(frustums(keys.matrices()[::step], fsize, 1.5 * frad, COLORS["keys"],
                                    aspect=aspect, vertical_fov_deg=fov))
-            entries.append(LegendEntry(f"{names['keys']} ({len(keys)})", COLORS["keys"]))
+            shown = f", 1 in {step} shown" if step > 1 else ""
+            entries.append(LegendEntry(f"{names['keys']} ({len(keys)}{shown})", COLORS["keys"]))
     if reference is not None and len(reference) >= 2:
         meshes.append(polyline_tube(reference.positions, 0.0016 * diameter, COLORS["reference"]))
         entries.append(LegendEntry(names["reference"], COLORS["reference"]))
