@@ -388,3 +388,48 @@ def test_cli_bad_input_is_one_line_and_nonzero(tmp_path, good_tum, capfd, case):
         assert "bad.ply" in lines[0]
     if case == "unwritable":
         assert "not writable" in lines[0]
+
+
+# -- real data -------------------------------------------------------------------------------
+
+
+def test_colmap_points_render_where_pycolmap_projects_them(shared_data):
+    """A real COLMAP model (splatam): its 3D points, rendered through one image's pose as
+    camsmooth reads it, land where pycolmap projects them (distortion left out: previews
+    render pinhole)."""
+    import pycolmap
+
+    from camsmooth.io import read
+
+    model = shared_data / "colmap" / "splatam" / "sparse" / "0"
+    rec = pycolmap.Reconstruction(str(model))
+    traj = read(model)
+    img = rec.images[sorted(rec.images)[10]]
+    cam = rec.cameras[img.camera_id]
+    pin = pycolmap.Camera(model="PINHOLE", width=cam.width, height=cam.height,
+                          params=list(cam.params[:4]))
+    i = traj.names.index(img.name)
+    K = traj.cameras[i].K
+    ids = [p.point3D_id for p in img.points2D if p.has_point3D()]
+    checked = 0
+    for pid in ids[:: max(1, len(ids) // 3)][:3]:
+        X = rec.points3D[pid].xyz
+        uv = pin.img_from_cam(np.array([img.cam_from_world() * X]))[0]  # COLMAP pixel coords
+        if not (2 < uv[0] < cam.width - 2 and 2 < uv[1] < cam.height - 2):
+            continue
+        with Renderer(_one_point_scene(X), K, cam.width, cam.height) as r:
+            rendered = r.render(traj.matrices()[i])
+        np.testing.assert_allclose(_bright_centroid(rendered) + 0.5, uv, atol=1.0)
+        checked += 1
+    assert checked >= 2
+
+
+def test_cli_previews_a_colmap_model_with_its_points(shared_data, tmp_path, capfd):
+    model = shared_data / "colmap" / "splatam" / "sparse" / "0"
+    out = tmp_path / "splatam.png"
+    rc, so, se = _cli(["preview", str(model), "-o", str(out), "--size", "320x240",
+                       "--sheet", "2x1"], capfd)
+    assert rc == 0, se
+    img = iio.imread(out)
+    assert img.shape == (240, 2 * 320 + 4, 3) and img.std() > 5.0
+    assert _hue_mask(img[60:], COLORS["estimate"]).sum() > 20  # the path, below the legend

@@ -90,17 +90,22 @@ def build_scene(
         raise CamsmoothError(f"unknown colouring {color_by!r}; use 'speed'")
     names = {"estimate": "estimate", "keys": "keys", "reference": "reference", "raw": "raw input"}
     names.update(labels or {})
-    # frame the paths (with a margin for context), not the whole point cloud
+    # frame the paths and the core of the point cloud (its 20-80 % box), with a margin: the
+    # whole cloud (ground planes, stray points) would make the paths tiny
+    core = None
+    if points is not None and len(points.xyz):
+        core = np.percentile(points.xyz, [20, 80], axis=0)
     centre, path_radius = scene_bounds(
         path.positions,
         *(t.positions for t in (reference, keys) if t is not None and len(t)),
         robust=raw.positions if raw is not None and len(raw) else None,
     )
-    radius = (1.5 if points is not None else 1.15) * path_radius
-    if points is not None and len(points.xyz):
-        _, cloud_radius = scene_bounds(robust=points.xyz)
-        if radius < 0.25 * cloud_radius:  # a camera turning on the spot: show the room
-            centre, radius = scene_bounds(path.positions, robust=points.xyz)
+    if core is not None:
+        centre, radius = scene_bounds(path.positions, core, *(
+            t.positions for t in (reference, keys) if t is not None and len(t)))
+        radius *= 1.2
+    else:
+        radius = 1.15 * path_radius
     diameter = 2.0 * radius
     up = guess_up(path.matrices()) if up is None else np.asarray(up, dtype=np.float64)
     aspect, fov = _frustum_shape(path)
