@@ -78,7 +78,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--point-size", type=positive_float, default=2.0, metavar="PX",
                    help="point size in pixels (default 2)")
     p.add_argument("--workers", type=workers, default="auto", metavar="N|auto",
-                   help="render processes (default auto: 2 for long videos on 2+ cores)")
+                   help="render processes (default auto: 1 below 4 cores, where a second "
+                   "process was measured not to help; else one per two cores, at most 4)")
     p.add_argument("--title", default="", help="text at the top right of every frame")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

@@ -433,3 +433,18 @@ def test_cli_previews_a_colmap_model_with_its_points(shared_data, tmp_path, capf
     img = iio.imread(out)
     assert img.shape == (240, 2 * 320 + 4, 3) and img.std() > 5.0
     assert _hue_mask(img[60:], COLORS["estimate"]).sum() > 20  # the path, below the legend
+
+
+def test_cli_top_view_video_with_keys_raw_and_speed_colours(tmp_path, good_tum, capfd):
+    keys = tmp_path / "keys.tum"
+    write_tum(circle_path(20).select(slice(None, None, 5)), keys)
+    out = tmp_path / "top.mp4"
+    rc, so, se = _cli(["preview", str(good_tum), "-o", str(out), "--view", "top", "--frames",
+                       "6", "--size", "160x120", "--keys", str(keys), "--raw", str(good_tum),
+                       "--color-by", "speed", "--workers", "1"], capfd)
+    assert rc == 0, se
+    frames = np.stack(list(iio.imiter(out)))
+    assert frames.shape == (6, 120, 160, 3)
+    # the camera stands still in the top view; only the marker moves
+    diff = np.abs(frames[0].astype(int) - frames[-1].astype(int)).sum(axis=2)
+    assert 0 < (diff > 60).mean() < 0.2
