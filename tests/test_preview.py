@@ -448,3 +448,21 @@ def test_cli_top_view_video_with_keys_raw_and_speed_colours(tmp_path, good_tum, 
     # the camera stands still in the top view; only the marker moves
     diff = np.abs(frames[0].astype(int) - frames[-1].astype(int)).sum(axis=2)
     assert 0 < (diff > 60).mean() < 0.2
+
+
+@pytest.mark.parametrize("env", [{"__EGL_VENDOR_LIBRARY_DIRS": "/nonexistent"},
+                                 {"LIBGL_DRIVERS_PATH": "/nonexistent"}])
+def test_machine_without_egl_gets_one_line_naming_the_packages(tmp_path, good_tum, env):
+    """A real failure, not a mock: EGL made unusable for a fresh process."""
+    import subprocess
+
+    out = tmp_path / "x.png"
+    r = subprocess.run(
+        [sys.executable, "-m", "camsmooth_cli", "preview", str(good_tum), "-o", str(out),
+         "--size", "64x48"],
+        env={**os.environ, **env}, capture_output=True, text=True, timeout=120,
+    )
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 1, r.stderr
+    assert len(lines) == 1 and DEBIAN_PACKAGES in lines[0], r.stderr
+    assert r.stdout == "" and not out.exists()

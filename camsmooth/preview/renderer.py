@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import tempfile
 from dataclasses import dataclass
 from typing import Any
@@ -28,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import CamsmoothError
+from ._capture import captured_output
 from .geometry import MeshData
 
 __all__ = [
@@ -181,12 +183,18 @@ class Renderer:
         wr, hr = self.plan.window
         self.vis = self.o3d.visualization.Visualizer()
         Renderer.ever_opened = True
+        # Mesa and GLFW print their complaints straight to the terminal: keep them for the
+        # one-line error instead
         try:
-            ok = self.vis.create_window(width=wr, height=hr, visible=False)
+            with captured_output() as log:
+                ok = self.vis.create_window(width=wr, height=hr, visible=False)
         except RuntimeError as exc:  # pragma: no cover - depends on the machine
             raise RenderError(_help(str(exc).splitlines()[0])) from None
         if not ok:
-            raise RenderError(_help("no EGL/OpenGL context could be created"))
+            why = next((ln for ln in log if "EGL" in ln and "INFO" not in ln), "")
+            why = re.sub(r"\x1b\[[0-9;]*m", "", why)[:160]
+            raise RenderError(_help("no EGL/OpenGL context could be created"
+                                    + (f": {why}" if why else "")))
         opt = self.vis.get_render_option()
         opt.background_color = np.asarray(scene.background, dtype=np.float64)
         opt.point_size = float(scene.point_size)

@@ -7,19 +7,15 @@ this module only turns them into the renderer's :class:`~camsmooth.preview.rende
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
 import re
-import sys
-import tempfile
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import CamsmoothError, InputError
+from ._capture import captured_output
 from .renderer import Points
 
 __all__ = ["load_points", "as_points", "MAX_POINTS"]
@@ -53,30 +49,6 @@ def _colmap_points(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return xyz, rgb
 
 
-@contextlib.contextmanager
-def _captured_output() -> Iterator[list[str]]:
-    """Capture C-level writes to stdout and stderr (open3d's PLY reader reports failures
-    only there: its logger on stdout, the rply parser on stderr)."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = {fd: os.dup(fd) for fd in (1, 2)}
-    lines: list[str] = []
-    py_out = io.StringIO()  # open3d's Python logger prints through sys.stdout
-    with tempfile.TemporaryFile(mode="w+b") as buf:
-        for fd in saved:
-            os.dup2(buf.fileno(), fd)
-        try:
-            with contextlib.redirect_stdout(py_out):
-                yield lines
-        finally:
-            for fd, keep in saved.items():
-                os.dup2(keep, fd)
-                os.close(keep)
-            buf.seek(0)
-            text = buf.read().decode("utf-8", "replace") + "\n" + py_out.getvalue()
-            lines.extend(ln.strip() for ln in text.splitlines() if ln.strip())
-
-
 def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
     with open(path, "rb") as f:
         head = f.read(4)
@@ -89,7 +61,7 @@ def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
     o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Warning)
     failure = None
     try:
-        with _captured_output() as log:
+        with captured_output() as log:
             try:
                 cloud = read_ply(path)
             except CamsmoothError as exc:  # e.g. the NaN garbage of a half-read file
