@@ -92,7 +92,7 @@ def test_missing_parent_folder_is_one_line(tmp_path, capfd):
     assert not (tmp_path / "no").exists()
 
 
-def test_demo_folder_can_be_written_again(demo_dir, tmp_path):
+def test_demo_folder_can_be_written_again(tmp_path):
     from camsmooth.demo import run_demo
 
     out = tmp_path / "again"
