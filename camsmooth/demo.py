@@ -298,10 +298,10 @@ in <a href="report.json">report.json</a>.</p>
 <h2>Orbit preview</h2>
 <p>Orange: the camsmooth path with frustums at its keys; green: ground truth; blue: the raw
 noisy input; the magenta frustum rides the path.</p>
-<video src="orbit.mp4" controls autoplay muted loop playsinline></video>
+<video src="orbit.mp4" poster="orbit.png" controls autoplay muted loop playsinline></video>
 <p><img src="sheet.png" alt="contact sheet of the orbit preview"></p>
 <h2>Fly-through (through the path's own cameras)</h2>
-<video src="follow.mp4" controls muted loop playsinline></video>
+<video src="follow.mp4" poster="follow.png" controls muted loop playsinline></video>
 <h2>Motion over time</h2>
 <p><img src="motion.png" alt="angular speed, angular acceleration and speed over time"></p>
 <p>With the raw input (its noise needs a log scale):</p>
