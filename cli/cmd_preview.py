@@ -80,7 +80,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=workers, default="auto", metavar="N|auto",
                    help="render processes (default auto: 1 below 4 cores, where a second "
                    "process was measured not to help; else one per two cores, at most 4)")
-    p.add_argument("--title", default="", help="text at the top right of every frame")
+    p.add_argument("--title", help="text at the top right of every frame (default: the view; "
+                   "'' for none)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 

@@ -164,7 +164,7 @@ def preview(
     at_time: float | None = None,
     workers: int | str = "auto",
     point_size: float = 2.0,
-    title: str = "",
+    title: str | None = None,
     labels: dict[str, str] | None = None,
     progress: bool = True,
 ) -> PreviewResult:
@@ -176,7 +176,8 @@ def preview(
     ``points``: a :class:`Points`, a :class:`camsmooth.points.PointCloud`, or a path to a PLY
     file or COLMAP model folder. ``up``: the world up direction (default: guessed from the
     cameras). ``workers``: render processes, or ``"auto"``. Sizes in pixels; ``fps`` frames
-    per second of video. Raises :class:`CamsmoothError` on bad input, before writing anything.
+    per second of video. ``title``: the top-right text (None: the view's name; "": none).
+    Raises :class:`CamsmoothError` on bad input, before writing anything.
     """
     started = time.perf_counter()
     out = Path(output)
@@ -228,8 +229,8 @@ def preview(
                             eye=eye, target=target, elevation_deg=elevation_deg, single_time=single)
     cam = plan.camera
     captions = tuple(f"t = {t - path.times[0]:.2f} s" for t in times)
-    overlay = Overlay(layout.entries, layout.colorbar, title or f"camsmooth preview: {view}",
-                      captions)
+    overlay = Overlay(layout.entries, layout.colorbar,
+                      f"camsmooth preview: {view}" if title is None else title, captions)
     nw = auto_workers(len(plan)) if workers == "auto" else max(1, int(workers))
     bar = _progress(progress and len(plan) > 1, len(plan), f"rendering {out.name}")
     task = None
