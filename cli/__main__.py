@@ -2,4 +2,5 @@ import sys
 
 from .main import main
 
-sys.exit(main())
+if __name__ == "__main__":  # worker processes re-import __main__: never start the CLI twice
+    sys.exit(main())
