@@ -66,8 +66,10 @@ test: $(VENV)/.full
 lint: $(VENV)/.full
 	$(BIN)/ruff check .
 
+# The quick benchmarks; each script in benchmarks/ says how to run it (see benchmarks/README.md).
 bench: $(VENV)/.full
-	$(BIN)/python benchmarks/run_all.py
+	$(BIN)/python benchmarks/bench_curves.py
+	$(BIN)/python benchmarks/bench_smoothing.py --quick
 
 clean:
 	rm -rf $(VENV) $(DEMO_DIR) .pytest_cache .hypothesis build *.egg-info
