@@ -110,6 +110,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="approximate noisy poses instead of interpolating: a level >= 0 or auto",
     )
     g.add_argument(
+        "--smooth-frame",
+        choices=("world", "camera"),
+        default="world",
+        help="with --smooth: smooth the camera centres (world, default) or the translation in the camera "
+        "frame, t = -R c (camera: best for poses relative to one tag at the origin, such as single-tag "
+        "'camsmooth detect' output)",
+    )
+    g.add_argument(
         "--tolerance",
         metavar="DEG,M",
         help="with --keys auto: how far (degrees, metres) the curve may stray from the smoothed data",
