@@ -190,7 +190,11 @@ def run(args: argparse.Namespace) -> int:
     )
     if colmap_options is not None:
         path, export_options = colmap_options.export_options(args, path, traj)
+    # Without --frames/--fps/--duration: the input's own times (not the path's keys, which
+    # smoothing and keyframe reduction choose for themselves).
+    own_times = args.frames is None and args.fps is None and args.duration is None
     out = path.sample(
+        traj.times if own_times else None,
         n=args.frames,
         fps=args.fps,
         duration=args.duration,

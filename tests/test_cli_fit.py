@@ -95,14 +95,14 @@ def test_help_and_console_script():
 
 def test_fit_smooth_auto_reports_levels_outliers_and_keyframes(tmp_path, capsys):
     out = tmp_path / "clean.tum"
-    args = ["fit", SAMPLE, "-o", out, "--smooth", "auto", "--keys", "auto", "--tolerance", "0.3,0.01"]
-    assert run(*args) == 0
+    assert run("fit", SAMPLE, "-o", out, "--smooth", "auto", "--keys", "auto", "--tolerance", "0.3,0.01") == 0
     err = capsys.readouterr().err
     assert "smoothing (cross-validation)" in err and "keyframes:" in err
     src, clean = cs.read(SAMPLE), cs.read(out)
     np.testing.assert_array_equal(clean.times, src.times)
     # smoothing moves the poses a little (the sample's noise is 0.7 deg, 1 cm), never far
     assert 0.0 < float(np.degrees(qt.angle(clean.quaternions, src.quaternions)).mean()) < 2.0
-    assert run("fit", SAMPLE, "-o", tmp_path / "c2.tum", "--smooth", "0.5", "--smooth-frame", "camera", "-q") == 0
+    c2 = tmp_path / "c2.tum"
+    assert run("fit", SAMPLE, "-o", c2, "--smooth", "0.5", "--smooth-frame", "camera", "-q") == 0
     assert run("fit", SAMPLE, "-o", tmp_path / "c3.tum", "--smooth-frame", "camera") == 1
     assert "--smooth-frame applies with --smooth" in capsys.readouterr().err
