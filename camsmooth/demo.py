@@ -322,7 +322,8 @@ def _real_html() -> str:
     return """<h2>The main job on real data: a COLMAP model to a nerfstudio camera path</h2>
 <p>The embedded SplaTAM model (50 views of a real video; <code>samples/colmap-splatam</code>),
 fitted with <code>camsmooth fit samples/colmap-splatam/sparse/0 --time-from-name --level-horizon
---constant-speed --ease 0.1 --end clamped --duration 10 --frames 300 -o camera_path.json</code>:
+--constant-speed --ease 0.1 --end clamped --duration 10 --frames 300 --resolution 1280x720
+-o camera_path.json</code>:
 blue the COLMAP views, orange the fly-through.</p>
 <p><img src="splatam/path.png" alt="fly-through over the real reconstruction"></p>
 <p>Files: <a href="splatam/camera_path.json">camera_path.json</a> (for <code>ns-render
@@ -351,6 +352,7 @@ def _real_sample(
     Skipped (with a note) when the package runs without the repository's samples."""
     from . import fit
     from . import io as cio
+    from .flythrough import override_intrinsics
     from .horizon import estimate_up, level_horizon
 
     if not SAMPLE_MODEL.is_dir():
@@ -360,6 +362,8 @@ def _real_sample(
     path = fit(traj, end="clamped")
     fly = path.sample(n=300, duration=10.0, constant_speed="both", ease=0.1)
     fly = level_horizon(fly, estimate_up(traj.quaternions))  # up from the real views
+    # Render camera: ns-render's centred pinhole at the source's field of view, 1280x720.
+    fly = override_intrinsics(fly, fov=traj.camera.vertical_fov_deg, resolution=(1280, 720))
     out.mkdir()
     cio.write(fly, out / "camera_path.json", format="nerfstudio")
     cio.write(fly, out / "flythrough.tum")
