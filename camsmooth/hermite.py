@@ -27,7 +27,8 @@ from array_api_compat import array_namespace
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import CamsmoothError
-from .sbezier import END_CONDITIONS, locate_segments
+from .quaternion import _is_tensor
+from .sbezier import END_CONDITIONS, KnotCurve, locate_segments
 
 TANGENTS = ("bessel", "pchip")
 
@@ -89,7 +90,7 @@ def _pchip_edge(h0: float, h1: float, d0: NDArray, d1: NDArray) -> NDArray:
     return np.where(limit, 3 * d0, m)
 
 
-class HermiteCurve:
+class HermiteCurve(KnotCurve):
     """A C1 piecewise cubic through ``positions (N, 3)`` at ``times (N,)`` seconds."""
 
     def __init__(
@@ -145,17 +146,6 @@ class HermiteCurve:
             axis=1,
         )
 
-    def __len__(self) -> int:
-        return int(self.keys.shape[0])
-
-    @property
-    def t_start(self) -> float:
-        return float(self.times[0])
-
-    @property
-    def t_end(self) -> float:
-        return float(self.times[-1])
-
     def derivative(self, t: Any, order: int = 0, clamp: bool = False) -> Any:
         """The ``order``-th time derivative (0: position, m; 1: velocity, m/s; ...)."""
         xp = array_namespace(self.times)
@@ -183,6 +173,3 @@ class HermiteCurve:
     def jerk(self, t: Any, clamp: bool = False) -> Any:
         return self.derivative(t, 3, clamp)
 
-
-def _is_tensor(x: Any) -> bool:
-    return type(x).__module__.startswith("torch")

@@ -129,7 +129,25 @@ def de_casteljau_jet(q0: Any, a: Any, b: Any, q1: Any, u: NDArray[np.float64], o
     return jets.slerp_jet(p02, p12, uj)
 
 
-class SphericalBezier:
+class KnotCurve:
+    """What every curve on knots shares: ``times`` (the knots, seconds) and ``keys``."""
+
+    times: Any
+    keys: Any
+
+    def __len__(self) -> int:
+        return int(self.keys.shape[0])
+
+    @property
+    def t_start(self) -> float:
+        return float(self.times[0])
+
+    @property
+    def t_end(self) -> float:
+        return float(self.times[-1])
+
+
+class SphericalBezier(KnotCurve):
     """A C1 orientation curve through unit-quaternion keys at given times.
 
     ``times (N,)`` seconds, strictly increasing; ``quaternions (N, 4)`` wxyz, any signs (they
@@ -167,17 +185,6 @@ class SphericalBezier:
         self.end = end
         self.lift_report: LiftReport | None = report
         self.a, self.b = control_points(t, lifted, end)
-
-    def __len__(self) -> int:
-        return int(self.keys.shape[0])
-
-    @property
-    def t_start(self) -> float:
-        return float(self.times[0])
-
-    @property
-    def t_end(self) -> float:
-        return float(self.times[-1])
 
     def locate(self, t: Any, clamp: bool = False) -> tuple[Any, Any]:
         """Segment indices and local parameters ``u`` in [0, 1] of times ``t``."""
