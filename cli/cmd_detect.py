@@ -42,8 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     mode.add_argument("--layout", help="layout file: tag id -> pose (see docs/apriltag.md)")
     p.add_argument("--detector", choices=("opencv", "pupil"), default="opencv",
                    help="opencv aruco (default) or pupil-apriltags (optional extra)")
-    p.add_argument("--refine", choices=("subpix", "apriltag", "none"), default="subpix",
-                   help="OpenCV corner refinement (default subpix; apriltag: slower)")
+    p.add_argument("--refine", choices=("edges", "subpix", "apriltag", "none"), default="edges",
+                   help="corner refinement: edges (default: lines fitted to the tag edges after "
+                        "OpenCV's subpix; the most accurate), subpix (OpenCV's alone; corners sit "
+                        "slightly inside the tag), apriltag (OpenCV's AprilTag refinement; slower), none")
     p.add_argument("--decimate", type=positive_float, default=1.0,
                    help="quad detection decimation (>= 1; 2 is faster on large frames)")
     p.add_argument("--fps", type=positive_float, default=None,
