@@ -467,7 +467,6 @@ def smooth_fit(
     distance, while ``t`` is measured well: there "camera" removes the rotation noise from
     the centres too.
     """
-    from .fitting import select_keys  # noqa: F401  (keys syntax is shared with fit)
 
     if end == "closed":
         raise CamsmoothError("smoothing supports end='natural' or 'clamped', not 'closed'")
