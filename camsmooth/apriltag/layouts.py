@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import quaternion as qt
 from .. import rotations as rt
 from ..errors import CamsmoothError, InputError
+from ..io.text import read_json_object
 from .detect import family_name
 
 __all__ = ["Layout", "TAG_CORNERS", "tag_corners", "read_layout", "write_layout", "grid_board"]
@@ -230,16 +231,7 @@ def read_layout(path: str | os.PathLike[str], tag_size: float | None = None) -> 
     ``tag_size`` (metres) is required for WPILib files and is the default size elsewhere.
     """
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("no such layout file", path) from None
-    except (IsADirectoryError, UnicodeDecodeError):
-        raise InputError("not a JSON layout file", path) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"invalid JSON: {exc.msg}", path, exc.lineno) from None
-    if not isinstance(doc, dict):
-        raise InputError("a layout is a JSON object", path)
+    doc = read_json_object(path, "layout file", missing="no such layout file")
     if "grid_board" in doc:
         g = doc["grid_board"]
         try:

@@ -15,7 +15,6 @@ Every writer is atomic: the output appears whole or not at all.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
@@ -23,6 +22,7 @@ from typing import Any
 from ..errors import CamsmoothError, InputError
 from ..trajectory import Trajectory
 from .jsonfmt import read_json, write_json
+from .text import read_json_object
 from .tum import read_tum, write_tum
 
 __all__ = [
@@ -51,13 +51,10 @@ def guess_read_format(path: str | os.PathLike[str]) -> str:
     if ext in (".tum", ".txt", ".csv"):
         return "tum"
     if ext == ".json":
-        try:
-            head = json.loads(p.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as exc:
-            raise InputError(f"invalid JSON: {exc.msg}", p, exc.lineno) from None
-        if isinstance(head, dict) and "frames" in head:
+        head = read_json_object(p)
+        if "frames" in head:
             return "transforms"
-        if isinstance(head, dict) and "camera_path" in head:
+        if "camera_path" in head:
             return "nerfstudio"
         return "json"
     if ext == ".bin":

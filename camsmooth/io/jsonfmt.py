@@ -24,6 +24,7 @@ import numpy as np
 from ..errors import InputError
 from ..trajectory import Camera, Trajectory
 from .atomic import atomic_path
+from .text import read_json_object
 
 FORMAT = "camsmooth-trajectory"
 VERSION = 1
@@ -102,15 +103,7 @@ def from_json_dict(d: dict[str, Any], path: object = "<json>") -> Trajectory:
 
 def read_json(path: str | os.PathLike[str]) -> Trajectory:
     path = Path(path)
-    try:
-        d = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("no such file", path) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"invalid JSON: {exc.msg}", path, exc.lineno) from None
-    if not isinstance(d, dict):
-        raise InputError("JSON top level must be an object", path)
-    return from_json_dict(d, path)
+    return from_json_dict(read_json_object(path), path)
 
 
 def write_json(traj: Trajectory, path: str | os.PathLike[str]) -> None:

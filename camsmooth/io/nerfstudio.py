@@ -35,7 +35,7 @@ import json
 import math
 import os
 import warnings
-from pathlib import Path, PurePosixPath
+from pathlib import PurePosixPath
 from typing import Any
 
 import numpy as np
@@ -45,6 +45,7 @@ from .. import rotations as rt
 from ..errors import CamsmoothError, InputError
 from ..trajectory import Camera, Trajectory
 from .atomic import atomic_path
+from .text import read_json_object
 
 __all__ = [
     "GL_FROM_CV",
@@ -96,20 +97,7 @@ def _split(m: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
 
 
 def _read_json(path: str | os.PathLike[str]) -> dict[str, Any]:
-    p = Path(path)
-    try:
-        d = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("no such file", p) from None
-    except IsADirectoryError:
-        raise InputError("is a folder, not a JSON file", p) from None
-    except UnicodeDecodeError:
-        raise InputError("not a text file", p) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"invalid JSON: {exc.msg}", p, exc.lineno) from None
-    if not isinstance(d, dict):
-        raise InputError("JSON top level must be an object", p)
-    return d
+    return read_json_object(path)
 
 
 def load_applied_transform(transforms: str | os.PathLike[str] | dict[str, Any],

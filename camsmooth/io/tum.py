@@ -16,6 +16,7 @@ import numpy as np
 from ..errors import InputError
 from ..trajectory import Trajectory
 from .atomic import atomic_path
+from .text import read_text
 
 UNIT_TOL = 1e-6  # quaternions further than this from unit norm are reported when normalised
 
@@ -28,15 +29,7 @@ def read_tum(path: str | os.PathLike[str]) -> Trajectory:
     Parsing is vectorised; only a file with a bad line is re-read line by line, to say where.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such file", path) from None
-    except IsADirectoryError:
-        raise InputError("is a folder, not a TUM file", path) from None
-    except UnicodeDecodeError:
-        raise InputError("not a text file", path) from None
-    raw = text.splitlines()
+    raw = read_text(path, "TUM file").splitlines()
     lines = [line.split("#", 1)[0].replace(",", " ").strip() for line in raw]
     linenos = np.array([i + 1 for i, line in enumerate(lines) if line])
     body = [line for line in lines if line]
