@@ -70,6 +70,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "exceeds this is rejected (default 4 px)")
     p.add_argument("--sigma-px", type=nonnegative_float, default=None,
                    help="corner noise for the path cost, px (default: estimated)")
+    p.add_argument("--refine-intrinsics", choices=("none", "focal", "pinhole", "radial"),
+                   default="none",
+                   help="refine the intrinsics from the sequence itself before solving the poses "
+                   "(a planar tag seen from several orientations determines them): focal (fx, "
+                   "fy), pinhole (fx, fy, cx, cy) or radial (pinhole plus k1, k2). Used only "
+                   "when the views constrain them to 1 percent; the summary says which "
+                   "(default: none, the given intrinsics)")
+    p.add_argument("--intrinsics-out", default=None,
+                   help="write the intrinsics the poses were solved with (refined or given) "
+                   "as OpenCV YAML")
     p.add_argument("--diagnostics", default=None,
                    help="per-frame diagnostics JSON (default: OUTPUT with .diagnostics.json)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -90,10 +100,21 @@ def _size_of_first_image(source) -> tuple[int, int] | None:  # noqa: ANN001
     return None
 
 
+def _calibration_line(record: dict, given) -> str:  # noqa: ANN001
+    """The summary's ``intrinsics`` record as one line for the terminal."""
+    if not record["accepted"]:
+        return f"kept the given intrinsics: {record['reason']}"
+    r = record["refined"]
+    moved = ", ".join(f"{k} {getattr(given, k):.2f} -> {r[k]:.2f}" for k in ("fx", "fy", "cx", "cy")
+                      if r[k] != getattr(given, k))
+    return (f"intrinsics refined from {record['views']} views: {moved}; reprojection "
+            f"{record['rms_before_px']:.3f} -> {record['rms_after_px']:.3f} px")
+
+
 def run(args: argparse.Namespace) -> int:
     from camsmooth.apriltag import layouts
     from camsmooth.apriltag.detect import TagDetector
-    from camsmooth.apriltag.intrinsics import read_intrinsics
+    from camsmooth.apriltag.intrinsics import read_intrinsics, write_intrinsics
     from camsmooth.apriltag.parallel import executor_from_spec
     from camsmooth.apriltag.pipeline import detect_trajectory
     from camsmooth.apriltag.sources import open_source
@@ -130,7 +151,8 @@ def run(args: argparse.Namespace) -> int:
             workers=args.workers if ex is None else None, progress=not args.no_progress,
             total=len(source) or None, disambiguation=args.disambiguation,
             rotation_rate=math.radians(args.rotation_rate), speed=args.speed,
-            sigma_px=args.sigma_px or None, reject_px=args.reject_px)
+            sigma_px=args.sigma_px or None, reject_px=args.reject_px,
+            refine_intrinsics=args.refine_intrinsics)
     diag = Path(args.diagnostics) if args.diagnostics else \
         Path(args.output).with_name(Path(args.output).stem + ".diagnostics.json")
     s = result.summary
@@ -140,6 +162,10 @@ def run(args: argparse.Namespace) -> int:
         write(result.trajectory, args.output, format=fmt, header=header)
     else:
         write(result.trajectory, args.output, format=fmt)
+    if "intrinsics" in s:
+        print(_calibration_line(s["intrinsics"], camera), file=sys.stderr)
+    if args.intrinsics_out:
+        write_intrinsics(result.trajectory.cameras[0], args.intrinsics_out)
     frames = ",\n  ".join(json.dumps(f, separators=(",", ":")) for f in result.frames)
     write_text(diag, '{"summary": ' + json.dumps(s) + ',\n "frames": [\n  ' + frames + "\n ]}\n")
     print(f"{s['posed']} of {s['frames']} frames posed, {s['gaps']} gaps"

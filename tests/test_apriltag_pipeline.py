@@ -220,10 +220,12 @@ def _dt_info(shared_data):
 
 
 def test_real_rotation_series(shared_data):
-    """10 degree steps about one axis: every detected consecutive pair within 2 degrees of 10,
-    except the two steps next to the frontal view (measured 7.7 and 6.4 degrees with every
-    detector here: OpenCV edges/subpix/apriltag and pupil -- the photos' own limit, see
-    docs/notes/issue-6.md); those must still be within 4 degrees."""
+    """10 degree steps about one axis, with the K that comes with the photos: every detected
+    consecutive pair within 2 degrees of 10, except the two steps next to the frontal view
+    (7.7 and 6.4 degrees with every detector here: OpenCV edges/subpix/apriltag and pupil).
+    That K is off (its principal point by ~25 px: the RMS error is 0.6 px where the corners
+    fit to 0.15 px with the refined K); with --refine-intrinsics every step is within 2
+    degrees (next test). Without it, those two must still be within 4 degrees."""
     folder, info = _dt_info(shared_data)
     test = info["rotation_test"]
     K = np.array(test["K"]).reshape(3, 3)
@@ -280,3 +282,69 @@ def test_real_multi_tag_photos_consistent(shared_data):
         assert np.linalg.norm(cand.c[0]) < 0.05, name
     assert len(spreads) >= 4
     assert np.median(spreads) < 10.0, spreads
+
+
+def test_refine_intrinsics_repairs_a_wrong_camera(sequence, tmp_path, capsys):
+    """Intrinsics 4 % off in fx and 15 px off in cy bias every pose (degrees, percent); with
+    --refine-intrinsics pinhole the sequence itself restores the accuracy targets, the
+    refined camera is reported, written with --intrinsics-out and read back."""
+    from dataclasses import replace
+
+    from camsmooth.apriltag.intrinsics import read_intrinsics, write_intrinsics
+
+    out, _ = sequence
+    wrong = replace(SMALL, fx=SMALL.fx * 1.04, cy=SMALL.cy + 15.0)
+    lay = read_layout(out / "layout.json")
+    gt = read_tum(out / "gt.tum")
+    gt = gt.replace(names=[f"frame_{i:06d}.png" for i in range(len(gt))])
+    plain = detect_trajectory(ImageSource(out / "images"), wrong, lay, workers=1, progress=False)
+    rot0, trans0 = _errors(plain.trajectory, gt)
+    assert np.median(rot0) > 1.0 and np.median(trans0) > 0.02  # the wrong camera shows
+    fixed = detect_trajectory(ImageSource(out / "images"), wrong, lay, workers=1, progress=False,
+                              refine_intrinsics="pinhole")
+    rec = fixed.summary["intrinsics"]
+    assert rec["accepted"], rec["reason"]
+    assert rec["rms_after_px"] < rec["rms_before_px"]
+    rot, trans = _errors(fixed.trajectory, gt)
+    assert np.median(rot) <= 0.3 and np.median(trans) <= 0.01, (rot, trans)
+    cam = fixed.trajectory.cameras[0]
+    assert cam.fx == pytest.approx(SMALL.fx, rel=0.01) and cam.cy == pytest.approx(SMALL.cy, abs=5)
+    # the same through the CLI
+    write_intrinsics(wrong, tmp_path / "wrong.yaml")
+    rc = _cli([str(out / "images"), "-o", str(tmp_path / "p.tum"), "--intrinsics",
+               str(tmp_path / "wrong.yaml"), "--layout", str(out / "layout.json"),
+               "--refine-intrinsics", "pinhole", "--intrinsics-out", str(tmp_path / "k.yaml"),
+               "--workers", "1", "--no-progress"])
+    assert rc == 0
+    assert "intrinsics refined from" in capsys.readouterr().err
+    back = read_intrinsics(tmp_path / "k.yaml")
+    assert back.fx == pytest.approx(cam.fx) and back.cy == pytest.approx(cam.cy)
+    diag = json.loads((tmp_path / "p.diagnostics.json").read_text())
+    assert diag["summary"]["intrinsics"]["accepted"]
+
+
+def test_real_rotation_series_with_refined_intrinsics(shared_data):
+    """The photos' own K compresses the two steps beside the frontal view (above); refining
+    fx, fy, cx, cy from the 14 photos themselves brings every step within 2 degrees of 10
+    (measured 8.2-11.4) and the median reprojection error from 0.6 px to 0.1 px."""
+    from camsmooth.apriltag.sources import Frame
+
+    folder, info = _dt_info(shared_data)
+    test = info["rotation_test"]
+    K = np.array(test["K"]).reshape(3, 3)
+    cam = Camera(test["width"], test["height"], K[0, 0], K[1, 1], K[0, 2], K[1, 2])
+    angles = list(range(-70, 80, 10))
+    frames = [Frame(i, str(a), float(i), (folder / f"test_image_rotation_{a}.png").read_bytes())
+              for i, a in enumerate(angles)]
+    lay = Layout.single(76, test["tag_size"])
+    given = detect_trajectory(frames, cam, lay, workers=1, progress=False)
+    res = detect_trajectory(frames, cam, lay, workers=1, progress=False,
+                            refine_intrinsics="pinhole")
+    assert res.summary["intrinsics"]["accepted"], res.summary["intrinsics"]["reason"]
+    assert res.summary["median_reprojection_px"] < 0.5 * given.summary["median_reprojection_px"]
+    R = dict(zip((int(n) for n in res.trajectory.names), res.trajectory.rotation_matrices(),
+                 strict=True))
+    assert len(R) >= 14
+    steps = [np.degrees(rotation_angle(R[a], R[a + 10])) for a in angles if a in R and a + 10 in R]
+    assert len(steps) >= 13
+    assert np.all(np.abs(np.array(steps) - 10.0) <= 2.0), np.round(steps, 2)

@@ -16,7 +16,7 @@ import functools
 import warnings
 from collections.abc import Iterable
 from concurrent.futures import Executor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import cv2
@@ -29,6 +29,8 @@ from .ambiguity import choose_path, choose_per_frame
 from .detect import TagDetector
 from .layouts import Layout
 from .pose import Candidates, layout_candidates
+from .selfcalib import REFINE_INTRINSICS, IntrinsicsRefinement
+from .selfcalib import refine_intrinsics as refine_intrinsics_from_views
 from .sources import Frame
 
 __all__ = ["FrameResult", "DetectionResult", "process_frame", "detect_trajectory"]
@@ -45,6 +47,7 @@ class FrameResult:
     ids: np.ndarray
     candidates: Candidates
     image_size: tuple[int, int] | None = None
+    corners: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 2)))  # detected, px
 
 
 def process_frame(frame: Frame, *, detector: TagDetector, camera: Camera, layout: Layout,
@@ -62,7 +65,7 @@ def process_frame(frame: Frame, *, detector: TagDetector, camera: Camera, layout
     ids, corners = detector.detect(img)
     cands = layout_candidates(ids, corners, layout, camera, reject_px=reject_px)
     return FrameResult(frame.index, frame.name, frame.time, True, ids, cands,
-                       (int(img.shape[1]), int(img.shape[0])))
+                       (int(img.shape[1]), int(img.shape[0])), corners)
 
 
 @dataclass
@@ -79,18 +82,26 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
                       workers: int | None = None, progress: bool = True,
                       total: int | None = None, disambiguation: str = "path",
                       rotation_rate: float = 1.0, speed: float = 1.0,
-                      sigma_px: float | None = None, reject_px: float = 4.0) -> DetectionResult:
+                      sigma_px: float | None = None, reject_px: float = 4.0,
+                      refine_intrinsics: str = "none") -> DetectionResult:
     """Camera trajectory from tag images.
 
     ``disambiguation``: ``path`` (shortest path over time, :func:`.ambiguity.choose_path`,
     with ``rotation_rate`` rad/s and ``speed`` m/s as the expected motion per second) or
-    ``frame`` (each frame's lower reprojection error). Unreadable frames are warned about
-    and counted; raises :class:`CamsmoothError` when no frame has a known tag.
+    ``frame`` (each frame's lower reprojection error). ``refine_intrinsics``: ``none``
+    (default) or the parameters to refine from the sequence before the poses are settled
+    (``focal``, ``pinhole``, ``radial``: :mod:`.selfcalib`); the refined camera goes into the
+    trajectory and the summary's ``intrinsics``, the given one stays where the views do not
+    constrain it. Unreadable frames are warned about and counted; raises
+    :class:`CamsmoothError` when no frame has a known tag.
     """
     from .parallel import ordered_map
 
     if disambiguation not in ("path", "frame"):
         raise CamsmoothError(f"disambiguation must be 'path' or 'frame', got {disambiguation!r}")
+    if refine_intrinsics not in REFINE_INTRINSICS:
+        raise CamsmoothError(f"refine_intrinsics must be one of {', '.join(REFINE_INTRINSICS)}, "
+                             f"got {refine_intrinsics!r}")
     detector = detector or TagDetector(family=layout.family or "36h11")
     fn = functools.partial(process_frame, detector=detector, camera=camera, layout=layout,
                            reject_px=reject_px)
@@ -106,6 +117,14 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
     n = len(results)
     if n == 0:
         raise CamsmoothError("no frames to process")
+    calibration = None
+    if refine_intrinsics != "none" and any(len(r.candidates.rms) for r in results):
+        calibration = _self_calibrate(results, camera, layout, refine_intrinsics)
+        if calibration.accepted:
+            camera = calibration.camera
+            results = [replace(r, candidates=layout_candidates(r.ids, r.corners, layout, camera,
+                                                               reject_px=reject_px))
+                       if len(r.ids) else r for r in results]
     posed = [r for r in results if len(r.candidates.rms)]
     if not posed:
         seen = sorted({int(i) for r in results for i in r.ids})
@@ -161,4 +180,25 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
         "median_reprojection_px": float(np.median([es[f][k] for f, k in enumerate(chosen)])),
         "disambiguation": disambiguation,
     }
+    if calibration is not None:
+        summary["intrinsics"] = calibration.to_json()
     return DetectionResult(traj, records, summary)
+
+
+def _self_calibrate(results: list[FrameResult], camera: Camera, layout: Layout, params: str
+                    ) -> IntrinsicsRefinement:
+    """Refine ``camera`` from the frames whose pose is not in doubt.
+
+    A frame takes part when its best candidate is clearly better than the second (or it has
+    one): a calibration over flipped poses would fit the flip. Object points are the layout
+    corners of the tags that entered the frame's pose; image points their detected corners.
+    """
+    objects, images = [], []
+    for r in results:
+        rms = r.candidates.rms
+        if not len(rms) or (len(rms) > 1 and not rms[1] >= 2.0 * rms[0]):
+            continue
+        use = np.isin(r.ids, r.candidates.used)
+        objects.append(layout.corners(layout.index(r.ids[use])).reshape(-1, 3))
+        images.append(r.corners[use].reshape(-1, 2))
+    return refine_intrinsics_from_views(objects, images, camera, params=params)
