@@ -31,6 +31,7 @@ A :class:`Layout` stores ``world_from_tag`` (4x4) per tag id. Readers:
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from dataclasses import dataclass
@@ -83,9 +84,16 @@ class Layout:
     def __len__(self) -> int:
         return len(self.ids)
 
+    @functools.cached_property
+    def _rows(self) -> dict[int, int]:
+        return {int(i): r for r, i in enumerate(self.ids)}
+
     def index(self, ids: ArrayLike) -> NDArray[np.intp]:
         """Row of each id in the layout, -1 for ids it does not have."""
         ids = np.asarray(ids, dtype=np.int64).reshape(-1)
+        if len(ids) <= 16:  # the per-frame case: a few tags, a dict is faster than sorting
+            rows = self._rows
+            return np.array([rows.get(int(i), -1) for i in ids], dtype=np.intp)
         order = np.argsort(self.ids)
         pos = np.searchsorted(self.ids[order], ids)
         pos = np.clip(pos, 0, max(len(self.ids) - 1, 0))

@@ -44,12 +44,13 @@ def project(K: NDArray[np.float64], R_cw: NDArray[np.float64], t_cw: NDArray[np.
     Returns ``(H, ..., 2)`` pixels; points behind the camera come out at infinity.
     """
     p = np.einsum("hij,...j->h...i", R_cw, points)
-    p = p + t_cw.reshape((len(t_cw),) + (1,) * (points.ndim - 1) + (3,))
+    p += t_cw.reshape((len(t_cw),) + (1,) * (points.ndim - 1) + (3,))
     z = p[..., 2:3]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        uv = p[..., :2] / np.where(z > 1e-9, z, np.nan)
-    uv = np.where(np.isfinite(uv), uv, np.inf)
-    return uv * np.array([K[0, 0], K[1, 1]]) + np.array([K[0, 2], K[1, 2]])
+    front = np.broadcast_to(z > 1e-9, p[..., :2].shape)
+    uv = np.divide(p[..., :2], z, out=np.full(p[..., :2].shape, np.inf), where=front)
+    uv *= (K[0, 0], K[1, 1])
+    uv += (K[0, 2], K[1, 2])
+    return uv
 
 
 def tag_candidates(corners: NDArray[np.float64], sizes: NDArray[np.float64],
@@ -64,29 +65,35 @@ def tag_candidates(corners: NDArray[np.float64], sizes: NDArray[np.float64],
     second repeats the first with an infinite error.
     """
     m = len(corners)
-    R = np.tile(np.eye(3), (m, 2, 1, 1))
+    R = np.zeros((m, 2, 3, 3))
+    R[..., [0, 1, 2], [0, 1, 2]] = 1.0
     t = np.zeros((m, 2, 3))
-    err = np.full((m, 2), np.inf)
+    found = np.zeros((m, 2), bool)
+    obj = TAG_CORNERS[None] * (0.5 * np.asarray(sizes, np.float64))[:, None, None]  # (M, 4, 3)
     for k in range(m):  # one OpenCV call per tag: no batched IPPE in OpenCV
-        obj = TAG_CORNERS * (0.5 * float(sizes[k]))
-        n, rvecs, tvecs, errs = cv2.solvePnPGeneric(
-            obj, corners[k].reshape(4, 1, 2), K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        pix = corners[k].reshape(4, 1, 2)
+        n, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj[k], pix, K, None,
+                                                 flags=cv2.SOLVEPNP_IPPE_SQUARE)
         for j in range(min(n, 2)):
             # IPPE is exact for the homography, not the reprojection error: polish each
             # solution to its own least-squares minimum (the two stay distinct)
-            rv, tv = cv2.solvePnPRefineLM(obj, corners[k].reshape(4, 1, 2), K, None,
-                                          rvecs[j].copy(), tvecs[j].copy())
+            rv, tv = cv2.solvePnPRefineLM(obj[k], pix, K, None, rvecs[j].copy(), tvecs[j].copy())
             R[k, j] = cv2.Rodrigues(rv)[0]
             t[k, j] = tv.reshape(3)
-        if n:
-            uv = project(K, R[k, :n], t[k, :n], obj)
-            err[k, :n] = np.sqrt(np.mean(np.sum((uv - corners[k]) ** 2, axis=-1), axis=-1))
-        if n == 2 and np.abs(R[k, 0] - R[k, 1]).max() < MERGE_TOL and \
-                np.linalg.norm(t[k, 0] - t[k, 1]) < MERGE_TOL * np.linalg.norm(t[k, 0]):
-            n = 1  # both polished into one minimum: the frame is not ambiguous
-            err[k, 1] = np.inf
-        if n == 1:
-            R[k, 1], t[k, 1] = R[k, 0], t[k, 0]
+            found[k, j] = True
+    # RMS corner error of every solution, all tags at once
+    p = np.einsum("mkij,mcj->mkci", R, obj) + t[:, :, None, :]  # (M, 2, 4, 3)
+    z = p[..., 2:3]
+    uv = np.divide(p[..., :2], z, out=np.full(p[..., :2].shape, np.inf),
+                   where=np.broadcast_to(z > 1e-9, p[..., :2].shape))
+    uv = uv * (K[0, 0], K[1, 1]) + (K[0, 2], K[1, 2])
+    err = np.sqrt(np.mean(np.sum((uv - corners[:, None]) ** 2, axis=-1), axis=-1))
+    # both polished into one minimum: the tag is not ambiguous (or OpenCV gave one solution)
+    same = (np.abs(R[:, 0] - R[:, 1]).max(axis=(-1, -2)) < MERGE_TOL) & (
+        np.linalg.norm(t[:, 0] - t[:, 1], axis=-1) < MERGE_TOL * np.linalg.norm(t[:, 0], axis=-1))
+    single = ~found[:, 1] | same
+    R[single, 1], t[single, 1] = R[single, 0], t[single, 0]
+    err = np.where(found & ~np.stack([np.zeros(m, bool), single], axis=1), err, np.inf)
     order = np.argsort(err, axis=1)
     take = np.arange(m)[:, None]
     return R[take, order], t[take, order], err[take, order]
