@@ -10,9 +10,10 @@ is shared):
   (IPPE_SQUARE) per frame, in one process: the peer;
 * camsmooth with ``refine=subpix`` and 1 worker: the same work plus our bookkeeping (both
   IPPE candidates, LM polish, layout handling, path disambiguation, trajectory): overhead;
-* camsmooth default (``refine=edges``), 1 worker, and 2 worker processes: warm (a started
-  pool passed in as the executor: steady-state throughput) and cold (the pool started inside
-  the timed call, as one CLI run does: adds about a second of process start-up).
+* camsmooth default (``refine=edges``), 1 worker, and 2 workers: warm (a started pool of 2
+  processes passed in as the executor: steady-state throughput) and cold (as one CLI run
+  does: this process works beside a pool of 1 process started inside the timed call, which
+  joins after about 0.3-0.5 s of start-up and imports).
 
 Prints a markdown table: frames/s and ratios against the bare loop and 1 worker.
 """
@@ -121,7 +122,7 @@ def main() -> None:
             "camsmooth, refine=edges (default), 1 worker": lambda: ours(folder, "edges", 1),
             "camsmooth, refine=edges (default), 2 workers (warm pool)":
                 lambda: ours(folder, "edges", 2, pool),
-            "camsmooth, refine=edges (default), 2 workers (cold: pool start included)":
+            "camsmooth, refine=edges (default), 2 workers (cold, as the CLI: caller + 1 started process)":
                 lambda: ours(folder, "edges", 2),
         }
         best = {k: np.inf for k in cases}

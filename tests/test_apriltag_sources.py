@@ -73,6 +73,22 @@ def test_ordered_map_keeps_order(workers, batch):
     assert got == [i * i for i in range(37)]
 
 
+def _pid(_: int) -> int:
+    import os
+
+    return os.getpid()
+
+
+def test_ordered_map_caller_works_beside_the_pool():
+    """workers=2 without an executor: one pool process and this one share the work."""
+    import os
+
+    pids = list(ordered_map(_pid, range(64), workers=2, batch_size=2, progress=False))
+    assert len(pids) == 64
+    assert os.getpid() in pids  # the caller took batches (the pool had enough queued)
+    assert len(set(pids)) == 2  # and exactly one pool process did the rest
+
+
 def test_executor_spec_errors():
     with pytest.raises(CamsmoothError, match="unknown executor"):
         with executor_from_spec("ray://x"):

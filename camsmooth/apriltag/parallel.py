@@ -1,13 +1,17 @@
 """Run per-frame work in worker processes or on a dask cluster, results in input order.
 
 :func:`ordered_map` takes any :class:`concurrent.futures.Executor` (a process pool, a thread
-pool, ``distributed.Client.get_executor()``) or builds a process pool of ``workers``
-processes; ``workers=1`` without an executor runs in this process. Items are sent in
-batches (fewer, larger messages) with a bounded number in flight, so a long video is never
-held in memory whole. A rich progress bar on stderr shows frames done.
+pool, ``distributed.Client.get_executor()``), or, with ``workers`` > 1 and no executor, works
+itself beside a pool of ``workers - 1`` processes: the calling process takes a batch whenever
+the pool already has enough queued, so work starts at once instead of after the workers'
+start-up (about 0.3 s each to start Python and import OpenCV), which is most of a short
+run. ``workers=1`` runs in this process. Items are sent in batches (fewer, larger messages)
+with a bounded number in flight, so a long video is never held in memory whole. A rich
+progress bar on stderr shows frames done.
 
-:func:`executor_from_spec` turns ``--executor`` values into executors: ``process`` (default)
-or ``dask://HOST:PORT`` (a running dask.distributed scheduler; dask is an optional extra).
+:func:`executor_from_spec` turns ``--executor`` values into executors: ``process`` (default:
+``None``, the pool :func:`ordered_map` runs beside the caller) or ``dask://HOST:PORT`` (a
+running dask.distributed scheduler; dask is an optional extra).
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import multiprocessing
 import os
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, TypeVar
 
 from ..errors import CamsmoothError
@@ -62,17 +66,11 @@ def _batches(items: Iterable[T], size: int) -> Iterator[list[T]]:
 
 @contextlib.contextmanager
 def executor_from_spec(spec: str | None, workers: int | None = None) -> Iterator[Executor | None]:
-    """An executor for ``spec``: ``None``/``'process'`` -> a process pool (or ``None`` for one
-    worker: run inline), ``'dask://HOST:PORT'`` -> a dask.distributed client's executor."""
-    workers = workers or default_workers()
+    """An executor for ``spec``: ``None``/``'process'`` -> ``None`` (local processes:
+    :func:`ordered_map` runs its own pool beside the caller, with ``workers`` in all),
+    ``'dask://HOST:PORT'`` -> a dask.distributed client's executor."""
     if spec in (None, "", "process"):
-        if workers <= 1:
-            yield None
-            return
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                 initializer=_init_worker) as ex:
-            yield ex
+        yield None
         return
     if spec.startswith("dask://"):
         try:
@@ -100,7 +98,7 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, executor: Executor 
 
     ``fn`` must be picklable (a module-level function or a ``functools.partial`` of one)
     when it runs in other processes. Without ``executor``, ``workers`` (default: all cores)
-    processes are started for the call, or none when ``workers == 1``.
+    processes do the work: this one and ``workers - 1`` started for the call.
     """
     from rich.console import Console
     from rich.progress import (
@@ -116,24 +114,39 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, executor: Executor 
                    disable=not progress)
     with bar, contextlib.ExitStack() as stack:
         task = bar.add_task(description, total=total)
-        if executor is None and (workers or default_workers()) > 1:
-            executor = stack.enter_context(ProcessPoolExecutor(
-                max_workers=workers or default_workers(),
-                mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker))
-        if executor is None:
+        n = workers or default_workers()
+        if executor is None and n <= 1:
             for x in items:
                 yield fn(x)
                 bar.advance(task)
             return
-        limit = 4 * (workers or default_workers())
-        pending: deque[Any] = deque()
+        caller_works = executor is None
+        if caller_works:
+            executor = stack.enter_context(ProcessPoolExecutor(
+                max_workers=n - 1, mp_context=multiprocessing.get_context("spawn"),
+                initializer=_init_worker))
+            queue_depth = 2 * (n - 1)  # batches queued in the pool before the caller helps
+        # batches held at once (submitted, or done and waiting for their turn): the caller's
+        # own results are small, so it may run well ahead while a cold pool starts
+        limit = 16 * n if caller_works else 4 * n
+        pending: deque[tuple[Future[list[Any]], bool]] = deque()  # (batch, ran in the pool)
+        queued = 0  # pool batches in `pending`
         for batch in _batches(items, max(int(batch_size), 1)):
-            pending.append(executor.submit(_run_batch, fn, batch))
-            while len(pending) >= limit:
-                done = pending.popleft().result()
+            if caller_works and queued >= queue_depth:
+                here: Future[list[Any]] = Future()
+                here.set_result(_run_batch(fn, batch))
+                pending.append((here, False))
+            else:
+                pending.append((executor.submit(_run_batch, fn, batch), True))
+                queued += 1
+            # hand out what is ready, in order; wait only when too much is held
+            while pending and (pending[0][0].done() or len(pending) >= limit):
+                head, in_pool = pending.popleft()
+                queued -= in_pool
+                done = head.result()
                 bar.advance(task, len(done))
                 yield from done
         while pending:
-            done = pending.popleft().result()
+            done = pending.popleft()[0].result()
             bar.advance(task, len(done))
             yield from done
