@@ -174,4 +174,8 @@ def run(args: argparse.Namespace) -> int:
           f"{s['changed_by_path']} flips settled by the path; "
           f"{s['rejected_tags']} tag observations rejected -> {args.output} (diagnostics: {diag})",
           file=sys.stderr)
+    if args.tag_id is not None:
+        # a single tag measures its position in the camera well, the camera centre less so
+        print(f"to smooth: camsmooth fit {args.output} --smooth auto --smooth-frame camera",
+              file=sys.stderr)
     return 0

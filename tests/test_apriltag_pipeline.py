@@ -97,7 +97,9 @@ def test_cli_single_tag_mode_and_diagnostics(sequence, tmp_path, capsys):
     assert {"reprojection_px", "chosen", "margin", "candidate_rms_px"} <= set(f0)
     # single-tag mode: the world is the tag's frame; the camera is in front (+z) of the tag
     assert (est.positions[:, 2] > 0.4).all()
-    assert "12 of 12 frames posed" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "12 of 12 frames posed" in err
+    assert "--smooth-frame camera" in err  # the advice for single-tag poses
 
 
 def test_workers_give_the_same_result(sequence):
