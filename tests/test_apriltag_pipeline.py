@@ -350,3 +350,33 @@ def test_real_rotation_series_with_refined_intrinsics(shared_data):
     steps = [np.degrees(rotation_angle(R[a], R[a + 10])) for a in angles if a in R and a + 10 in R]
     assert len(steps) >= 13
     assert np.all(np.abs(np.array(steps) - 10.0) <= 2.0), np.round(steps, 2)
+
+
+def test_smoothing_halves_the_single_tag_errors():
+    """Issue target, as benchmarks/bench_tag_accuracy.py measures it: 2 rendered 720p
+    sequences x 150 frames (10 cm tag at 0.5-2 m), per-frame errors pooled; after
+    fit(smooth='auto', position_frame='camera') -- what `detect` advises for single-tag
+    poses -- the median rotation and translation errors are at most half (measured 0.41x
+    and 0.47x). Shorter runs gain less (100-120 frames: 0.50-0.59x with the best fixed level
+    too), so the target is stated for these lengths."""
+    import camsmooth
+    from camsmooth.apriltag.scenes import wall_layout
+    from camsmooth.apriltag.sources import Frame
+    from camsmooth.apriltag.synth_images import DEFAULT_CAMERA, render_sequence
+
+    lay = wall_layout()
+    before, after = [], []
+    for seed in (0, 1):
+        gt = tag_trajectory(150, 30.0, seed=seed)
+        frames = [Frame(i, f"{i:03d}", float(t), img) for i, (t, (img, _)) in
+                  enumerate(zip(gt.times, render_sequence(gt, DEFAULT_CAMERA, lay, seed=seed),
+                                strict=True))]
+        est = detect_trajectory(frames, DEFAULT_CAMERA, lay, workers=1, progress=False).trajectory
+        gt = gt.replace(names=[f"{i:03d}" for i in range(len(gt))])
+        smooth = camsmooth.fit(est, smooth="auto", position_frame="camera").sample(times=est.times)
+        before.append(_errors(est, gt))
+        after.append(_errors(smooth.replace(names=est.names), gt))
+    for k, what in enumerate(("rotation", "translation")):
+        b = np.median(np.concatenate([e[k] for e in before]))
+        a = np.median(np.concatenate([e[k] for e in after]))
+        assert a <= 0.5 * b, (what, a / b)
