@@ -64,8 +64,8 @@ def refine_edges(gray: NDArray[np.uint8], corners: NDArray[np.float64], *, cells
     x1 = min(max(math.ceil(px.max()) + 2, x0 + 1), w)
     y1 = min(max(math.ceil(py.max()) + 2, y0 + 1), h)
     roi = gray[y0:y1, x0:x1].astype(np.float32)
-    mx = (pts[..., 0] - x0).reshape(-1, len(offs)).astype(np.float32)
-    my = (pts[..., 1] - y0).reshape(-1, len(offs)).astype(np.float32)
+    mx = (px - x0).reshape(-1, len(offs)).astype(np.float32)
+    my = (py - y0).reshape(-1, len(offs)).astype(np.float32)
     vals = cv2.remap(roi, mx, my, cv2.INTER_LINEAR,
                      borderMode=cv2.BORDER_REPLICATE).reshape(shape)
     g = np.diff(vals, axis=-1)  # dark inside -> bright outside: positive

@@ -45,6 +45,11 @@ def project(K: NDArray[np.float64], R_cw: NDArray[np.float64], t_cw: NDArray[np.
     """
     p = np.einsum("hij,...j->h...i", R_cw, points)
     p += t_cw.reshape((len(t_cw),) + (1,) * (points.ndim - 1) + (3,))
+    return _pixels(K, p)
+
+
+def _pixels(K: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Camera-frame points ``(..., 3)`` to pixels ``(..., 2)``; behind the camera: infinity."""
     z = p[..., 2:3]
     front = np.broadcast_to(z > 1e-9, p[..., :2].shape)
     uv = np.divide(p[..., :2], z, out=np.full(p[..., :2].shape, np.inf), where=front)
@@ -82,18 +87,15 @@ def tag_candidates(corners: NDArray[np.float64], sizes: NDArray[np.float64],
             t[k, j] = tv.reshape(3)
             found[k, j] = True
     # RMS corner error of every solution, all tags at once
-    p = np.einsum("mkij,mcj->mkci", R, obj) + t[:, :, None, :]  # (M, 2, 4, 3)
-    z = p[..., 2:3]
-    uv = np.divide(p[..., :2], z, out=np.full(p[..., :2].shape, np.inf),
-                   where=np.broadcast_to(z > 1e-9, p[..., :2].shape))
-    uv = uv * (K[0, 0], K[1, 1]) + (K[0, 2], K[1, 2])
+    uv = _pixels(K, np.einsum("mkij,mcj->mkci", R, obj) + t[:, :, None, :])  # (M, 2, 4, 2)
     err = np.sqrt(np.mean(np.sum((uv - corners[:, None]) ** 2, axis=-1), axis=-1))
     # both polished into one minimum: the tag is not ambiguous (or OpenCV gave one solution)
     same = (np.abs(R[:, 0] - R[:, 1]).max(axis=(-1, -2)) < MERGE_TOL) & (
         np.linalg.norm(t[:, 0] - t[:, 1], axis=-1) < MERGE_TOL * np.linalg.norm(t[:, 0], axis=-1))
     single = ~found[:, 1] | same
     R[single, 1], t[single, 1] = R[single, 0], t[single, 0]
-    err = np.where(found & ~np.stack([np.zeros(m, bool), single], axis=1), err, np.inf)
+    found[:, 1] &= ~single
+    err = np.where(found, err, np.inf)
     order = np.argsort(err, axis=1)
     take = np.arange(m)[:, None]
     return R[take, order], t[take, order], err[take, order]
