@@ -38,6 +38,7 @@ from . import quaternion as qt
 from . import rotations as rt
 from .errors import CamsmoothError
 from .lift import lift
+from .timebase import TimeOrigin, format_seconds
 from .trajectory import Trajectory
 
 __all__ = [
@@ -116,11 +117,15 @@ def _nearest_indices(
     return np.flatnonzero(ok), best[ok]
 
 
-def _check_overlap(est_t: Array, ref_t: Array, slack: float) -> None:
+def _check_overlap(est_t: Array, ref_t: Array, slack: float, origin: TimeOrigin) -> None:
     if est_t[0] > ref_t[-1] + slack or est_t[-1] < ref_t[0] - slack:
+        def span(t: Array) -> str:
+            a, b = (origin.absolute_seconds(t[[0, -1]]) if not origin.is_zero else t[[0, -1]])
+            return f"[{format_seconds(a)}, {format_seconds(b)}] s"
+
         raise CamsmoothError(
-            f"no time overlap: the estimate spans [{est_t[0]:.6g}, {est_t[-1]:.6g}] s and the "
-            f"reference [{ref_t[0]:.6g}, {ref_t[-1]:.6g}] s (use --offset for a clock offset)"
+            f"no time overlap: the estimate spans {span(est_t)} and the reference {span(ref_t)} "
+            "(use --offset for a clock offset)"
         )
 
 
@@ -144,10 +149,12 @@ def associate(
         raise CamsmoothError("cannot evaluate an empty trajectory")
     if not (np.isfinite(max_diff) and max_diff >= 0):
         raise CamsmoothError(f"max_diff must be >= 0 seconds, got {max_diff}")
-    est_t = estimate.times + offset
+    # Both on the reference's clock: the origins' difference is taken exactly (Unix seconds
+    # or nanoseconds), so only small numbers are added to the estimate's times.
+    est_t = estimate.times + (estimate.time_origin.minus(reference.time_origin) + offset)
     ref_t = reference.times
     if method == "nearest":
-        _check_overlap(est_t, ref_t, max_diff)
+        _check_overlap(est_t, ref_t, max_diff, reference.time_origin)
         # As evo: start from the trajectory with fewer poses (the estimate on a tie).
         est_short = len(estimate) <= len(reference)
         if est_short:
@@ -162,7 +169,7 @@ def associate(
             params={"max_diff_s": float(max_diff), "offset_s": float(offset)},
         )
     elif method in ("interpolate", "path"):
-        _check_overlap(est_t, ref_t, 0.0)
+        _check_overlap(est_t, ref_t, 0.0, reference.time_origin)
         if len(reference) < 2:
             raise CamsmoothError("interpolating the reference needs at least 2 reference poses")
         dt = np.diff(ref_t)

@@ -81,12 +81,39 @@ def fit(
     if len(traj) < 2:
         raise CamsmoothError(f"a path needs at least 2 poses, got {len(traj)}")
     camera = camera if camera is not None else traj.camera
+    # The curves run on local times that start near zero (Unix seconds would quantise every
+    # table node to 0.24 us); the path maps its trajectory's clock onto them.
+    offset = clock_offset(traj.times)
+    local = traj.replace(times=traj.times - offset) if offset else traj
     if smooth is not None:
         from .smoothing import smooth_fit
 
-        return smooth_fit(
-            traj, level=smooth, keys=keys, end=end, position=position, camera=camera, **smooth_options
+        path = smooth_fit(
+            local, level=smooth, keys=keys, end=end, position=position, camera=camera, **smooth_options
         )
+    else:
+        path = _interpolate(local, keys, end, position, camera, smooth_options)
+    path.time_origin = traj.time_origin
+    path.clock_offset = offset
+    return path
+
+
+def clock_offset(times: np.ndarray) -> float:
+    """The first time, when subtracting it and adding it back is exact for every time (all
+    within a factor of two of it, Sterbenz's lemma) and it is large enough to matter; else 0."""
+    if len(times) == 0:
+        return 0.0
+    t0, t1 = float(times[0]), float(times[-1])
+    span = t1 - t0
+    if t0 > 0 and t1 <= 2 * t0 and t0 > span:
+        return t0
+    if t1 < 0 and t0 >= 2 * t1 and -t1 > span:
+        return t0
+    return 0.0
+
+
+def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: str, position: str, camera: Camera | None,
+                 smooth_options: dict[str, Any]) -> PosePath:
     if smooth_options:
         raise CamsmoothError(f"options {sorted(smooth_options)} only apply with smooth=...")
     if isinstance(keys, str) and keys == "auto":

@@ -25,14 +25,14 @@ def reduce_keys(path: PosePath, tol_deg: float, tol_m: float) -> PosePath:
     """A path with few keys, within ``tol_deg`` degrees and ``tol_m`` metres of ``path``."""
     if not (tol_deg > 0 and tol_m > 0):
         raise CamsmoothError(f"tolerance must be positive, got {tol_deg} deg, {tol_m} m")
-    cand = path.knots
+    cand = np.asarray(path.orientation_curve.times)  # the curves' local clock
     end = path.orientation_curve.end
     grid = np.concatenate(
         [np.linspace(a, b, CHECKS_PER_SPAN, endpoint=False) for a, b in zip(cand[:-1], cand[1:])]
         + [cand[-1:]]
     )
-    ref_q = path.orientation(grid)
-    ref_p = path.position(grid)
+    ref_q = path.orientation_curve.evaluate(grid)
+    ref_p = path.position_curve.evaluate(grid)
     cand_q = path.orientation_curve.keys
     cand_p = path.position_curve.keys
     tol_rad = np.radians(tol_deg)
@@ -68,5 +68,5 @@ def reduce_keys(path: PosePath, tol_deg: float, tol_m: float) -> PosePath:
     info = dict(path.info)
     info["keyframes"] = {"keys": len(chosen), "candidates": len(cand), "tolerance_deg": tol_deg,
                          "tolerance_m": tol_m}
-    return PosePath(SphericalBezier(kt, cand_q[chosen], end), HermiteCurve(kt, cand_p[chosen], end),
-                    path.camera, info)
+    return path.with_curves(SphericalBezier(kt, cand_q[chosen], end), HermiteCurve(kt, cand_p[chosen], end),
+                            info)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -10,9 +11,10 @@ from numpy.typing import ArrayLike, NDArray
 from .arclength import MODES, ArcLengthTable, ease_profile
 from .errors import CamsmoothError
 from .hermite import HermiteCurve
-from .polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, fit_pieces
+from .polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached, fit_pieces
 from .quaternion import angle, conjugate, multiply
 from .sbezier import SphericalBezier, check_range
+from .timebase import TimeOrigin
 from .trajectory import Camera, Trajectory
 
 Array = NDArray[np.float64]
@@ -25,6 +27,12 @@ class PosePath:
     Evaluate it at any times inside ``[t_start, t_end]``; outside, a clear error unless
     ``clamp=True`` (which holds the end poses). :meth:`sample` returns a :class:`Trajectory`.
     ``info`` records how the path was fitted (keys used, smoothing, outliers).
+
+    Two clocks (see :mod:`camsmooth.timebase`): the path is evaluated at times on its
+    trajectory's clock (seconds from ``time_origin``, which samples carry on to writers);
+    the curves themselves run on local times ``t - clock_offset`` that start near zero, so
+    that a trajectory given in Unix seconds is fitted and sampled as accurately as one that
+    starts at 0. ``clock_offset`` is the first key time when that round trip is exact, else 0.
     """
 
     def __init__(
@@ -33,6 +41,9 @@ class PosePath:
         position: HermiteCurve,
         camera: Camera | None = None,
         info: dict[str, Any] | None = None,
+        *,
+        time_origin: TimeOrigin | None = None,
+        clock_offset: float = 0.0,
     ) -> None:
         if not np.array_equal(np.asarray(orientation.times), np.asarray(position.times)):
             raise ValueError("orientation and position curves must share their knots")
@@ -40,7 +51,10 @@ class PosePath:
         self.position_curve = position
         self.camera = camera
         self.info = dict(info or {})
+        self.time_origin = time_origin or TimeOrigin()
+        self.clock_offset = float(clock_offset)
         self._table: PiecewisePolynomial | None = None
+        self._table_failed = False
         self._dtable: PiecewisePolynomial | None = None
         self._arc: dict[tuple[str, float], ArcLengthTable] = {}
 
@@ -48,26 +62,42 @@ class PosePath:
 
     @property
     def knots(self) -> Array:
-        return np.asarray(self.orientation_curve.times)
+        """Key times on the trajectory's clock (seconds)."""
+        return self._clock(np.asarray(self.orientation_curve.times))
 
     @property
     def t_start(self) -> float:
-        return self.orientation_curve.t_start
+        return self.orientation_curve.t_start + self.clock_offset
 
     @property
     def t_end(self) -> float:
-        return self.orientation_curve.t_end
+        return self.orientation_curve.t_end + self.clock_offset
 
     @property
     def duration(self) -> float:
-        return self.t_end - self.t_start
+        return self.orientation_curve.t_end - self.orientation_curve.t_start
 
     @property
     def keys(self) -> Trajectory:
         """The keys the path interpolates (lifted quaternions)."""
         return Trajectory(
-            self.knots, self.orientation_curve.keys, self.position_curve.keys, cameras=self.camera
+            self.knots, self.orientation_curve.keys, self.position_curve.keys, cameras=self.camera,
+            time_origin=self.time_origin,
         )
+
+    def with_curves(self, orientation: SphericalBezier, position: HermiteCurve,
+                    info: dict[str, Any] | None = None) -> PosePath:
+        """A path with other curves (on the same local clock), camera and clock kept."""
+        return PosePath(orientation, position, self.camera, self.info if info is None else info,
+                        time_origin=self.time_origin, clock_offset=self.clock_offset)
+
+    def _local(self, t: ArrayLike) -> Array:
+        """Times on the trajectory's clock -> the curves' local times."""
+        t = np.asarray(t, dtype=np.float64)
+        return t - self.clock_offset if self.clock_offset else t
+
+    def _clock(self, t: Array) -> Array:
+        return t + self.clock_offset if self.clock_offset else t
 
     def __repr__(self) -> str:
         return (
@@ -80,36 +110,37 @@ class PosePath:
     def orientation(self, t: ArrayLike, clamp: bool = False, exact: bool = True) -> Array:
         """Unit quaternions ``(M, 4)`` (world_from_cam) at times ``t``."""
         if exact:
-            return self.orientation_curve.evaluate(t, clamp)
+            return self.orientation_curve.evaluate(self._local(t), clamp)
         return self.evaluate_fast(t, clamp)[:, :4]
 
     def position(self, t: ArrayLike, clamp: bool = False) -> Array:
         """Camera centres ``(M, 3)`` at times ``t``."""
-        return self.position_curve.evaluate(t, clamp)
+        return self.position_curve.evaluate(self._local(t), clamp)
 
     def angular_velocity(self, t: ArrayLike, clamp: bool = False) -> Array:
         """World-frame angular velocity (rad/s), exact."""
-        return self.orientation_curve.angular_velocity(t, clamp)
+        return self.orientation_curve.angular_velocity(self._local(t), clamp)
 
     def angular_acceleration(self, t: ArrayLike, clamp: bool = False) -> Array:
-        return self.orientation_curve.angular_acceleration(t, clamp)
+        return self.orientation_curve.angular_acceleration(self._local(t), clamp)
 
     def angular_jerk(self, t: ArrayLike, clamp: bool = False) -> Array:
-        return self.orientation_curve.angular_jerk(t, clamp)
+        return self.orientation_curve.angular_jerk(self._local(t), clamp)
 
     def velocity(self, t: ArrayLike, clamp: bool = False) -> Array:
         """Camera-centre velocity (m/s)."""
-        return self.position_curve.velocity(t, clamp)
+        return self.position_curve.velocity(self._local(t), clamp)
 
     def acceleration(self, t: ArrayLike, clamp: bool = False) -> Array:
-        return self.position_curve.acceleration(t, clamp)
+        return self.position_curve.acceleration(self._local(t), clamp)
 
     def jerk(self, t: ArrayLike, clamp: bool = False) -> Array:
-        return self.position_curve.jerk(t, clamp)
+        return self.position_curve.jerk(self._local(t), clamp)
 
-    def fast_table(self, tol_rad: float = DEFAULT_TOL_RAD) -> PiecewisePolynomial:
-        """The polynomial table behind fast sampling (built once, then cached)."""
-        if self._table is None:
+    def fast_table(self, tol_rad: float = DEFAULT_TOL_RAD) -> PiecewisePolynomial | None:
+        """The polynomial table behind fast sampling (built once, then cached); ``None``
+        when it cannot meet ``tol_rad`` within its size limits (then sampling is exact)."""
+        if self._table is None and not self._table_failed:
 
             def exact(t: Array) -> Array:
                 return np.concatenate(
@@ -122,7 +153,15 @@ class PosePath:
                 scale = max(1.0, float(np.abs(self.position_curve.keys).max()))
                 return np.maximum(rot, np.abs(a[:, 4:] - e[:, 4:]).max(axis=1) / scale)
 
-            self._table, worst = fit_pieces(self.knots, exact, tol=tol_rad, error=err, normalize=slice(0, 4))
+            try:
+                self._table, worst = fit_pieces(np.asarray(self.orientation_curve.times), exact,
+                                                tol=tol_rad, error=err, normalize=slice(0, 4))
+            except ToleranceNotReached as exc:
+                self._table_failed = True
+                self.info["fast_table"] = {"failed": str(exc)}
+                warnings.warn(f"fast sampling: {exc}; evaluating the curve exactly instead (slower, "
+                              "same poses)", stacklevel=3)
+                return None
             self.info["fast_table"] = {
                 "pieces": len(self._table),
                 "degree": self._table.degree,
@@ -132,11 +171,18 @@ class PosePath:
 
     def evaluate_fast(self, t: ArrayLike, clamp: bool = False) -> Array:
         """``(M, 7)``: quaternion and position, from the polynomial table (error < 1e-10 rad)."""
-        t = np.asarray(t, dtype=np.float64).reshape(-1)
-        check_range(t, self.t_start, self.t_end, clamp)
+        return self._evaluate_fast_local(self._local(t).reshape(-1), clamp)
+
+    def _evaluate_fast_local(self, t: Array, clamp: bool = False) -> Array:
+        lo, hi = self.orientation_curve.t_start, self.orientation_curve.t_end
+        check_range(t, lo, hi, clamp)
         if clamp:
-            t = np.clip(t, self.t_start, self.t_end)
-        return self.fast_table()(t)
+            t = np.clip(t, lo, hi)
+        table = self.fast_table()
+        if table is None:
+            return np.concatenate([self.orientation_curve.evaluate(t, clamp),
+                                   self.position_curve.evaluate(t, clamp)], axis=1)
+        return table(t)
 
     # -- arc length ---------------------------------------------------------------------
 
@@ -146,8 +192,13 @@ class PosePath:
         Agrees with the exact jets to about 1e-8 relative, at a hundred times the speed;
         used for arc-length tables.
         """
-        t = np.clip(np.asarray(t, dtype=np.float64).reshape(-1), self.t_start, self.t_end)
+        return self._angular_speed_fast_local(self._local(t).reshape(-1))
+
+    def _angular_speed_fast_local(self, t: Array) -> Array:
+        t = np.clip(t, self.orientation_curve.t_start, self.orientation_curve.t_end)
         table = self.fast_table()
+        if table is None:
+            return np.linalg.norm(self.orientation_curve.angular_velocity(t, True), axis=1)
         if self._dtable is None:
             self._dtable = table.derivative()
         P = table.raw(t)[:, :4]
@@ -167,18 +218,21 @@ class PosePath:
         ``exact=False`` takes the angular speed from the polynomial table (relative error
         about 1e-8); ``exact=True`` from the exact jets.
         """
+        return self._speed_local(self._local(t), mode, length_scale, exact)
+
+    def _speed_local(self, t: Array, mode: str, length_scale: float | None, exact: bool = False) -> Array:
         if mode not in MODES:
             raise CamsmoothError(f"unknown speed mode {mode!r}; choose one of {', '.join(MODES)}")
-        t = np.asarray(t, dtype=np.float64)
+        ocurve, pcurve = self.orientation_curve, self.position_curve
 
         def angular() -> Array:
             if exact:
-                return np.linalg.norm(self.angular_velocity(t, clamp=True), axis=1)
-            return self.angular_speed_fast(t)
+                return np.linalg.norm(ocurve.angular_velocity(t, clamp=True), axis=1)
+            return self._angular_speed_fast_local(t.reshape(-1))
 
         if mode == "rotation":
             return angular()
-        v = np.linalg.norm(self.velocity(t, clamp=True), axis=1)
+        v = np.linalg.norm(pcurve.velocity(t, clamp=True), axis=1)
         if mode == "position":
             return v
         L = self.length_scale() if length_scale is None else float(length_scale)
@@ -196,9 +250,13 @@ class PosePath:
         return lp / lr if lp > 0 and lr > 0 else 1.0
 
     def arc_length(self, mode: str = "both", length_scale: float | None = None) -> ArcLengthTable:
+        """The arc-length table of ``mode``, on the curves' local clock (``t - clock_offset``)."""
         key = (mode, -1.0 if length_scale is None else float(length_scale))
         if key not in self._arc:
-            self._arc[key] = ArcLengthTable(self.knots, lambda t: self.speed(t, mode, length_scale))
+            self._arc[key] = ArcLengthTable(
+                np.asarray(self.orientation_curve.times),
+                lambda t: self._speed_local(t, mode, length_scale),
+            )
         return self._arc[key]
 
     # -- sampling -----------------------------------------------------------------------
@@ -236,9 +294,13 @@ class PosePath:
         span = self.duration if duration is None else float(duration)
         if duration is not None and not (np.isfinite(span) and span > 0):
             raise CamsmoothError(f"duration must be a positive number of seconds, got {duration}")
-        origin = self.t_start if duration is None else 0.0
+        # Everything below runs on local times (the curves' clock); the output times are
+        # the given ones, or local times moved back to the trajectory's clock.
+        lo = self.orientation_curve.t_start
+        origin = lo if duration is None else 0.0
         if times is not None:
-            out_t = np.asarray(times, dtype=np.float64).reshape(-1)
+            given_t = np.asarray(times, dtype=np.float64).reshape(-1)
+            out_t = given_t if duration is not None else self._local(given_t)
         elif n is not None:
             if int(n) < 1:
                 raise CamsmoothError(f"the number of frames must be at least 1, got {n}")
@@ -249,7 +311,8 @@ class PosePath:
             count = int(np.floor(span * fps * (1 + 1e-12))) + 1
             out_t = origin + np.arange(count) / fps
         else:
-            out_t = self.knots.copy() if duration is None else np.linspace(0.0, span, len(self.knots))
+            out_t = (np.asarray(self.orientation_curve.times).copy() if duration is None
+                     else np.linspace(0.0, span, len(self.knots)))
         if len(out_t) == 0:
             raise CamsmoothError("no sample times")
         # Fraction of the output clock, then the path time it maps to.
@@ -257,8 +320,9 @@ class PosePath:
             check_range(out_t, 0.0, span, clamp)
             frac = np.clip(out_t / span, 0.0, 1.0)
         else:
-            check_range(out_t, self.t_start, self.t_end, clamp)
-            frac = np.clip((out_t - self.t_start) / self.duration, 0.0, 1.0)
+            if times is not None:
+                check_range(given_t, self.t_start, self.t_end, clamp)
+            frac = np.clip((out_t - lo) / self.duration, 0.0, 1.0)
         reparam = constant_speed is not None or ease > 0 or duration is not None
         if constant_speed is not None:
             table = self.arc_length(constant_speed, length_scale)
@@ -268,16 +332,20 @@ class PosePath:
                 )
             path_t = table.time_at(ease_profile(frac, ease) * table.length)
         elif reparam:
-            path_t = self.t_start + ease_profile(frac, ease) * self.duration
+            path_t = lo + ease_profile(frac, ease) * self.duration
         else:
             path_t = out_t
+        ocurve, pcurve = self.orientation_curve, self.position_curve
         if exact:
-            q = self.orientation(path_t, clamp=True)
-            p = self.position(path_t, clamp=True)
+            q = ocurve.evaluate(path_t, clamp=True)
+            p = pcurve.evaluate(path_t, clamp=True)
         else:
-            qp = self.evaluate_fast(path_t, clamp=True)
+            qp = self._evaluate_fast_local(path_t, clamp=True)
             q, p = qp[:, :4], qp[:, 4:]
         meta = {"source": "camsmooth path", "end": self.orientation_curve.end}
         if constant_speed is not None:
             meta["constant_speed"] = constant_speed
-        return Trajectory(out_t, q, p, cameras=self.camera, metadata=meta)
+        if duration is not None:  # a new clock, from 0 to duration
+            return Trajectory(out_t, q, p, cameras=self.camera, metadata=meta)
+        clock_t = given_t if times is not None else self._clock(out_t)
+        return Trajectory(clock_t, q, p, cameras=self.camera, metadata=meta, time_origin=self.time_origin)

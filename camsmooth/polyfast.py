@@ -131,6 +131,17 @@ class PiecewisePolynomial:
             out[:, a : a + _CHUNK] = acc.T
 
 
+class ToleranceNotReached(RuntimeError):
+    """The table could not meet its tolerance within the split and size limits."""
+
+    def __init__(self, segments: int, total: int, tol: float, limit: str) -> None:
+        super().__init__(
+            f"polynomial table did not reach {tol:g} on {segments} of {total} segments ({limit})"
+        )
+        self.segments = segments
+        self.total = total
+
+
 def fit_pieces(
     knots: Array,
     exact: Callable[[Array], Array],
@@ -140,30 +151,40 @@ def fit_pieces(
     error: Callable[[Array, Array], Array] | None = None,
     normalize: slice | None = None,
     max_splits: int = 12,
+    max_pieces: int | None = None,
 ) -> tuple[PiecewisePolynomial, float]:
     """Interpolate ``exact(t) -> (M, C)`` piecewise on ``knots`` within ``tol``.
 
     ``error(approx, exact) -> (M,)`` measures the deviation (default: max abs difference);
-    pieces above ``tol`` are halved, up to ``max_splits`` times. Returns the table and the
-    largest error measured at the check points.
+    pieces above ``tol`` are halved, up to ``max_splits`` times, while the pieces still being
+    fitted number at most ``max_pieces`` (default: 16 per segment plus 4096), which bounds
+    the work and memory to O(segments). Raises :class:`ToleranceNotReached` past either
+    limit (callers fall back to exact evaluation). Returns the table and the largest error
+    measured at the check points. Cost O(P log P) in the number of pieces.
     """
     nodes = chebyshev_nodes(degree)
     vinv = np.linalg.inv(np.vander(nodes, degree + 1, increasing=True))
     check = np.cos(np.pi * (np.arange(4 * (degree + 1)) + 0.5) / (4 * (degree + 1)))
     check = np.concatenate([[-1.0], check, [1.0]])
     err_fn = error or (lambda a, e: np.abs(a - e).max(axis=1))
+    nseg = len(knots) - 1
+    cap = 16 * nseg + 4096 if max_pieces is None else int(max_pieces)
 
-    level = np.zeros(len(knots) - 1, dtype=int)  # each segment split into 2**level pieces
-    todo = np.arange(len(knots) - 1)
-    done_breaks: dict[int, Array] = {}
-    done_coef: dict[int, Array] = {}
+    level = np.zeros(nseg, dtype=int)  # each segment split into 2**level pieces
+    todo = np.arange(nseg)
+    done_seg: list[Array] = []
+    done_lo: list[Array] = []
+    done_coef: list[Array] = []
     worst = 0.0
     for _ in range(max_splits + 1):
         if len(todo) == 0:
             break
         reps = 2 ** level[todo]
+        if int(reps.sum()) > cap:
+            raise ToleranceNotReached(len(todo), nseg, tol, f"more than {cap} pieces")
         seg = np.repeat(todo, reps)
-        part = np.concatenate([np.arange(r) for r in reps])
+        starts = np.repeat(np.cumsum(reps) - reps, reps)
+        part = np.arange(len(seg)) - starts
         t0, t1 = knots[seg], knots[seg + 1]
         lo = t0 + (t1 - t0) * part / reps.repeat(reps)
         hi = t0 + (t1 - t0) * (part + 1) / reps.repeat(reps)
@@ -180,19 +201,23 @@ def fit_pieces(
             q = approx[:, normalize]
             q /= np.linalg.norm(q, axis=1, keepdims=True)
         err = err_fn(approx, exact(tc)).reshape(len(lo), len(check)).max(axis=1)
-        seg_err = np.zeros(len(knots) - 1)
+        seg_err = np.zeros(nseg)
         np.maximum.at(seg_err, seg, err)
-        ok = seg_err[todo] <= tol
-        for s in todo[ok]:
-            sel = seg == s
-            done_breaks[s] = lo[sel]
-            done_coef[s] = coef[sel]
-            worst = max(worst, float(seg_err[s]))
-        todo = todo[~ok]
+        ok_seg = np.zeros(nseg, dtype=bool)
+        ok_seg[todo] = seg_err[todo] <= tol
+        accept = ok_seg[seg]  # every piece of a segment that met the tolerance
+        done_seg.append(seg[accept])
+        done_lo.append(lo[accept])
+        done_coef.append(coef[accept])
+        if ok_seg.any():
+            worst = max(worst, float(seg_err[ok_seg].max()))
+        todo = todo[~ok_seg[todo]]
         level[todo] += 1
     if len(todo):
-        raise RuntimeError(f"polynomial table did not reach {tol:g} on {len(todo)} segments")
-    order = sorted(done_breaks)
-    breaks = np.concatenate([done_breaks[s] for s in order] + [knots[-1:]])
-    coefs = np.concatenate([done_coef[s] for s in order])
+        raise ToleranceNotReached(len(todo), nseg, tol, f"{max_splits} halvings")
+    seg_all = np.concatenate(done_seg)
+    lo_all = np.concatenate(done_lo)
+    order = np.lexsort((lo_all, seg_all))
+    breaks = np.concatenate([lo_all[order], knots[-1:]])
+    coefs = np.concatenate(done_coef)[order]
     return PiecewisePolynomial(breaks, coefs, normalize), worst

@@ -6,7 +6,10 @@ Conventions (DESIGN.md, binding):
   world, ``positions`` are the camera centres in world coordinates (metres, or the model's
   units);
 * camera axes are OpenCV/COLMAP: x right, y down, z forward;
-* ``times`` are seconds, float64, strictly increasing.
+* ``times`` are seconds, float64, strictly increasing, counted from ``time_origin`` (the
+  absolute time of ``t = 0``, kept exactly; see :mod:`camsmooth.timebase`). Readers of
+  files with absolute stamps start the times at zero and keep the stamp of the first pose
+  as the origin, so every stage computes on small times.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import quaternion as qt
 from . import rotations as rt
 from .errors import CamsmoothError
+from .timebase import TimeOrigin
 
 __all__ = ["Camera", "Trajectory"]
 
@@ -109,6 +113,8 @@ class Trajectory:
     ``positions`` finite. ``cameras`` is ``None`` or one :class:`Camera` per pose (the same
     object may repeat); ``names`` is ``None`` or one string per pose. ``metadata`` carries
     free-form facts about where the poses came from (JSON-serialisable values).
+    ``time_origin`` is the absolute time of ``t = 0`` (zero by default): writers add it back
+    to the stamps, and :func:`camsmooth.evaluation.associate` matches two trajectories on it.
     """
 
     times: NDArray[np.float64]
@@ -117,6 +123,7 @@ class Trajectory:
     names: tuple[str, ...] | None = None
     cameras: tuple[Camera, ...] | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
+    time_origin: TimeOrigin = field(default_factory=TimeOrigin)
 
     def __init__(
         self,
@@ -126,6 +133,7 @@ class Trajectory:
         names: Sequence[str] | None = None,
         cameras: Sequence[Camera] | Camera | None = None,
         metadata: dict[str, Any] | None = None,
+        time_origin: TimeOrigin | None = None,
     ) -> None:
         t = _as_array("times", times, ())
         q = _as_array("quaternions", quaternions, (4,))
@@ -144,7 +152,8 @@ class Trajectory:
             if not (steps > 0).all():
                 i = int(np.argmax(steps <= 0)) + 1
                 raise CamsmoothError(
-                    f"times must increase strictly: frame {i} has t={t[i]!r} after t={t[i - 1]!r}"
+                    f"times must increase strictly: frame {i} has t={float(t[i])!r} "
+                    f"after t={float(t[i - 1])!r}"
                 )
         qn = np.linalg.norm(q, axis=1) if n else np.zeros(0)
         if (qn == 0).any():
@@ -168,6 +177,9 @@ class Trajectory:
         object.__setattr__(self, "names", names)
         object.__setattr__(self, "cameras", cameras)
         object.__setattr__(self, "metadata", dict(metadata or {}))
+        if time_origin is not None and not isinstance(time_origin, TimeOrigin):
+            raise CamsmoothError(f"time_origin must be a TimeOrigin, got {type(time_origin).__name__}")
+        object.__setattr__(self, "time_origin", time_origin or TimeOrigin())
 
     # -- construction -------------------------------------------------------------------
 
@@ -201,10 +213,23 @@ class Trajectory:
     def __repr__(self) -> str:
         if len(self) == 0:
             return "Trajectory(0 poses)"
+        origin = "" if self.time_origin.is_zero else f" from {self.time_origin}"
         return (
-            f"Trajectory({len(self)} poses, t=[{self.times[0]:.6g}, {self.times[-1]:.6g}] s, "
+            f"Trajectory({len(self)} poses, t=[{self.times[0]:.6g}, {self.times[-1]:.6g}] s{origin}, "
             f"cameras={'yes' if self.cameras else 'no'})"
         )
+
+    def absolute_times(self) -> NDArray[np.float64]:
+        """``time_origin + times`` in float64 seconds (0.24 us resolution at Unix times; use
+        ``time_origin.absolute_nanoseconds(times)`` for exact nanoseconds)."""
+        return self.time_origin.absolute_seconds(self.times)
+
+    def rebased(self) -> Trajectory:
+        """The same poses with times starting at 0, the first time moved into the origin."""
+        if len(self) == 0 or self.times[0] == 0.0:
+            return self
+        t0 = float(self.times[0])
+        return self.replace(times=self.times - t0, time_origin=self.time_origin.shifted(t0))
 
     @property
     def duration(self) -> float:
@@ -242,6 +267,7 @@ class Trajectory:
             names=None if self.names is None else [self.names[i] for i in idx],
             cameras=None if self.cameras is None else [self.cameras[i] for i in idx],
             metadata=self.metadata,
+            time_origin=self.time_origin,
         )
 
     def replace(self, **changes: Any) -> Trajectory:
@@ -253,6 +279,7 @@ class Trajectory:
             names=self.names,
             cameras=self.cameras,
             metadata=self.metadata,
+            time_origin=self.time_origin,
         )
         fields.update(changes)
         return Trajectory(**fields)

@@ -17,8 +17,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Associate ESTIMATE with the reference by time, optionally align it "
         "(Umeyama SE(3)/Sim(3)), and report absolute and relative pose errors (translation in "
         "metres, rotation in degrees; the same definitions as evo_ape/evo_rpe) and "
-        "smoothness (angular speed, acceleration, jerk). Inputs: TUM, camsmooth JSON or a "
-        "COLMAP model.",
+        "smoothness (angular speed, acceleration, jerk). Inputs: TUM, EuRoC csv, KITTI poses, "
+        "ROS bags, camsmooth JSON or a COLMAP model, told apart by content; absolute stamps "
+        "(Unix seconds, nanoseconds) are matched exactly across formats.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("estimate", metavar="ESTIMATE", help="the trajectory to evaluate")
@@ -44,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--keys", metavar="KEYS",
                    help="the keys ESTIMATE was interpolated through: report how far it misses "
                    "them (key-hit error; ESTIMATE interpolated at the key times)")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse duplicate or unordered timestamps (default: keep the first of a "
+                   "repeated stamp and sort, with a warning, as evo reads such files)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("-o", "--output", metavar="REPORT.json", help="also write the JSON report")
     p.add_argument("--plot", metavar="FILE.png",
@@ -54,13 +58,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from camsmooth.errors import CamsmoothError
     from camsmooth.evaluation import evaluate
-    from camsmooth.io import read
+    from camsmooth.io import guess_read_format, read
 
     if args.delta_unit == "frames" and args.delta != int(args.delta):
         raise CamsmoothError(f"--delta in frames must be a whole number, got {args.delta:g}")
-    est = read(args.estimate)
-    ref = read(args.reference)
-    keys = read(args.keys) if args.keys else None
+    def load(path: str):
+        timed = guess_read_format(path) in ("tum", "euroc", "kitti", "bag")
+        return read(path, **({"strict": True} if args.strict and timed else {}))
+
+    est = load(args.estimate)
+    ref = load(args.reference)
+    keys = load(args.keys) if args.keys else None
     report = evaluate(est, ref, association=args.associate, max_diff=args.max_diff,
                       offset=args.offset, max_gap=args.max_gap, alignment=args.align,
                       delta=int(args.delta) if args.delta_unit == "frames" else args.delta,

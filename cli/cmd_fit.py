@@ -8,15 +8,20 @@ import sys
 import camsmooth
 from camsmooth.errors import CamsmoothError
 from camsmooth.io import FORMATS
+from camsmooth.timebase import describe_span
 
 from .common import nonnegative_float, positive_float, positive_int
+from .input_options import add_input_arguments, input_format, input_options
 
 DESCRIPTION = """\
 Fit a smooth camera path to the poses in INPUT and write it, sampled, to OUTPUT.
 
-INPUT: a TUM file (timestamp tx ty tz qx qy qz qw), camsmooth JSON, or a COLMAP model
-folder. OUTPUT: the format comes from the extension (.tum/.txt, .json, a folder for COLMAP)
-or from --format.
+INPUT: a TUM file (timestamp tx ty tz qx qy qz qw), a EuRoC csv, KITTI poses, a ROS bag,
+camsmooth JSON, a nerfstudio camera_path.json or ns-export camera list, or a COLMAP model
+(its folder or a file in it); chosen by content, or by --input-format. Absolute stamps
+(Unix seconds, nanoseconds) are kept exactly and written back as they came. OUTPUT: the
+format comes from the extension (.tum/.txt, .csv for EuRoC, .json, a folder for COLMAP) or
+from --format.
 
 Without --smooth the path passes through every key (Shoemake's spherical Bezier for the
 orientation, C1 cubics for the positions, both aware of uneven key times). Without --frames,
@@ -26,7 +31,10 @@ EXAMPLES = """\
 examples:
   camsmooth fit poses.tum -o smooth.tum --frames 900 --constant-speed
   camsmooth fit poses.tum -o loop.json --end closed --fps 30
-  camsmooth fit noisy.tum -o clean.tum --smooth auto"""
+  camsmooth fit noisy.tum -o clean.tum --smooth auto
+  camsmooth fit mav0/state_groundtruth_estimate0/data.csv -o smooth.csv --fps 200
+  camsmooth fit poses/00.txt --times sequences/00/times.txt -o smooth.txt --format kitti
+  camsmooth fit run.bag --topic /orb_slam/pose -o run.tum"""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -37,7 +45,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("input", metavar="INPUT", help="TUM file, camsmooth JSON or COLMAP model folder")
+    p.add_argument("input", metavar="INPUT",
+                   help="poses: TUM, EuRoC csv, KITTI, ROS bag, JSON, or a COLMAP model")
     p.add_argument("-o", "--output", required=True, metavar="OUTPUT", help="where to write the sampled path")
     p.add_argument("--format", choices=FORMATS, help="output format (default: from OUTPUT's extension)")
 
@@ -123,6 +132,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="with --keys auto: how far (degrees, metres) the curve may stray from the smoothed data",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    add_input_arguments(p)
     _add_extension_options(p)
     p.set_defaults(func=run)
 
@@ -175,7 +185,8 @@ def run(args: argparse.Namespace) -> int:
         colmap_options = None
     if colmap_options is not None:
         read_options = colmap_options.import_options(args)
-    traj = camsmooth.read(args.input, **read_options)
+    read_options.update(input_options(args))
+    traj = camsmooth.read(args.input, format=input_format(args), **read_options)
     smooth_options = {}
     if args.smooth_frame != "world":
         if smooth is None:
@@ -213,7 +224,8 @@ def _summary(
     traj: camsmooth.Trajectory, path: camsmooth.PosePath, out: camsmooth.Trajectory, args: argparse.Namespace
 ) -> None:
     info = path.info
-    lines = [f"read {len(traj)} poses from {args.input} (t = {traj.times[0]:.6g} .. {traj.times[-1]:.6g} s)"]
+    lines = [f"read {len(traj)} poses from {args.input} "
+             f"({describe_span(traj.times[0], traj.times[-1], traj.time_origin)})"]
     lift = info.get("lift")
     if lift:
         extra = ""
@@ -240,7 +252,8 @@ def _summary(
         lines.append(f"keyframes: {kf['keys']} of {kf['candidates']} keys keep the path within "
                      f"{kf['tolerance_deg']} deg and {kf['tolerance_m']} m")
     lines.append(
-        f"path: {len(path.knots)} keys, end={args.end}, t = {path.t_start:.6g} .. {path.t_end:.6g} s"
+        f"path: {len(path.knots)} keys, end={args.end}, "
+        f"{describe_span(path.t_start, path.t_end, path.time_origin)}"
     )
     how = f", constant {args.constant_speed} speed" if args.constant_speed else ""
     lines.append(f"wrote {len(out)} frames{how} to {args.output}")

@@ -87,12 +87,15 @@ def import_options(args: argparse.Namespace) -> dict[str, Any]:
             opts["tour_angle_weight"] = args.tour_angle_weight
         return opts
     wrong = [k for k, v in given.items() if v]
-    if fmt == "transforms":
+    if fmt in ("transforms", "kitti", "ns-cameras"):
         if wrong:
             raise CamsmoothError(f"{', '.join(wrong)}: only for COLMAP input")
+        if fmt == "kitti" and args.input_fps is not None and getattr(args, "times", None):
+            raise CamsmoothError("--input-fps and --times: give one (KITTI times come from one)")
         return {} if args.input_fps is None else {"fps": args.input_fps}
     if args.input_fps is not None:
-        raise CamsmoothError(f"--input-fps: only for COLMAP or transforms.json input; "
+        raise CamsmoothError(f"--input-fps: only for input without times (COLMAP, transforms.json, "
+                             "KITTI, ns-export cameras); "
                              f"{args.input} has its own times")
     if wrong:
         raise CamsmoothError(f"{', '.join(wrong)}: only for COLMAP input")

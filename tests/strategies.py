@@ -42,3 +42,41 @@ def key_sequences(
     else:
         times = np.cumsum(rng.uniform(0.2, 3.0, n))
     return times, q
+
+
+def car_drive(times: np.ndarray, seed: int, noise_deg: float = 0.0, noise_m: float = 0.0):
+    """``(quaternions, positions)`` of a forward camera on a car: straights at up to 12 m/s,
+    turns of up to 35 deg/s, and full stops, as a real drive has them (not a smooth orbit).
+
+    Yaw rate and speed are piecewise constant over 1.5-4 s stretches, blended over 0.3 s;
+    the camera (x right, y down, z forward) looks along the direction of travel, with a
+    little pitch from the suspension. Optional white noise in degrees and metres per axis.
+    """
+    from camsmooth import quaternion as qt
+    from camsmooth.synth import camera_from_body_euler
+
+    rng = np.random.default_rng(seed)
+    t = np.asarray(times, dtype=np.float64) - float(times[0])
+    edges = np.cumsum(rng.uniform(1.5, 4.0, 64))
+    kind = rng.choice(3, size=65, p=[0.45, 0.4, 0.15])  # straight, turn, stop
+    yaw_rate = np.where(kind == 1, np.radians(rng.uniform(15, 35, 65)) * rng.choice([-1, 1], 65), 0.0)
+    speed = np.where(kind == 2, 0.0, rng.uniform(3.0, 12.0, 65))
+    # blend the steps over 0.3 s so the car itself is smooth (C1), as real vehicles are
+    fine = np.arange(0.0, t[-1] + 0.01, 0.01)
+    k = np.searchsorted(edges, fine)
+    w = np.ones(31) / 31
+    wr = np.convolve(np.pad(yaw_rate[k], 15, mode="edge"), w, "valid")
+    sp = np.convolve(np.pad(speed[k], 15, mode="edge"), w, "valid")
+    yaw = np.concatenate([[0.0], np.cumsum(0.5 * (wr[1:] + wr[:-1]) * 0.01)])
+    vx, vy = sp * np.cos(yaw), sp * np.sin(yaw)
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (vx[1:] + vx[:-1]) * 0.01)])
+    y = np.concatenate([[0.0], np.cumsum(0.5 * (vy[1:] + vy[:-1]) * 0.01)])
+    yaw_t, x_t, y_t = (np.interp(t, fine, a) for a in (yaw, x, y))
+    pitch = np.radians(0.5) * np.sin(2 * np.pi * 0.7 * t)
+    q = camera_from_body_euler(yaw_t, pitch, np.zeros_like(t))
+    p = np.c_[x_t, y_t, np.full_like(t, 1.4)]
+    if noise_deg > 0:
+        q = qt.multiply(q, qt.exp(0.5 * np.radians(noise_deg) * rng.normal(size=(len(t), 3))))
+    if noise_m > 0:
+        p = p + noise_m * rng.normal(size=p.shape)
+    return q, p

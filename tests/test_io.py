@@ -35,7 +35,9 @@ def test_tum_roundtrip_is_exact(tmp_path):
     traj = sample_traj()
     write_tum(traj, tmp_path / "a.tum")
     back = read_tum(tmp_path / "a.tum")
-    np.testing.assert_array_equal(back.times, traj.times)
+    # times start at 0 on the first stamp, which is kept as the origin: the stamps come back
+    np.testing.assert_array_equal(back.absolute_times(), traj.times)
+    assert back.times[0] == 0 and back.time_origin.seconds == traj.times[0]
     np.testing.assert_array_equal(back.positions, traj.positions)
     np.testing.assert_allclose(back.quaternions, traj.quaternions, atol=1e-16)
 
@@ -55,8 +57,6 @@ def test_tum_reads_xyzw_order(tmp_path):
         ("0 1 2 3 0 0 0\n", "t.tum:1: expected 8 values"),
         ("0 0 0 0 0 0 0 1\n0 1 2 3 x 0 0 1\n", "t.tum:2: not a number: 'x'"),
         ("0 0 0 0 0 0 0 1\n1 nan 0 0 0 0 0 1\n", "t.tum:2: NaN"),
-        ("0 0 0 0 0 0 0 1\n0 0 0 0 0 0 0 1\n", "t.tum:2: duplicate timestamp"),
-        ("1 0 0 0 0 0 0 1\n0.5 0 0 0 0 0 0 1\n", "t.tum:2: decreasing timestamp"),
         ("0 0 0 0 0 0 0 0\n", "t.tum:1: zero quaternion"),
     ],
 )
@@ -116,7 +116,7 @@ def test_writes_are_atomic(tmp_path):
     assert target.read_text() == "precious\n"
     assert [p.name for p in tmp_path.iterdir()] == ["out.tum"]  # no temporary left behind
     cs.write(traj, target)
-    assert read_tum(target).times[0] == traj.times[0]
+    assert read_tum(target).absolute_times()[0] == traj.times[0]
 
 
 def test_unwritable_or_unknown_outputs(tmp_path):

@@ -1,21 +1,32 @@
 """Reading and writing trajectories: one entry point, formats chosen by name or content.
 
-=============  ======================================  ================================
-format         read                                    write
-=============  ======================================  ================================
-``tum``        ``*.tum``, ``*.txt``                    ``*.tum``, ``*.txt``
-``json``       camsmooth JSON (``*.json``)             ``*.json``
-``colmap``     a model folder (``.bin`` or ``.txt``)   a model folder (``--format colmap``)
-``nerfstudio`` ``camera_path.json`` (back to COLMAP world)  ``camera_path*.json`` for ns-render
-``transforms`` ``transforms.json`` (instant-ngp/ns)    ``transforms.json``
-=============  ======================================  ================================
+==============  =============================================  ===============================
+format          read                                           write
+==============  =============================================  ===============================
+``tum``         ``timestamp tx ty tz qx qy qz qw`` text        ``*.tum``, ``*.txt``
+``euroc``       EuRoC ``data.csv`` (ns stamps, wxyz)           ``*.csv``
+``kitti``       KITTI poses (12 numbers a line; ``times``)     ``--format kitti``
+``json``        camsmooth JSON (``*.json``)                    ``*.json``
+``colmap``      a model folder, or a file in it                a model folder (``--format colmap``)
+``nerfstudio``  ``camera_path.json`` (back to COLMAP world)    ``camera_path*.json`` for ns-render
+``transforms``  ``transforms.json`` (instant-ngp/ns)           ``transforms.json``
+``ns-cameras``  ``ns-export cameras`` list (``transforms_*``)  -
+``bag``         ROS 1 ``.bag``, ROS 2 ``.db3``/``.mcap``/folder  -
+==============  =============================================  ===============================
 
-Every writer is atomic: the output appears whole or not at all.
+Without ``format`` the reader is chosen by content, not only by extension: a ``.csv`` or
+``.txt`` whose header names EuRoC columns is EuRoC, 12 numbers a line is KITTI, a JSON list
+is an ns-export camera list, ``images.txt`` means its COLMAP model folder. With ``format``
+given and the content saying otherwise, a warning says so. Every writer is atomic: the
+output appears whole or not at all.
 """
 
 from __future__ import annotations
 
+import inspect
 import os
+import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -33,34 +44,90 @@ __all__ = [
     "read_json",
     "write_json",
     "FORMATS",
+    "READ_FORMATS",
+    "WRITE_FORMATS",
     "guess_read_format",
     "guess_write_format",
+    "sniff_text_format",
 ]
 
-FORMATS = ("tum", "json", "colmap", "nerfstudio", "transforms")
+READ_FORMATS = ("tum", "euroc", "kitti", "json", "colmap", "nerfstudio", "transforms", "ns-cameras", "bag")
+WRITE_FORMATS = ("tum", "euroc", "kitti", "json", "colmap", "nerfstudio", "transforms")
+FORMATS = WRITE_FORMATS  # the output formats (the CLI's --format)
+
+COLMAP_FILES = ("cameras", "images", "points3D", "rigs", "frames")
+_BAG_EXTENSIONS = (".bag", ".db3", ".mcap")
+_SNIFF_BYTES = 1 << 14
+
+
+def sniff_text_format(path: str | os.PathLike[str]) -> tuple[str, str] | None:
+    """``(format, reason)`` from the first lines of a text trajectory, or ``None`` when they
+    do not tell (empty, unreadable, or no data line in the first 16 KiB)."""
+    from .euroc import is_euroc_header
+    from .kitti import looks_like_kitti
+
+    try:
+        with open(path, "rb") as f:
+            head = f.read(_SNIFF_BYTES).decode("utf-8", errors="replace")
+    except OSError:
+        return None
+    for raw in head.splitlines()[:50]:
+        line = raw.strip()
+        if not line:
+            continue
+        if line.startswith("#") or line[0].isalpha():
+            if is_euroc_header(line):
+                return "euroc", "its header names EuRoC columns (timestamp [ns], p_RS_R_x, q_RS_w, ...)"
+            continue
+        fields = line.replace(",", " ").split()
+        if looks_like_kitti(line):
+            return "kitti", "its lines hold 12 numbers (a KITTI 3x4 [R|t])"
+        if len(fields) in (8, 17) and "," in line and fields[0].isdigit() and len(fields[0]) >= 16:
+            return "euroc", "its lines start with integer nanosecond stamps, comma separated"
+        if len(fields) == 8:
+            return "tum", "its lines hold 8 numbers (timestamp tx ty tz qx qy qz qw)"
+        return None
+    return None
 
 
 def guess_read_format(path: str | os.PathLike[str]) -> str:
-    """The format of an existing input, from its kind and extension (or JSON content)."""
+    """The format of an existing input, from its kind, extension and content."""
     p = Path(path)
     if not p.exists():
         raise InputError("no such file or folder", p)
     if p.is_dir():
+        if (p / "metadata.yaml").is_file():
+            return "bag"
         return "colmap"
     ext = p.suffix.lower()
-    if ext in (".tum", ".txt", ".csv"):
-        return "tum"
+    if ext in _BAG_EXTENSIONS:
+        return "bag"
+    if ext == ".bin" or (ext == ".txt" and p.stem in COLMAP_FILES):
+        return "colmap"
     if ext == ".json":
-        head = read_json_object(p)
-        if "frames" in head:
+        import json
+
+        from .text import read_text
+
+        try:
+            d = json.loads(read_text(p, "JSON file"))
+        except (json.JSONDecodeError, RecursionError):
+            d = read_json_object(p)  # the reader's own one-line error
+        if isinstance(d, list):
+            return "ns-cameras"
+        if not isinstance(d, dict):
+            raise InputError("a JSON trajectory must hold an object or a list at the top level", p)
+        if "frames" in d:
             return "transforms"
-        if "camera_path" in head:
+        if "camera_path" in d:
             return "nerfstudio"
         return "json"
-    if ext == ".bin":
-        return "colmap"
+    if ext in (".tum", ".txt", ".csv", ".log", ""):
+        sniffed = sniff_text_format(p)
+        return sniffed[0] if sniffed else ("euroc" if ext == ".csv" else "tum")
     raise InputError(
-        f"cannot tell the format from the extension {ext!r}; use .tum, .json or a COLMAP folder", p
+        f"cannot tell the format from the extension {ext!r}; use --input-format "
+        f"({', '.join(READ_FORMATS)})", p
     )
 
 
@@ -70,6 +137,8 @@ def guess_write_format(path: str | os.PathLike[str]) -> str:
     ext = p.suffix.lower()
     if ext in (".tum", ".txt"):
         return "tum"
+    if ext == ".csv":
+        return "euroc"
     if ext == ".json":
         if p.name == "transforms.json":
             return "transforms"
@@ -77,34 +146,70 @@ def guess_write_format(path: str | os.PathLike[str]) -> str:
     if ext == "" or str(path).endswith(os.sep):
         return "colmap"
     raise CamsmoothError(
-        f"{p}: cannot tell the output format from {ext!r}; use .tum, .json, a folder, or --format"
+        f"{p}: cannot tell the output format from {ext!r}; use .tum, .csv, .json, a folder, or --format"
     )
 
 
-def read(path: str | os.PathLike[str], format: str | None = None, **options: Any) -> Trajectory:
-    """Read a trajectory: TUM, camsmooth JSON, a COLMAP model folder or transforms.json.
-
-    ``options`` go to the format's reader (for COLMAP: ``order``, ``time_from_name``, ``fps``,
-    ``camera``; see :func:`camsmooth.io.colmap.read_colmap`).
-    """
-    fmt = format or guess_read_format(path)
+def _reader(fmt: str) -> Callable[..., Trajectory]:
     if fmt == "tum":
-        return read_tum(path, **options)
+        return read_tum
     if fmt == "json":
-        return read_json(path, **options)
+        return read_json
     if fmt == "colmap":
         from .colmap import read_colmap
 
-        return read_colmap(path, **options)
+        return read_colmap
     if fmt == "transforms":
         from .nerfstudio import read_transforms
 
-        return read_transforms(path, **options)
+        return read_transforms
     if fmt == "nerfstudio":
         from .nerfstudio import read_camera_path
 
-        return read_camera_path(path, **options)
-    raise CamsmoothError(f"{path}: cannot read format {fmt!r} (readable: tum, json, colmap, transforms)")
+        return read_camera_path
+    if fmt == "ns-cameras":
+        from .nerfstudio import read_ns_cameras
+
+        return read_ns_cameras
+    if fmt == "euroc":
+        from .euroc import read_euroc
+
+        return read_euroc
+    if fmt == "kitti":
+        from .kitti import read_kitti
+
+        return read_kitti
+    if fmt == "bag":
+        from .rosbag import read_bag
+
+        return read_bag
+    raise CamsmoothError(f"cannot read format {fmt!r} (readable: {', '.join(READ_FORMATS)})")
+
+
+def read(path: str | os.PathLike[str], format: str | None = None, **options: Any) -> Trajectory:
+    """Read a trajectory in any of :data:`READ_FORMATS` (see the module docstring).
+
+    ``options`` go to the format's reader: ``strict`` (refuse duplicate or unordered stamps
+    instead of dropping / sorting them) for the timed text formats and bags; ``times`` /
+    ``fps`` for KITTI; ``topic``, ``parent_frame``, ``child_frame`` for bags; ``order``,
+    ``time_from_name``, ``fps``, ``camera`` for COLMAP (see
+    :func:`camsmooth.io.colmap.read_colmap`). An option the format does not take is an error.
+    """
+    p = Path(path)
+    fmt = format or guess_read_format(p)
+    reader = _reader(fmt)
+    if format is not None and p.is_file() and fmt in ("tum", "euroc", "kitti"):
+        sniffed = sniff_text_format(p)
+        if sniffed is not None and sniffed[0] != fmt:
+            warnings.warn(f"{p}: reading it as {fmt} as asked, but {sniffed[1]}: is it {sniffed[0]}?",
+                          stacklevel=2)
+    if fmt == "colmap" and p.is_file():
+        p = p.parent  # images.txt, cameras.bin, ...: the model folder they belong to
+    accepted = inspect.signature(reader).parameters
+    wrong = sorted(k for k in options if k not in accepted)
+    if wrong:
+        raise CamsmoothError(f"{p}: option {', '.join(wrong)} does not apply to {fmt} input")
+    return reader(p, **options)
 
 
 def write(traj: Trajectory, path: str | os.PathLike[str], format: str | None = None, **options: Any) -> None:
@@ -128,4 +233,12 @@ def write(traj: Trajectory, path: str | os.PathLike[str], format: str | None = N
         from .nerfstudio import write_transforms
 
         return write_transforms(traj, path, **options)
+    if fmt == "euroc":
+        from .euroc import write_euroc
+
+        return write_euroc(traj, path, **options)
+    if fmt == "kitti":
+        from .kitti import write_kitti
+
+        return write_kitti(traj, path, **options)
     raise CamsmoothError(f"{path}: unknown output format {fmt!r} (one of {', '.join(FORMATS)})")

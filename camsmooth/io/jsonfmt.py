@@ -7,9 +7,11 @@ Layout (``format`` and ``version`` identify it)::
                      "time": "seconds"},
      "cameras": [ {width, height, fx, fy, cx, cy, model, distortion}, ... ],
      "poses": [ {"t": s, "q": [w, x, y, z], "p": [x, y, z], "name": str?, "camera": index?} ],
-     "metadata": {...}}
+     "metadata": {...},
+     "time_origin": {"seconds": s} | {"nanoseconds": n}}    (absent: times are absolute)
 
-Floats are written with ``repr`` (shortest round-trip), so reading back is exact.
+``t`` counts from ``time_origin`` (see :mod:`camsmooth.timebase`). Floats are written
+with ``repr`` (shortest round-trip), so reading back is exact.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..timebase import TimeOrigin
 from ..trajectory import Camera, Trajectory
 from .atomic import atomic_path
 from .text import read_json_object
@@ -61,6 +64,7 @@ def to_json_dict(traj: Trajectory) -> dict[str, Any]:
         "cameras": [c.to_dict() for c in cams],
         "poses": poses,
         "metadata": _jsonable(traj.metadata),
+        **({} if traj.time_origin.is_zero else {"time_origin": traj.time_origin.to_dict()}),
     }
 
 
@@ -96,7 +100,9 @@ def from_json_dict(d: dict[str, Any], path: object = "<json>") -> Trajectory:
     from ..errors import CamsmoothError
 
     try:
-        return Trajectory(times, quats, pos, names=names, cameras=cameras, metadata=d.get("metadata", {}))
+        origin = TimeOrigin.from_dict(d["time_origin"]) if "time_origin" in d else None
+        return Trajectory(times, quats, pos, names=names, cameras=cameras, metadata=d.get("metadata", {}),
+                          time_origin=origin)
     except CamsmoothError as exc:
         raise InputError(str(exc), path) from None
 

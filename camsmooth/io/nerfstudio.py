@@ -75,7 +75,10 @@ NS_PROCESS_DATA_TRANSFORM = np.array(
 
 
 def _as4(m: ArrayLike, what: str, path: object) -> NDArray[np.float64]:
-    a = np.asarray(m, dtype=np.float64)
+    try:
+        a = np.asarray(m, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{what} must be a finite 3x4 or 4x4 matrix of numbers", path) from None
     if a.shape == (3, 4):
         a = np.vstack([a, [0.0, 0.0, 0.0, 1.0]])
     if a.shape != (4, 4) or not np.isfinite(a).all():
@@ -357,8 +360,9 @@ def read_camera_path(path: str | os.PathLike[str], *, world: ArrayLike | None = 
     """Read a ``camera_path.json`` back to OpenCV poses in the COLMAP world.
 
     ``world``: the 4x4 ``W`` it was written with (default: the one camsmooth recorded in
-    the file, else identity). Times: camsmooth's recorded ones, else ``index / fps``.
-    Intrinsics: centred pinhole from ``fov`` and the render size.
+    the file, else identity). Times: camsmooth's recorded ones, else as ns-render plays the
+    file: frame ``i`` of ``N`` at ``i * seconds / N`` (``seconds`` is the video's length),
+    else ``index / fps``. Intrinsics: centred pinhole from ``fov`` and the render size.
     """
     d = _read_json(path)
     frames = d.get("camera_path")
@@ -376,11 +380,64 @@ def read_camera_path(path: str | os.PathLike[str], *, world: ArrayLike | None = 
                    dtype=np.float64)
     times = extra.get("times")
     if not isinstance(times, list) or len(times) != len(frames):
-        times = np.arange(len(frames)) / float(d.get("fps", 30.0))
+        times = np.arange(len(frames)) / _playback_fps(d, len(frames), path)
     cams = [Camera.from_fov(w, h, f) for f in fovs]
     try:
         return _from_gl(times, c2w, W, cameras=cams,
                         metadata={"source": str(path), "format": "nerfstudio"})
+    except CamsmoothError as exc:
+        raise InputError(str(exc), path) from None
+
+
+def _playback_fps(d: dict[str, Any], frames: int, path: object) -> float:
+    """Frames per second as ns-render plays a camera path: ``N / seconds``, else ``fps``."""
+    for key, rate in (("seconds", lambda v: frames / v), ("fps", lambda v: v)):
+        v = d.get(key)
+        if v is None:
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+            unit = "seconds" if key == "seconds" else "frames per second"
+            raise InputError(f"'{key}' must be a positive number of {unit}, got {v!r}", path)
+        return float(rate(float(v)))
+    return 30.0
+
+
+# -- ns-export cameras ----------------------------------------------------------------------
+
+
+def read_ns_cameras(path: str | os.PathLike[str], *, fps: float = 30.0,
+                    world: ArrayLike | None = None) -> Trajectory:
+    """Read the camera list ``ns-export cameras`` writes (``transforms_train.json``,
+    ``transforms_eval.json``): a JSON list of ``{"file_path": ..., "transform": 3x4}``.
+
+    ``transform`` is nerfstudio's OpenGL camera_to_world in its dataparser world (oriented,
+    centred, scaled); ``world`` is that world's 4x4 from COLMAP's (default identity: poses
+    stay in nerfstudio's world). The list has no times: frame ``i`` is at ``i / fps``.
+    Names are the image file names.
+    """
+    from .text import read_text
+
+    try:
+        d = json.loads(read_text(path, "JSON file"))
+    except json.JSONDecodeError as exc:
+        raise InputError(f"invalid JSON: {exc.msg}", path, exc.lineno) from None
+    except RecursionError:
+        raise InputError("JSON nested too deeply", path) from None
+    if not isinstance(d, list) or not d:
+        raise InputError("an ns-export camera list must be a non-empty JSON list", path)
+    mats, names = [], []
+    for i, f in enumerate(d):
+        if not isinstance(f, dict) or "transform" not in f:
+            raise InputError(f"camera {i}: expected an object with 'file_path' and 'transform'", path)
+        m = _as4(f["transform"], f"camera {i}: transform", path)
+        mats.append(m)
+        names.append(str(f.get("file_path", f"{i:05d}")))
+    if not (math.isfinite(fps) and fps > 0):
+        raise CamsmoothError(f"fps must be positive, got {fps}")
+    W = None if world is None else np.asarray(world, dtype=np.float64)
+    try:
+        return _from_gl(np.arange(len(mats)) / float(fps), np.array(mats), W, names=names,
+                        metadata={"source": str(path), "format": "ns-cameras"})
     except CamsmoothError as exc:
         raise InputError(str(exc), path) from None
 

@@ -3,6 +3,11 @@
 The interchange format of camsmooth, evo and many SLAM tools. Note the quaternion order in
 the file is xyzw (converted to camsmooth's wxyz at this boundary). ``#`` starts a comment;
 blank lines are ignored; commas are accepted as separators.
+
+Stamps are absolute seconds in most real files (Unix time, about 1.3e9): the reader starts
+the times at zero and keeps the first stamp as the trajectory's time origin; the writer adds
+it back, printing each stamp as the shortest text that reads back to the same float64, so
+stamps read from a file are written as they were.
 """
 
 from __future__ import annotations
@@ -14,19 +19,37 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..timebase import rebase_seconds
 from ..trajectory import Trajectory
 from .atomic import atomic_path
+from .stamps import order_stamps
 from .text import read_text
 
-UNIT_TOL = 1e-6  # quaternions further than this from unit norm are reported when normalised
+# Quaternions are normalised silently up to this distance from unit norm (files print 4 to
+# 9 decimals: 0.99995 is a rounded unit quaternion, not a mistake); beyond it, one warning.
+UNIT_TOL = 1e-3
 
 
-def read_tum(path: str | os.PathLike[str]) -> Trajectory:
-    """Read a TUM file strictly; errors name ``file:line``.
+def check_unit_norm(q: np.ndarray, path: object, lines: np.ndarray, tol: float = UNIT_TOL) -> None:
+    """Warn once (first line, count) when quaternions are further than ``tol`` from unit norm."""
+    qn = np.linalg.norm(q, axis=1)
+    off = np.abs(qn - 1.0) > tol
+    if off.any():
+        i = int(np.argmax(off))
+        more = f" (and {int(off.sum()) - 1} more lines)" if off.sum() > 1 else ""
+        warnings.warn(f"{path}:{int(lines[i])}: quaternion norm {float(qn[i]):.6g}, normalised{more}",
+                      stacklevel=3)
 
-    Rejected: lines without 8 numbers, NaN/inf, zero quaternions, timestamps that do not
-    increase strictly. Non-unit quaternions are normalised with a warning.
-    Parsing is vectorised; only a file with a bad line is re-read line by line, to say where.
+
+def read_tum(path: str | os.PathLike[str], *, strict: bool = False) -> Trajectory:
+    """Read a TUM file; errors name ``file:line``.
+
+    Rejected: lines without 8 numbers, NaN/inf, zero quaternions. Exact duplicate stamps keep
+    their first line and unordered lines are sorted, each with one warning
+    (:func:`camsmooth.io.stamps.order_stamps`); ``strict=True`` refuses both. Quaternions
+    further than 1e-3 from unit norm are normalised with one warning. Times start at zero;
+    the first stamp becomes the trajectory's ``time_origin``. Parsing is vectorised; only a
+    file with a bad line is re-read line by line, to say where.
     """
     path = Path(path)
     raw = read_text(path, "TUM file").splitlines()
@@ -46,25 +69,20 @@ def read_tum(path: str | os.PathLike[str]) -> Trajectory:
     bad = ~np.isfinite(a).all(axis=1)
     if bad.any():
         raise InputError("NaN or infinite value", path, int(linenos[np.argmax(bad)]))
-    steps = np.diff(a[:, 0])
-    if (steps <= 0).any():
-        i = int(np.argmax(steps <= 0)) + 1
-        kind = "duplicate" if steps[i - 1] == 0 else "decreasing"
-        raise InputError(
-            f"{kind} timestamp {body[i].split()[0]} (previous line {linenos[i - 1]} has {a[i - 1, 0]!r}); "
-            "timestamps must increase strictly",
-            path, int(linenos[i]),
-        )
     qn = np.linalg.norm(a[:, 4:8], axis=1)
     if (qn == 0).any():
         raise InputError("zero quaternion", path, int(linenos[np.argmax(qn == 0)]))
-    off = np.abs(qn - 1.0) > UNIT_TOL
-    if off.any():
-        i = int(np.argmax(off))
-        more = f" (and {int(off.sum()) - 1} more lines)" if off.sum() > 1 else ""
-        warnings.warn(f"{path}:{linenos[i]}: quaternion norm {qn[i]:.6g}, normalised{more}", stacklevel=2)
+    order = order_stamps(a[:, 0], path, linenos, strict=strict)
+    if order.changed:
+        a, linenos = a[order.keep], linenos[order.keep]
+    check_unit_norm(a[:, 4:8], path, linenos)
+    times, origin = rebase_seconds(a[:, 0])
     q_wxyz = a[:, [7, 4, 5, 6]]
-    return Trajectory(a[:, 0], q_wxyz, a[:, 1:4], metadata={"source": str(path), "format": "tum"})
+    meta = {"source": str(path), "format": "tum"}
+    if order.changed:
+        meta["dropped_duplicate_stamps"] = order.duplicates
+        meta["sorted_unordered_stamps"] = order.unordered
+    return Trajectory(times, q_wxyz, a[:, 1:4], metadata=meta, time_origin=origin)
 
 
 def _locate_bad_line(path: Path, body: list[str], linenos: np.ndarray) -> None:
@@ -90,13 +108,15 @@ def _is_float(s: str) -> bool:
 
 
 def format_tum(traj: Trajectory, header: str | None = None) -> str:
-    """The TUM text of ``traj``, with full float64 precision (17 significant digits)."""
-    a = np.column_stack([traj.times, traj.positions, traj.quaternions[:, 1:4], traj.quaternions[:, :1]])
+    """The TUM text of ``traj``: absolute stamps (origin added back, shortest round-trip
+    text), poses with full float64 precision (17 significant digits)."""
+    a = np.column_stack([traj.positions, traj.quaternions[:, 1:4], traj.quaternions[:, :1]])
+    stamps = traj.time_origin.format_seconds(traj.times)
     out = []
     if header:
         out.extend(f"# {h}" for h in header.splitlines())
     out.append("# timestamp tx ty tz qx qy qz qw (world_from_cam, seconds)")
-    body = "\n".join(" ".join(f"{v:.17g}" for v in row) for row in a)
+    body = "\n".join(t + " " + " ".join(f"{v:.17g}" for v in row) for t, row in zip(stamps, a))
     return "\n".join(out) + "\n" + body + ("\n" if len(a) else "")
 
 

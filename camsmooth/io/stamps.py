@@ -1,0 +1,93 @@
+"""Stamps as real files have them: repeated, out of order, absolute.
+
+Real ground truths repeat a stamp exactly now and then (TUM fr2/desk, EuRoC estimates) and
+logs merged from several sources are not always sorted. evo reads such files; so does
+camsmooth: exact duplicates keep their first row, unordered rows are sorted (stably), and
+each is reported once, with a count and the first line. ``strict=True`` refuses both.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InputError
+
+__all__ = ["StampOrder", "order_stamps"]
+
+
+@dataclass(frozen=True)
+class StampOrder:
+    """Which rows to keep, in time order, and what was done to get there."""
+
+    keep: NDArray[np.intp]  # row indices, in increasing time
+    duplicates: int  # rows dropped because their stamp repeats an earlier row's exactly
+    unordered: int  # rows whose stamp is smaller than the one before them in the file
+
+    @property
+    def changed(self) -> bool:
+        return self.duplicates > 0 or self.unordered > 0
+
+
+def order_stamps(
+    stamps: NDArray, path: object, lines: NDArray | None = None, *, strict: bool = False
+) -> StampOrder:
+    """Sort rows by stamp and drop exact repeats (the first row of each stamp is kept).
+
+    ``stamps``: float64 seconds or int64 nanoseconds, in file order; ``lines``: the file line
+    of each row (for messages; row numbers + 1 when ``None``). Warns once for duplicates and
+    once for unordered rows; with ``strict`` either is an :class:`InputError` naming the line.
+    """
+    n = len(stamps)
+    where = np.arange(1, n + 1) if lines is None else np.asarray(lines)
+    steps = np.diff(stamps)
+    if n < 2 or bool((steps > 0).all()):
+        return StampOrder(np.arange(n), 0, 0)
+    back = np.flatnonzero(steps < 0) + 1
+    order = np.argsort(stamps, kind="stable")
+    s = stamps[order]
+    repeat = np.flatnonzero(s[1:] == s[:-1]) + 1  # positions in sorted order
+    if strict:
+        if len(repeat):
+            i = int(order[repeat[0]])
+            first = int(order[repeat[0] - 1])
+            raise InputError(
+                f"duplicate timestamp {_stamp(stamps[i])} (also on line {int(where[first])}); "
+                "without --strict the first is kept", path, int(where[i]),
+            )
+        i = int(back[0])
+        raise InputError(
+            f"timestamp {_stamp(stamps[i])} is before the previous line's {_stamp(stamps[i - 1])}; "
+            "without --strict the rows are sorted", path, int(where[i]),
+        )
+    keep_sorted = np.ones(n, dtype=bool)
+    keep_sorted[repeat] = False
+    keep = order[keep_sorted]
+    if len(repeat):
+        i = int(order[repeat[0]])
+        first = int(order[repeat[0] - 1])
+        more = f" ({len(repeat)} rows in all)" if len(repeat) > 1 else ""
+        warnings.warn(
+            f"{path}:{int(where[i])}: duplicate timestamp {_stamp(stamps[i])}, the same as line "
+            f"{int(where[first])}: kept the first{more}",
+            stacklevel=3,
+        )
+    if len(back):
+        i = int(back[0])
+        more = f" ({len(back)} places in all)" if len(back) > 1 else ""
+        warnings.warn(
+            f"{path}:{int(where[i])}: timestamp {_stamp(stamps[i])} goes back from "
+            f"{_stamp(stamps[i - 1])}; sorted the rows by time{more}",
+            stacklevel=3,
+        )
+    return StampOrder(keep, len(repeat), len(back))
+
+
+def _stamp(v: object) -> str:
+    """A stamp as the number it is (no ``np.float64(...)``)."""
+    if isinstance(v, (np.integer, int)):
+        return str(int(v))
+    return repr(float(v))

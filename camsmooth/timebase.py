@@ -1,0 +1,171 @@
+"""Time origins: the absolute clock that a trajectory's small times count from.
+
+Real files carry absolute stamps: Unix seconds (TUM ground truth, evo, ROS-derived text, about
+1.3e9 to 1.8e9 s, where float64 resolves only 0.24 us) or integer nanoseconds (EuRoC, ROS 2,
+about 1.4e18, beyond float64's exact integers). Curves, fits and samplers need times that
+start near zero: a spline in ``t = 1.3e9`` s quantises every node to 0.24 us and loses the
+1e-10 rad its tables promise.
+
+So every stage computes on **small times** (seconds, float64, starting near zero) and a
+trajectory keeps its :class:`TimeOrigin` beside them: the exact absolute time of ``t = 0``,
+held as the source had it (integer nanoseconds, or float64 seconds). Writers add it back:
+integer nanoseconds round-trip exactly, and float seconds print as the shortest decimal
+that reads back to the same float64, which is the input's own stamp.
+
+Rebasing float stamps on their first value is exact: for positive stamps ``s`` and origin
+``s0`` with ``s0 <= s <= 2 s0`` the difference ``s - s0`` is a float64 (Sterbenz's lemma),
+so ``s0 + (s - s0)`` gives back ``s`` bit for bit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import CamsmoothError
+
+__all__ = ["TimeOrigin", "rebase_seconds", "rebase_nanoseconds", "describe_span", "format_seconds"]
+
+NS_PER_S = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class TimeOrigin:
+    """The absolute time of ``t = 0``: integer ``nanoseconds`` when the source had them,
+    else ``seconds`` (float64). The zero origin (the default) means times are absolute.
+    """
+
+    seconds: float = 0.0
+    nanoseconds: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.nanoseconds is not None:
+            object.__setattr__(self, "nanoseconds", int(self.nanoseconds))
+            object.__setattr__(self, "seconds", float(self.nanoseconds) / NS_PER_S)
+        else:
+            s = float(self.seconds)
+            if not np.isfinite(s):
+                raise CamsmoothError(f"time origin must be finite, got {s}")
+            object.__setattr__(self, "seconds", s)
+
+    # -- facts ---------------------------------------------------------------------------
+
+    @property
+    def is_zero(self) -> bool:
+        return self.nanoseconds in (None, 0) and self.seconds == 0.0
+
+    @property
+    def exact(self) -> Fraction:
+        """The origin in seconds, as an exact rational."""
+        if self.nanoseconds is not None:
+            return Fraction(self.nanoseconds, NS_PER_S)
+        return Fraction(self.seconds)
+
+    def minus(self, other: TimeOrigin) -> float:
+        """``self - other`` in seconds, computed exactly and rounded once."""
+        return float(self.exact - other.exact)
+
+    def shifted(self, dt: float) -> TimeOrigin:
+        """The origin ``dt`` seconds later (exact for whole nanoseconds on a nanosecond
+        origin, and for a zero float origin)."""
+        if dt == 0:
+            return self
+        if self.nanoseconds is not None:
+            return TimeOrigin(nanoseconds=self.nanoseconds + round(dt * NS_PER_S))
+        return TimeOrigin(seconds=self.seconds + float(dt))
+
+    # -- back to absolute stamps ---------------------------------------------------------
+
+    def absolute_seconds(self, times: ArrayLike) -> NDArray[np.float64]:
+        """Absolute float64 seconds (resolution 0.24 us at Unix times)."""
+        return self.seconds + np.asarray(times, dtype=np.float64)
+
+    def absolute_nanoseconds(self, times: ArrayLike) -> NDArray[np.int64]:
+        """Absolute integer nanoseconds: exact for times read from nanoseconds."""
+        t = np.asarray(times, dtype=np.float64)
+        if self.nanoseconds is not None:
+            return np.int64(self.nanoseconds) + np.rint(t * NS_PER_S).astype(np.int64)
+        whole = np.floor(self.seconds)
+        frac = np.rint((self.seconds - whole) * NS_PER_S + t * NS_PER_S).astype(np.int64)
+        return np.int64(int(whole) * NS_PER_S) + frac
+
+    def format_seconds(self, times: ArrayLike) -> list[str]:
+        """Absolute stamps as decimal text: exact nanoseconds for a nanosecond origin, else
+        the shortest text that reads back to the same float64 (the input's stamp)."""
+        if self.nanoseconds is not None:
+            ns = self.absolute_nanoseconds(times)
+            return [_ns_text(int(v)) for v in ns]
+        return [repr(float(v)) for v in self.absolute_seconds(times)]
+
+    # -- text and JSON -------------------------------------------------------------------
+
+    def __str__(self) -> str:
+        if self.nanoseconds is not None:
+            return f"{self.nanoseconds} ns"
+        return f"{self.seconds!r} s"
+
+    def to_dict(self) -> dict[str, Any]:
+        if self.nanoseconds is not None:
+            return {"nanoseconds": self.nanoseconds}
+        return {"seconds": self.seconds}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TimeOrigin:
+        if not isinstance(d, dict) or not set(d) <= {"seconds", "nanoseconds"}:
+            raise CamsmoothError(f"time origin: expected {{'seconds': s}} or {{'nanoseconds': n}}, got {d!r}")
+        ns = d.get("nanoseconds")
+        if ns is not None:
+            if isinstance(ns, bool) or not isinstance(ns, int):
+                raise CamsmoothError(f"time origin: nanoseconds must be an integer, got {ns!r}")
+            return cls(nanoseconds=ns)
+        s = d.get("seconds", 0.0)
+        if isinstance(s, bool) or not isinstance(s, (int, float)):
+            raise CamsmoothError(f"time origin: seconds must be a number, got {s!r}")
+        return cls(seconds=float(s))
+
+
+def _ns_text(ns: int) -> str:
+    sign = "-" if ns < 0 else ""
+    whole, frac = divmod(abs(ns), NS_PER_S)
+    text = f"{sign}{whole}.{frac:09d}".rstrip("0")
+    return text + "0" if text.endswith(".") else text
+
+
+def rebase_seconds(stamps: ArrayLike) -> tuple[NDArray[np.float64], TimeOrigin]:
+    """Float64 second stamps -> ``(times from the first stamp, origin)``; exact (Sterbenz)
+    for positive stamps within a factor of two of the first."""
+    s = np.asarray(stamps, dtype=np.float64)
+    if len(s) == 0 or s[0] == 0.0:
+        return s, TimeOrigin()
+    s0 = float(s[0])
+    return s - s0, TimeOrigin(seconds=s0)
+
+
+def rebase_nanoseconds(stamps: ArrayLike) -> tuple[NDArray[np.float64], TimeOrigin]:
+    """Integer nanosecond stamps (int64) -> ``(seconds from the first stamp, origin)``;
+    the difference is taken in integers, so ``absolute_nanoseconds`` gives the stamps back
+    exactly for spans up to 26 days (and to the nanosecond's rounding beyond)."""
+    ns = np.asarray(stamps, dtype=np.int64)
+    if len(ns) == 0:
+        return np.zeros(0), TimeOrigin(nanoseconds=0)
+    n0 = int(ns[0])
+    return (ns - np.int64(n0)).astype(np.float64) / NS_PER_S, TimeOrigin(nanoseconds=n0)
+
+
+def format_seconds(t: float) -> str:
+    """A time for a message: six significant digits, but never an exponent that hides the
+    fraction of a Unix time (``1311868229.576``, not ``1.31187e+09``)."""
+    t = float(t)
+    if abs(t) >= 1e5 and np.isfinite(t):
+        return f"{t:.6f}".rstrip("0").rstrip(".")
+    return f"{t:.6g}"
+
+
+def describe_span(t_start: float, t_end: float, origin: TimeOrigin) -> str:
+    """``t = 0 .. 93.4 s`` (and ``, from 1305031102.175304 s`` for a non-zero origin)."""
+    text = f"t = {format_seconds(t_start)} .. {format_seconds(t_end)} s"
+    return text if origin.is_zero else f"{text} from {origin}"
