@@ -508,9 +508,12 @@ def path_smoothness(path: Any, *, samples: int = 2001) -> dict[str, float | int]
 
 def key_hit_error(path: Any, keys: Trajectory) -> dict[str, float]:
     """How far an interpolating ``path`` is from its ``keys`` at the keys' times: max and RMS
-    of the rotation angle (degrees) and the position distance (metres)."""
-    rot = np.degrees(rotation_angle(path.orientation(keys.times), keys.quaternions))
-    pos = np.linalg.norm(path.position(keys.times) - keys.positions, axis=1)
+    of the rotation angle (degrees) and the position distance (metres). The keys' times are
+    moved onto the path's clock through both time origins."""
+    origin = getattr(path, "time_origin", keys.time_origin)
+    t = keys.times + keys.time_origin.minus(origin)
+    rot = np.degrees(rotation_angle(path.orientation(t), keys.quaternions))
+    pos = np.linalg.norm(path.position(t) - keys.positions, axis=1)
     return {"rotation_max_deg": float(rot.max()),
             "rotation_rms_deg": float(np.sqrt(np.mean(rot**2))),
             "position_max_m": float(pos.max()),

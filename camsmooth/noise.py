@@ -209,5 +209,6 @@ def apply_noise(
         names=None if traj.names is None else [traj.names[i] for i in kept],
         cameras=None if traj.cameras is None else [traj.cameras[i] for i in kept],
         metadata={**traj.metadata, "noise": model.to_dict(), "noise_seed": int(seed)},
+        time_origin=traj.time_origin,
     )
     return NoisyTrajectory(out, kept, outliers, flips, signs, dropped, jitter)
