@@ -39,7 +39,7 @@ from . import rotations as rt
 from .errors import CamsmoothError
 from .lift import lift
 from .timebase import TimeOrigin, format_seconds
-from .trajectory import Trajectory
+from .trajectory import REPEATED_ROWS_KEY, RepeatedRows, Trajectory
 
 __all__ = [
     "Matched",
@@ -66,6 +66,7 @@ __all__ = [
 Array = NDArray[np.float64]
 AssociationMethod = Literal["nearest", "interpolate", "path"]
 AlignKind = Literal["none", "se3", "sim3"]
+Duplicates = Literal["all", "first"]
 
 
 # -- association ---------------------------------------------------------------------------
@@ -137,8 +138,15 @@ def associate(
     max_diff: float = 0.01,
     offset: float = 0.0,
     max_gap: float | None = None,
+    duplicates: Duplicates = "all",
 ) -> Matched:
     """Pair the poses of ``estimate`` with ``reference`` by time (see the module docstring).
+
+    ``duplicates`` (nearest only): rows a reader dropped because they repeat a stamp exactly
+    (``metadata["repeated_rows"]``, see :mod:`camsmooth.io.stamps`). ``"all"`` counts every
+    row of the files as evo does: a repeated row of the trajectory searched from is one more
+    pair, beside its twin's; in the trajectory searched, a stamp at or after a repeated one
+    takes its last row. ``"first"`` uses the first row of each stamp only.
 
     ``offset`` (seconds) is added to the estimate's times before matching (evo's
     ``--t_offset``). ``max_gap`` (seconds, interpolate/path only): reference intervals longer
@@ -154,19 +162,30 @@ def associate(
     est_t = estimate.times + (estimate.time_origin.minus(reference.time_origin) + offset)
     ref_t = reference.times
     if method == "nearest":
+        if duplicates not in ("all", "first"):
+            raise CamsmoothError(f"duplicates must be 'all' or 'first', got {duplicates!r}")
         _check_overlap(est_t, ref_t, max_diff, reference.time_origin)
-        # As evo: start from the trajectory with fewer poses (the estimate on a tie).
-        est_short = len(estimate) <= len(reference)
+        est_rep = _repeats(estimate) if duplicates == "all" else None
+        ref_rep = _repeats(reference) if duplicates == "all" else None
+        # As evo: start from the trajectory with fewer poses, every row counted (the
+        # estimate on a tie).
+        est_short = (len(estimate) + len(est_rep or ())) <= (len(reference) + len(ref_rep or ()))
         if est_short:
             ie, ir = _nearest_indices(est_t, ref_t, max_diff)
         else:
             ir, ie = _nearest_indices(ref_t, est_t, max_diff)
+        pairs = _Pairs(estimate.quaternions[ie], estimate.positions[ie],
+                       reference.quaternions[ir], reference.positions[ir], ie, ir)
+        extra = 0
+        if est_rep is not None or ref_rep is not None:
+            pairs, extra = pairs.with_repeats(est_short, est_rep, ref_rep, est_t, ref_t)
         m = Matched(
-            "nearest", estimate.times[ie], estimate.quaternions[ie], estimate.positions[ie],
-            reference.quaternions[ir], reference.positions[ir], ie, ir,
+            "nearest", estimate.times[pairs.ie], pairs.eq, pairs.ep, pairs.rq, pairs.rp,
+            pairs.ie, pairs.ir,
             unmatched_estimate=len(estimate) - len(np.unique(ie)),
             unmatched_reference=len(reference) - len(np.unique(ir)),
-            params={"max_diff_s": float(max_diff), "offset_s": float(offset)},
+            params={"max_diff_s": float(max_diff), "offset_s": float(offset),
+                    **({"repeated_stamp_pairs": extra} if extra else {})},
         )
     elif method in ("interpolate", "path"):
         _check_overlap(est_t, ref_t, 0.0, reference.time_origin)
@@ -208,6 +227,58 @@ def associate(
             f"ranges, --max-diff ({max_diff} s) or --offset"
         )
     return m
+
+
+def _repeats(traj: Trajectory) -> RepeatedRows | None:
+    rep = traj.metadata.get(REPEATED_ROWS_KEY)
+    return rep if isinstance(rep, RepeatedRows) and rep.fits(traj.times) else None
+
+
+@dataclass(frozen=True, eq=False)
+class _Pairs:
+    """Matched poses by row (estimate ``eq, ep``, reference ``rq, rp``) and their indices."""
+
+    eq: Array
+    ep: Array
+    rq: Array
+    rp: Array
+    ie: NDArray[np.intp]
+    ir: NDArray[np.intp]
+
+    def with_repeats(self, est_short: bool, est_rep: RepeatedRows | None, ref_rep: RepeatedRows | None,
+                     est_t: Array, ref_t: Array) -> tuple[_Pairs, int]:
+        """The pairs evo forms when every row of the files counts (see :func:`associate`)."""
+        eq, ep, rq, rp = self.eq.copy(), self.ep.copy(), self.rq.copy(), self.rp.copy()
+        # The trajectory searched: evo's binary search lands on the last row of a repeated
+        # stamp for every query at or after it (and on the first before it).
+        long_rep, long_idx, long_t, query_t = ((ref_rep, self.ir, ref_t, est_t[self.ie]) if est_short
+                                               else (est_rep, self.ie, est_t, ref_t[self.ir]))
+        if long_rep is not None:
+            last = {int(k): j for j, k in enumerate(long_rep.twins)}  # file order: the last wins
+            lq, lp = (rq, rp) if est_short else (eq, ep)
+            for k, j in last.items():
+                hit = (long_idx == k) & (query_t >= long_t[k])
+                lq[hit], lp[hit] = long_rep.quaternions[j], long_rep.positions[j]
+        # The trajectory searched from: each repeated row is one more query, paired as its twin.
+        short_rep, short_idx = (est_rep, self.ie) if est_short else (ref_rep, self.ir)
+        if short_rep is None:
+            return _Pairs(eq, ep, rq, rp, self.ie, self.ir), 0
+        where = {int(k): i for i, k in enumerate(short_idx)}
+        rows = [(where[int(k)], j) for j, k in enumerate(short_rep.twins) if int(k) in where]
+        if not rows:
+            return _Pairs(eq, ep, rq, rp, self.ie, self.ir), 0
+        at = np.array([r[0] for r in rows])
+        src = np.array([r[1] for r in rows])
+        order = np.argsort(np.r_[np.arange(len(eq)), at + 0.5], kind="stable")  # after the twin
+        sq, sp = short_rep.quaternions[src], short_rep.positions[src]
+        if est_short:
+            eq, ep = np.vstack([eq, sq]), np.vstack([ep, sp])
+            rq, rp = np.vstack([rq, rq[at]]), np.vstack([rp, rp[at]])
+        else:
+            rq, rp = np.vstack([rq, sq]), np.vstack([rp, sp])
+            eq, ep = np.vstack([eq, eq[at]]), np.vstack([ep, ep[at]])
+        ie, ir = np.r_[self.ie, self.ie[at]], np.r_[self.ir, self.ir[at]]
+        return _Pairs(eq[order], ep[order], rq[order], rp[order], ie[order], ir[order]), len(rows)
 
 
 # -- alignment -----------------------------------------------------------------------------
@@ -589,6 +660,7 @@ def evaluate(
     all_pairs: bool = False,
     with_smoothness: bool = True,
     keys: Trajectory | None = None,
+    duplicates: Duplicates = "all",
 ) -> Report:
     """Associate, align, then APE, RPE and smoothness of ``estimate`` against ``reference``.
 
@@ -598,7 +670,7 @@ def evaluate(
     before alignment) is added to the report.
     """
     m = associate(estimate, reference, method=association, max_diff=max_diff, offset=offset,
-                  max_gap=max_gap)
+                  max_gap=max_gap, duplicates=duplicates)
     al = align(m, alignment)
     eq, ep = al.apply(m.est_quaternions, m.est_positions)
     at, ar = ape(eq, ep, m.ref_quaternions, m.ref_positions)

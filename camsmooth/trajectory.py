@@ -28,7 +28,10 @@ from . import rotations as rt
 from .errors import CamsmoothError
 from .timebase import TimeOrigin
 
-__all__ = ["Camera", "Trajectory"]
+__all__ = ["Camera", "RepeatedRows", "Trajectory", "REPEATED_ROWS_KEY"]
+
+# metadata key under which readers leave the rows they dropped for a repeated stamp
+REPEATED_ROWS_KEY = "repeated_rows"
 
 
 @dataclass(frozen=True)
@@ -91,6 +94,33 @@ class Camera:
         d = dict(d)
         d["distortion"] = tuple(d.get("distortion", ()))
         return cls(**d)
+
+
+@dataclass(frozen=True, eq=False)
+class RepeatedRows:
+    """Rows of a file dropped because their stamp repeats an earlier row's exactly.
+
+    ``twins[k]`` is the index, in the trajectory read, of the kept row with the same stamp
+    (its time is ``times[k]``, so a trajectory that was since cut or re-timed is recognised);
+    ``quaternions`` (wxyz, unit) and ``positions`` are the dropped rows' poses, in file order.
+    """
+
+    twins: NDArray[np.intp]
+    times: NDArray[np.float64]
+    quaternions: NDArray[np.float64]
+    positions: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return len(self.twins)
+
+    def fits(self, times: NDArray[np.float64]) -> bool:
+        """Whether these rows still belong to a trajectory with these ``times``."""
+        return bool(len(self.twins) and self.twins.max() < len(times)
+                    and np.array_equal(times[self.twins], self.times))
+
+    def to_dict(self) -> dict[str, object]:
+        return {"twins": self.twins.tolist(), "count": len(self)}
+
 
 
 def _as_array(name: str, value: ArrayLike, shape_tail: tuple[int, ...]) -> NDArray[np.float64]:

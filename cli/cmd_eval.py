@@ -48,6 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--strict", action="store_true",
                    help="refuse duplicate or unordered timestamps (default: keep the first of a "
                    "repeated stamp and sort, with a warning, as evo reads such files)")
+    p.add_argument("--duplicates", choices=("all", "first"), default="all",
+                   help="rows that repeat a stamp exactly: all counts every row of the files, as "
+                   "evo does (nearest association); first uses the first row of each stamp only")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("-o", "--output", metavar="REPORT.json", help="also write the JSON report")
     p.add_argument("--plot", metavar="FILE.png",
@@ -72,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
     report = evaluate(est, ref, association=args.associate, max_diff=args.max_diff,
                       offset=args.offset, max_gap=args.max_gap, alignment=args.align,
                       delta=int(args.delta) if args.delta_unit == "frames" else args.delta,
-                      delta_unit=args.delta_unit, all_pairs=args.all_pairs, keys=keys)
+                      delta_unit=args.delta_unit, all_pairs=args.all_pairs, keys=keys,
+                      duplicates=args.duplicates)
     d = report.to_dict()
     d["sources"] = {"estimate": str(args.estimate), "reference": str(args.reference)}
     if args.output:

@@ -4,6 +4,7 @@ trips (integer nanoseconds), evo's readers and evo's APE on the same files, bad 
 from __future__ import annotations
 
 import copy
+import json
 import re
 import tempfile
 import warnings
@@ -88,6 +89,8 @@ def test_read_state_groundtruth_with_a_repeated_stamp(tmp_path: Path) -> None:
     np.testing.assert_array_equal(tr.positions, _six(p))
     q6 = _six(q)
     np.testing.assert_allclose(tr.quaternions, q6 / np.linalg.norm(q6, axis=1, keepdims=True), atol=1e-15)
+    rep = tr.metadata.pop("repeated_rows")  # the dropped row, kept for evo-style evaluation
+    assert rep.twins.tolist() == [7] and rep.fits(tr.times)  # line 10 repeats line 9, row 7
     assert tr.metadata == {"source": str(f), "format": "euroc", "dropped_duplicate_stamps": 1,
                            "sorted_unordered_stamps": 0}
     with pytest.raises(InputError, match=r"data\.csv:10: duplicate timestamp"):
@@ -481,52 +484,108 @@ def euroc_pair(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
             "n": len(rows)}
 
 
-@pytest.mark.parametrize("align", ["none", "se3"])
-def test_ape_euroc_reference_tum_estimate_matches_evo(euroc_pair: dict, align: str) -> None:
-    """``evo_ape euroc gt.csv est.tum [-a]`` against ``evaluate(..., association="nearest")``.
-
-    evo reads the repeated stamp as two poses; camsmooth keeps the first. So camsmooth's
-    numbers are evo's on the file without the later row (to 1e-9), and evo's own on the file
-    with it count that stamp twice (checked exactly below)."""
-    pytest.importorskip("evo")
+def _evo_ape_files(ref_path, est_path, ref_kind: str, est_kind: str, align: str):
+    """``evo_ape`` on files: evo's readers, ``associate_trajectories`` (max diff 0.01 s), APE."""
     from evo.core import sync
     from evo.tools import file_interface
 
+    readers = {"euroc": file_interface.read_euroc_csv_trajectory,
+               "tum": file_interface.read_tum_trajectory_file}
+    r, e = sync.associate_trajectories(readers[ref_kind](str(ref_path)), readers[est_kind](str(est_path)),
+                                       max_diff=0.01)
+    return _evo_ape(r, e, align), e.num_poses
+
+
+@pytest.mark.parametrize("align", ["none", "se3"])
+def test_ape_euroc_reference_tum_estimate_matches_evo(euroc_pair: dict, align: str) -> None:
+    """``evo_ape euroc gt.csv est.tum [-a]`` against ``evaluate(..., association="nearest")``,
+    with a stamp of the estimate repeated by a second, different pose.
+
+    evo reads the repeated stamp as two poses, each paired with the same ground-truth pose
+    (n + 1 pairs, that stamp weighing twice in the alignment and the statistics); camsmooth
+    keeps the first row in the trajectory and the second beside it, and by default counts
+    both as evo does. With ``duplicates="first"`` its numbers are evo's on the file without
+    the later row."""
+    pytest.importorskip("evo")
     gt, n, dup = euroc_pair["gt"], euroc_pair["n"], euroc_pair["dup"]
     with pytest.warns(UserWarning, match=rf"est\.tum:{dup + 2}: duplicate timestamp"):
         est = read_tum(euroc_pair["est"])
     ref = read_euroc(gt)
+    evo_raw, pairs = _evo_ape_files(gt, euroc_pair["est"], "euroc", "tum", align)
+    assert pairs == n + 1
     report = ev.evaluate(est, ref, association="nearest", max_diff=0.01, alignment=align)
+    assert len(report.matched) == n + 1
     ours = _ours(report)
-    assert len(report.matched) == n
+    for part in ("translation", "rotation"):
+        for key in KEYS:
+            assert ours[part][key] == pytest.approx(evo_raw[part][key], rel=0, abs=1e-9), (part, key)
+        np.testing.assert_allclose(evo_raw[part]["error"], report.ape_translation if part == "translation"
+                                   else np.degrees(report.ape_rotation), rtol=0, atol=1e-9)
 
-    ref_e = file_interface.read_euroc_csv_trajectory(str(gt))
-    r1, e1 = sync.associate_trajectories(ref_e, file_interface.read_tum_trajectory_file(
-        str(euroc_pair["est_first"])), max_diff=0.01)
-    assert e1.num_poses == n
-    evo_first = _evo_ape(r1, e1, align)
+    evo_first, pairs = _evo_ape_files(gt, euroc_pair["est_first"], "euroc", "tum", align)
+    assert pairs == n
+    first = ev.evaluate(est, ref, association="nearest", max_diff=0.01, alignment=align,
+                        duplicates="first")
+    assert len(first.matched) == n
+    ours = _ours(first)
     for part in ("translation", "rotation"):
         for key in KEYS:
             assert ours[part][key] == pytest.approx(evo_first[part][key], rel=0, abs=1e-9), (part, key)
-        np.testing.assert_allclose(evo_first[part]["error"],
-                                   report.ape_translation if part == "translation"
-                                   else np.degrees(report.ape_rotation), rtol=0, atol=1e-9)
+    assert abs(evo_raw["translation"]["rmse"] - evo_first["translation"]["rmse"]) > 1e-4  # it matters
 
-    # evo on the file as it is: both rows of the repeated stamp, each paired with the same
-    # ground-truth pose, so n + 1 pairs and that stamp weighs twice in the alignment and stats.
-    r2, e2 = sync.associate_trajectories(ref_e, file_interface.read_tum_trajectory_file(
-        str(euroc_pair["est"])), max_diff=0.01)
-    assert e2.num_poses == n + 1
-    assert e2.timestamps[dup] == e2.timestamps[dup + 1]
-    np.testing.assert_array_equal(r2.positions_xyz[dup], r2.positions_xyz[dup + 1])
-    evo_raw = _evo_ape(r2, e2, align)
-    assert abs(evo_raw["translation"]["rmse"] - ours["translation"]["rmse"]) > 1e-4
-    if align == "none":
-        # ... and, without alignment, evo's errors are ours with the later row's inserted.
-        np.testing.assert_allclose(np.delete(evo_raw["translation"]["error"], dup + 1),
-                                   report.ape_translation, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(np.delete(evo_raw["rotation"]["error"], dup + 1),
-                                   np.degrees(report.ape_rotation), rtol=0, atol=1e-9)
+
+def test_cli_eval_gives_evos_ape_on_a_euroc_reference(euroc_pair: dict, capsys) -> None:
+    """The command, end to end: ``camsmooth eval est.tum -r gt.csv --align se3 --json``."""
+    pytest.importorskip("evo")
+    from camsmooth_cli.main import main
+
+    evo_raw, _ = _evo_ape_files(euroc_pair["gt"], euroc_pair["est"], "euroc", "tum", "se3")
+    assert main(["eval", str(euroc_pair["est"]), "-r", str(euroc_pair["gt"]), "--align", "se3",
+                 "--json"]) == 0
+    out = capsys.readouterr()
+    assert "est.tum:39: duplicate timestamp" in out.err  # said once, on stderr
+    d = json.loads(out.out)
+    assert d["association"]["repeated_stamp_pairs"] == 1
+    for part in ("translation", "rotation"):
+        for key in ("rmse", "mean", "median", "max"):
+            assert d["ape"][part][key] == pytest.approx(evo_raw[part][key], rel=0, abs=1e-9), (part, key)
+
+
+def test_a_repeated_stamp_in_the_longer_trajectory_pairs_as_evo_pairs_it(tmp_path: Path) -> None:
+    """A ground truth (the longer file, as TUM fr2/desk's at line 10863) repeating a stamp with
+    a second pose: evo's search takes the later row for queries at or after the stamp and the
+    first before it; so does camsmooth, and the APE is evo's."""
+    pytest.importorskip("evo")
+    rng = np.random.default_rng(3)
+    t = 1311868164.25 + np.arange(400) / 128.0  # exact float stamps, 128 Hz
+    q, p = _motion(t - t[0])
+    rows = [" ".join(repr(float(v)) for v in [s, *b, *a[1:], a[0]]) for s, a, b in zip(t, q, p)]
+    dup = 200
+    moved = qt.multiply(q[dup], rt.quat_from_rotvec([0.0, 0.0, 0.1]))
+    rows.insert(dup + 1, " ".join(repr(float(v)) for v in [t[dup], *(p[dup] + 0.3), *moved[1:], moved[0]]))
+    (tmp_path / "gt.txt").write_text("\n".join(rows) + "\n")
+    pick = np.unique(np.r_[np.arange(6, 400, 13), dup])  # includes the repeated stamp itself
+    est_t = t[pick] + rng.choice([-0.002, 0.0, 0.002], len(pick))
+    est_t[pick == dup] = t[dup] + 0.001  # after it: evo takes the later row
+    est_t[np.searchsorted(pick, dup) - 1] = t[pick[np.searchsorted(pick, dup) - 1]]
+    noise = rt.quat_from_rotvec(rng.normal(scale=0.01, size=(len(pick), 3)))
+    eq, ep = qt.multiply(q[pick], noise), p[pick] + rng.normal(scale=0.01, size=(len(pick), 3))
+    (tmp_path / "est.txt").write_text("\n".join(" ".join(repr(float(v)) for v in [s, *b, *a[1:], a[0]])
+                                                for s, a, b in zip(est_t, eq, ep)) + "\n")
+    with pytest.warns(UserWarning, match="gt.txt:202: duplicate timestamp"):
+        ref = read_tum(tmp_path / "gt.txt")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        est = read_tum(tmp_path / "est.txt")
+    for align in ("none", "se3"):
+        theirs, pairs = _evo_ape_files(tmp_path / "gt.txt", tmp_path / "est.txt", "tum", "tum", align)
+        report = ev.evaluate(est, ref, association="nearest", max_diff=0.01, alignment=align)
+        assert len(report.matched) == pairs == len(pick)
+        ours = _ours(report)
+        for part in ("translation", "rotation"):
+            for key in KEYS:
+                assert ours[part][key] == pytest.approx(theirs[part][key], rel=0, abs=1e-9), \
+                    (align, part, key)
 
 
 def test_evo_picks_the_later_row_of_a_repeated_stamp_in_the_longer_trajectory() -> None:

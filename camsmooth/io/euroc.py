@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..timebase import rebase_nanoseconds
-from ..trajectory import Trajectory
+from ..trajectory import REPEATED_ROWS_KEY, Trajectory
 from .atomic import atomic_path
 from .stamps import order_stamps
 from .text import read_text
@@ -201,6 +201,7 @@ def read_euroc(path: str | os.PathLike[str], *, strict: bool = False) -> Traject
     if (qn == 0).any():
         raise InputError("zero quaternion", path, int(linenos[np.argmax(qn == 0)]))
     order = order_stamps(ns, path, linenos, strict=strict)
+    raw = a
     if order.changed:
         ns, a, linenos = ns[order.keep], a[order.keep], linenos[order.keep]
     check_unit_norm(a[:, 3:7], path, linenos)
@@ -209,6 +210,7 @@ def read_euroc(path: str | os.PathLike[str], *, strict: bool = False) -> Traject
     if order.changed:
         meta["dropped_duplicate_stamps"] = order.duplicates
         meta["sorted_unordered_stamps"] = order.unordered
+        meta[REPEATED_ROWS_KEY] = order.repeated_rows(times, raw[:, 3:7], raw[:, 0:3])
     return Trajectory(times, a[:, 3:7], a[:, 0:3], metadata=meta, time_origin=origin)
 
 

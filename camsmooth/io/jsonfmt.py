@@ -77,6 +77,8 @@ def _jsonable(obj: Any) -> Any:
         return obj.tolist()
     if isinstance(obj, np.generic):
         return obj.item()
+    if hasattr(obj, "to_dict"):
+        return _jsonable(obj.to_dict())
     if isinstance(obj, (str, int, float, bool)) or obj is None:
         return obj
     return str(obj)

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from .. import quaternion as qt
 from ..errors import CamsmoothError, InputError
 from ..timebase import rebase_nanoseconds
-from ..trajectory import Trajectory
+from ..trajectory import REPEATED_ROWS_KEY, Trajectory
 from .stamps import order_stamps
 from .tum import check_unit_norm
 
@@ -343,6 +343,7 @@ def _read_poses(reader: Any, path: Path, topic: str, msgtype: str, strict: bool)
     if len(ns) > 1 and not ns.any():
         raise InputError(f"every header stamp on {topic} is zero: the publisher did not set them", path)
     order = order_stamps(ns, path, lines, strict=strict)
+    raw = a
     if order.changed:
         ns, a, lines = ns[order.keep], a[order.keep], lines[order.keep]
     check_unit_norm(a[:, 3:], path, lines)
@@ -355,6 +356,7 @@ def _read_poses(reader: Any, path: Path, topic: str, msgtype: str, strict: bool)
     if order.changed:
         meta["dropped_duplicate_stamps"] = order.duplicates
         meta["sorted_unordered_stamps"] = order.unordered
+        meta[REPEATED_ROWS_KEY] = order.repeated_rows(times, raw[:, 3:], raw[:, :3])
     return Trajectory(times, a[:, 3:], a[:, :3], metadata=meta, time_origin=origin)
 
 

@@ -4,17 +4,22 @@ Real ground truths repeat a stamp exactly now and then (TUM fr2/desk, EuRoC esti
 logs merged from several sources are not always sorted. evo reads such files; so does
 camsmooth: exact duplicates keep their first row, unordered rows are sorted (stably), and
 each is reported once, with a count and the first line. ``strict=True`` refuses both.
+
+The dropped rows are not thrown away: :class:`RepeatedRows` (in ``metadata["repeated_rows"]``)
+keeps their poses beside the index of the row they repeat, so that an evaluation can count
+every row of the file as evo does (:func:`camsmooth.evaluation.associate`).
 """
 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError
+from ..trajectory import RepeatedRows
 
 __all__ = ["StampOrder", "order_stamps"]
 
@@ -26,10 +31,23 @@ class StampOrder:
     keep: NDArray[np.intp]  # row indices, in increasing time
     duplicates: int  # rows dropped because their stamp repeats an earlier row's exactly
     unordered: int  # rows whose stamp is smaller than the one before them in the file
+    dropped: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, np.intp))  # their rows
+    twins: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, np.intp))  # index in keep
 
     @property
     def changed(self) -> bool:
         return self.duplicates > 0 or self.unordered > 0
+
+    def repeated_rows(self, times: NDArray[np.float64], quaternions: NDArray[np.float64],
+                      positions: NDArray[np.float64]) -> RepeatedRows | None:
+        """The dropped rows' poses (``quaternions`` wxyz and ``positions`` of every row, in
+        file order) beside the ``times`` of the trajectory kept; ``None`` without repeats."""
+        if len(self.dropped) == 0:
+            return None
+        q = np.asarray(quaternions, dtype=np.float64)[self.dropped]
+        return RepeatedRows(self.twins, np.asarray(times)[self.twins],
+                            q / np.linalg.norm(q, axis=1, keepdims=True),
+                            np.asarray(positions, dtype=np.float64)[self.dropped])
 
 
 def order_stamps(
@@ -83,7 +101,8 @@ def order_stamps(
             f"{_stamp(stamps[i - 1])}; sorted the rows by time{more}",
             stacklevel=3,
         )
-    return StampOrder(keep, len(repeat), len(back))
+    run = np.cumsum(np.r_[True, s[1:] != s[:-1]]) - 1  # index in keep of each sorted row's stamp
+    return StampOrder(keep, len(repeat), len(back), order[repeat], run[repeat])
 
 
 def _stamp(v: object) -> str:

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..timebase import rebase_seconds
-from ..trajectory import Trajectory
+from ..trajectory import REPEATED_ROWS_KEY, Trajectory
 from .atomic import atomic_path
 from .stamps import order_stamps
 from .text import read_text
@@ -73,6 +73,7 @@ def read_tum(path: str | os.PathLike[str], *, strict: bool = False) -> Trajector
     if (qn == 0).any():
         raise InputError("zero quaternion", path, int(linenos[np.argmax(qn == 0)]))
     order = order_stamps(a[:, 0], path, linenos, strict=strict)
+    raw = a
     if order.changed:
         a, linenos = a[order.keep], linenos[order.keep]
     check_unit_norm(a[:, 4:8], path, linenos)
@@ -82,6 +83,7 @@ def read_tum(path: str | os.PathLike[str], *, strict: bool = False) -> Trajector
     if order.changed:
         meta["dropped_duplicate_stamps"] = order.duplicates
         meta["sorted_unordered_stamps"] = order.unordered
+        meta[REPEATED_ROWS_KEY] = order.repeated_rows(times, raw[:, [7, 4, 5, 6]], raw[:, 1:4])
     return Trajectory(times, q_wxyz, a[:, 1:4], metadata=meta, time_origin=origin)
 
 
