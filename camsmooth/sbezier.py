@@ -51,6 +51,7 @@ from . import jets
 from . import quaternion as qt
 from .errors import CamsmoothError
 from .lift import LiftReport, lift
+from .timebase import format_seconds
 
 END_CONDITIONS = ("natural", "clamped", "closed")
 CLOSED_TOL_RAD = 1e-6  # how close the last key must be to the first for a closed curve
@@ -276,6 +277,6 @@ def check_range(t: Any, t_start: float, t_end: float, clamp: bool) -> None:
     if lo < t_start - tol or hi > t_end + tol:
         bad = lo if lo < t_start - tol else hi
         raise CamsmoothError(
-            f"time {bad:.9g} s is outside the path [{t_start:.9g}, {t_end:.9g}] s "
-            "(pass clamp=True to hold the end poses)"
+            f"time {format_seconds(bad)} s is outside the path [{format_seconds(t_start)}, "
+            f"{format_seconds(t_end)}] s (pass clamp=True to hold the end poses)"
         )

@@ -60,10 +60,12 @@ class TimeOrigin:
 
     @property
     def exact(self) -> Fraction:
-        """The origin in seconds, as an exact rational."""
+        """The origin in seconds, as an exact rational: the nanoseconds, or the decimal the
+        float64 was read from (its shortest round-trip text: ``1305031102.1753`` is taken as
+        written, not as the binary float 1305031102.17529988...)."""
         if self.nanoseconds is not None:
             return Fraction(self.nanoseconds, NS_PER_S)
-        return Fraction(self.seconds)
+        return Fraction(repr(self.seconds))
 
     def minus(self, other: TimeOrigin) -> float:
         """``self - other`` in seconds, computed exactly and rounded once."""
@@ -87,11 +89,8 @@ class TimeOrigin:
     def absolute_nanoseconds(self, times: ArrayLike) -> NDArray[np.int64]:
         """Absolute integer nanoseconds: exact for times read from nanoseconds."""
         t = np.asarray(times, dtype=np.float64)
-        if self.nanoseconds is not None:
-            return np.int64(self.nanoseconds) + np.rint(t * NS_PER_S).astype(np.int64)
-        whole = np.floor(self.seconds)
-        frac = np.rint((self.seconds - whole) * NS_PER_S + t * NS_PER_S).astype(np.int64)
-        return np.int64(int(whole) * NS_PER_S) + frac
+        origin_ns = self.nanoseconds if self.nanoseconds is not None else round(self.exact * NS_PER_S)
+        return np.int64(origin_ns) + np.rint(t * NS_PER_S).astype(np.int64)
 
     def format_seconds(self, times: ArrayLike) -> list[str]:
         """Absolute stamps as decimal text: exact nanoseconds for a nanosecond origin, else
@@ -157,12 +156,12 @@ def rebase_nanoseconds(stamps: ArrayLike) -> tuple[NDArray[np.float64], TimeOrig
 
 
 def format_seconds(t: float) -> str:
-    """A time for a message: six significant digits, but never an exponent that hides the
+    """A time for a message: nine significant digits, but never an exponent that hides the
     fraction of a Unix time (``1311868229.576``, not ``1.31187e+09``)."""
     t = float(t)
     if abs(t) >= 1e5 and np.isfinite(t):
         return f"{t:.6f}".rstrip("0").rstrip(".")
-    return f"{t:.6g}"
+    return f"{t:.9g}"
 
 
 def describe_span(t_start: float, t_end: float, origin: TimeOrigin) -> str:

@@ -63,6 +63,13 @@ def test_origin_difference_is_exact_across_units():
         TimeOrigin.from_dict({"nanoseconds": "12"})
 
 
+def test_a_float_origin_is_the_decimal_the_file_printed():
+    # 1305031102.1753 is the binary float 1305031102.17529988...: the file meant the decimal
+    o = TimeOrigin(seconds=1305031102.1753)
+    assert o.absolute_nanoseconds([0.0, 0.5]).tolist() == [1305031102175300000, 1305031102675300000]
+    assert o.minus(TimeOrigin(nanoseconds=1305031102175300000)) == 0.0
+
+
 def test_messages_print_times_as_numbers():
     assert format_seconds(np.float64(1311868229.576)) == "1311868229.576"
     assert format_seconds(0.5) == "0.5"

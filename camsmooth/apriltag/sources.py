@@ -84,7 +84,7 @@ class ImageSource:
             if len(dup):
                 i = int(dup[0])
                 raise CamsmoothError(f"{self.names[i]} and {self.names[i + 1]} give the same time "
-                                     f"{t[i]!r} s")
+                                     f"{float(t[i])!r} s")
             self.times = t
         else:
             self.times = np.arange(len(self.paths)) / float(fps)

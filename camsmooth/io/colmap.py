@@ -437,7 +437,7 @@ def from_reconstruction(
         same = np.flatnonzero(np.diff(ts) <= 0)
         if len(same):
             a, b = names[idx[same[0]]], names[idx[same[0] + 1]]
-            raise InputError(f"images {a!r} and {b!r} have the same time {ts[same[0]]!r} "
+            raise InputError(f"images {a!r} and {b!r} have the same time {float(ts[same[0]])!r} "
                              "from their names", images_file)
         how = "time_from_name"
     else:
