@@ -632,3 +632,28 @@ def test_ape_kitti_sim3_matches_evo(tmp_path: Path) -> None:
             assert ours[part][key] == pytest.approx(theirs[part][key], rel=0, abs=1e-9), (part, key)
     _, _, s = copy.deepcopy(est_e).align(ref_e, correct_scale=True)
     assert report.alignment.scale == pytest.approx(s, rel=1e-12)
+
+
+def test_cli_eval_kitti_sim3_gives_evos_ape(tmp_path: Path, capsys) -> None:
+    """``camsmooth eval est.txt -r ref.txt --align sim3`` = ``evo_ape kitti ref.txt est.txt -as``."""
+    pytest.importorskip("evo")
+    from camsmooth_cli.main import main
+    from evo.tools import file_interface
+
+    rng = np.random.default_rng(9)
+    t, m = _kitti_sequence(90)
+    ref = Trajectory.from_matrices(t, m)
+    g = rt.quat_from_rotvec([-0.2, 0.4, 2.0])
+    est = Trajectory(t, qt.multiply(g, ref.quaternions),
+                     0.3 * qt.rotate(g, ref.positions + rng.normal(scale=0.02, size=(len(t), 3))) + [1, 2, 3])
+    write_kitti(ref, tmp_path / "ref.txt")
+    write_kitti(est, tmp_path / "est.txt")
+    assert main(["eval", str(tmp_path / "est.txt"), "-r", str(tmp_path / "ref.txt"), "--align", "sim3",
+                 "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    theirs = _evo_ape(file_interface.read_kitti_poses_file(str(tmp_path / "ref.txt")),
+                      file_interface.read_kitti_poses_file(str(tmp_path / "est.txt")), "sim3")
+    assert d["association"]["matched"] == 90
+    for part in ("translation", "rotation"):
+        for key in ("rmse", "mean", "median", "max"):
+            assert d["ape"][part][key] == pytest.approx(theirs[part][key], rel=0, abs=1e-9), (part, key)

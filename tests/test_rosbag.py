@@ -25,6 +25,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E
 
 from camsmooth.errors import CamsmoothError, InputError  # noqa: E402
 from camsmooth.io.rosbag import list_pose_topics, read_bag  # noqa: E402
+from camsmooth.io.tum import read_tum  # noqa: E402
 
 T0 = 1_700_000_000_123_456_789  # ns: beyond float64's exact integers (2**53 ~ 9e15)
 MS = 1_000_000
@@ -358,3 +359,26 @@ def test_missing_rosbags_names_the_extra(tmp_path, monkeypatch):
     with pytest.raises(CamsmoothError) as e:
         read_bag(tmp_path / "run.bag")
     assert str(e.value) == "reading ROS bags needs the 'ros' extra: pip install 'camsmooth[ros]'"
+
+
+def test_cli_fit_a_bag_by_topic_and_by_tf(tmp_path, stores, capsys):
+    """``camsmooth fit run.bag --topic ...`` and ``--tf map:camera``, as a user runs them."""
+    from camsmooth_cli.main import main
+
+    path, stamps, p, _ = pose_bag(tmp_path, "bag", stores, n=8)
+    out = tmp_path / "run.csv"  # EuRoC out: the bag's nanoseconds back exactly
+    assert main(["fit", str(path), "--topic", "/orb/pose", "-o", str(out), "-q"]) == 0
+    from camsmooth.io.euroc import read_euroc
+
+    back = read_euroc(out)
+    assert back.time_origin.absolute_nanoseconds(back.times).tolist() == stamps
+    np.testing.assert_allclose(back.positions, p, atol=1e-12)
+    assert main(["fit", str(path), "--topic", "/nope", "-o", str(tmp_path / "x.tum")]) != 0
+    err = capsys.readouterr().err.strip()
+    assert "no topic '/nope'" in err and "/orb/pose" in err and "\n" not in err
+    (tmp_path / "tf").mkdir()
+    tf = tf_bag(tmp_path / "tf", "db3", stores)[0]
+    assert main(["fit", str(tf), "--tf", "map:camera", "-o", str(tmp_path / "cam.tum"), "-q"]) == 0
+    assert len(read_tum(tmp_path / "cam.tum")) > 10
+    assert main(["fit", str(tf), "--tf", "map", "-o", str(tmp_path / "y.tum")]) != 0
+    assert "--tf: expected PARENT:CHILD" in capsys.readouterr().err
