@@ -17,6 +17,7 @@ from .fitting import fit
 from .io import read, write
 from .lift import LiftReport, lift
 from .path import PosePath
+from .timebase import TimeOrigin
 from .trajectory import Camera, Trajectory
 
 __all__ = [
@@ -25,6 +26,7 @@ __all__ = [
     "CamsmoothError",
     "InputError",
     "PosePath",
+    "TimeOrigin",
     "LiftReport",
     "Trajectory",
     "fit",

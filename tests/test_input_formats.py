@@ -135,3 +135,13 @@ def test_input_options_that_do_not_apply_are_one_line_errors(tmp_path, capsys, a
     err = capsys.readouterr().err.strip()
     assert message in err and "\n" not in err and "Traceback" not in err
     assert not (tmp_path / "o.tum").exists()
+
+
+def test_camsmooth_camera_paths_keep_the_time_origin(tmp_path):
+    traj = cs.Trajectory(np.arange(4) / 8, _traj(4).quaternions, _traj(4).positions,
+                         cameras=cs.Camera(640, 480, 500.0, 500.0, 320.0, 240.0),
+                         time_origin=cs.TimeOrigin(nanoseconds=1_403_636_579_758_555_392))
+    cs.write(traj, tmp_path / "camera_path.json")
+    back = cs.read(tmp_path / "camera_path.json")
+    assert back.time_origin == traj.time_origin
+    np.testing.assert_array_equal(back.times, traj.times)

@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import rotations as rt
 from ..errors import CamsmoothError, InputError
+from ..timebase import TimeOrigin
 from ..trajectory import Camera, Trajectory
 from .atomic import atomic_path
 from .text import read_json_object
@@ -311,6 +312,7 @@ def camera_path_dict(
         "camera_path": frames,
         "camsmooth": {
             "times": [float(t) for t in traj.times],
+            **({} if traj.time_origin.is_zero else {"time_origin": traj.time_origin.to_dict()}),
             "note": "written by camsmooth; camera_to_world is OpenGL (x right, y up, z back), "
                     "row-major",
         },
@@ -383,7 +385,8 @@ def read_camera_path(path: str | os.PathLike[str], *, world: ArrayLike | None = 
         times = np.arange(len(frames)) / _playback_fps(d, len(frames), path)
     cams = [Camera.from_fov(w, h, f) for f in fovs]
     try:
-        return _from_gl(times, c2w, W, cameras=cams,
+        origin = TimeOrigin.from_dict(extra["time_origin"]) if "time_origin" in extra else None
+        return _from_gl(times, c2w, W, cameras=cams, time_origin=origin,
                         metadata={"source": str(path), "format": "nerfstudio"})
     except CamsmoothError as exc:
         raise InputError(str(exc), path) from None
