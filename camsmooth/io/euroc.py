@@ -37,7 +37,7 @@ from ..timebase import rebase_nanoseconds
 from ..trajectory import REPEATED_ROWS_KEY, Trajectory
 from .atomic import atomic_path
 from .stamps import order_stamps
-from .text import read_text
+from .text import is_number, read_text
 from .tum import check_unit_norm
 
 __all__ = ["read_euroc", "write_euroc", "is_euroc_header", "EUROC_HEADER"]
@@ -102,14 +102,6 @@ def is_euroc_header(line: str) -> bool:
     return _has_timestamp(names) and any(_POSITION.match(n) or _QUATERNION.match(n) for n in names)
 
 
-def _is_number(s: str) -> bool:
-    try:
-        float(s)
-    except ValueError:
-        return False
-    return True
-
-
 def _columns(path: Path, names: list[str], lineno: int) -> list[int]:
     """The columns of the stamp, position x y z and quaternion w x y z, found by name."""
     stamp = next(i for i, n in enumerate(names) if n.lower() == "timestamp")
@@ -151,7 +143,7 @@ def read_euroc(path: str | os.PathLike[str], *, strict: bool = False) -> Traject
     if not rows:
         raise InputError("no poses (empty file)", path)
     head_no, head = rows[0]
-    if head.startswith("#") or not all(_is_number(f) for f in head.split(",")):
+    if head.startswith("#") or not all(is_number(f) for f in head.split(",")):
         names = _names(head)
         if not _has_timestamp(names):
             raise InputError(
@@ -229,12 +221,12 @@ def _locate_bad_line(path: Path, body: list[str], linenos: np.ndarray, names: li
         try:
             v = int(f)
         except ValueError:
-            what = "not an integer number of nanoseconds" if _is_number(f) else "not a number"
+            what = "not an integer number of nanoseconds" if is_number(f) else "not a number"
             raise InputError(f"timestamp {f!r} is {what}", path, int(lineno)) from None
         if not -(2**63) <= v < 2**63:
             raise InputError(f"timestamp {f!r} is beyond the int64 range of nanoseconds", path, int(lineno))
         for c in cols[1:]:
-            if not _is_number(fields[c]):
+            if not is_number(fields[c]):
                 raise InputError(f"not a number: {fields[c].strip()!r} ({names[c]})", path, int(lineno))
     raise InputError("could not parse the file", path)  # pragma: no cover - defensive
 

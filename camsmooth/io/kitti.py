@@ -26,7 +26,7 @@ from ..timebase import rebase_seconds
 from ..trajectory import Trajectory
 from .atomic import atomic_path
 from .stamps import order_stamps
-from .text import read_text
+from .text import is_number, read_text
 
 __all__ = ["read_kitti", "write_kitti", "looks_like_kitti", "KITTI_FPS", "ORTHONORMAL_TOL"]
 
@@ -42,15 +42,7 @@ def looks_like_kitti(first_data_line: str) -> bool:
     fields = first_data_line.split()
     if len(fields) != 12:
         return False
-    return all(_is_float(f) for f in fields)
-
-
-def _is_float(s: str) -> bool:
-    try:
-        float(s)
-    except ValueError:
-        return False
-    return True
+    return all(is_number(f) for f in fields)
 
 
 def _numbers(path: Path, what: str, per_line: int, expect: str) -> tuple[np.ndarray, np.ndarray]:
@@ -72,7 +64,7 @@ def _numbers(path: Path, what: str, per_line: int, expect: str) -> tuple[np.ndar
             if len(fields) != per_line:
                 raise InputError(f"expected {per_line} {expect}, found {len(fields)} values",
                                  path, int(lineno))
-            bad = next((f for f in fields if not _is_float(f)), None)
+            bad = next((f for f in fields if not is_number(f)), None)
             if bad is not None:
                 raise InputError(f"not a number: {bad!r}", path, int(lineno))
         raise InputError("could not parse the file", path)  # pragma: no cover - defensive

@@ -35,3 +35,12 @@ def read_json_object(
     if not isinstance(d, dict):
         raise InputError(f"a {what} must hold a JSON object at the top level", p)
     return d
+
+
+def is_number(s: str) -> bool:
+    """Whether ``s`` parses as a float (for locating the bad field of a bad line)."""
+    try:
+        float(s)
+    except ValueError:
+        return False
+    return True

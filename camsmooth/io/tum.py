@@ -23,7 +23,7 @@ from ..timebase import rebase_seconds
 from ..trajectory import REPEATED_ROWS_KEY, Trajectory
 from .atomic import atomic_path
 from .stamps import order_stamps
-from .text import read_text
+from .text import is_number, read_text
 
 # Quaternions are normalised silently up to this distance from unit norm (files print 4 to
 # 9 decimals: 0.99995 is a rounded unit quaternion, not a mistake); beyond it, one warning.
@@ -95,18 +95,10 @@ def _locate_bad_line(path: Path, body: list[str], linenos: np.ndarray) -> None:
             raise InputError(
                 f"expected 8 values 'timestamp tx ty tz qx qy qz qw', found {len(fields)}", path, int(lineno)
             )
-        bad = next((f for f in fields if not _is_float(f)), None)
+        bad = next((f for f in fields if not is_number(f)), None)
         if bad is not None:
             raise InputError(f"not a number: {bad!r}", path, int(lineno))
     raise InputError("could not parse the file", path)  # pragma: no cover - defensive
-
-
-def _is_float(s: str) -> bool:
-    try:
-        float(s)
-    except ValueError:
-        return False
-    return True
 
 
 def format_tum(traj: Trajectory, header: str | None = None) -> str:
