@@ -6,10 +6,12 @@
   removed about the viewing direction relative to an up vector, estimated from the source
   cameras when not given; see :mod:`camsmooth.horizon`) and with the render camera.
 
-Levelling is applied to the sampled poses, so every output frame has an exactly level
-horizon; it is a smooth map of orientations (away from straight-up/down views), so the
-samples of a smooth path stay smooth. The up vector is fixed once, from the source
-cameras, so all frames share it.
+Levelling is applied to the sampled poses (:func:`camsmooth.horizon.level_horizon`), so
+every output frame farther than 15 degrees from straight up or down has an exactly level
+horizon; it is a smooth map of orientations there, so the samples of a smooth path stay
+smooth. Through views nearer to vertical, where the horizon is undefined, the roll is kept
+continuous instead (no half-turn flips), with one warning naming the frames. The up vector
+is fixed once, from the source cameras, so all frames share it.
 """
 
 from __future__ import annotations

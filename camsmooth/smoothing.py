@@ -45,6 +45,7 @@ from . import quaternion as qt
 from .errors import CamsmoothError
 from .hermite import HermiteCurve
 from .lift import lift
+from .outliers import NeighbourTest, test_positions, test_rotations
 from .path import PosePath
 from .sbezier import SphericalBezier
 from .trajectory import Camera, Trajectory
@@ -130,9 +131,23 @@ class PenalisedSystem:
         self.order = order
         self.n = basis.n_keys
         pen = np.zeros((4, self.n))
+        self.row_weights = np.ones(max(self.n - order, 0))
         if self.n > order:
             self.dcols, self.dcoef, self.dweight = difference_operator(knots, order)
             _accumulate_banded(pen, self.dcols, self.dcoef, self.dweight)
+        self.penalty = pen
+        self._uniform_penalty = pen
+
+    def set_row_weights(self, f: Array | None) -> None:
+        """Scale the penalty row by row (``None``: back to uniform): a level that varies
+        along the path. Row ``r`` is the jerk of knots ``r .. r + order``."""
+        if f is None or self.n <= self.order:
+            self.row_weights = np.ones(max(self.n - self.order, 0))
+            self.penalty = self._uniform_penalty
+            return
+        self.row_weights = np.asarray(f, dtype=np.float64)
+        pen = np.zeros((4, self.n))
+        _accumulate_banded(pen, self.dcols, self.dcoef, self.dweight * self.row_weights)
         self.penalty = pen
 
     def data_matrix(self, w: Array) -> Array:
@@ -155,7 +170,8 @@ class PenalisedSystem:
         for a in range(self.order + 1):
             for d in range(g.shape[1]):
                 out[:, d] += np.bincount(
-                    self.dcols[:, a], weights=self.dweight * self.dcoef[:, a] * g[:, d], minlength=self.n
+                    self.dcols[:, a], weights=self.dweight * self.row_weights * self.dcoef[:, a] * g[:, d],
+                    minlength=self.n,
                 )
         return out
 
@@ -271,22 +287,26 @@ class Smoother:
             w = w_new
         return FitResult(keys, w, sigma, tau)
 
-    def cv_positions(self, taus: Array, w: Array) -> dict[float, float]:
-        """Held-out error of each level; each fold's banded matrices are built once."""
+    def cv_positions(self, taus: Array, w: Array,
+                     scored: NDArray[np.bool_] | None = None) -> dict[float, Array]:
+        """Held-out squared errors of each level, one per held-out frame (folds in order);
+        each fold's banded matrices are built once. ``scored``: the frames whose held-out
+        error counts (default: those with weight)."""
+        scored = w > 0 if scored is None else scored
         folds = []
         for fold in range(FOLDS):
             wf = self._fold_weights(w, fold)
-            held = (w > 0) & (wf == 0)
+            held = scored & (wf == 0)
             folds.append((self.system.data_matrix(wf), self.system.rhs(wf, self.p), held))
         scores = {}
         for tau in taus:
             lam = level_to_lambda(tau, self.rate, self.order)
-            err = 0.0
+            errs = []
             for ab, rhs, held in folds:
                 keys = self.system.solve(ab, rhs, lam)
                 r = self.system.predict(keys)[held] - self.p[held]
-                err += float((w[held] * np.sum(r * r, axis=1)).sum())
-            scores[float(tau)] = err
+                errs.append(w[held] * np.sum(r * r, axis=1))
+            scores[float(tau)] = np.concatenate(errs)
         return scores
 
     # orientations ---------------------------------------------------------------------
@@ -327,8 +347,11 @@ class Smoother:
         r = np.linalg.norm(e, axis=1)
         return FitResult(curve.keys, w, robust_sigma(r), tau)
 
-    def cv_rotations(self, taus: Array, keys: Array, w: Array) -> dict[float, float]:
-        """Held-out error of one linearised step from ``keys`` (the chart of a good fit)."""
+    def cv_rotations(self, taus: Array, keys: Array, w: Array,
+                     scored: NDArray[np.bool_] | None = None) -> dict[float, Array]:
+        """Held-out squared errors of one linearised step from ``keys`` (the chart of a good
+        fit), one per held-out frame, as :meth:`cv_positions`."""
+        scored = w > 0 if scored is None else scored
         curve = SphericalBezier(self.knots, keys, self.end)
         e = _rotation_residuals(curve, self.t, self.q)
         g = _key_roughness(curve.keys, self.knots, self.order) if len(keys) > self.order else np.zeros((0, 3))
@@ -336,17 +359,17 @@ class Smoother:
         folds = []
         for fold in range(FOLDS):
             wf = self._fold_weights(w, fold)
-            held = (w > 0) & (wf == 0)
+            held = scored & (wf == 0)
             folds.append((self.system.data_matrix(wf), self.system.rhs(wf, e), held))
         scores = {}
         for tau in taus:
             lam = level_to_lambda(tau, self.rate, self.order)
-            err = 0.0
+            errs = []
             for ab, rhs, held in folds:
                 delta = self.system.solve(ab, rhs - lam * pen_rhs, lam)
                 r = self.system.predict(delta)[held] - e[held]
-                err += float((w[held] * np.sum(r * r, axis=1)).sum())
-            scores[float(tau)] = err
+                errs.append(w[held] * np.sum(r * r, axis=1))
+            scores[float(tau)] = np.concatenate(errs)
         return scores
 
     def _fold_weights(self, w: Array, fold: int) -> Array:
@@ -418,19 +441,370 @@ def make_knots(times: Array, step: int) -> Array:
     return np.linspace(times[0], times[-1], count + 1)
 
 
-def _pick_tau(scores: dict[float, float]) -> float:
+SE_RULE = 0.25  # standard errors of held-out error a smaller level may cost
+
+
+def _pick_tau(scores: dict[float, Array]) -> float:
+    """The smallest level whose held-out error is not significantly above the best one's.
+
+    The held-out error is nearly flat around its minimum (noise dominates it), and of levels
+    that predict equally well the smaller one changes the motion least. "Not significantly"
+    is a paired standard-error rule: the mean per-frame difference from the best level
+    within ``SE_RULE`` standard errors of that mean."""
     taus = np.array(sorted(scores))
-    vals = np.array([scores[t] for t in taus])
-    return float(taus[int(np.argmin(vals))])
+    totals = np.array([float(scores[t].sum()) for t in taus])
+    best = int(np.argmin(totals))
+    ref = scores[taus[best]]
+    pick = best
+    for i in range(best - 1, -1, -1):
+        d = scores[taus[i]] - ref
+        if len(d) < 2 or d.mean() > SE_RULE * d.std(ddof=1) / np.sqrt(len(d)):
+            break
+        pick = i
+    return float(taus[pick])
 
 
-def _refine_grid(scores: dict[float, float]) -> np.ndarray:
+def _refine_grid(scores: dict[float, Array]) -> np.ndarray:
     """Four more levels, log-spaced between the best level's neighbours on the grid."""
     taus = np.array(sorted(scores))
-    i = int(np.argmin([scores[t] for t in taus]))
+    i = int(np.argmin([float(scores[t].sum()) for t in taus]))
     lo, hi = taus[max(i - 1, 0)], taus[min(i + 1, len(taus) - 1)]
     fine = np.geomspace(lo, hi, 7)[1:-1]
     return fine[~np.isin(fine, taus)]
+
+
+SMALL_LEVEL = 3.0  # levels below this many frame intervals get a knot at every frame
+BRIDGE_WEIGHT = 0.1  # weight of the bridge values standing in for rejected frames
+GAP_WEIGHT = 1e-4  # weight of those inside time gaps: only where nothing else constrains the fit
+GAP_FRAMES = 3.0  # a time step longer than this many median steps is a gap to bridge
+RELAX_Z = 5.0  # windowed mean residual, in standard errors, beyond which the fit misses motion
+RELAX_RMS = 2.2  # windowed residual RMS, in noise sigmas per axis, beyond which it misses motion
+RELAX_ROUNDS = 6
+
+
+def _as_level(level: float | str) -> float:
+    try:
+        v = float(level)
+    except (TypeError, ValueError):
+        raise CamsmoothError(f"smoothing level must be >= 0 seconds or 'auto', got {level!r}") from None
+    if not (np.isfinite(v) and v >= 0):
+        raise CamsmoothError(f"smoothing level must be >= 0 seconds or 'auto', got {level!r}")
+    return v
+
+
+@dataclass(frozen=True, eq=False)
+class BridgedData:
+    """The samples a fit sees: the frames (rejected ones replaced by the curve through the
+    kept ones) and bridge samples inside time gaps; ``w`` their weights, ``scored`` the kept
+    real frames (the only ones cross-validation and checks count)."""
+
+    t: Array
+    q: Array
+    p: Array
+    w: Array
+    scored: NDArray[np.bool_]
+    real: NDArray[np.intp]  # index of each input frame in the arrays
+
+
+def _bridged_data(t: Array, q: Array, p: Array, outlier: NDArray[np.bool_], dt: float) -> BridgedData:
+    kept = np.flatnonzero(~outlier)
+    steps = np.diff(t)  # gaps between frames (rejected frames get bridge values themselves)
+    gap_at = np.flatnonzero(steps > GAP_FRAMES * dt)
+    fill = [t[g] + dt * np.arange(1, int(np.floor(steps[g] / dt - 0.5)) + 1) for g in gap_at]
+    fill_t = np.concatenate(fill) if fill else np.zeros(0)
+    if not outlier.any() and len(fill_t) == 0:
+        return BridgedData(t, q, p, np.ones(len(t)), np.ones(len(t), bool), np.arange(len(t)))
+    rot = SphericalBezier(t[kept], q[kept], "natural")
+    pos = HermiteCurve(t[kept], p[kept], "natural")
+    q, p = q.copy(), p.copy()
+    if outlier.any():
+        q[outlier] = rot.evaluate(t[outlier], clamp=True)
+        p[outlier] = pos.evaluate(t[outlier], clamp=True)
+    all_t = np.concatenate([t, fill_t])
+    order = np.argsort(all_t, kind="stable")
+    real = np.argsort(order)[: len(t)]
+    all_q = np.concatenate([q, rot.evaluate(fill_t, clamp=True)])[order]
+    all_q, _ = lift(all_q)
+    all_p = np.concatenate([p, pos.evaluate(fill_t, clamp=True)])[order]
+    w = np.full(len(all_t), GAP_WEIGHT)
+    w[real[outlier]] = BRIDGE_WEIGHT
+    w[real[~outlier]] = 1.0
+    scored = np.zeros(len(all_t), bool)
+    scored[real[~outlier]] = True
+    return BridgedData(all_t[order], all_q, all_p, w, scored, real)
+
+
+def _windowed_significance(t: Array, e: Array, scored: NDArray[np.bool_], sigma: float,
+                           width: int) -> Array:
+    """Per sample: how far the residual vectors of the ``width`` scored frames around it are
+    from noise, as a ratio to the point of significance (above 1: the fit misses motion).
+
+    Two tests: the norm of their mean, in standard errors, against ``RELAX_Z`` (a fit that
+    cuts a turn leaves residuals that agree), and their RMS per axis, in noise sigmas,
+    against ``RELAX_RMS`` (a fit that misses a short event leaves residuals that alternate
+    but are large)."""
+    idx = np.flatnonzero(scored)
+    if len(idx) == 0 or sigma <= 0:
+        return np.zeros(len(t))
+    c = np.concatenate([np.zeros((1, 3)), np.cumsum(e[idx], axis=0)])
+    c2 = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", e[idx], e[idx]))])
+    half = max(width // 2, 2)
+    j = np.searchsorted(idx, np.arange(len(t)))
+    lo, hi = np.clip(j - half, 0, len(idx)), np.clip(j + half, 0, len(idx))
+    cnt = np.maximum(hi - lo, 1)
+    mean = (c[hi] - c[lo]) / cnt[:, None]
+    z_mean = np.linalg.norm(mean, axis=1) * np.sqrt(cnt) / max(sigma, 1e-300)
+    rms = np.sqrt((c2[hi] - c2[lo]) / (3.0 * cnt)) / max(sigma, 1e-300)
+    return np.maximum(z_mean / RELAX_Z, rms / RELAX_RMS)
+
+
+def _rows_of(knots: Array, t: Array, z: Array, order: int) -> Array:
+    """The largest ``z`` of the samples under each penalty row (knots ``r .. r + order``)."""
+    rows = len(knots) - order
+    lo = np.searchsorted(t, knots[:rows], side="left")
+    hi = np.searchsorted(t, knots[order:], side="right")
+    out = np.zeros(rows)
+    ok = hi > lo
+    if ok.any():
+        zz = np.r_[z, 0.0]
+        red = np.maximum.reduceat(zz, np.minimum(lo, len(z)))[: rows]
+        out[ok] = red[ok]
+    return out
+
+
+def _relaxed_fit(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: Array | None,
+                 sigma: float, relax: bool = True) -> tuple[FitResult, dict[str, Any]]:
+    """Fit one part at level ``tau``, then relax the penalty wherever the residuals look like
+    motion rather than noise (their windowed mean is significant), and refit: a level that
+    follows the local motion, so fast turns are kept and still stretches stay clean."""
+    from scipy.ndimage import minimum_filter1d
+
+    rows = max(len(sm.knots) - sm.order, 0)
+    factor = np.ones(rows)
+    width = max(5, int(round(tau * sm.rate)))
+    fit = None
+    rounds = 0
+    z = np.zeros(len(data.t))
+    try:
+        for rounds in range(1, RELAX_ROUNDS + 1):
+            sm.system.set_row_weights(factor)
+            if part == "rotation":
+                start = keys0 if fit is None else fit.keys
+                fit = sm.fit_rotations(max(tau, 1e-9), start, data.w, robust=False)
+                e = _rotation_residuals(SphericalBezier(sm.knots, fit.keys, sm.end), sm.t, sm.q)
+            else:
+                fit = sm.fit_positions(max(tau, 1e-9), data.w, robust=False)
+                e = sm.system.predict(fit.keys) - sm.p
+            z = _windowed_significance(sm.t, _clipped(e, sigma), data.scored, sigma, width)
+            zr = _rows_of(sm.knots, sm.t, z, sm.order)
+            if not relax or rows == 0 or tau == 0 or zr.max() <= 1.0 or rounds == RELAX_ROUNDS:
+                break
+            shrink = np.minimum(1.0, np.maximum(zr, 1e-300) ** -3.0)
+            factor = np.maximum(factor * minimum_filter1d(shrink, size=5, mode="nearest"), 1e-8)
+    finally:
+        sm.system.set_row_weights(None)
+    assert fit is not None
+    fit.sigma = sigma
+    relaxed = factor < 1.0
+    report = {"rounds": rounds, "fraction": float(relaxed.mean()) if rows else 0.0,
+              "min_factor": float(factor.min()) if rows else 1.0,
+              "max_significance": float(z[data.scored].max()) if data.scored.any() else 0.0}
+    return fit, report
+
+
+DISCREPANCY = 1.5  # a fit whose residuals exceed this many noise sigmas cuts real motion
+MAXWELL = 1.5382  # median of |x| for x ~ N(0, I_3)
+
+
+CLIP_SIGMAS = 3.0 * np.sqrt(3.0)  # residual norms are clipped here for the level checks
+
+
+def _clipped(e: Array, sigma: float) -> Array:
+    """Residual vectors with norms clipped at ``CLIP_SIGMAS sigma``: one frame the neighbour
+    test let through cannot swing a level check; many frames off the same way still do."""
+    if not sigma > 0:  # accurate input: nothing to clip against
+        return e
+    r = np.linalg.norm(e, axis=1, keepdims=True)
+    cap = CLIP_SIGMAS * sigma
+    return e * np.minimum(1.0, cap / np.maximum(r, 1e-300))
+
+
+def _part_residuals(sm: Smoother, part: str, fit: FitResult) -> Array:
+    if part == "rotation":
+        return _rotation_residuals(SphericalBezier(sm.knots, fit.keys, sm.end), sm.t, sm.q)
+    return sm.system.predict(fit.keys) - sm.p
+
+
+def _fit_part(sm: Smoother, part: str, tau: float, w: Array, keys0: Array | None) -> FitResult:
+    if part == "rotation":
+        return sm.fit_rotations(max(tau, 1e-9), keys0, w, robust=False)
+    return sm.fit_positions(max(tau, 1e-9), w, robust=False)
+
+
+def _level_by_discrepancy(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: Array | None,
+                          sigma: float, dt: float) -> float:
+    """The largest level, at most ``tau``, whose residuals are no larger than the noise
+    (Morozov's discrepancy principle, with the noise from the neighbour test).
+
+    Cross-validation predicts left-out frames, and on accurate data a smoother curve
+    predicts a missing frame better than one that follows every frame; but such a fit
+    leaves residuals far above the noise, that is, it changes real motion. Lowering the level
+    until the residuals are noise keeps accurate input as it is and noisy input as
+    cross-validation smooths it."""
+    candidates = [tau]
+    while candidates[-1] > 2.0 * dt:
+        candidates.append(candidates[-1] / 1.6)
+    candidates.append(0.0)
+    keys = keys0
+    for cand in candidates:
+        fit = _fit_part(sm, part, cand, data.w, keys)
+        keys = fit.keys if part == "rotation" else None
+        r = np.linalg.norm(_clipped(_part_residuals(sm, part, fit)[data.scored], sigma), axis=1)
+        if float(np.sqrt(np.mean(r * r) / 3.0)) <= DISCREPANCY * sigma:  # per-axis RMS
+            return cand
+    return 0.0
+
+
+SPIKE = 3.0  # a missed outlier stands this many times above its neighbours' residuals
+
+
+def _reject_missed(sm: Smoother, data: BridgedData, rot: FitResult, pos: FitResult,
+                   tests: tuple[NeighbourTest, NeighbourTest], outlier: NDArray[np.bool_],
+                   frames: tuple[Array, Array, Array, float], levels: tuple[float, float],
+                   ) -> tuple[NDArray[np.bool_], BridgedData, Smoother, FitResult, FitResult]:
+    """Reject :func:`_missed_outliers` and refit, the worst spikes first (each refit lets
+    the next one stand out), up to three times."""
+    t, q, p, dt = frames
+    for _ in range(3):
+        missed = _missed_outliers(sm, rot, pos, data, tests) & ~outlier
+        if not missed.any():
+            break
+        outlier = outlier | missed
+        data = _bridged_data(t, q, p, outlier, dt)
+        sm = Smoother(data.t, data.q, data.p, sm.knots, sm.end)
+        rot = _fit_part(sm, "rotation", levels[0], data.w, rot.keys)
+        pos = _fit_part(sm, "position", levels[1], data.w, None)
+    return outlier, data, sm, rot, pos
+
+
+def _missed_outliers(sm: Smoother, rot: FitResult, pos: FitResult, data: BridgedData,
+                     tests: tuple[NeighbourTest, NeighbourTest]) -> NDArray[np.bool_]:
+    """Input frames the fit misses by more than noise and more than the fit's own bending
+    there, as a spike above their neighbours' residuals: what a cluster of outliers hides
+    from the neighbour test (their neighbours' predictions bend with them, the smooth fit
+    does not). A fit that cuts real motion leaves a smooth run of residuals, no spike."""
+    from scipy.ndimage import median_filter
+
+    from .outliers import ROUGHNESS_FACTOR, TUKEY_C, bends, motion_floor
+
+    bad = np.zeros(len(data.real), bool)
+    for part, fit, test in (("rotation", rot, tests[0]), ("position", pos, tests[1])):
+        e = np.linalg.norm(_part_residuals(sm, part, fit)[data.real], axis=1)
+        if part == "rotation":
+            f = SphericalBezier(sm.knots, fit.keys, sm.end).evaluate(sm.t[data.real], clamp=True)
+            steps = _steps_rot(f)
+        else:
+            steps = np.diff(sm.system.predict(fit.keys)[data.real], axis=0)
+        floor = motion_floor(bends(steps, len(e)))
+        thr = np.maximum(TUKEY_C * test.sigma * np.sqrt(3.0), ROUGHNESS_FACTOR * floor)
+        around = median_filter(e, footprint=np.r_[np.ones(3), 0.0, np.ones(3)].astype(bool), mode="nearest")
+        bad |= (e > thr) & (e > SPIKE * around)
+    return bad
+
+
+def _choose_alternatives(traj: Trajectory, alternatives: Trajectory, t: Array, q: Array, p: Array,
+                         outlier: NDArray[np.bool_], knots: Array, end: str, in_camera: bool,
+                         tau_r: float, tau_p: float) -> tuple[Array, Array, NDArray[np.bool_]]:
+    """Each frame's candidate (its pose or its alternative) that agrees with a smooth fit."""
+    alt_q, alt_p = _check_alternatives(alternatives, traj)
+    if in_camera:
+        alt_p = -qt.rotate(qt.conjugate(alt_q), alt_p)
+    sm = Smoother(t, q, p, knots, end)
+    w = (~outlier).astype(np.float64)
+    first = sm.fit_rotations(max(tau_r, 1e-9), sm.initial_keys(qt.normalize(_running_median(q, 5))), w)
+    first_p = sm.fit_positions(max(tau_p, 1e-9), w)
+    swapped = np.zeros(len(t), bool)
+    for _ in range(3):  # choose each frame's candidate against the current fit, refit
+        pick = _prefer_alternative(sm, first, first_p, alt_q, alt_p)
+        if np.array_equal(pick, swapped):
+            break
+        swapped = pick
+        sm.q = np.where(swapped[:, None], alt_q, q)
+        sm.p = np.where(swapped[:, None], alt_p, p)
+        first = sm.fit_rotations(max(tau_r, 1e-9), first.keys, np.maximum(first.weights, swapped))
+        first_p = sm.fit_positions(max(tau_p, 1e-9), np.maximum(first_p.weights, swapped))
+    return sm.q, sm.p, swapped
+
+
+REPORT_FRACTION = 0.03  # more rejected frames than this is said out loud
+JERK_FACTOR = 2.0  # a fit bending more than this many times the input (plus noise) adds jerk
+
+
+def _check_harm(t: Array, q_in: Array, p_in: Array, q_fit: Array, p_fit: Array, kept: NDArray[np.bool_],
+                noise: tuple[float, float], relax: tuple[dict[str, Any], dict[str, Any]],
+                levels: tuple[float, float]) -> dict[str, Any]:
+    """Do no harm, measured: compare the fit's frame-to-frame motion with the input's.
+
+    Warns (once each) where the fit bends more than the input did (it adds jerk where the
+    input was smooth) and where its residuals still look like motion rather than noise
+    (it smooths away real motion). Returns what it found, for ``info["checks"]``.
+    """
+    import warnings
+
+    from .outliers import bends
+
+    out: dict[str, Any] = {}
+    parts = (("rotation", _steps_rot(q_in), _steps_rot(q_fit), noise[0], "deg", np.degrees(1.0)),
+             ("position", np.diff(p_in, axis=0), np.diff(p_fit, axis=0), noise[1], "m", 1.0))
+    for (name, s_in, s_fit, sigma, unit, k), rep, tau in zip(parts, relax, levels):
+        b_in, b_fit = bends(s_in, len(t)), bends(s_fit, len(t))
+        added = kept & (b_fit > JERK_FACTOR * b_in + 4.0 * sigma + 1e-12 * (1.0 + np.abs(s_in).max()))
+        frames = np.flatnonzero(added)
+        out[f"{name}_added_jerk_frames"] = frames[:50].tolist()
+        if len(frames):
+            warnings.warn(
+                f"smoothing adds {name} jerk where the input was smooth at {len(frames)} frames "
+                f"(first at frame {int(frames[0])}, t = {t[frames[0]]:.3f} s: it bends "
+                f"{b_fit[frames[0]] * k:.3g} {unit} per frame, the input {b_in[frames[0]] * k:.3g})",
+                stacklevel=4,
+            )
+        motion = rep["max_significance"] > 1.0
+        out[f"{name}_residuals_look_like_motion"] = bool(motion)
+        if motion and tau > 0:
+            warnings.warn(
+                f"the {name} residuals look like motion, not noise (level {tau:.3g} s, "
+                f"{rep['max_significance']:.2g} times what noise gives): the fit may cut real "
+                "motion there; a smaller --smooth keeps it",
+                stacklevel=4,
+            )
+    return out
+
+
+def _steps_rot(q: Array) -> Array:
+    return 2.0 * qt.log(qt.multiply(qt.conjugate(q[:-1]), q[1:]))
+
+
+def _report_rejections(outlier: NDArray[np.bool_], t: Array, info: dict[str, Any]) -> None:
+    import warnings
+
+    from .outliers import longest_run
+
+    n_bad = int(outlier.sum())
+    if n_bad > REPORT_FRACTION * len(t):
+        run = longest_run(outlier)
+        assert run is not None
+        warnings.warn(
+            f"smoothing rejected {n_bad} of {len(t)} frames ({100 * n_bad / len(t):.1f} %); the longest run "
+            f"is frames {run[0]}-{run[1]} (t = {t[run[0]]:.3f} .. {t[run[1]]:.3f} s); rejected frames are "
+            "bridged by the curve through their neighbours",
+            stacklevel=4,
+        )
+    for a, b in info["kept_runs"][:1]:
+        warnings.warn(
+            f"frames {a}-{b} (t = {t[a]:.3f} .. {t[b]:.3f} s) disagree with their neighbours but form a run "
+            f"of {b - a + 1}: kept as real motion, not rejected",
+            stacklevel=4,
+        )
 
 
 def smooth_fit(
@@ -499,88 +873,110 @@ def smooth_fit(
         raise CamsmoothError(f"position_frame must be 'world' or 'camera', got {position_frame!r}")
     in_camera = position_frame == "camera"
     p = -qt.rotate(qt.conjugate(q), traj.positions) if in_camera else traj.positions
-    knots = make_knots(t, step)
-    if len(knots) < 2:
-        raise CamsmoothError("too few frames for the smoothing knots")
-    sm = Smoother(t, q, p, knots, end)
-
-    # Robust start: frames far from what their neighbours predict get low starting weights;
-    # a running median gives the first chart for the rotations.
-    q_med = qt.normalize(_running_median(q, 5))
-    r_rot = qt.angle(qt.normalize(neighbour_prediction(t, q)), q)
-    r_pos = np.linalg.norm(neighbour_prediction(t, p) - p, axis=1)
-    w_rot0 = tukey_weights(r_rot, max(robust_sigma(r_rot), 1e-12) * 2.0)
-    w_pos0 = tukey_weights(r_pos, max(robust_sigma(r_pos), 1e-15) * 2.0)
-    if (w_rot0 > 0).sum() < 4 or (w_pos0 > 0).sum() < 4:
-        raise CamsmoothError("almost every pose is an outlier: nothing consistent to smooth")
-
     duration = float(t[-1] - t[0])
     dt = float(np.median(np.diff(t)))
-    taus = np.geomspace(2.0 * dt, max(min(duration, 20.0), 4.0 * dt), AUTO_GRID)
+    fixed = None if level == "auto" else _as_level(level)
     auto_rot = rotation_level is None and level == "auto"
     auto_pos = position_level is None and level == "auto"
-    fixed = None if level == "auto" else float(level)
-    if fixed is not None and not (np.isfinite(fixed) and fixed >= 0):
-        raise CamsmoothError(f"smoothing level must be >= 0 seconds or 'auto', got {level!r}")
 
-    # First robust fits at a moderate level; then (auto) cross-validated levels; final fits.
-    keys0 = sm.initial_keys(q_med)
-    start_tau = 0.5
-    tau_r0 = rotation_level or (fixed if fixed else start_tau)
-    tau_p0 = position_level or (fixed if fixed else start_tau)
-    first = sm.fit_rotations(tau_r0, keys0, w_rot0)
-    first_p = sm.fit_positions(tau_p0, w_pos0)
-    if np.degrees(first.sigma) > INCONSISTENT_DEG:
-        raise CamsmoothError(
-            f"the poses do not form a consistent motion: even a smooth fit leaves rotation residuals "
-            f"of {np.degrees(first.sigma):.0f} deg per axis (median); is every pose an outlier?"
-        )
+    # 1. Outliers: each frame against its neighbours alone (camsmooth.outliers), before any
+    # fit, so that fast turns, stops and the ends are not mistaken for bad frames.
+    rot_test, pos_test = test_rotations(t, q), test_positions(t, p)
+    outlier = rot_test.outlier | pos_test.outlier
     swapped = np.zeros(n, bool)
     if alternatives is not None:
-        alt_q, alt_p = _check_alternatives(alternatives, traj)
-        if in_camera:
-            alt_p = -qt.rotate(qt.conjugate(alt_q), alt_p)
-        for _ in range(3):  # choose each frame's candidate against the current fit, refit
-            pick = _prefer_alternative(sm, first, first_p, alt_q, alt_p)
-            if np.array_equal(pick, swapped):
-                break
-            swapped = pick
-            sm.q = np.where(swapped[:, None], alt_q, q)
-            sm.p = np.where(swapped[:, None], alt_p, p)
-            first = sm.fit_rotations(tau_r0, first.keys, np.maximum(first.weights, swapped))
-            first_p = sm.fit_positions(tau_p0, np.maximum(first_p.weights, swapped))
-    rot_cv = None
+        q, p, swapped = _choose_alternatives(traj, alternatives, t, q, p, outlier, make_knots(t, step), end,
+                                             in_camera, rotation_level or fixed or 0.5,
+                                             position_level or fixed or 0.5)
+        rot_test, pos_test = test_rotations(t, q), test_positions(t, p)
+        outlier = rot_test.outlier | pos_test.outlier
+    if (~outlier).sum() < 4:
+        raise CamsmoothError("almost every pose is an outlier: nothing consistent to smooth")
+
+    # 2. Bridges: rejected frames and time gaps get the values of the curve through the kept
+    # frames, at a small weight, so no stretch of the fit is ever left free.
+    data = _bridged_data(t, q, p, outlier, dt)
+
+    # 3. Levels: cross-validated on the kept frames (or given); small levels get a knot at
+    # every frame, so that level 0 interpolates them and small levels approach that.
+    def smoother(knot_step: int) -> tuple[Smoother, Array]:
+        kn = make_knots(t, knot_step)
+        if len(kn) < 2:
+            raise CamsmoothError("too few frames for the smoothing knots")
+        return Smoother(data.t, data.q, data.p, kn, end), kn
+
+    sm, knots = smoother(step)
+    keys0 = sm.initial_keys(qt.normalize(_running_median(data.q, 5)))
+    taus = np.geomspace(2.0 * dt, max(min(duration, 20.0), 4.0 * dt), AUTO_GRID)
+    start_tau = 0.5
+    tau_r0 = rotation_level if rotation_level is not None else (fixed if fixed is not None else start_tau)
+    tau_p0 = position_level if position_level is not None else (fixed if fixed is not None else start_tau)
+    first = sm.fit_rotations(max(tau_r0, 1e-9), keys0, data.w, robust=False)
+    # Outliers that a cluster hid from the neighbour test, found against a pilot fit before
+    # they can sway the choice of level.
+    pilot_p = _fit_part(sm, "position", tau_p0, data.w, None)
+    outlier, data, sm, first, _ = _reject_missed(sm, data, first, pilot_p, (rot_test, pos_test), outlier,
+                                                 (t, q, p, dt), (tau_r0, tau_p0))
+    if np.degrees(rot_test.sigma) > INCONSISTENT_DEG:
+        raise CamsmoothError(
+            f"the poses do not form a consistent motion: even their neighbours leave rotation residuals "
+            f"of {np.degrees(rot_test.sigma):.0f} deg per axis (median); is every pose an outlier?"
+        )
+    rot_cv = pos_cv = None
     if auto_rot:
-        rot_cv = sm.cv_rotations(taus, first.keys, first.weights)
-        rot_cv.update(sm.cv_rotations(_refine_grid(rot_cv), first.keys, first.weights))
+        rot_cv = sm.cv_rotations(taus, first.keys, data.w, data.scored)
+        rot_cv.update(sm.cv_rotations(_refine_grid(rot_cv), first.keys, data.w, data.scored))
         tau_r = _pick_tau(rot_cv)
     else:
         tau_r = float(rotation_level if rotation_level is not None else fixed)
-    rot = sm.fit_rotations(max(tau_r, 1e-9), first.keys, first.weights)
-    pos_cv = None
     if auto_pos:
-        pos_cv = sm.cv_positions(taus, first_p.weights)
-        pos_cv.update(sm.cv_positions(_refine_grid(pos_cv), first_p.weights))
+        pos_cv = sm.cv_positions(taus, data.w, data.scored)
+        pos_cv.update(sm.cv_positions(_refine_grid(pos_cv), data.w, data.scored))
         tau_p = _pick_tau(pos_cv)
     else:
         tau_p = float(position_level if position_level is not None else fixed)
-    pos = sm.fit_positions(max(tau_p, 1e-9), first_p.weights)
-    if (rot.weights > 0).sum() < 4 or (pos.weights > 0).sum() < 4:
-        raise CamsmoothError("almost every pose is an outlier: nothing consistent to smooth")
+    if auto_rot:
+        tau_r = _level_by_discrepancy(sm, "rotation", tau_r, data, first.keys, rot_test.sigma, dt)
+    if auto_pos:
+        tau_p = _level_by_discrepancy(sm, "position", tau_p, data, None, pos_test.sigma, dt)
+    every = isinstance(keys, str) and keys.startswith("every:")
+    if step > 1 and knot_step is None and not every and min(tau_r, tau_p) < SMALL_LEVEL * dt:
+        step = 1
+        sm, knots = smoother(step)
+        first = sm.fit_rotations(max(tau_r, 1e-9), sm.initial_keys(data.q), data.w, robust=False)
 
-    rejected = np.flatnonzero((rot.weights == 0) | (pos.weights == 0))
+    # 4. Fits at the uniform level; frames they miss by far more than noise and more than
+    # the fit bends there are outliers that a cluster hid from the neighbour test.
+    rot0 = _fit_part(sm, "rotation", tau_r, data.w, first.keys)
+    pos0 = _fit_part(sm, "position", tau_p, data.w, None)
+    outlier, data, sm, rot0, pos0 = _reject_missed(sm, data, rot0, pos0, (rot_test, pos_test), outlier,
+                                                   (t, q, p, dt), (tau_r, tau_p))
+    # 5. The final fits, the penalty relaxed where the residuals look like motion, not noise
+    # (a level the user gives is kept as given: relaxing is part of choosing it).
+    rot, rot_relax = _relaxed_fit(sm, "rotation", tau_r, data, rot0.keys, rot_test.sigma, auto_rot)
+    pos, pos_relax = _relaxed_fit(sm, "position", tau_p, data, None, pos_test.sigma, auto_pos)
+
+    rejected = np.flatnonzero(outlier)
+    if len(rejected) > n - 4:
+        raise CamsmoothError("almost every pose is an outlier: nothing consistent to smooth")
     info: dict[str, Any] = {
         "smooth": {
             "rotation_level_s": tau_r,
             "position_level_s": tau_p,
             "chosen_by": "cross-validation" if (auto_rot or auto_pos) else "given",
-            "rotation_noise_deg": float(np.degrees(rot.sigma)),
-            "position_noise_m": pos.sigma,
+            "rotation_noise_deg": float(np.degrees(rot_test.sigma)),
+            "position_noise_m": pos_test.sigma,
             "position_frame": position_frame,
             "knots": len(knots),
             "knot_step_frames": step,
+            "relaxed": {"rotation": rot_relax, "position": pos_relax},
         },
         "rejected_frames": rejected.tolist(),
+        "rejected_residuals": {
+            "rotation_deg": np.degrees(rot_test.residual[rejected]).round(4).tolist(),
+            "position_m": pos_test.residual[rejected].round(6).tolist(),
+        },
+        "kept_runs": sorted(set(rot_test.kept_runs) | set(pos_test.kept_runs)),
         "alternatives_chosen": np.flatnonzero(swapped).tolist(),
         "gaps": report.gaps.tolist(),
         "input_poses": n,
@@ -590,6 +986,10 @@ def smooth_fit(
             "gaps": report.gaps.tolist(),
         },
     }
+    _report_rejections(outlier, t, info)
+    info["checks"] = _check_harm(t, q, p, SphericalBezier(knots, rot.keys, end).evaluate(t, clamp=True),
+                                 HermiteCurve(knots, pos.keys, end).evaluate(t, clamp=True), ~outlier,
+                                 (rot_test.sigma, pos_test.sigma), (rot_relax, pos_relax), (tau_r, tau_p))
     orientation = SphericalBezier(knots, rot.keys, end)
     centres = -qt.rotate(orientation.keys, pos.keys) if in_camera else pos.keys
     positions = HermiteCurve(knots, centres, end)

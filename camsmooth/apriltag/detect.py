@@ -31,26 +31,38 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import CamsmoothError
 
-__all__ = ["FAMILIES", "TagDetector", "OPENCV_CORNER_SHIFT", "opencv_dictionary", "to_gray"]
+__all__ = ["FAMILIES", "TagDetector", "opencv_corner_shift", "opencv_dictionary", "to_gray"]
 
-#: tag families, by the short names the CLI accepts, and OpenCV's dictionary ids
-FAMILIES: dict[str, int] = {
-    "16h5": cv2.aruco.DICT_APRILTAG_16h5,
-    "25h9": cv2.aruco.DICT_APRILTAG_25h9,
-    "36h10": cv2.aruco.DICT_APRILTAG_36h10,
-    "36h11": cv2.aruco.DICT_APRILTAG_36h11,
+#: tag families, by the short names the CLI accepts, and OpenCV's dictionary names.
+#: OpenCV is imported only where it is used: pupil-apriltags and OpenCV's AprilTag code
+#: share C symbol names, and a process that loads both can corrupt its heap; the pupil
+#: backend on grey uint8 images never loads OpenCV.
+FAMILIES: dict[str, str] = {
+    "16h5": "DICT_APRILTAG_16h5",
+    "25h9": "DICT_APRILTAG_25h9",
+    "36h10": "DICT_APRILTAG_36h10",
+    "36h11": "DICT_APRILTAG_36h11",
 }
 
-#: how many places OpenCV's corner list is rolled against the official corner order: 2 in
-#: OpenCV 5.1.0 (its AprilTag codes are the official ones rotated 180 degrees), measured for
-#: 16h5, 25h9 and 36h11 against pupil-apriltags (36h10 assumed to match: pupil lacks it).
-OPENCV_CORNER_SHIFT = 2 if cv2.__version__.startswith("5.1.") else 0
+
+def opencv_corner_shift() -> int:
+    """How many places OpenCV's corner list is rolled against the official corner order: 2
+    in OpenCV 5.1.0 (its AprilTag codes are the official ones rotated 180 degrees), measured
+    for 16h5, 25h9 and 36h11 against pupil-apriltags (36h10 assumed to match: pupil lacks it)."""
+    import cv2
+
+    return 2 if cv2.__version__.startswith("5.1.") else 0
+
+
+def __getattr__(name: str) -> Any:  # OPENCV_CORNER_SHIFT, computed when first asked for
+    if name == "OPENCV_CORNER_SHIFT":
+        return opencv_corner_shift()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 #: edge of the black square in cells (data bits plus the one-cell black border)
 CELLS = {"16h5": 6, "25h9": 7, "36h10": 8, "36h11": 8}
@@ -70,14 +82,20 @@ def family_name(family: str) -> str:
     return f
 
 
-def opencv_dictionary(family: str) -> cv2.aruco.Dictionary:
-    """OpenCV's predefined dictionary of an AprilTag family."""
-    return cv2.aruco.getPredefinedDictionary(FAMILIES[family_name(family)])
+def opencv_dictionary(family: str) -> Any:
+    """OpenCV's predefined dictionary (``cv2.aruco.Dictionary``) of an AprilTag family."""
+    import cv2
+
+    return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, FAMILIES[family_name(family)]))
 
 
 def to_gray(image: NDArray[Any]) -> NDArray[np.uint8]:
     """A grey uint8 image from grey, BGR or BGRA input (other dtypes are rescaled)."""
     a = np.asarray(image)
+    if a.ndim == 2 and a.dtype == np.uint8:
+        return np.ascontiguousarray(a)
+    import cv2
+
     if a.ndim == 3:
         a = cv2.cvtColor(a, cv2.COLOR_BGRA2GRAY if a.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
     if a.dtype != np.uint8:
@@ -129,6 +147,8 @@ class TagDetector:
                 families="tag" + self.family, nthreads=self.threads,
                 quad_decimate=float(self.decimate), refine_edges=True,
             )
+        import cv2
+
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = {
             "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
@@ -157,7 +177,7 @@ class TagDetector:
                 return np.zeros(0, np.int64), np.zeros((0, 4, 2))
             ids = ids_cv.reshape(-1).astype(np.int64)
             corners = np.array(cs, dtype=np.float64).reshape(-1, 4, 2)
-            corners = np.roll(corners, -OPENCV_CORNER_SHIFT, axis=1)
+            corners = np.roll(corners, -opencv_corner_shift(), axis=1)
             if self.refine == "apriltag":
                 corners -= 0.5
             elif self.refine == "edges":

@@ -1,4 +1,5 @@
-"""Camera poses from tag corners: both IPPE solutions of one tag, and layout PnP with rejection.
+"""Camera poses from tag corners: both IPPE solutions of one tag, and layout PnP by a weighted
+consensus of the tags (each weighted by how well it alone fixes the camera) with rejection.
 
 Conventions: corners are in camsmooth's order and pixel convention
 (:mod:`camsmooth.apriltag.detect`); tag frames are camsmooth's (:mod:`.layouts`); results are
@@ -18,13 +19,20 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import CamsmoothError
 from ..trajectory import Camera
 from .layouts import TAG_CORNERS, Layout
 
 #: IPPE solutions that polish to within this (matrix entries; relative translation) are one
 MERGE_TOL = 0.01
+#: a tag's own RMS corner error counts as at least this (pixels) in its weight: with 2
+#: residual degrees of freedom a tiny RMS is luck, not a better tag
+NOISE_FLOOR_PX = 0.3
+#: layout consensus: this many hypotheses (distinct agreeing sets) are refined and compared
+CONSENSUS_TRIES = 4
 
-__all__ = ["undistort_corners", "tag_candidates", "project", "layout_candidates", "Candidates"]
+__all__ = ["undistort_corners", "tag_candidates", "project", "layout_candidates", "Candidates",
+           "tag_weights"]
 
 
 def undistort_corners(corners: NDArray[np.float64], camera: Camera) -> NDArray[np.float64]:
@@ -141,15 +149,24 @@ def layout_candidates(ids: NDArray[np.int64], corners: NDArray[np.float64], layo
                       camera: Camera, *, reject_px: float = 4.0) -> Candidates:
     """World_from_cam candidates of one frame from the layout tags it sees.
 
-    One known tag: both IPPE solutions (the ambiguity is settled over time later). Several:
-    every tag's two IPPE poses are hypotheses for the camera; the one that most tags agree
-    with (per-tag RMS error below ``reject_px``; ties: lower error) seeds a joint PnP over the
-    agreeing tags, refined with Levenberg-Marquardt (``cv2.solvePnPRefineLM``); agreement is
-    re-checked under the refined pose and tags that still disagree are rejected. When the
-    agreeing tags also fit a mirrored pose (a small, distant board), that pose is the second
-    candidate, for the path to settle.
+    ``ids (M,)`` and ``corners (M, 4, 2)`` as the detector returns them (distorted pixels);
+    ``reject_px``: the per-tag RMS corner error (pixels) above which a tag disagrees with a
+    pose. One known tag: both IPPE solutions (the ambiguity is settled over time later).
+
+    Several: a weighted consensus (:func:`_consensus`). Every tag's two IPPE poses are
+    hypotheses for the camera, each scored by all tags with a truncated-quadratic (MSAC) cost
+    ``sum_m w_m min((e_m / reject_px)^2, 1)`` over the per-tag RMS errors ``e_m``, where the
+    weight ``w_m`` is how well tag ``m`` alone fixes the camera (:func:`tag_weights`): a near,
+    large, face-on, cleanly detected tag weighs far more than a distant or grazing one (about
+    as ``1 / d^2``), so two far tags cannot outvote it, while tags seen alike still count as
+    votes (three agreeing tags reject a fourth). The best hypotheses seed a joint PnP over
+    the tags that agree with them, refined with Levenberg-Marquardt (``cv2.solvePnPRefineLM``)
+    and re-checked; the refined pose of lowest cost wins and the tags that disagree with it
+    are rejected. When the agreeing tags also fit a mirrored pose (a small, distant board),
+    that pose is the second candidate, for the path to settle. Bad shapes or non-finite
+    input: :class:`CamsmoothError`.
     """
-    ids = np.asarray(ids, dtype=np.int64)
+    ids, corners = _check_input(ids, corners, reject_px)
     rows = layout.index(ids)
     known = rows >= 0
     unknown = ids[~known]
@@ -170,33 +187,15 @@ def layout_candidates(ids: NDArray[np.int64], corners: NDArray[np.float64], layo
         ok = np.isfinite(err[0])
         return Candidates(R_wc[ok], c[ok], err[0][ok], ids, none, unknown)
     world = layout.corners(rows)  # (M, 4, 3)
-    hyp_R = R_cw.reshape(-1, 3, 3)
-    hyp_t = t_cw.reshape(-1, 3)
-    e = _per_tag_rms(K, hyp_R, hyp_t, world, pix)  # (2M, M)
-    agree = e < reject_px
-    score = agree.sum(axis=1) - 1e-6 * np.where(agree, e, 0).sum(axis=1)
-    best = int(np.argmax(score))
-    inl = agree[best]
-    if inl.sum() < 1:
-        inl = np.zeros(len(ids), bool)
-        inl[best // 2] = True
-    rvec = cv2.Rodrigues(hyp_R[best])[0]
-    tvec = hyp_t[best].reshape(3, 1).copy()
-    for _ in range(2):
-        if inl.sum() >= 2:
-            rvec, tvec = cv2.solvePnPRefineLM(world[inl].reshape(-1, 1, 3),
-                                              pix[inl].reshape(-1, 1, 2), K, None, rvec, tvec)
-        Rj = cv2.Rodrigues(rvec)[0][None]
-        ej = _per_tag_rms(K, Rj, tvec.reshape(1, 3), world, pix)[0]
-        new = ej < reject_px
-        if not new.any():
-            new = inl
-        if (new == inl).all():
-            break
-        inl = new
+    weights = tag_weights(pix, np.linalg.norm(t_ct[:, 0], axis=-1), err[:, 0])
+    found = _consensus(K, R_cw.reshape(-1, 3, 3), t_cw.reshape(-1, 3), np.isfinite(err).reshape(-1),
+                       world, pix, weights, reject_px)
+    if found is None:  # no tag gave a pose at all
+        return Candidates.empty(unknown)
+    Rj, tvec, ej, inl = found
     used_rms = float(np.sqrt(np.mean(ej[inl] ** 2)))
-    Rs, ts, rms = [Rj[0]], [tvec.reshape(3)], [used_rms]
-    alt = _alternative(K, Rj[0], world[inl], pix[inl], reject_px) if inl.sum() >= 2 else None
+    Rs, ts, rms = [Rj], [tvec], [used_rms]
+    alt = _alternative(K, Rj, world[inl], pix[inl], reject_px) if inl.sum() >= 2 else None
     if alt is not None:
         Rs.append(alt[0])
         ts.append(alt[1])
@@ -204,6 +203,120 @@ def layout_candidates(ids: NDArray[np.int64], corners: NDArray[np.float64], layo
     order = np.argsort(rms)
     R_wc, c = _invert(np.array(Rs)[order], np.array(ts)[order])
     return Candidates(R_wc, c, np.array(rms)[order], ids[inl], ids[~inl], unknown)
+
+
+def _check_input(ids: NDArray, corners: NDArray, reject_px: float) -> tuple[NDArray, NDArray]:
+    """``ids (M,)`` int64 and ``corners (M, 4, 2)`` float64, or a one-line CamsmoothError."""
+    ids = np.asarray(ids)
+    c = np.asarray(corners, dtype=np.float64)
+    if ids.ndim != 1 or (len(ids) and not np.issubdtype(ids.dtype, np.integer)):
+        raise CamsmoothError(f"tag ids must be a 1-D array of integers, got shape {ids.shape} "
+                             f"({ids.dtype})")
+    if c.shape != (len(ids), 4, 2):
+        raise CamsmoothError(f"tag corners must have shape ({len(ids)}, 4, 2) for {len(ids)} ids, "
+                             f"got {c.shape}")
+    if not np.isfinite(c).all():
+        raise CamsmoothError("tag corners must be finite pixel coordinates")
+    if not (np.isfinite(reject_px) and reject_px > 0):
+        raise CamsmoothError(f"reject_px must be a positive number of pixels, got {reject_px}")
+    return ids.astype(np.int64), c
+
+
+def tag_weights(corners: NDArray[np.float64], distance: NDArray[np.float64],
+                rms: NDArray[np.float64]) -> NDArray[np.float64]:
+    """How well each tag alone fixes the camera: ``w (M,)``, largest 1 (0: no information).
+
+    ``w_m = L_m / (sigma_m d_m)``: the inverse of the camera-position error a tag gives,
+    about ``sigma d / L`` metres (its rotation is known to ``sigma / L`` radians, which the
+    distance turns into position). ``L_m``: the square root of the tag's apparent area in
+    pixels (``corners (M, 4, 2)``, undistorted); ``d_m``: its distance from the camera
+    (metres, ``distance (M,)`` from its own pose); ``sigma_m = max(rms_m, NOISE_FLOOR_PX)``
+    its own RMS corner error in pixels. So the weight falls as ``1 / d^2`` for tags of one
+    size (as the apparent area), with the foreshortening of a tag seen at an angle, and for
+    tags that fit their own pose badly; tags seen alike weigh alike, so among them the
+    consensus is a vote.
+
+    Not the corner-Jacobian covariance: with the same noise on every corner it rates a
+    face-on tag lowest (its tilt is second order there: the planar ambiguity, which both
+    IPPE hypotheses already cover) and a grazing sliver highest, the reverse of how reliably
+    a detector locates such corners.
+    """
+    c = np.asarray(corners, np.float64)
+    x, y = c[..., 0], c[..., 1]
+    area = 0.5 * np.abs(np.sum(x * np.roll(y, -1, axis=-1) - np.roll(x, -1, axis=-1) * y, axis=-1))
+    sigma = np.maximum(np.where(np.isfinite(rms), rms, np.inf), NOISE_FLOOR_PX)
+    d = np.asarray(distance, np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.sqrt(area) / (sigma * d)
+    w = np.where(np.isfinite(w) & (d > 0), w, 0.0)
+    top = w.max(initial=0.0)
+    return w / top if top > 0 else w
+
+
+def _msac(e: NDArray, weights: NDArray, reject_px: float) -> NDArray:
+    """Weighted truncated-quadratic cost ``(H,)`` of per-tag errors ``e (H, M)``; lower is better.
+
+    A tag within ``reject_px`` costs ``w (e / reject_px)^2``, one outside costs ``w``: a
+    disagreeing tag costs its full weight however far off it is (robust), an agreeing one
+    less the better it fits. A 1e-6 unweighted term breaks ties between zero-weight tags.
+    """
+    u = np.minimum((e / reject_px) ** 2, 1.0)
+    return u @ weights + 1e-6 * u.sum(axis=-1)
+
+
+def _consensus(K: NDArray, hyp_R: NDArray, hyp_t: NDArray, valid: NDArray, world: NDArray,
+               pix: NDArray, weights: NDArray, reject_px: float
+               ) -> tuple[NDArray, NDArray, NDArray, NDArray] | None:
+    """The weighted consensus pose of several tags (see :func:`layout_candidates`).
+
+    ``hyp_R (2M, 3, 3)``, ``hyp_t (2M, 3)``: cam_from_world of each tag's IPPE solutions
+    (``valid``: those OpenCV returned). Up to ``CONSENSUS_TRIES`` hypotheses of lowest cost,
+    each with a different set of agreeing tags, are refined jointly over that set; the
+    refined pose of lowest cost wins. Returns cam_from_world ``(R (3, 3), t (3,))``, the
+    per-tag RMS errors under it ``(M,)`` and the agreeing tags ``(M,)`` bool; None when no
+    hypothesis is valid.
+    """
+    e = _per_tag_rms(K, hyp_R, hyp_t, world, pix)  # (2M, M)
+    cost = np.where(valid, _msac(e, weights, reject_px), np.inf)
+    best = None
+    seen: list[NDArray] = []
+    for h in np.argsort(cost, kind="stable"):
+        if not np.isfinite(cost[h]) or len(seen) >= CONSENSUS_TRIES:
+            break
+        inl = e[h] < reject_px
+        if not inl.any():  # not even its own tag fits it: start from that tag alone
+            inl = np.zeros(len(world), bool)
+            inl[h // 2] = True
+        if any((inl == s).all() for s in seen):
+            continue
+        seen.append(inl)
+        R, t, ej, inl = _refine(K, hyp_R[h], hyp_t[h], inl, world, pix, reject_px)
+        c = float(_msac(ej[None], weights, reject_px)[0])
+        if best is None or c < best[0]:
+            best = (c, R, t, ej, inl)
+    return None if best is None else best[1:]
+
+
+def _refine(K: NDArray, R0: NDArray, t0: NDArray, inl: NDArray, world: NDArray, pix: NDArray,
+            reject_px: float) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Joint LM pose over the tags ``inl``, re-checked: tags within ``reject_px`` of the refined
+    pose join, the others leave (three rounds at most; an empty set keeps the previous one).
+    Returns cam_from_world ``R (3, 3)``, ``t (3,)``, the per-tag RMS errors and the set."""
+    rvec = cv2.Rodrigues(R0)[0]
+    tvec = np.asarray(t0, np.float64).reshape(3, 1).copy()
+    for _ in range(3):
+        if inl.sum() >= 2:  # one tag: its IPPE pose is already its own LM optimum
+            rvec, tvec = cv2.solvePnPRefineLM(world[inl].reshape(-1, 1, 3),
+                                              pix[inl].reshape(-1, 1, 2), K, None, rvec, tvec)
+        R = cv2.Rodrigues(rvec)[0]
+        ej = _per_tag_rms(K, R[None], tvec.reshape(1, 3), world, pix)[0]
+        new = ej < reject_px
+        if not new.any():
+            new = inl
+        if (new == inl).all():
+            break
+        inl = new
+    return R, tvec.reshape(3), ej, inl
 
 
 def _alternative(K: NDArray, R_best: NDArray, world: NDArray, pix: NDArray,
