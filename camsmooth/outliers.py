@@ -101,7 +101,7 @@ def _predict_rows(times: Array, x: Array, rows: NDArray[np.intp]) -> tuple[Array
         for k in range(3):
             if k != j:
                 L[:, :, j, :] *= (u[:, None, :] - ut[:, :, k, None]) / (ut[:, :, j] - ut[:, :, k])[..., None]
-    fit = np.einsum("rtjm,rtjd->rtmd", L, xv[:, _TRIPLES])  # (R, 20, 6, D)
+    fit = np.matmul(np.swapaxes(L, 2, 3), xv[:, _TRIPLES])  # (R, 20, 6, D)
     res = np.linalg.norm(fit - xv[:, None], axis=3)  # (R, 20, 6), zero on the triple itself
     # The triple's score: the smallest residual of the other three neighbours, so that a
     # quadratic through good frames wins even with two bad frames among the six.
@@ -112,10 +112,11 @@ def _predict_rows(times: Array, x: Array, rows: NDArray[np.intp]) -> tuple[Array
     tol = 3.0 * np.maximum(s_best, 1e-12 * (1.0 + np.abs(xv).max(axis=(1, 2))))
     w = (r_best <= tol[:, None]).astype(np.float64)  # neighbours agreeing with the best quadratic
     A = np.stack([np.ones_like(u), u, u * u], axis=2)  # (R, 6, 3)
-    M = np.einsum("rm,rmi,rmj->rij", w, A, A)
+    WA = w[:, :, None] * A
+    M = np.matmul(np.swapaxes(WA, 1, 2), A)  # (R, 3, 3)
     M += 1e-12 * np.eye(3) * np.maximum(np.trace(M, axis1=1, axis2=2), 1e-300)[:, None, None]
     Minv = np.linalg.inv(M)
-    coef = np.einsum("rij,rm,rmj,rmd->rid", Minv, w, A, xv)
+    coef = np.matmul(Minv, np.matmul(np.swapaxes(WA, 1, 2), xv))  # (R, 3, D)
     return coef[:, 0, :], Minv[:, 0, 0]
 
 

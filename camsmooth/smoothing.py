@@ -591,11 +591,17 @@ def _relaxed_fit(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: 
             if part == "rotation":
                 start = keys0 if fit is None else fit.keys
                 fit = sm.fit_rotations(max(tau, 1e-9), start, data.w, robust=False)
-                e = _rotation_residuals(SphericalBezier(sm.knots, fit.keys, sm.end), sm.t, sm.q)
+                curve = SphericalBezier(sm.knots, fit.keys, sm.end)
+                e = _rotation_residuals(curve, sm.t, sm.q)
+                s_in, s_fit = _steps_rot(sm.q), _steps_rot(curve.evaluate(sm.t, clamp=True))
             else:
                 fit = sm.fit_positions(max(tau, 1e-9), data.w, robust=False)
-                e = sm.system.predict(fit.keys) - sm.p
+                y = sm.system.predict(fit.keys)
+                e = y - sm.p
+                s_in, s_fit = np.diff(sm.p, axis=0), np.diff(y, axis=0)
             z = _windowed_significance(sm.t, _clipped(e, sigma), data.scored, sigma, width)
+            # where the fit bends more than the input did, it adds jerk: relax there too
+            z = np.where(added_jerk(s_in, s_fit, sigma) & data.scored, np.maximum(z, 2.0), z)
             zr = _rows_of(sm.knots, sm.t, z, sm.order)
             if not relax or rows == 0 or tau == 0 or zr.max() <= 1.0 or rounds == RELAX_ROUNDS:
                 break
@@ -738,6 +744,18 @@ def _choose_alternatives(traj: Trajectory, alternatives: Trajectory, t: Array, q
 
 REPORT_FRACTION = 0.03  # more rejected frames than this is said out loud
 JERK_FACTOR = 2.0  # a fit bending more than this many times the input (plus noise) adds jerk
+HARM_SIGNIFICANCE = 1.5  # residuals this far past the point of significance are said to be motion
+
+
+def added_jerk(s_in: Array, s_fit: Array, sigma: float) -> NDArray[np.bool_]:
+    """Per sample: whether the fit bends (its local second difference) more than
+    ``JERK_FACTOR`` times the input did, beyond the noise and a thousandth of the motion."""
+    from .outliers import bends
+
+    n = len(s_in) + 1
+    b_in, b_fit = bends(s_in, n), bends(s_fit, n)
+    floor = 4.0 * sigma + 1e-3 * float(np.sqrt(np.mean(np.sum(s_in * s_in, axis=1)))) if len(s_in) else 0.0
+    return b_fit > JERK_FACTOR * b_in + floor
 
 
 def _check_harm(t: Array, q_in: Array, p_in: Array, q_fit: Array, p_fit: Array, kept: NDArray[np.bool_],
@@ -758,7 +776,7 @@ def _check_harm(t: Array, q_in: Array, p_in: Array, q_fit: Array, p_fit: Array, 
              ("position", np.diff(p_in, axis=0), np.diff(p_fit, axis=0), noise[1], "m", 1.0))
     for (name, s_in, s_fit, sigma, unit, k), rep, tau in zip(parts, relax, levels):
         b_in, b_fit = bends(s_in, len(t)), bends(s_fit, len(t))
-        added = kept & (b_fit > JERK_FACTOR * b_in + 4.0 * sigma + 1e-12 * (1.0 + np.abs(s_in).max()))
+        added = kept & added_jerk(s_in, s_fit, sigma)
         frames = np.flatnonzero(added)
         out[f"{name}_added_jerk_frames"] = frames[:50].tolist()
         if len(frames):
@@ -768,7 +786,7 @@ def _check_harm(t: Array, q_in: Array, p_in: Array, q_fit: Array, p_fit: Array, 
                 f"{b_fit[frames[0]] * k:.3g} {unit} per frame, the input {b_in[frames[0]] * k:.3g})",
                 stacklevel=4,
             )
-        motion = rep["max_significance"] > 1.0
+        motion = rep["max_significance"] > HARM_SIGNIFICANCE
         out[f"{name}_residuals_look_like_motion"] = bool(motion)
         if motion and tau > 0:
             warnings.warn(

@@ -80,3 +80,25 @@ def car_drive(times: np.ndarray, seed: int, noise_deg: float = 0.0, noise_m: flo
     if noise_m > 0:
         p = p + noise_m * rng.normal(size=p.shape)
     return q, p
+
+
+def slam_errors(times: np.ndarray, q: np.ndarray, p: np.ndarray, seed: int, rot_deg: float = 0.1,
+                pos_m: float = 0.005, drift_deg_s: float = 0.05, drift_m_s: float = 0.01, jumps: int = 2):
+    """``(quaternions, positions)`` as a SLAM estimate has them: small white noise, a slow
+    random-walk drift (degrees and metres per sqrt(second)), and a few relocalisation jumps
+    of 0.5-2 deg and 5-20 cm that persist."""
+    from camsmooth import quaternion as qt
+
+    rng = np.random.default_rng(seed)
+    n = len(times)
+    root_dt = np.sqrt(float(np.median(np.diff(times))))
+    dr = np.cumsum(rng.normal(size=(n, 3)), 0) * np.radians(drift_deg_s) * root_dt
+    dp = np.cumsum(rng.normal(size=(n, 3)), 0) * drift_m_s * root_dt
+    dr -= dr[0]
+    dp -= dp[0]
+    for j in rng.choice(np.arange(n // 5, n - 5), jumps, replace=False):
+        dr[j:] += np.radians(rng.uniform(0.5, 2.0)) * rng.normal(size=3) / np.sqrt(3)
+        dp[j:] += rng.uniform(0.05, 0.2) * rng.normal(size=3) / np.sqrt(3)
+    noise = np.radians(rot_deg) * rng.normal(size=(n, 3))
+    qe = qt.multiply(qt.exp(0.5 * dr), qt.multiply(q, qt.exp(0.5 * noise)))
+    return qe, p + dp + pos_m * rng.normal(size=(n, 3))
