@@ -573,7 +573,8 @@ def _rows_of(knots: Array, t: Array, z: Array, order: int) -> Array:
 
 
 def _relaxed_fit(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: Array | None,
-                 sigma: float, relax: bool = True) -> tuple[FitResult, dict[str, Any]]:
+                 sigma: float, relax: bool = True,
+                 uniform: FitResult | None = None) -> tuple[FitResult, dict[str, Any]]:
     """Fit one part at level ``tau``, then relax the penalty wherever the residuals look like
     motion rather than noise (their windowed mean is significant), and refit: a level that
     follows the local motion, so fast turns are kept and still stretches stay clean."""
@@ -585,26 +586,39 @@ def _relaxed_fit(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: 
     fit = None
     rounds = 0
     z = np.zeros(len(data.t))
+    last = np.inf
     try:
         for rounds in range(1, RELAX_ROUNDS + 1):
             sm.system.set_row_weights(factor)
             if part == "rotation":
                 start = keys0 if fit is None else fit.keys
-                fit = sm.fit_rotations(max(tau, 1e-9), start, data.w, robust=False)
+                if rounds == 1 and uniform is not None:  # the uniform fit is already at hand
+                    fit = uniform
+                else:
+                    fit = sm.fit_rotations(max(tau, 1e-9), start, data.w, robust=False)
                 curve = SphericalBezier(sm.knots, fit.keys, sm.end)
                 e = _rotation_residuals(curve, sm.t, sm.q)
                 s_in, s_fit = _steps_rot(sm.q), _steps_rot(curve.evaluate(sm.t, clamp=True))
             else:
-                fit = sm.fit_positions(max(tau, 1e-9), data.w, robust=False)
+                if rounds == 1 and uniform is not None:
+                    fit = uniform
+                else:
+                    fit = sm.fit_positions(max(tau, 1e-9), data.w, robust=False)
                 y = sm.system.predict(fit.keys)
                 e = y - sm.p
                 s_in, s_fit = np.diff(sm.p, axis=0), np.diff(y, axis=0)
             z = _windowed_significance(sm.t, _clipped(e, sigma), data.scored, sigma, width)
             # where the fit bends more than the input did, it adds jerk: relax there too
-            z = np.where(added_jerk(s_in, s_fit, sigma) & data.scored, np.maximum(z, 2.0), z)
+            jerk = added_jerk(s_in, s_fit, sigma) & data.scored
+            z = np.where(jerk, np.maximum(z, 2.0), z)
             zr = _rows_of(sm.knots, sm.t, z, sm.order)
-            if not relax or rows == 0 or tau == 0 or zr.max() <= 1.0 or rounds == RELAX_ROUNDS:
+            worst = float(zr.max()) if rows else 0.0
+            # done when nothing is significant, or when relaxing stops helping (what is left
+            # is then noise that happens to look significant in one of many windows)
+            if (not relax or rows == 0 or tau == 0 or worst <= 1.0 or rounds == RELAX_ROUNDS
+                    or (worst > 0.9 * last and not jerk.any())):
                 break
+            last = worst
             shrink = np.minimum(1.0, np.maximum(zr, 1e-300) ** -3.0)
             factor = np.maximum(factor * minimum_filter1d(shrink, size=5, mode="nearest"), 1e-8)
     finally:
@@ -648,7 +662,7 @@ def _fit_part(sm: Smoother, part: str, tau: float, w: Array, keys0: Array | None
 
 
 def _level_by_discrepancy(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: Array | None,
-                          sigma: float, dt: float) -> float:
+                          sigma: float, dt: float) -> tuple[float, FitResult]:
     """The largest level, at most ``tau``, whose residuals are no larger than the noise
     (Morozov's discrepancy principle, with the noise from the neighbour test).
 
@@ -667,8 +681,8 @@ def _level_by_discrepancy(sm: Smoother, part: str, tau: float, data: BridgedData
         keys = fit.keys if part == "rotation" else None
         r = np.linalg.norm(_clipped(_part_residuals(sm, part, fit)[data.scored], sigma), axis=1)
         if float(np.sqrt(np.mean(r * r) / 3.0)) <= DISCREPANCY * sigma:  # per-axis RMS
-            return cand
-    return 0.0
+            return cand, fit
+    return 0.0, fit
 
 
 SPIKE = 3.0  # a missed outlier stands this many times above its neighbours' residuals
@@ -953,26 +967,33 @@ def smooth_fit(
         tau_p = _pick_tau(pos_cv)
     else:
         tau_p = float(position_level if position_level is not None else fixed)
+    rot0 = pos0 = None
     if auto_rot:
-        tau_r = _level_by_discrepancy(sm, "rotation", tau_r, data, first.keys, rot_test.sigma, dt)
+        tau_r, rot0 = _level_by_discrepancy(sm, "rotation", tau_r, data, first.keys, rot_test.sigma, dt)
     if auto_pos:
-        tau_p = _level_by_discrepancy(sm, "position", tau_p, data, None, pos_test.sigma, dt)
+        tau_p, pos0 = _level_by_discrepancy(sm, "position", tau_p, data, None, pos_test.sigma, dt)
     every = isinstance(keys, str) and keys.startswith("every:")
     if step > 1 and knot_step is None and not every and min(tau_r, tau_p) < SMALL_LEVEL * dt:
         step = 1
         sm, knots = smoother(step)
         first = sm.fit_rotations(max(tau_r, 1e-9), sm.initial_keys(data.q), data.w, robust=False)
+        rot0 = pos0 = None
 
-    # 4. Fits at the uniform level; frames they miss by far more than noise and more than
-    # the fit bends there are outliers that a cluster hid from the neighbour test.
-    rot0 = _fit_part(sm, "rotation", tau_r, data.w, first.keys)
-    pos0 = _fit_part(sm, "position", tau_p, data.w, None)
+    # 4. Fits at the uniform level (those of the level choice where they exist); frames they
+    # miss by far more than noise and more than the fit bends there are outliers that a
+    # cluster hid from the neighbour test.
+    rot0 = rot0 or _fit_part(sm, "rotation", tau_r, data.w, first.keys)
+    pos0 = pos0 or _fit_part(sm, "position", tau_p, data.w, None)
+    smoother_used = sm
     outlier, data, sm, rot0, pos0 = _reject_missed(sm, data, rot0, pos0, (rot_test, pos_test), outlier,
                                                    (t, q, p, dt), (tau_r, tau_p))
+    same = sm is smoother_used  # the uniform fits are still fits of these data
     # 5. The final fits, the penalty relaxed where the residuals look like motion, not noise
     # (a level the user gives is kept as given: relaxing is part of choosing it).
-    rot, rot_relax = _relaxed_fit(sm, "rotation", tau_r, data, rot0.keys, rot_test.sigma, auto_rot)
-    pos, pos_relax = _relaxed_fit(sm, "position", tau_p, data, None, pos_test.sigma, auto_pos)
+    rot, rot_relax = _relaxed_fit(sm, "rotation", tau_r, data, rot0.keys, rot_test.sigma, auto_rot,
+                                  rot0 if same else None)
+    pos, pos_relax = _relaxed_fit(sm, "position", tau_p, data, None, pos_test.sigma, auto_pos,
+                                  pos0 if same else None)
 
     rejected = np.flatnonzero(outlier)
     if len(rejected) > n - 4:
