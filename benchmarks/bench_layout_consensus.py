@@ -58,8 +58,7 @@ from camsmooth.apriltag.pose import (  # noqa: E402
     _invert,
     _per_tag_rms,
     layout_candidates,
-    tag_candidates,
-    undistort_corners,
+    tag_hypotheses,
 )
 from camsmooth.trajectory import Camera  # noqa: E402
 
@@ -72,26 +71,11 @@ def vote_layout_candidates(ids: np.ndarray, corners: np.ndarray, layout: Layout,
     below ``reject_px``; ties: lower error) seeds a joint PnP over the agreeing tags,
     refined with LM and re-checked. A vote count: two far tags outvote one near tag.
     """
-    ids = np.asarray(ids, dtype=np.int64)
-    rows = layout.index(ids)
-    known = rows >= 0
-    unknown = ids[~known]
-    if not known.any():
-        return Candidates.empty(unknown)
-    ids, rows = ids[known], rows[known]
-    pix = undistort_corners(corners[known], camera)
-    K = camera.K
-    R_ct, t_ct, err = tag_candidates(pix, layout.sizes[rows], K)
-    T_wt = layout.world_from_tag[rows]
-    R_tw, t_tw = _invert(T_wt[:, :3, :3], T_wt[:, :3, 3])
-    R_cw = np.einsum("mkij,mjl->mkil", R_ct, R_tw)
-    t_cw = np.einsum("mkij,mj->mki", R_ct, t_tw) + t_ct
-    none = np.zeros(0, np.int64)
-    if len(ids) == 1:
-        R_wc, c = _invert(R_cw[0], t_cw[0])
-        ok = np.isfinite(err[0])
-        return Candidates(R_wc[ok], c[ok], err[0][ok], ids, none, unknown)
-    world = layout.corners(rows)
+    h = tag_hypotheses(np.asarray(ids, dtype=np.int64), corners, layout, camera)
+    if isinstance(h, Candidates):  # no known tag, or one: as today
+        return h
+    ids, unknown, pix, K, world = h.ids, h.unknown, h.pixels, h.K, h.world
+    R_cw, t_cw = h.R_cw, h.t_cw
     hyp_R = R_cw.reshape(-1, 3, 3)
     hyp_t = t_cw.reshape(-1, 3)
     e = _per_tag_rms(K, hyp_R, hyp_t, world, pix)

@@ -145,6 +145,46 @@ def _per_tag_rms(K: NDArray, R_cw: NDArray, t_cw: NDArray, world: NDArray,
     return np.where(np.isfinite(e), e, np.inf)
 
 
+@dataclass(frozen=True, eq=False)
+class TagHypotheses:
+    """The camera poses each known tag of a frame gives on its own (both IPPE solutions)."""
+
+    ids: NDArray[np.int64]  # (M,) known tags seen
+    rows: NDArray[np.intp]  # their rows in the layout
+    unknown: NDArray[np.int64]  # tags seen that the layout does not have
+    pixels: NDArray[np.float64]  # (M, 4, 2) undistorted corners
+    K: NDArray[np.float64]
+    R_cw: NDArray[np.float64]  # (M, 2, 3, 3) cam_from_world per tag and solution
+    t_cw: NDArray[np.float64]  # (M, 2, 3)
+    t_ct: NDArray[np.float64]  # (M, 2, 3) cam_from_tag translations (the tags' distances)
+    errors: NDArray[np.float64]  # (M, 2) per-tag RMS of each solution, px (inf: none)
+    world: NDArray[np.float64]  # (M, 4, 3) the tags' corners in the world
+
+
+def tag_hypotheses(ids: NDArray[np.int64], corners: NDArray[np.float64], layout: Layout,
+                   camera: Camera) -> TagHypotheses | Candidates:
+    """Every known tag's two IPPE poses of the camera (``cam_from_world = cam_from_tag @
+    tag_from_world``); with no known tag or one, the final :class:`Candidates` directly."""
+    rows = layout.index(ids)
+    known = rows >= 0
+    unknown = ids[~known]
+    if not known.any():
+        return Candidates.empty(unknown)
+    ids, rows = ids[known], rows[known]
+    pix = undistort_corners(corners[known], camera)
+    K = camera.K
+    R_ct, t_ct, err = tag_candidates(pix, layout.sizes[rows], K)
+    T_wt = layout.world_from_tag[rows]
+    R_tw, t_tw = _invert(T_wt[:, :3, :3], T_wt[:, :3, 3])
+    R_cw = np.einsum("mkij,mjl->mkil", R_ct, R_tw)
+    t_cw = np.einsum("mkij,mj->mki", R_ct, t_tw) + t_ct
+    if len(ids) == 1:
+        R_wc, c = _invert(R_cw[0], t_cw[0])
+        ok = np.isfinite(err[0])
+        return Candidates(R_wc[ok], c[ok], err[0][ok], ids, np.zeros(0, np.int64), unknown)
+    return TagHypotheses(ids, rows, unknown, pix, K, R_cw, t_cw, t_ct, err, layout.corners(rows))
+
+
 def layout_candidates(ids: NDArray[np.int64], corners: NDArray[np.float64], layout: Layout,
                       camera: Camera, *, reject_px: float = 4.0) -> Candidates:
     """World_from_cam candidates of one frame from the layout tags it sees.
@@ -167,26 +207,11 @@ def layout_candidates(ids: NDArray[np.int64], corners: NDArray[np.float64], layo
     input: :class:`CamsmoothError`.
     """
     ids, corners = _check_input(ids, corners, reject_px)
-    rows = layout.index(ids)
-    known = rows >= 0
-    unknown = ids[~known]
-    if not known.any():
-        return Candidates.empty(unknown)
-    ids, rows = ids[known], rows[known]
-    pix = undistort_corners(corners[known], camera)
-    K = camera.K
-    R_ct, t_ct, err = tag_candidates(pix, layout.sizes[rows], K)
-    T_wt = layout.world_from_tag[rows]
-    R_tw, t_tw = _invert(T_wt[:, :3, :3], T_wt[:, :3, 3])
-    # cam_from_world = cam_from_tag @ tag_from_world, for each tag and each IPPE solution
-    R_cw = np.einsum("mkij,mjl->mkil", R_ct, R_tw)
-    t_cw = np.einsum("mkij,mj->mki", R_ct, t_tw) + t_ct
-    none = np.zeros(0, np.int64)
-    if len(ids) == 1:
-        R_wc, c = _invert(R_cw[0], t_cw[0])
-        ok = np.isfinite(err[0])
-        return Candidates(R_wc[ok], c[ok], err[0][ok], ids, none, unknown)
-    world = layout.corners(rows)  # (M, 4, 3)
+    h = tag_hypotheses(ids, corners, layout, camera)
+    if isinstance(h, Candidates):  # no known tag, or one
+        return h
+    ids, unknown, pix, K, R_cw, t_cw, t_ct, err, world = (h.ids, h.unknown, h.pixels, h.K, h.R_cw, h.t_cw,
+                                                          h.t_ct, h.errors, h.world)
     weights = tag_weights(pix, np.linalg.norm(t_ct[:, 0], axis=-1), err[:, 0])
     found = _consensus(K, R_cw.reshape(-1, 3, 3), t_cw.reshape(-1, 3), np.isfinite(err).reshape(-1),
                        world, pix, weights, reject_px)
