@@ -164,7 +164,7 @@ def run_demo(
         timings[name] = round(time.perf_counter() - t0, 3)
         say(f"  {name:<12} {timings[name]:6.1f} s")
 
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, force=True) as tmp:  # ownership checked above by its own marker
         (tmp / MARKER_FILE).write_text("written by camsmooth demo; safe to replace\n")
         say(f"camsmooth demo: scene '{scene}', {duration_s:g} s at {fps:g} fps, seed {seed}")
         # 1. ground truth and noisy observations

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from camsmooth.errors import CamsmoothError
 
-from .common import nonnegative_float, positive_float, positive_int
+from .common import distinct_outputs, nonnegative_float, positive_float, positive_int
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -124,6 +124,9 @@ def run(args: argparse.Namespace) -> int:
     if args.tag_size is not None and not (args.tag_size > 0 and math.isfinite(args.tag_size)):
         raise CamsmoothError(f"--tag-size must be a positive length in metres, got {args.tag_size}")
     fmt = args.format or guess_write_format(args.output)
+    diag = Path(args.diagnostics) if args.diagnostics else \
+        Path(args.output).with_name(Path(args.output).stem + ".diagnostics.json")
+    distinct_outputs(**{"-o": args.output, "--diagnostics": diag, "--intrinsics-out": args.intrinsics_out})
     detector = TagDetector(family=args.family, backend=args.detector, refine=args.refine,
                            decimate=args.decimate)
     if args.layout:
@@ -153,8 +156,6 @@ def run(args: argparse.Namespace) -> int:
             rotation_rate=math.radians(args.rotation_rate), speed=args.speed,
             sigma_px=args.sigma_px or None, reject_px=args.reject_px,
             refine_intrinsics=args.refine_intrinsics)
-    diag = Path(args.diagnostics) if args.diagnostics else \
-        Path(args.output).with_name(Path(args.output).stem + ".diagnostics.json")
     s = result.summary
     header = (f"camsmooth detect {args.input}: {s['posed']} of {s['frames']} frames posed, "
               f"{s['gaps']} gaps; layout {layout.name}; world_from_cam")

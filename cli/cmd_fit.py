@@ -201,6 +201,10 @@ def run(args: argparse.Namespace) -> int:
     )
     if colmap_options is not None:
         path, export_options = colmap_options.export_options(args, path, traj)
+    if (args.format or camsmooth.io.guess_write_format(args.output)) == "colmap":
+        from camsmooth.io.atomic import check_dir_target
+
+        check_dir_target(args.output, bool(getattr(args, "force", False)))  # before the work
     # Without --frames/--fps/--duration: the input's own times (not the path's keys, which
     # smoothing and keyframe reduction choose for themselves).
     own_times = args.frames is None and args.fps is None and args.duration is None

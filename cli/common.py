@@ -46,3 +46,21 @@ def nonnegative_float(text: str) -> float:
     if not v >= 0 or not np.isfinite(v):
         raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
     return v
+
+
+def distinct_outputs(**paths: object) -> None:
+    """Refuse two outputs that name the same file (one would silently replace the other):
+    ``distinct_outputs(**{"-o": out, "--diagnostics": diag})``; ``None`` values are skipped."""
+    import os
+    from pathlib import Path
+
+    from camsmooth.errors import CamsmoothError
+
+    seen: dict[str, str] = {}
+    for flag, value in paths.items():
+        if value is None:
+            continue
+        key = os.path.realpath(Path(str(value)))
+        if key in seen:
+            raise CamsmoothError(f"{flag} and {seen[key]} name the same file {value}: give each its own")
+        seen[key] = flag

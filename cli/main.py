@@ -41,6 +41,35 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):  #
     print(f"camsmooth: warning: {message}", file=sys.stderr)
 
 
+class Stopped(BaseException):
+    """SIGTERM or SIGHUP, raised where the command is, so that every atomic writer cleans up
+    its temporaries as it does for Ctrl-C (SIGINT)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _on_signal(signum: int, frame: object) -> None:
+    raise Stopped(signum)
+
+
+def _install_signal_handlers() -> dict[int, object]:
+    """Turn SIGTERM and SIGHUP into :class:`Stopped` while a command runs (where nobody else
+    handles them); returns the handlers to put back."""
+    import signal
+    import threading
+
+    saved: dict[int, object] = {}
+    if threading.current_thread() is not threading.main_thread():
+        return saved  # signals are delivered to the main thread only
+    for name in ("SIGTERM", "SIGHUP"):
+        sig = getattr(signal, name, None)
+        if sig is not None and signal.getsignal(sig) in (signal.SIG_DFL, None):
+            saved[sig] = signal.signal(sig, _on_signal)
+    return saved
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -48,6 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     warnings.showwarning = _show_warning
+    saved = _install_signal_handlers()
     try:
         result = args.func(args)
     except CamsmoothError as exc:
@@ -56,8 +86,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"camsmooth {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Stopped as exc:
+        import signal
+
+        print(f"camsmooth {args.command}: stopped by {signal.Signals(exc.signum).name}; nothing was "
+              "left half-written", file=sys.stderr)
+        return 128 + exc.signum
     except BrokenPipeError:
         return 0
+    finally:
+        import signal
+
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
     return int(result or 0)
 
 

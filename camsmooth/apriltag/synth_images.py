@@ -177,7 +177,7 @@ def write_tag_sequence(trajectory: Trajectory, out_dir: str | os.PathLike[str], 
     visible = 0
     from rich.progress import Progress
 
-    with atomic_dir(out / "images") as tmp, Progress(disable=not progress, transient=True) as bar:
+    with atomic_dir(out / "images", force=True) as tmp, Progress(disable=not progress, transient=True) as bar:
         task = bar.add_task("rendering tags", total=len(traj))
         frames = render_sequence(traj, cam, layout, seed=seed, blur_px=blur_px,
                                  noise_std=noise_std)

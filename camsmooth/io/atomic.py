@@ -1,4 +1,12 @@
-"""Write files whole or not at all: a temporary file in the target folder, then a rename."""
+"""Write files whole or not at all: a temporary file in the target folder, then a rename.
+
+Nothing of the user's is lost: a folder is replaced only when camsmooth wrote it (it holds
+the :data:`MARKER` file that every folder written here gets) or when ``force`` says so; a
+file name that is a folder is refused; an existing file keeps its permissions; writing
+through a symbolic link replaces the file it points to, not the link. On any failure
+(including SIGTERM and SIGHUP, which the command line turns into an exception like SIGINT)
+the old destination is intact and the temporaries are gone.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +18,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import CamsmoothError
+
+MARKER = ".camsmooth"  # in every folder camsmooth writes: it may replace such a folder
 
 
 def _umask() -> int:
@@ -34,7 +44,12 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
     ``suffix`` (default: the target's) matters to writers that pick a format by extension.
     """
     path = Path(path)
+    if path.is_symlink():  # replace what the link points to, keep the link
+        path = path.resolve()
+    if path.is_dir():
+        raise CamsmoothError(f"{path} is a folder: give a file name to write")
     _check_parent(path)
+    mode = path.stat().st_mode & 0o7777 if path.exists() else 0o666 & ~_umask()
     fd, tmp = tempfile.mkstemp(
         prefix=f".{path.name}.",
         suffix=suffix if suffix is not None else path.suffix,
@@ -44,30 +59,52 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
     tmp_path = Path(tmp)
     try:
         yield tmp_path
-        # mkstemp makes the file private (0600); give it the usual permissions for new files.
+        # mkstemp makes the file private (0600): give it the old file's permissions, or the
+        # usual ones for a new file.
         if tmp_path.exists():
-            os.chmod(tmp_path, 0o666 & ~_umask())
+            os.chmod(tmp_path, mode)
         os.replace(tmp_path, path)
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise
 
 
-@contextlib.contextmanager
-def atomic_dir(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary folder beside ``path``; it replaces ``path`` on success."""
+def check_dir_target(path: str | os.PathLike[str], force: bool = False) -> None:
+    """Refuse to replace ``path`` unless it is missing, an empty folder, or a folder
+    camsmooth wrote (:data:`MARKER`); ``force`` allows any folder, never a file or a link."""
     path = Path(path)
+    if path.is_symlink() or (path.exists() and not path.is_dir()):
+        raise CamsmoothError(f"{path} is a file or a link, not a folder: give another output")
+    if path.is_dir() and not force and not (path / MARKER).exists() and any(path.iterdir()):
+        raise CamsmoothError(
+            f"{path} is a folder camsmooth did not write (it has no {MARKER} marker); "
+            "give another output, or --force to replace it and everything in it"
+        )
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | os.PathLike[str], *, force: bool = False) -> Iterator[Path]:
+    """Yield a temporary folder beside ``path``; it replaces ``path`` on success (see
+    :func:`check_dir_target` for which folders may be replaced). The new folder holds the
+    :data:`MARKER` file."""
+    path = Path(path)
+    check_dir_target(path, force)
     _check_parent(path)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent if str(path.parent) else "."))
+    parent = path.parent if str(path.parent) else Path(".")
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=parent))
     try:
         yield tmp
+        (tmp / MARKER).write_text("written by camsmooth; it may replace this folder\n", encoding="utf-8")
         os.chmod(tmp, 0o777 & ~_umask())
         if path.exists():
-            old = path.with_name(f".{path.name}.old")
-            if old.exists():
-                shutil.rmtree(old)
-            os.replace(path, old)
-            os.replace(tmp, path)
+            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old.", dir=parent))
+            os.replace(path, old / "content")
+            try:
+                os.replace(tmp, path)
+            except BaseException:
+                os.replace(old / "content", path)  # put the old folder back
+                shutil.rmtree(old, ignore_errors=True)
+                raise
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(tmp, path)

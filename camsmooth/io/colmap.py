@@ -247,8 +247,13 @@ def write_colmap(
     observations: Sequence[tuple[ArrayLike, ArrayLike]] | None = None,
     camera: Camera | None = None,
     text: bool = False,
+    force: bool = False,
 ) -> None:
     """Write ``traj`` as a COLMAP model folder ``path`` (binary, or text with ``text=True``).
+
+    An existing folder is replaced only when camsmooth wrote it, or with ``force``
+    (:func:`camsmooth.io.atomic.check_dir_target`); the model is read back before it
+    replaces anything, so a full disk leaves the old one intact.
 
     The folder is written whole or not at all (it replaces an existing one); its parent
     must exist. See :func:`build_reconstruction` for ids, names and ``observations``.
@@ -262,7 +267,7 @@ def write_colmap(
     rec = build_reconstruction(traj, points=points, colors=colors, observations=observations,
                                camera=camera)
     path = Path(path)
-    with atomic_dir(path) as tmp:
+    with atomic_dir(path, force=force) as tmp:
         try:
             if text:
                 rec.write_text(str(tmp))
@@ -270,6 +275,22 @@ def write_colmap(
                 rec.write(str(tmp))
         except Exception as exc:  # pycolmap reports I/O failures as RuntimeError/ValueError
             raise CamsmoothError(f"{path}: could not write the COLMAP model ({exc})") from None
+        _verify_written(rec, tmp, path)
+
+
+def _verify_written(rec: Any, folder: Path, path: Path) -> None:
+    """Read the written model back: pycolmap does not report a full disk (it leaves empty or
+    short files), so the image and point counts must come back before anything is replaced."""
+    import pycolmap
+
+    try:
+        back = pycolmap.Reconstruction(str(folder))
+        ok = back.num_reg_images() == rec.num_reg_images() and back.num_points3D() == rec.num_points3D()
+    except Exception:  # pycolmap raises bare RuntimeErrors on short files
+        ok = False
+    if not ok:
+        raise CamsmoothError(f"{path}: the COLMAP model did not write whole (is the disk full?); "
+                             "nothing was replaced")
 
 
 # -- reading ---------------------------------------------------------------------------

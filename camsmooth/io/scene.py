@@ -86,7 +86,7 @@ def write_scene_dir(
         "files": list(SCENE_FILES),
         **(params or {}),
     }
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, force=True) as tmp:  # _check_target decided
         if images is not None:
             from ..apriltag.synth_images import write_tag_sequence
 

@@ -1,0 +1,141 @@
+"""Nothing of the user's is lost: outputs never replace what camsmooth did not write, keep
+file modes and links, refuse colliding names, survive SIGTERM, and verify COLMAP writes."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+from camsmooth_cli.main import main
+
+import camsmooth as cs
+from camsmooth.io.atomic import MARKER
+
+SAMPLE_MODEL = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
+SAMPLE_TUM = Path(__file__).resolve().parents[1] / "samples" / "handheld.tum"
+
+
+def _one_line_error(capsys, text: str) -> None:
+    err = capsys.readouterr().err.strip()
+    assert text in err, err
+    assert "Traceback" not in err and "\n" not in err, err
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_a_folder_of_the_users_is_never_replaced(tmp_path, capsys):
+    proj = tmp_path / "proj"
+    proj.mkdir()
+    (proj / "notes.txt").write_text("my notes")
+    (proj / "img_0001.png").write_bytes(b"\x89PNG not really")
+    before = _snapshot(proj)
+    assert main(["fit", str(SAMPLE_MODEL), "-o", str(proj), "-q"]) == 1
+    _one_line_error(capsys, "camsmooth did not write")
+    assert _snapshot(proj) == before
+    assert [p.name for p in tmp_path.iterdir()] == ["proj"]  # no temporaries
+    # a folder camsmooth wrote is replaced freely; --force replaces any folder
+    out = tmp_path / "model"
+    assert main(["fit", str(SAMPLE_MODEL), "-o", str(out), "-q"]) == 0
+    assert (out / MARKER).is_file() and (out / "images.bin").is_file()
+    assert main(["fit", str(SAMPLE_MODEL), "-o", str(out), "-q", "--frames", "20"]) == 0
+    assert len(cs.read(out)) == 20
+    assert main(["fit", str(SAMPLE_MODEL), "-o", str(proj), "-q", "--force"]) == 0
+    assert not (proj / "notes.txt").exists() and (proj / MARKER).is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model", "proj"]
+
+
+def test_a_file_or_a_link_is_not_replaced_by_a_folder(tmp_path, capsys):
+    f = tmp_path / "model"
+    f.write_text("a file")
+    assert main(["fit", str(SAMPLE_MODEL), "-o", str(f), "--format", "colmap", "-q"]) == 1
+    _one_line_error(capsys, "is a file or a link")
+    assert f.read_text() == "a file"
+    target = tmp_path / "elsewhere"
+    target.mkdir()
+    link = tmp_path / "link"
+    link.symlink_to(target)
+    assert main(["fit", str(SAMPLE_MODEL), "-o", str(link), "--format", "colmap", "-q", "--force"]) == 1
+    _one_line_error(capsys, "is a file or a link")
+    assert link.is_symlink()
+
+
+def test_file_outputs_keep_modes_and_links_and_refuse_folders(tmp_path, capsys):
+    out = tmp_path / "out.tum"
+    assert main(["fit", str(SAMPLE_TUM), "-o", str(out), "-q"]) == 0
+    os.chmod(out, 0o600)
+    assert main(["fit", str(SAMPLE_TUM), "-o", str(out), "-q", "--frames", "10"]) == 0
+    assert (out.stat().st_mode & 0o777) == 0o600 and len(cs.read(out)) == 10
+    real = tmp_path / "real.tum"
+    real.write_text("")
+    link = tmp_path / "via-link.tum"
+    link.symlink_to(real)
+    assert main(["fit", str(SAMPLE_TUM), "-o", str(link), "-q"]) == 0
+    assert link.is_symlink() and len(cs.read(real)) > 10
+    folder = tmp_path / "a-folder.tum"
+    folder.mkdir()
+    assert main(["fit", str(SAMPLE_TUM), "-o", str(folder), "-q"]) == 1
+    _one_line_error(capsys, "is a folder: give a file name")
+
+
+def test_colliding_outputs_are_refused(tmp_path, capsys):
+    out = tmp_path / "p.tum"
+    out.write_text("keep me")
+    for extra in (["--diagnostics", str(out)], ["--intrinsics-out", str(out)]):
+        code = main(["detect", str(tmp_path), "-o", str(out), "--tag-id", "0", "--tag-size", "0.1",
+                     "--intrinsics", str(tmp_path / "cam.yaml"), *extra])
+        assert code == 1
+        _one_line_error(capsys, "name the same file")
+    assert out.read_text() == "keep me"
+
+
+def test_a_model_that_does_not_write_whole_replaces_nothing(tmp_path, monkeypatch):
+    import pycolmap
+
+    out = tmp_path / "model"
+    cs.write(cs.read(SAMPLE_MODEL), out, format="colmap")
+    before = _snapshot(out)
+
+    def short_write(self, folder):  # what a full disk leaves: empty files
+        for name in ("cameras.bin", "images.bin", "points3D.bin"):
+            Path(folder, name).write_bytes(b"")
+
+    monkeypatch.setattr(pycolmap.Reconstruction, "write", short_write)
+    with pytest.raises(cs.CamsmoothError, match="did not write whole"):
+        cs.write(cs.read(SAMPLE_MODEL), out, format="colmap")
+    assert _snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_a_signal_mid_write_leaves_the_old_output_and_no_temporaries(tmp_path, sig, capsys, monkeypatch):
+    """The signal arrives while the temporary output is half written (sent from inside the
+    write, so the timing is certain): the command stops with one line and 128 + signal."""
+    out = tmp_path / "big.tum"
+    out.write_text("the previous output\n")
+    real_write = Path.write_text
+
+    def half_then_signal(self, data, *args, **kwargs):
+        if self.name.startswith(".big.tum."):
+            real_write(self, data[: len(data) // 2], *args, **kwargs)
+            os.kill(os.getpid(), sig)
+            time.sleep(1.0)  # the handler raises here, in the main thread
+        return real_write(self, data, *args, **kwargs)
+
+    saved = {s_: signal.getsignal(s_) for s_ in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        for s_ in saved:
+            signal.signal(s_, signal.SIG_DFL)
+        monkeypatch.setattr(Path, "write_text", half_then_signal)
+        code = main(["fit", str(SAMPLE_TUM), "-o", str(out), "--frames", "5000", "-q"])
+    finally:
+        for s_, h in saved.items():
+            signal.signal(s_, h)
+    assert code == 128 + sig
+    _one_line_error(capsys, f"stopped by {signal.Signals(sig).name}")
+    assert out.read_text() == "the previous output\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["big.tum"]
