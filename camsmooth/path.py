@@ -304,11 +304,14 @@ class PosePath:
         elif n is not None:
             if int(n) < 1:
                 raise CamsmoothError(f"the number of frames must be at least 1, got {n}")
+            _check_count(int(n))
             out_t = origin + np.linspace(0.0, span, int(n)) if n > 1 else np.array([origin])
         elif fps is not None:
             if not (np.isfinite(fps) and fps > 0):
                 raise CamsmoothError(f"fps must be positive, got {fps}")
-            count = int(np.floor(span * fps * (1 + 1e-12))) + 1
+            frames = span * fps
+            _check_count(frames + 1 if np.isfinite(frames) else float("inf"))
+            count = int(np.floor(frames * (1 + 1e-12))) + 1
             out_t = origin + np.arange(count) / fps
         else:
             out_t = (np.asarray(self.orientation_curve.times).copy() if duration is None
@@ -349,3 +352,16 @@ class PosePath:
             return Trajectory(out_t, q, p, cameras=self.camera, metadata=meta)
         clock_t = given_t if times is not None else self._clock(out_t)
         return Trajectory(clock_t, q, p, cameras=self.camera, metadata=meta, time_origin=self.time_origin)
+
+
+MAX_SAMPLES = 50_000_000  # about 10 GB of samples and temporaries: beyond it, refuse up front
+
+
+def _check_count(count: float) -> None:
+    """Refuse, before allocating, a sample count that would not fit in memory."""
+    if not count <= MAX_SAMPLES:
+        gb = 200.0 * count / 1e9 if np.isfinite(count) else float("inf")
+        raise CamsmoothError(
+            f"{count:.3g} frames would need about {gb:.3g} GB; ask for at most {MAX_SAMPLES:,} "
+            "(fewer --frames, a lower --fps or a shorter --duration)"
+        )

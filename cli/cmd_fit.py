@@ -13,6 +13,8 @@ from camsmooth.timebase import describe_span
 from .common import nonnegative_float, positive_float, positive_int
 from .input_options import add_input_arguments, input_format, input_options
 
+MAX_LEVEL_S = 1e6  # a smoothing time scale beyond eleven days smooths nothing more
+
 DESCRIPTION = """\
 Fit a smooth camera path to the poses in INPUT and write it, sampled, to OUTPUT.
 
@@ -158,6 +160,9 @@ def _parse_smooth(text: str | None) -> float | str | None:
         raise CamsmoothError(f"--smooth: expected a level >= 0 or 'auto', got {text!r}") from None
     if not v >= 0:
         raise CamsmoothError(f"--smooth: expected a level >= 0, got {text!r}")
+    if not v <= MAX_LEVEL_S:
+        raise CamsmoothError(f"--smooth: a level is a time scale in seconds, at most {MAX_LEVEL_S:g}; "
+                             f"got {text!r}")
     return v
 
 

@@ -139,3 +139,17 @@ def test_a_signal_mid_write_leaves_the_old_output_and_no_temporaries(tmp_path, s
     _one_line_error(capsys, f"stopped by {signal.Signals(sig).name}")
     assert out.read_text() == "the previous output\n"
     assert [p.name for p in tmp_path.iterdir()] == ["big.tum"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--fps", "1e12"], "frames would need about"),
+    (["--frames", "1000000000"], "frames would need about"),
+    (["--duration", "1e300", "--fps", "30"], "frames would need about"),
+    (["--smooth", "1e300"], "at most 1e+06"),
+    (["--smooth", "auto", "--keys", "every:1e20"], "expected every:K with an integer K"),
+])
+def test_unbounded_numbers_are_refused_with_one_line(tmp_path, capsys, args, message):
+    out = tmp_path / "o.tum"
+    assert main(["fit", str(SAMPLE_TUM), "-o", str(out), *args]) == 1
+    _one_line_error(capsys, message)
+    assert not out.exists() and list(tmp_path.iterdir()) == []

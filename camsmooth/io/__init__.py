@@ -30,6 +30,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..errors import CamsmoothError, InputError
 from ..trajectory import Trajectory
 from .jsonfmt import read_json, write_json
@@ -56,6 +58,9 @@ WRITE_FORMATS = ("tum", "euroc", "kitti", "json", "colmap", "nerfstudio", "trans
 FORMATS = WRITE_FORMATS  # the output formats (the CLI's --format)
 
 COLMAP_FILES = ("cameras", "images", "points3D", "rigs", "frames")
+# what a reader raises on a value of the wrong kind that it did not check for
+_MALFORMED = (TypeError, ValueError, KeyError, IndexError, AttributeError, OverflowError,
+              ArithmeticError, RecursionError, np.linalg.LinAlgError)
 _BAG_EXTENSIONS = (".bag", ".db3", ".mcap")
 _SNIFF_BYTES = 1 << 14
 
@@ -209,7 +214,16 @@ def read(path: str | os.PathLike[str], format: str | None = None, **options: Any
     wrong = sorted(k for k in options if k not in accepted)
     if wrong:
         raise CamsmoothError(f"{p}: option {', '.join(wrong)} does not apply to {fmt} input")
-    return reader(p, **options)
+    try:
+        return reader(p, **options)
+    except CamsmoothError:
+        raise
+    except _MALFORMED as exc:
+        # The readers check what they know to check; a value of the wrong kind deeper in a
+        # file (a string where a matrix belongs, a ragged or singular matrix) still ends as
+        # one line naming the file, never a traceback.
+        what = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+        raise InputError(f"malformed {fmt} file: {what}", p) from None
 
 
 def write(traj: Trajectory, path: str | os.PathLike[str], format: str | None = None, **options: Any) -> None:

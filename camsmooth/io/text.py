@@ -14,7 +14,7 @@ def read_text(path: str | os.PathLike[str], what: str = "file", missing: str = "
     """The UTF-8 text of ``path``; a missing file, a folder or binary data is an InputError."""
     p = Path(path)
     try:
-        return p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8-sig")  # a byte-order mark some editors add is not data
     except FileNotFoundError:
         raise InputError(missing, p) from None
     except IsADirectoryError:
@@ -32,6 +32,8 @@ def read_json_object(
         d = json.loads(read_text(p, what, missing))
     except json.JSONDecodeError as exc:
         raise InputError(f"invalid JSON: {exc.msg}", p, exc.lineno) from None
+    except RecursionError:
+        raise InputError("invalid JSON: nested too deeply", p) from None
     if not isinstance(d, dict):
         raise InputError(f"a {what} must hold a JSON object at the top level", p)
     return d
