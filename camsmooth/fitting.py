@@ -133,6 +133,7 @@ def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: str, position: st
             raise CamsmoothError("a closed path needs at least 2 distinct poses")
     orientation = SphericalBezier(k.times, k.quaternions, end)
     pos = HermiteCurve(k.times, k.positions, end, position)
+    _warn_close_keys(k.times, orientation.keys, k.positions)
     if orientation.lift_report is not None:
         info["lift"] = {
             "flipped": len(orientation.lift_report.flipped),
@@ -150,3 +151,35 @@ def _is_closed(k: Trajectory) -> bool:
         float(angle(k.quaternions[0], k.quaternions[-1])) <= 1e-6
         and np.abs(k.positions[0] - k.positions[-1]).max() <= 1e-9 * scale
     )
+
+
+CLOSE_KEYS = 0.05  # a key step this much shorter than the typical one is "close"
+FAST_STEP = 5.0  # ... and a problem when the motion over it is this much faster than typical
+
+
+def _warn_close_keys(t: np.ndarray, q: np.ndarray, p: np.ndarray) -> None:
+    """Warn when two keys sit much closer in time than the others yet apart in pose: an
+    interpolating curve must then turn fast between them, and its tangents (which see that
+    fast step) make it swing around the neighbouring keys."""
+    import warnings
+
+    from .quaternion import angle
+
+    h = np.diff(t)
+    if len(h) < 2:
+        return
+    typical = float(np.median(h))
+    rate = angle(q[1:], q[:-1]) / h
+    speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / h
+    close = (h < CLOSE_KEYS * typical) & ((rate > FAST_STEP * max(float(np.median(rate)), 1e-12))
+                                          | (speed > FAST_STEP * max(float(np.median(speed)), 1e-12)))
+    if close.any():
+        i = int(np.argmax(close))
+        more = f" ({int(close.sum())} such pairs)" if close.sum() > 1 else ""
+        warnings.warn(
+            f"keys {i} and {i + 1} (t = {t[i]:.6g} and {t[i + 1]:.6g} s) are {h[i]:.3g} s apart where keys "
+            f"are usually {typical:.3g} s apart, yet {np.degrees(angle(q[i], q[i + 1])):.3g} deg and "
+            f"{float(np.linalg.norm(p[i + 1] - p[i])):.3g} m apart: the curve must swing between them"
+            f"{more}; drop one of them, or smooth (smooth='auto')",
+            stacklevel=3,
+        )

@@ -69,6 +69,37 @@ def orthonormalize(m: ArrayLike) -> Array:
     return u @ vt
 
 
+ROTATION_TOL = 1e-3  # a "rotation" matrix further than this from orthonormal is warned about
+
+
+def check_rotation_matrices(m: ArrayLike, what: str = "pose") -> None:
+    """Refuse matrices that are no rotation at all (determinant <= 0: a reflection or
+    singular), and warn once (first index, count, deviation) for those further than
+    :data:`ROTATION_TOL` from orthonormal (scaled or sheared), which the conversions replace
+    by the nearest rotation."""
+    import warnings
+
+    from .errors import CamsmoothError
+
+    m = np.asarray(m, dtype=np.float64).reshape(-1, 3, 3)
+    if len(m) == 0:
+        return
+    det = np.linalg.det(m)
+    bad = ~(det > 0)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise CamsmoothError(f"{what} {i}: its rotation part has determinant {float(det[i]):.3g} "
+                             "(a reflection or a singular matrix), not a rotation")
+    dev = np.abs(np.einsum("nji,njk->nik", m, m) - np.eye(3)).max(axis=(1, 2))
+    off = dev > ROTATION_TOL
+    if off.any():
+        i = int(np.argmax(off))
+        more = f" ({int(off.sum())} in all)" if off.sum() > 1 else ""
+        warnings.warn(f"{what} {i}: its rotation part is off a rotation by {float(dev[i]):.3g} "
+                      f"(max |R^T R - I|; scaled or sheared), replaced by the nearest rotation{more}",
+                      stacklevel=3)
+
+
 def quat_from_matrix(m: ArrayLike, *, tol: float = 1e-9) -> Array:
     """Unit quaternions ``(..., 4)`` of rotation matrices ``(..., 3, 3)``.
 

@@ -53,8 +53,18 @@ class Camera:
 
     def __post_init__(self) -> None:
         vals = (self.width, self.height, self.fx, self.fy, self.cx, self.cy)
-        if not all(math.isfinite(v) for v in vals):
-            raise CamsmoothError(f"camera intrinsics must be finite, got {vals}")
+        try:
+            finite = all(math.isfinite(v) for v in vals) and all(math.isfinite(v) for v in self.distortion)
+        except TypeError:
+            raise CamsmoothError(f"camera intrinsics must be numbers, got {vals} {self.distortion}") from None
+        if not finite:
+            raise CamsmoothError(f"camera intrinsics must be finite, got {vals}, "
+                                 f"distortion {self.distortion}")
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or float(v) != int(v):
+                raise CamsmoothError(f"camera {name} must be a whole number of pixels, got {v}")
+            object.__setattr__(self, name, int(v))
         if self.width <= 0 or self.height <= 0 or self.fx <= 0 or self.fy <= 0:
             raise CamsmoothError(
                 f"camera needs positive size and focal lengths, got {self.width}x{self.height}, "
@@ -228,11 +238,18 @@ class Trajectory:
         return cls(times, q_wc, -qt.rotate(q_wc, t_cw), **kwargs)
 
     @classmethod
-    def from_matrices(cls, times: ArrayLike, world_from_cam: ArrayLike, **kwargs: Any) -> Trajectory:
-        """From 4x4 (or 3x4) world_from_cam matrices; rotations are re-orthonormalised."""
+    def from_matrices(cls, times: ArrayLike, world_from_cam: ArrayLike, *, check_rotations: bool = True,
+                      **kwargs: Any) -> Trajectory:
+        """From 4x4 (or 3x4) world_from_cam matrices; rotations are re-orthonormalised.
+
+        ``check_rotations``: refuse reflections and singular matrices, warn for rotation
+        parts far from orthonormal (:func:`camsmooth.rotations.check_rotation_matrices`).
+        """
         m = np.asarray(world_from_cam, dtype=np.float64)
         if m.ndim != 3 or m.shape[1:] not in ((4, 4), (3, 4)):
             raise CamsmoothError(f"pose matrices must have shape (N, 4, 4) or (N, 3, 4), got {m.shape}")
+        if check_rotations:
+            rt.check_rotation_matrices(m[:, :3, :3])
         return cls(times, rt.quat_from_matrix(m[:, :3, :3]), m[:, :3, 3], **kwargs)
 
     # -- views --------------------------------------------------------------------------

@@ -8,6 +8,7 @@ import signal
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from camsmooth_cli.main import main
 
@@ -153,3 +154,62 @@ def test_unbounded_numbers_are_refused_with_one_line(tmp_path, capsys, args, mes
     assert main(["fit", str(SAMPLE_TUM), "-o", str(out), *args]) == 1
     _one_line_error(capsys, message)
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_a_full_disk_is_one_line_and_replaces_nothing(tmp_path, capsys, monkeypatch):
+    import errno
+
+    out = tmp_path / "o.tum"
+    out.write_text("old\n")
+
+    def no_space(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_text", no_space)
+    assert main(["fit", str(SAMPLE_TUM), "-o", str(out), "-q"]) == 1
+    _one_line_error(capsys, "could not write (No space left on device); nothing was replaced")
+    monkeypatch.undo()
+    assert out.read_text() == "old\n" and [p.name for p in tmp_path.iterdir()] == ["o.tum"]
+
+
+def test_silent_bad_values_are_refused_or_said():
+    from camsmooth import rotations as rt
+
+    with pytest.raises(cs.CamsmoothError, match="whole number of pixels"):
+        cs.Camera(640.7, 480, 500.0, 500.0, 320.0, 240.0)
+    with pytest.raises(cs.CamsmoothError, match="positive size"):
+        cs.Camera(-640, 480, 500.0, 500.0, 320.0, 240.0)
+    with pytest.raises(cs.CamsmoothError, match="finite"):
+        cs.Camera(640, 480, 500.0, 500.0, 320.0, 240.0, "OPENCV", (float("nan"), 0.0, 0.0, 0.0))
+    m = np.tile(np.eye(4), (3, 1, 1))
+    m[1, 0, 0] = -1.0  # a reflection
+    with pytest.raises(cs.CamsmoothError, match="pose 1: its rotation part has determinant -1"):
+        cs.Trajectory.from_matrices(np.arange(3.0), m)
+    m[1, 0, 0] = 0.0  # singular
+    with pytest.raises(cs.CamsmoothError, match="determinant 0"):
+        cs.Trajectory.from_matrices(np.arange(3.0), m)
+    m[1, :3, :3] = 2.0 * np.eye(3)  # scaled
+    with pytest.warns(UserWarning, match=r"pose 1: its rotation part is off a rotation by 3 "):
+        traj = cs.Trajectory.from_matrices(np.arange(3.0), m)
+    np.testing.assert_allclose(traj.rotation_matrices()[1], np.eye(3), atol=1e-12)
+    # near-coincident keys 2 deg apart: the interpolating curve swings; it is said
+    t = np.array([0, 1, 1.001, 2, 3.0])
+    q = rt.quat_from_euler("ZYX", np.c_[np.radians([0, 10, 12, 20, 30]), np.zeros((5, 2))])
+    with pytest.warns(UserWarning, match=r"keys 1 and 2 \(t = 1 and 1.001 s\) are 0.001 s apart"):
+        cs.fit(cs.Trajectory(t, q, np.zeros((5, 3))))
+
+
+@pytest.mark.parametrize("names, fmt, message", [
+    (["a b.png", "b.png", "c.png"], "colmap-text", "has white space"),
+    (["", "b.png", "c.png"], "colmap", "is empty"),
+    (["../../x.png", "b.png", "c.png"], "transforms", "would point outside the dataset"),
+    (["/etc/passwd", "b.png", "c.png"], "transforms", "would point outside the dataset"),
+])
+def test_names_that_would_corrupt_or_escape_an_output_are_refused(tmp_path, names, fmt, message):
+    cam = cs.Camera(640, 480, 500.0, 500.0, 320.0, 240.0)
+    traj = cs.Trajectory(np.arange(3.0), [[1.0, 0, 0, 0]] * 3, np.zeros((3, 3)), names=names, cameras=cam)
+    out = tmp_path / ("transforms.json" if fmt == "transforms" else "model")
+    kw = {"text": True} if fmt == "colmap-text" else {}
+    with pytest.raises(cs.CamsmoothError, match=message):
+        cs.write(traj, out, format=fmt.removesuffix("-text"), **kw)
+    assert list(tmp_path.iterdir()) == []

@@ -84,8 +84,15 @@ def test_tour_is_a_short_permutation(n, seed):
     length = tour_length(e, order)
     first = int(np.argmax(np.sum((e - e.mean(0)) ** 2, 1)))
     assert length <= tour_length(e, _nearest_neighbour(e, first)) + 1e-9
+    # a local-search tour is no optimum: a lucky permutation of a few views can beat it a
+    # little (n=4, seed=345: by 3 %), never by much; for a few views, check the optimum itself
     for _ in range(5):
-        assert length <= tour_length(e, rng.permutation(n)) + 1e-9
+        assert length <= 1.1 * tour_length(e, rng.permutation(n)) + 1e-9
+    if n <= 7:
+        from itertools import permutations
+
+        best = min(tour_length(e, np.array(p)) for p in permutations(range(n)) if p[0] < p[-1])
+        assert length <= 1.1 * best + 1e-9
 
 
 @settings(max_examples=20, deadline=None)

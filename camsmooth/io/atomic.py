@@ -22,6 +22,10 @@ from ..errors import CamsmoothError
 MARKER = ".camsmooth"  # in every folder camsmooth writes: it may replace such a folder
 
 
+def _write_error(path: Path, exc: OSError) -> CamsmoothError:
+    return CamsmoothError(f"{path}: could not write ({exc.strerror or exc}); nothing was replaced")
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -64,6 +68,9 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
         if tmp_path.exists():
             os.chmod(tmp_path, mode)
         os.replace(tmp_path, path)
+    except OSError as exc:  # a full disk, a quota, a vanished folder: one line, nothing replaced
+        tmp_path.unlink(missing_ok=True)
+        raise _write_error(path, exc) from None
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise
@@ -108,6 +115,9 @@ def atomic_dir(path: str | os.PathLike[str], *, force: bool = False) -> Iterator
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(tmp, path)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise _write_error(path, exc) from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -264,6 +264,11 @@ def write_colmap(
         cloud = traj.metadata.get("points")
         if cloud is not None and hasattr(cloud, "xyz") and len(cloud):
             points, colors = cloud.xyz, cloud.rgb
+    for i, name in enumerate(traj.names or ()):
+        if not name or "\0" in name or (text and any(c.isspace() for c in name)):
+            why = ("is empty" if not name else "has a NUL" if "\0" in name
+                   else "has white space (images.txt splits on it)")
+            raise CamsmoothError(f"frame {i}: image name {name!r} {why}: the COLMAP model is not written")
     rec = build_reconstruction(traj, points=points, colors=colors, observations=observations,
                                camera=camera)
     path = Path(path)

@@ -134,7 +134,7 @@ def read_kitti(
         rate = KITTI_FPS if fps is None else float(fps)
         t, origin = np.arange(len(m), dtype=np.float64) / rate, None
         meta["fps"] = rate
-    return Trajectory.from_matrices(t, m, metadata=meta, time_origin=origin)
+    return Trajectory.from_matrices(t, m, metadata=meta, time_origin=origin, check_rotations=False)
 
 
 def format_kitti(traj: Trajectory) -> str:

@@ -232,6 +232,7 @@ def _from_gl(times: ArrayLike, c2w: NDArray[np.float64], world: NDArray[np.float
     W = np.eye(4) if world is None else world
     s, WR = _split(W)
     Winv = np.linalg.inv(W)
+    rt.check_rotation_matrices(c2w[:, :3, :3], "camera")
     R = rt.orthonormalize(c2w[:, :3, :3])
     R_cv = WR.T @ R @ GL_FROM_CV
     c = c2w[:, :3, 3] @ Winv[:3, :3].T + Winv[:3, 3]
@@ -559,9 +560,16 @@ def write_transforms(
     image_dir: str = "images",
     camera: Camera | None = None,
 ) -> None:
-    """Write ``traj`` as transforms.json (see :func:`transforms_dict`), atomically."""
+    """Write ``traj`` as transforms.json (see :func:`transforms_dict`), atomically. Image
+    names must be relative paths inside the dataset (no absolute paths, no ``..``): a
+    trainer opens them."""
+    for i, name in enumerate(traj.names or ()):
+        parts = PurePosixPath(name.replace("\\", "/")).parts
+        if not name or name.startswith(("/", "\\")) or ".." in parts or "\n" in name:
+            raise CamsmoothError(f"frame {i}: image name {name!r} would point outside the dataset "
+                                 "(absolute, '..' or empty): transforms.json is not written")
     text = json.dumps(transforms_dict(traj, applied_transform=applied_transform,
-                                      image_dir=image_dir, camera=camera), indent=1)
+                                      image_dir=image_dir, camera=camera), indent=1, allow_nan=False)
     with atomic_path(path) as tmp:
         tmp.write_text(text + "\n", encoding="utf-8")
 
