@@ -65,7 +65,19 @@ def _figure(rows: int, title: str | None) -> tuple[Any, Sequence[Any]]:
     return fig, axes
 
 
+PLOT_FORMATS = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+
+
+def check_plot_path(path: str | os.PathLike[str]) -> None:
+    """Refuse, before any work, a plot file whose extension is not an image format."""
+    suffix = os.path.splitext(os.fspath(path))[1].lower()
+    if suffix not in PLOT_FORMATS:
+        raise CamsmoothError(f"{path}: a plot is written as {', '.join(PLOT_FORMATS)}, "
+                             f"not {suffix or 'no extension'!r}")
+
+
 def _save(fig: Any, path: str | os.PathLike[str]) -> None:
+    check_plot_path(path)
     suffix = os.path.splitext(os.fspath(path))[1] or ".png"
     with atomic_path(path, suffix=suffix) as tmp:
         fig.savefig(tmp, dpi=110)

@@ -69,6 +69,10 @@ def run(args: argparse.Namespace) -> int:
         timed = guess_read_format(path) in ("tum", "euroc", "kitti", "bag")
         return read(path, **({"strict": True} if args.strict and timed else {}))
 
+    if args.plot:
+        from camsmooth.plots import check_plot_path
+
+        check_plot_path(args.plot)  # before any work
     est = load(args.estimate)
     ref = load(args.reference)
     keys = load(args.keys) if args.keys else None

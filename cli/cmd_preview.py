@@ -8,7 +8,7 @@ from pathlib import Path
 
 from camsmooth.errors import CamsmoothError
 
-from .common import positive_float, positive_int, vec3
+from .common import bounded_int, positive_float, positive_int, vec3
 
 VIEW_HELP = (
     "orbit: a camera circling the scene while a marker rides the path; top: from above; "
@@ -65,7 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="orbit height above the horizon in degrees (default 30)")
     p.add_argument("--size", type=size, metavar="WxH",
                    help="output size in pixels (default 1280x720; follow: the path's camera)")
-    p.add_argument("--frames", type=positive_int, metavar="N",
+    p.add_argument("--frames", type=bounded_int(100_000, "frames"), metavar="N",
                    help="frames to render (default: orbit/top/fixed 120, follow every pose)")
     p.add_argument("--fps", type=positive_float, default=30.0, help="video frame rate (default 30)")
     p.add_argument("--time", type=float, metavar="SEC",

@@ -8,7 +8,7 @@ import sys
 
 from camsmooth.errors import CamsmoothError
 
-from .common import nonnegative_float, positive_float, positive_int
+from .common import bounded_int, nonnegative_float, positive_float, positive_int
 
 NOISE_FLAGS = (
     # flag, NoiseModel field, default, help (unit first)
@@ -60,7 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g = p.add_argument_group("rate and length")
     g.add_argument("--fps", type=positive_float, default=30.0, help="frames per second")
     length = g.add_mutually_exclusive_group()
-    length.add_argument("--frames", type=positive_int, help="number of frames")
+    length.add_argument("--frames", type=bounded_int(10_000_000, "frames"), help="number of frames")
     length.add_argument("--duration", type=positive_float,
                         help="seconds (default 10 when --frames is not given)")
     g.add_argument("--seed", type=int, default=0, help="random seed (scene and noise)")
@@ -69,7 +69,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--height", type=positive_int, default=720, help="image height, pixels")
     c.add_argument("--fov", type=positive_float, default=60.0,
                    help="vertical field of view, degrees")
-    c.add_argument("--points", type=positive_int, default=20000,
+    c.add_argument("--points", type=bounded_int(10_000_000, "points"), default=20000,
                    help="number of scene points")
     n = p.add_argument_group("noise (applied to noisy.tum and the COLMAP poses)")
     for flag, field, default, text in NOISE_FLAGS:

@@ -64,3 +64,15 @@ def distinct_outputs(**paths: object) -> None:
         if key in seen:
             raise CamsmoothError(f"{flag} and {seen[key]} name the same file {value}: give each its own")
         seen[key] = flag
+
+
+def bounded_int(high: int, what: str):  # noqa: ANN201 - an argparse type
+    """An argparse type for a positive integer up to ``high`` (``what`` names the unit)."""
+
+    def parse(text: str) -> int:
+        v = positive_int(text)
+        if v > high:
+            raise argparse.ArgumentTypeError(f"at most {high:,} {what}, got {text!r}")
+        return v
+
+    return parse

@@ -213,3 +213,25 @@ def test_names_that_would_corrupt_or_escape_an_output_are_refused(tmp_path, name
     with pytest.raises(cs.CamsmoothError, match=message):
         cs.write(traj, out, format=fmt.removesuffix("-text"), **kw)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_more_unbounded_numbers_and_bad_outputs_are_one_line(tmp_path, capsys):
+    gt = tmp_path / "gt.tum"
+    cs.write(cs.read(SAMPLE_TUM), gt)
+    cases = [
+        (["eval", str(gt), "-r", str(gt), "--plot", str(tmp_path / "x.xyz")], "a plot is written as"),
+        (["preview", str(gt), "-o", str(tmp_path / "p.png"), "--sheet", "1000x1000"], "at most 400 frames"),
+    ]
+    for args, message in cases:
+        assert main(args) == 1
+        _one_line_error(capsys, message)
+    for args, message in [(["synth", "orbit", "-o", str(tmp_path / "s"), "--points", "1000000000"],
+                           "at most 10,000,000 points"),
+                          (["preview", str(gt), "-o", str(tmp_path / "p.mp4"), "--frames", "100000000"],
+                           "at most 100,000 frames")]:
+        with pytest.raises(SystemExit) as exc:  # argparse: usage and one error line, exit 2
+            main(args)
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gt.tum"]

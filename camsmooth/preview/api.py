@@ -52,6 +52,9 @@ class PreviewResult:
     workers: int
 
 
+MAX_SHEET = 400  # frames in one contact sheet (a 20x20 grid)
+
+
 def _parse_sheet(sheet: str | tuple[int, int] | None) -> tuple[int, int] | None:
     if sheet is None:
         return None
@@ -66,6 +69,9 @@ def _parse_sheet(sheet: str | tuple[int, int] | None) -> tuple[int, int] | None:
         c, r = sheet
     if c < 1 or r < 1:
         raise CamsmoothError(f"contact sheet needs at least 1x1, got {c}x{r}")
+    if c * r > MAX_SHEET:
+        raise CamsmoothError(f"contact sheet of {c}x{r} = {c * r} frames: at most {MAX_SHEET} frames in "
+                             "one image")
     return c, r
 
 
