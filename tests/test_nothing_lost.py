@@ -235,3 +235,24 @@ def test_more_unbounded_numbers_and_bad_outputs_are_one_line(tmp_path, capsys):
         err = capsys.readouterr().err
         assert message in err and "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["gt.tum"]
+
+
+def test_empty_and_oversized_frames_are_skipped_like_truncated_ones():
+    import cv2
+
+    from camsmooth.apriltag.detect import TagDetector
+    from camsmooth.apriltag.layouts import Layout
+    from camsmooth.apriltag.pipeline import png_size, process_frame
+    from camsmooth.apriltag.sources import Frame
+
+    cam = cs.Camera(640, 480, 500.0, 500.0, 320.0, 240.0)
+    ok, png = cv2.imencode(".png", np.full((480, 640), 200, np.uint8))
+    good = png.tobytes()
+    huge = bytearray(good)
+    huge[16:24] = (30000).to_bytes(4, "big") + (30000).to_bytes(4, "big")  # declares 30000x30000
+    assert png_size(huge) == (30000, 30000) and png_size(good) == (640, 480)
+    kw = {"detector": TagDetector(), "camera": cam, "layout": Layout.single(0, 0.1, "36h11")}
+    for data in (b"", bytes(huge), good[: len(good) // 2], b"not an image"):
+        r = process_frame(Frame(0, "x.png", 0.0, data), **kw)
+        assert not r.readable
+    assert process_frame(Frame(0, "x.png", 0.0, good), **kw).readable

@@ -50,13 +50,29 @@ class FrameResult:
     corners: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 2)))  # detected, px
 
 
+def png_size(data: bytes | bytearray) -> tuple[int, int] | None:
+    """``(width, height)`` from a PNG's IHDR chunk without decoding it; ``None`` otherwise."""
+    if len(data) >= 24 and bytes(data[:8]) == b"\x89PNG\r\n\x1a\n" and bytes(data[12:16]) == b"IHDR":
+        return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+    return None
+
+
 def process_frame(frame: Frame, *, detector: TagDetector, camera: Camera, layout: Layout,
                   reject_px: float = 4.0) -> FrameResult:
     """Decode, detect and solve one frame (runs in a worker; everything here pickles)."""
     data = frame.data
     img = None
     if isinstance(data, bytes | bytearray):
-        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_GRAYSCALE)
+        # An empty or corrupt file is an unreadable frame, as a truncated one is; a header that
+        # declares far more pixels than the camera has is not decoded at all (a small file
+        # can declare 30000x30000 and cost gigabytes).
+        size = png_size(data)
+        too_big = size is not None and size[0] * size[1] > 4 * camera.width * camera.height
+        if len(data) and not too_big:
+            try:
+                img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_GRAYSCALE)
+            except cv2.error:
+                img = None
     elif data is not None:
         img = np.asarray(data)
     if img is None or img.size == 0:
