@@ -17,12 +17,11 @@ the data in the least-squares sense with a roughness penalty, robustly:
   fit the residual rotation vectors ``2 log(R(t_i)^-1 y_i)`` through the same ``B``, and the
   penalty acts on the second differences of the keys' angular velocities
   ``w_k = 2 log(Q_k^-1 Q_{k+1}) / h``. A few iterations converge.
-* **Robustness**: starting weights come from how far each frame is from what its
-  neighbours predict; then iteratively reweighted with Tukey's biweight on the residual
-  norm, the scale from the median residual; frames whose weight reaches zero are the
-  rejected outliers (listed). Quaternion signs are lifted first. Frames missing for a while
-  (gaps) simply have no data near some knots: the penalty bridges them with the smoothest
-  motion (reported).
+* **Robustness**: outliers are found before any fit, each frame against its neighbours
+  (:mod:`camsmooth.outliers`), then as spikes against a pilot fit; rejected frames and time
+  gaps are bridged by the curve through the kept frames, at a small weight, so no stretch is
+  ever free (listed and reported). Quaternion signs are lifted first. The design, and why
+  the fit's own residuals are not used to reject frames: ``docs/design.md``.
 
 The smoothing level is a time scale ``tau`` in seconds: motions with periods shorter than
 ``tau`` are attenuated by more than half (the penalised fit's response is
@@ -45,15 +44,13 @@ from . import quaternion as qt
 from .errors import CamsmoothError
 from .hermite import HermiteCurve
 from .lift import lift
-from .outliers import NeighbourTest, test_positions, test_rotations
+from .outliers import MAXWELL_MEDIAN, TUKEY_C, NeighbourTest, test_positions, test_rotations
 from .path import PosePath
 from .sbezier import SphericalBezier
 from .trajectory import Camera, Trajectory
 
 Array = NDArray[np.float64]
 
-TUKEY_C = 5.0  # cut-off of the biweight, in robust standard deviations per axis
-MAXWELL_MEDIAN = 1.5382  # median of |x| for x ~ N(0, I_3): turns a median norm into sigma
 AUTO_GRID = 17  # levels tried by the cross-validation
 FOLDS = 5
 
@@ -388,29 +385,6 @@ def _running_median(x: Array, width: int) -> Array:
     return median_filter(x, size=(width, 1), mode="nearest")
 
 
-_PAIRS = ((-1, 1), (-2, 2), (-2, -1), (1, 2), (-2, 1), (-1, 2))
-
-
-def neighbour_prediction(times: Array, x: Array) -> Array:
-    """Each frame predicted from its neighbours alone: the component-wise median of the
-    six straight lines through two of the frames at offsets -2, -1, +1, +2.
-
-    An outlier never predicts itself and spoils at most half of its neighbours'
-    predictions, and a straight line follows steady motion, unlike a running median (which
-    lags behind fast turns and would flag them as outliers).
-    """
-    n = len(times)
-    idx = np.arange(n)
-    preds = []
-    for a, b in _PAIRS:
-        ia, ib = np.clip(idx + a, 0, n - 1), np.clip(idx + b, 0, n - 1)
-        ta, tb = times[ia], times[ib]
-        same = ia == ib
-        lam = np.where(same, 0.0, (times - ta) / np.where(same, 1.0, tb - ta))
-        preds.append(x[ia] + lam[:, None] * (x[ib] - x[ia]))
-    return np.median(np.stack(preds), axis=0)
-
-
 def _check_alternatives(alt: Trajectory, traj: Trajectory) -> tuple[Array, Array]:
     if len(alt) != len(traj) or not np.array_equal(alt.times, traj.times):
         raise CamsmoothError("alternatives must have one pose per frame, at the same times")
@@ -633,7 +607,6 @@ def _relaxed_fit(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: 
 
 
 DISCREPANCY = 1.5  # a fit whose residuals exceed this many noise sigmas cuts real motion
-MAXWELL = 1.5382  # median of |x| for x ~ N(0, I_3)
 
 
 CLIP_SIGMAS = 3.0 * np.sqrt(3.0)  # residual norms are clipped here for the level checks
@@ -715,7 +688,7 @@ def _missed_outliers(sm: Smoother, rot: FitResult, pos: FitResult, data: Bridged
     does not). A fit that cuts real motion leaves a smooth run of residuals, no spike."""
     from scipy.ndimage import median_filter
 
-    from .outliers import ROUGHNESS_FACTOR, TUKEY_C, bends, motion_floor
+    from .outliers import ROUGHNESS_FACTOR, bends, motion_floor
 
     bad = np.zeros(len(data.real), bool)
     for part, fit, test in (("rotation", rot, tests[0]), ("position", pos, tests[1])):
