@@ -26,8 +26,10 @@ the data in the least-squares sense with a roughness penalty, robustly:
 The smoothing level is a time scale ``tau`` in seconds: motions with periods shorter than
 ``tau`` are attenuated by more than half (the penalised fit's response is
 ``1/(1 + lam_c omega^6)`` with ``lam_c = (tau/2 pi)^6``). ``auto`` picks ``tau`` for
-rotation and position separately by cross-validation: every fifth frame is held out in
-turn, and the level that predicts held-out inliers best wins.
+rotation and position separately by cross-validation (every fifth frame held out in turn;
+the smallest level within a quarter standard error of the best), lowers it while the
+residuals exceed the noise (the discrepancy principle), and relaxes the penalty locally
+where the residuals still look like motion or the fit bends more than the input did.
 """
 
 from __future__ import annotations
