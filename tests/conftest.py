@@ -25,3 +25,14 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"real data not available: {SHARED_DATA} is missing (clone without ../shared)")
     return SHARED_DATA
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):  # noqa: ANN001, ANN201 - pytest's hook signature
+    """A traceback on stderr is a bug, even in a test that otherwise passes: camsmooth's
+    commands report user mistakes as one line (tests that read stderr themselves check it)."""
+    outcome = yield
+    report = outcome.get_result()
+    if report.when == "call" and report.passed and "Traceback (most recent call last)" in report.capstderr:
+        report.outcome = "failed"
+        report.longrepr = f"a traceback was printed on stderr:\n{report.capstderr[-2000:]}"
