@@ -168,20 +168,17 @@ def neighbour_test(residual_vectors: Array, gain: Array, predicted_steps: Array,
     thr = np.maximum(TUKEY_C * sigma * amp, ROUGHNESS_FACTOR * floor * end_like)
     bad = (r > thr) & judged
     kept: list[tuple[int, int]] = []
-    if bad.any():
-        edges = np.flatnonzero(np.diff(np.r_[0, bad.astype(np.int8), 0]))
-        for s_, e in zip(edges[::2], edges[1::2]):
-            if e - s_ > MAX_RUN:
-                bad[s_:e] = False
-                kept.append((int(s_), int(e - 1)))
+    for s_, e in zip(*runs(bad)):
+        if e - s_ > MAX_RUN:
+            bad[s_:e] = False
+            kept.append((int(s_), int(e - 1)))
     return NeighbourTest(r, thr, sigma, bad, kept)
 
 
 def test_rotations(times: Array, q: Array, weights: Array | None = None) -> NeighbourTest:
     """The neighbour test on lifted unit quaternions."""
     e, g, pred = rotation_residuals(times, q)
-    steps = 2.0 * qt.log(qt.multiply(qt.conjugate(pred[:-1]), pred[1:]))
-    return neighbour_test(e, g, steps, weights)
+    return neighbour_test(e, g, rotation_steps(pred), weights)
 
 
 def test_positions(times: Array, p: Array, weights: Array | None = None) -> NeighbourTest:
@@ -190,11 +187,21 @@ def test_positions(times: Array, p: Array, weights: Array | None = None) -> Neig
     return neighbour_test(e, g, np.diff(pred, axis=0), weights)
 
 
+def runs(mask: NDArray[np.bool_]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """``(starts, ends)`` of the runs of ``True`` in ``mask`` (``ends`` exclusive)."""
+    edges = np.flatnonzero(np.diff(np.r_[0, np.asarray(mask).astype(np.int8), 0]))
+    return edges[::2], edges[1::2]
+
+
+def rotation_steps(q: Array) -> Array:
+    """Frame-to-frame rotation vectors ``2 log(q_i^* q_{i+1})`` (radians, body frame), ``(N-1, 3)``."""
+    return 2.0 * qt.log(qt.multiply(qt.conjugate(q[:-1]), q[1:]))
+
+
 def longest_run(mask: NDArray[np.bool_]) -> tuple[int, int] | None:
     """``(first, last)`` frame of the longest run of ``True``, or ``None``."""
-    if not mask.any():
+    starts, ends = runs(mask)
+    if len(starts) == 0:
         return None
-    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
-    starts, ends = edges[::2], edges[1::2]
     k = int(np.argmax(ends - starts))
     return int(starts[k]), int(ends[k] - 1)

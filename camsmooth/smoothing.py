@@ -46,7 +46,15 @@ from . import quaternion as qt
 from .errors import CamsmoothError
 from .hermite import HermiteCurve
 from .lift import lift
-from .outliers import MAXWELL_MEDIAN, TUKEY_C, NeighbourTest, test_positions, test_rotations
+from .outliers import (
+    MAXWELL_MEDIAN,
+    TUKEY_C,
+    NeighbourTest,
+    bends,
+    rotation_steps,
+    test_positions,
+    test_rotations,
+)
 from .path import PosePath
 from .sbezier import SphericalBezier
 from .trajectory import Camera, Trajectory
@@ -574,7 +582,7 @@ def _relaxed_fit(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: 
                     fit = sm.fit_rotations(max(tau, 1e-9), start, data.w, robust=False)
                 curve = SphericalBezier(sm.knots, fit.keys, sm.end)
                 e = _rotation_residuals(curve, sm.t, sm.q)
-                s_in, s_fit = _steps_rot(sm.q), _steps_rot(curve.evaluate(sm.t, clamp=True))
+                s_in, s_fit = rotation_steps(sm.q), rotation_steps(curve.evaluate(sm.t, clamp=True))
             else:
                 if rounds == 1 and uniform is not None:
                     fit = uniform
@@ -690,14 +698,14 @@ def _missed_outliers(sm: Smoother, rot: FitResult, pos: FitResult, data: Bridged
     does not). A fit that cuts real motion leaves a smooth run of residuals, no spike."""
     from scipy.ndimage import median_filter
 
-    from .outliers import ROUGHNESS_FACTOR, bends, motion_floor
+    from .outliers import ROUGHNESS_FACTOR, motion_floor
 
     bad = np.zeros(len(data.real), bool)
     for part, fit, test in (("rotation", rot, tests[0]), ("position", pos, tests[1])):
         e = np.linalg.norm(_part_residuals(sm, part, fit)[data.real], axis=1)
         if part == "rotation":
             f = SphericalBezier(sm.knots, fit.keys, sm.end).evaluate(sm.t[data.real], clamp=True)
-            steps = _steps_rot(f)
+            steps = rotation_steps(f)
         else:
             steps = np.diff(sm.system.predict(fit.keys)[data.real], axis=0)
         floor = motion_floor(bends(steps, len(e)))
@@ -739,10 +747,11 @@ HARM_SIGNIFICANCE = 1.5  # residuals this far past the point of significance are
 def added_jerk(s_in: Array, s_fit: Array, sigma: float) -> NDArray[np.bool_]:
     """Per sample: whether the fit bends (its local second difference) more than
     ``JERK_FACTOR`` times the input did, beyond the noise and a thousandth of the motion."""
-    from .outliers import bends
-
     n = len(s_in) + 1
-    b_in, b_fit = bends(s_in, n), bends(s_fit, n)
+    return _bends_more(bends(s_in, n), bends(s_fit, n), s_in, sigma)
+
+
+def _bends_more(b_in: Array, b_fit: Array, s_in: Array, sigma: float) -> NDArray[np.bool_]:
     floor = 4.0 * sigma + 1e-3 * float(np.sqrt(np.mean(np.sum(s_in * s_in, axis=1)))) if len(s_in) else 0.0
     return b_fit > JERK_FACTOR * b_in + floor
 
@@ -758,14 +767,12 @@ def _check_harm(t: Array, q_in: Array, p_in: Array, q_fit: Array, p_fit: Array, 
     """
     import warnings
 
-    from .outliers import bends
-
     out: dict[str, Any] = {}
-    parts = (("rotation", _steps_rot(q_in), _steps_rot(q_fit), noise[0], "deg", np.degrees(1.0)),
+    parts = (("rotation", rotation_steps(q_in), rotation_steps(q_fit), noise[0], "deg", np.degrees(1.0)),
              ("position", np.diff(p_in, axis=0), np.diff(p_fit, axis=0), noise[1], "m", 1.0))
     for (name, s_in, s_fit, sigma, unit, k), rep, tau in zip(parts, relax, levels):
         b_in, b_fit = bends(s_in, len(t)), bends(s_fit, len(t))
-        added = kept & added_jerk(s_in, s_fit, sigma)
+        added = kept & _bends_more(b_in, b_fit, s_in, sigma)
         frames = np.flatnonzero(added)
         out[f"{name}_added_jerk_frames"] = frames[:50].tolist()
         if len(frames):
@@ -786,9 +793,6 @@ def _check_harm(t: Array, q_in: Array, p_in: Array, q_fit: Array, p_fit: Array, 
             )
     return out
 
-
-def _steps_rot(q: Array) -> Array:
-    return 2.0 * qt.log(qt.multiply(qt.conjugate(q[:-1]), q[1:]))
 
 
 def _report_rejections(outlier: NDArray[np.bool_], t: Array, info: dict[str, Any]) -> None:
