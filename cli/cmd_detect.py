@@ -14,7 +14,7 @@ from pathlib import Path
 
 from camsmooth.errors import CamsmoothError
 
-from .common import distinct_outputs, nonnegative_float, positive_float, positive_int
+from .common import add_force, claim_outputs, nonnegative_float, positive_float, positive_int
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,6 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("input", help="image folder, glob pattern (quoted) or video file")
     p.add_argument("-o", "--output", required=True, help="poses file (.tum, .json, ...)")
     p.add_argument("--format", default=None, help="output format (default: from the extension)")
+    add_force(p)
     p.add_argument("--intrinsics", required=True,
                    help="OpenCV YAML/JSON (camera_matrix, distortion_coefficients) or COLMAP "
                    "cameras.txt")
@@ -126,7 +127,8 @@ def run(args: argparse.Namespace) -> int:
     fmt = args.format or guess_write_format(args.output)
     diag = Path(args.diagnostics) if args.diagnostics else \
         Path(args.output).with_name(Path(args.output).stem + ".diagnostics.json")
-    distinct_outputs(**{"-o": args.output, "--diagnostics": diag, "--intrinsics-out": args.intrinsics_out})
+    claim_outputs(args.force, **{"-o": args.output, "--diagnostics": diag,
+                                 "--intrinsics-out": args.intrinsics_out})
     detector = TagDetector(family=args.family, backend=args.detector, refine=args.refine,
                            decimate=args.decimate)
     if args.layout:

@@ -7,7 +7,7 @@ import json
 import math
 from typing import Any
 
-from .common import nonnegative_float, positive_float
+from .common import add_force, claim_outputs, nonnegative_float, positive_float
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -55,6 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", metavar="REPORT.json", help="also write the JSON report")
     p.add_argument("--plot", metavar="FILE.png",
                    help="plot the errors and the angular speed over time")
+    add_force(p)
     p.set_defaults(func=run)
 
 
@@ -73,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
         from camsmooth.plots import check_plot_path
 
         check_plot_path(args.plot)  # before any work
+    claim_outputs(args.force, **{"-o": args.output, "--plot": args.plot})
     est = load(args.estimate)
     ref = load(args.reference)
     keys = load(args.keys) if args.keys else None

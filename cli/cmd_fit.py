@@ -10,7 +10,7 @@ from camsmooth.errors import CamsmoothError
 from camsmooth.io import FORMATS
 from camsmooth.timebase import describe_span
 
-from .common import nonnegative_float, positive_float, positive_int
+from .common import add_force, claim_outputs, nonnegative_float, positive_float, positive_int
 from .input_options import add_input_arguments, input_format, input_options
 
 MAX_LEVEL_S = 1e6  # a smoothing time scale beyond eleven days smooths nothing more
@@ -51,6 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="poses: TUM, EuRoC csv, KITTI, ROS bag, JSON, or a COLMAP model")
     p.add_argument("-o", "--output", required=True, metavar="OUTPUT", help="where to write the sampled path")
     p.add_argument("--format", choices=FORMATS, help="output format (default: from OUTPUT's extension)")
+    add_force(p)
 
     g = p.add_argument_group("sampling")
     when = g.add_mutually_exclusive_group()
@@ -183,6 +184,8 @@ def run(args: argparse.Namespace) -> int:
     tolerance = _parse_tolerance(args.tolerance)
     if args.duration is not None and args.frames is None and args.fps is None:
         raise CamsmoothError("--duration needs --fps or --frames to say how many frames to write")
+    folder_output = (args.format or camsmooth.io.guess_write_format(args.output)) == "colmap"
+    claim_outputs(args.force, ("-o",) if folder_output else (), **{"-o": args.output})  # before the work
     read_options, export_options = {}, {}
     try:
         from . import colmap_options
@@ -206,10 +209,6 @@ def run(args: argparse.Namespace) -> int:
     )
     if colmap_options is not None:
         path, export_options = colmap_options.export_options(args, path, traj)
-    if (args.format or camsmooth.io.guess_write_format(args.output)) == "colmap":
-        from camsmooth.io.atomic import check_dir_target
-
-        check_dir_target(args.output, bool(getattr(args, "force", False)))  # before the work
     # Without --frames/--fps/--duration: the input's own times (not the path's keys, which
     # smoothing and keyframe reduction choose for themselves).
     own_times = args.frames is None and args.fps is None and args.duration is None

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from camsmooth.errors import CamsmoothError
 
-from .common import bounded_int, positive_float, positive_int, vec3
+from .common import add_force, bounded_int, claim_outputs, positive_float, positive_int, vec3
 
 VIEW_HELP = (
     "orbit: a camera circling the scene while a marker rides the path; top: from above; "
@@ -83,6 +83,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--title", help="text at the top right of every frame (default: the view; "
                    "'' for none)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_force(p)
     p.set_defaults(func=run)
 
 
@@ -97,6 +98,7 @@ def _read(path: str | None):  # noqa: ANN202
 def run(args: argparse.Namespace) -> int:
     from camsmooth.preview import preview
 
+    claim_outputs(args.force, **{"-o": args.output})
     traj = _read(args.path)
     if args.frustum_every is not None and args.frustum_every < 0:
         raise CamsmoothError(f"--frustum-every must be 0 or more, got {args.frustum_every}")

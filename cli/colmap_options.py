@@ -130,9 +130,6 @@ def add_export_arguments(parser: argparse.ArgumentParser) -> None:
                    help="write the COLMAP model as text (.txt) instead of binary")
     g.add_argument("--colmap-points", choices=("source", "none"), default="source",
                    help="COLMAP output: keep the input model's 3D points (default) or none")
-    g.add_argument("--force", action="store_true",
-                   help="COLMAP output: replace an existing folder even when camsmooth did not "
-                   "write it (by default only folders with camsmooth's .camsmooth marker are replaced)")
 
 
 def export_options(

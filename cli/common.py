@@ -66,6 +66,27 @@ def distinct_outputs(**paths: object) -> None:
         seen[key] = flag
 
 
+FORCE_HELP = ("replace OUTPUT even when camsmooth did not write it (by default only its own "
+              "outputs are replaced: folders with its .camsmooth marker, files it noted writing)")
+
+
+def add_force(parser: argparse.ArgumentParser) -> None:
+    """The ``--force`` option of every command that writes."""
+    parser.add_argument("--force", action="store_true", help=FORCE_HELP)
+
+
+def claim_outputs(force: bool, folders: tuple[str, ...] = (), **paths: object) -> None:
+    """Before any work: refuse outputs that collide (see :func:`distinct_outputs`) and outputs
+    that would replace what camsmooth did not write, unless ``force``. ``paths`` maps each
+    flag to its file; the flags in ``folders`` name folder outputs."""
+    from camsmooth.io.atomic import check_dir_target, check_file_target
+
+    distinct_outputs(**paths)
+    for flag, value in paths.items():
+        if value is not None:
+            (check_dir_target if flag in folders else check_file_target)(str(value), force)
+
+
 def bounded_int(high: int, what: str):  # noqa: ANN201 - an argparse type
     """An argparse type for a positive integer up to ``high`` (``what`` names the unit)."""
 

@@ -4,6 +4,7 @@ it skip cleanly (with the reason printed by ``-ra``) on a clone without it."""
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -14,6 +15,10 @@ from hypothesis import settings
 settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
+
+# The ledger of files camsmooth wrote (which its commands may replace) is kept per test run,
+# not in the developer's home.
+os.environ["CAMSMOOTH_STATE_DIR"] = tempfile.mkdtemp(prefix="camsmooth-state-")
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"

@@ -43,6 +43,22 @@ def write_corpus(folder: Path) -> dict[str, Path]:
             {"file_path": "a.png", "transform_matrix": EYE4}] * 3}),
         "nan_matrix_cams.json": json.dumps([{"file_path": "a.png", "transform": [[float("nan")] * 4] * 3}]),
         "unknown.xyz": "1 2 3\n",
+        # scene points, intrinsics and tag layouts (preview --points, detect, synth --layout)
+        "huge_count.ply": "ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\n"
+                          "property float y\nproperty float z\nend_header\n0 0 0\n",
+        "truncated.ply": "ply\nformat binary_little_endian 1.0\nelement vertex 1000\nproperty float x\n"
+                         "property float y\nproperty float z\nend_header\n" + "\0" * 17,
+        "not_a_ply.ply": bytes(range(256)),
+        "nan_focal.json": json.dumps({"camera_matrix": [[float("nan"), 0, 320], [0, 500, 240], [0, 0, 1]],
+                                      "distortion_coefficients": [0, 0, 0, 0], "width": 640, "height": 480}),
+        "ragged_matrix.yaml": "%YAML:1.0\n---\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n"
+                              "   dt: d\n   data: [ 500., 0., 320. ]\n",
+        "colmap_cameras.txt": "1 PINHOLE 640 480 500\n",
+        "grid_layout.json": json.dumps({"grid_board": {"markers_x": 100000, "markers_y": 100000,
+                                                       "marker_length": 0.1}}),
+        "layout_strings.json": json.dumps({"tags": [{"ID": "seven", "pose": "here"}]}),
+        "layout_nan.json": json.dumps({"tags": [{"ID": 1, "size": float("nan"),
+                                                 "pose": {"translation": {"x": 0, "y": 0, "z": 0}}}]}),
         "folder_model": "",  # an empty folder (no COLMAP model in it)
     }
     paths = {}

@@ -132,7 +132,7 @@ def test_a_signal_mid_write_leaves_the_old_output_and_no_temporaries(tmp_path, s
         for s_ in saved:
             signal.signal(s_, signal.SIG_DFL)
         monkeypatch.setattr(Path, "write_text", half_then_signal)
-        code = main(["fit", str(SAMPLE_TUM), "-o", str(out), "--frames", "5000", "-q"])
+        code = main(["fit", str(SAMPLE_TUM), "-o", str(out), "--frames", "5000", "-q", "--force"])
     finally:
         for s_, h in saved.items():
             signal.signal(s_, h)
@@ -166,7 +166,7 @@ def test_a_full_disk_is_one_line_and_replaces_nothing(tmp_path, capsys, monkeypa
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(Path, "write_text", no_space)
-    assert main(["fit", str(SAMPLE_TUM), "-o", str(out), "-q"]) == 1
+    assert main(["fit", str(SAMPLE_TUM), "-o", str(out), "-q", "--force"]) == 1
     _one_line_error(capsys, "could not write (No space left on device); nothing was replaced")
     monkeypatch.undo()
     assert out.read_text() == "old\n" and [p.name for p in tmp_path.iterdir()] == ["o.tum"]

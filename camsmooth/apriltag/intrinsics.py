@@ -15,7 +15,6 @@ frame's size).
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
@@ -23,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import CamsmoothError, InputError
+from ..io.text import read_json_object
 from ..trajectory import Camera
 
 __all__ = ["read_intrinsics", "write_intrinsics", "camera_to_opencv"]
@@ -123,15 +123,20 @@ def _from_mapping(doc: dict[str, Any], path: Path, image_size: tuple[int, int] |
     return _camera(w, h, k[0, 0], k[1, 1], k[0, 2], k[1, 2], dist, "OPENCV", path)
 
 
+def _opencv_message(exc: BaseException) -> str:
+    """OpenCV's own words from one of its errors, on one line (cv2 wraps its parse errors in
+    a SystemError and prefixes the source file)."""
+    cause = exc.__cause__ or exc.__context__ or exc
+    return str(cause).strip().split("error: ")[-1].replace("\n", " ")
+
+
 def _opencv_yaml(path: Path, image_size: tuple[int, int] | None) -> Camera:
     import cv2
 
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except (cv2.error, SystemError) as exc:  # cv2 wraps its parse error in a SystemError
-        cause = exc.__cause__ or exc.__context__ or exc
-        msg = str(cause).strip().split("error: ")[-1].replace("\n", " ")
-        raise InputError(f"not a readable OpenCV YAML file ({msg})", path) from None
+    except (cv2.error, SystemError) as exc:
+        raise InputError(f"not a readable OpenCV YAML file ({_opencv_message(exc)})", path) from None
     try:
         if not fs.isOpened():
             raise InputError("not a readable OpenCV YAML file", path)
@@ -141,7 +146,10 @@ def _opencv_yaml(path: Path, image_size: tuple[int, int] | None) -> Camera:
             if node.empty():
                 continue
             if node.isMap() or node.isSeq() or node.type() == cv2.FILE_NODE_NONE:
-                m = node.mat()
+                try:
+                    m = node.mat()
+                except (cv2.error, SystemError) as exc:  # e.g. rows x cols not matching its data
+                    raise InputError(f"{key}: not a matrix ({_opencv_message(exc)})", path) from None
                 if m is None and node.isSeq():
                     m = [node.at(i).real() for i in range(node.size())]
                 doc[key] = np.asarray(m).tolist() if m is not None else None
@@ -164,12 +172,7 @@ def read_intrinsics(path: str | os.PathLike[str],
     except UnicodeDecodeError:
         raise InputError("not a text file (cameras.bin? use cameras.txt)", path) from None
     if path.suffix.lower() == ".json":
-        try:
-            doc = json.loads(head)
-        except json.JSONDecodeError as exc:
-            raise InputError(f"invalid JSON: {exc.msg}", path, exc.lineno) from None
-        if not isinstance(doc, dict):
-            raise InputError("expected a JSON object", path)
+        doc = read_json_object(path, "intrinsics file")
         if "fx" in doc and "width" in doc:  # camsmooth Camera dict
             try:
                 return Camera.from_dict(doc)

@@ -212,8 +212,13 @@ def grid_board(markers_x: int, markers_y: int, marker_length: float, marker_sepa
         raise CamsmoothError("grid board needs markers_x, markers_y >= 1, marker_length > 0 and "
                              "marker_separation >= 0")
     n = markers_x * markers_y
+    dictionary = opencv_dictionary(family)
+    available = len(dictionary.bytesList)
+    if first_id < 0 or first_id + n > available:
+        raise CamsmoothError(f"grid board of {markers_x}x{markers_y} markers from id {first_id}: the "
+                             f"{family_name(family)} family has ids 0 to {available - 1} only")
     board = cv2.aruco.GridBoard((markers_x, markers_y), float(marker_length),
-                                float(marker_separation), opencv_dictionary(family),
+                                float(marker_separation), dictionary,
                                 np.arange(first_id, first_id + n))
     obj = np.array(board.getObjPoints(), dtype=np.float64).reshape(n, 4, 3)
     # getObjPoints is in the cell's TL, TR, BR, BL order (x right, y down, z into the board).
@@ -246,9 +251,13 @@ def read_layout(path: str | os.PathLike[str], tag_size: float | None = None) -> 
             return grid_board(int(g["markers_x"]), int(g["markers_y"]), float(g["marker_length"]),
                               float(g.get("marker_separation", 0.0)), int(g.get("first_id", 0)),
                               str(g.get("family", "36h11")), bool(g.get("tags_rotated_180", False)))
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
             raise InputError(f"grid_board: needs markers_x, markers_y, marker_length ({exc})",
                              path) from None
+        except InputError:
+            raise
+        except CamsmoothError as exc:  # a board the family cannot number
+            raise InputError(f"grid_board: {exc}", path) from None
     tags = doc.get("field-tags", doc.get("tags"))
     if not isinstance(tags, list) or not tags:
         raise InputError("no tags: expected 'field-tags' or 'tags' (a non-empty list), or "

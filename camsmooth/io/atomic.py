@@ -6,20 +6,29 @@ file name that is a folder is refused; an existing file keeps its permissions; w
 through a symbolic link replaces the file it points to, not the link. On any failure
 (including SIGTERM and SIGHUP, which the command line turns into an exception like SIGINT)
 the old destination is intact and the temporaries are gone.
+
+Temporaries are named ``.NAME.camsmooth-PID-...`` beside the destination ``NAME``. A run
+killed outright (SIGKILL, a power cut) cannot remove its own; the next write to the same
+destination removes those whose process is gone, and says so. Two camsmooth processes
+writing one destination at once are serialised at the final swap (a lock on the folder), so
+the result is one of the two outputs, whole.
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import shutil
 import tempfile
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import CamsmoothError
+from .ownership import MARKER, check_file_target, record_written
 
-MARKER = ".camsmooth"  # in every folder camsmooth writes: it may replace such a folder
+__all__ = ["MARKER", "atomic_dir", "atomic_path", "check_dir_target", "check_file_target", "write_text"]
 
 
 def _write_error(path: Path, exc: OSError) -> CamsmoothError:
@@ -30,6 +39,53 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def _partial_prefix(name: str) -> str:
+    """The name start of this process's temporaries for the destination ``name``."""
+    return f".{name}.camsmooth-{os.getpid()}-"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's process: alive
+    return True
+
+
+def _remove_stale(parent: Path, name: str) -> None:
+    """Remove the temporaries a killed run left for ``name`` (their process is gone)."""
+    start = f".{name}.camsmooth-"
+    with contextlib.suppress(OSError):
+        for entry in parent.iterdir():
+            pid_text = entry.name[len(start):].split("-", 1)[0] if entry.name.startswith(start) else ""
+            if not pid_text.isdigit() or _alive(int(pid_text)):
+                continue
+            moved_aside = entry / "content"
+            if entry.is_dir() and moved_aside.exists() and not (parent / name).exists():
+                os.replace(moved_aside, parent / name)  # killed mid-swap: the old output comes back
+                warnings.warn(f"{parent / name}: put back the previous output, which an interrupted "
+                              "run had moved aside", stacklevel=3)
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                entry.unlink(missing_ok=True)
+            warnings.warn(f"{parent / name}: removed {entry.name}, a partial output left by an "
+                          "interrupted run", stacklevel=3)
+
+
+@contextlib.contextmanager
+def _folder_lock(folder: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``folder`` (camsmooth processes swap outputs one at a time)."""
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock
 
 
 def _check_parent(path: Path) -> None:
@@ -53,11 +109,11 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
     if path.is_dir():
         raise CamsmoothError(f"{path} is a folder: give a file name to write")
     _check_parent(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    _remove_stale(parent, path.name)
     mode = path.stat().st_mode & 0o7777 if path.exists() else 0o666 & ~_umask()
     fd, tmp = tempfile.mkstemp(
-        prefix=f".{path.name}.",
-        suffix=suffix if suffix is not None else path.suffix,
-        dir=path.parent if str(path.parent) else ".",
+        prefix=_partial_prefix(path.name), suffix=suffix if suffix is not None else path.suffix, dir=parent
     )
     os.close(fd)
     tmp_path = Path(tmp)
@@ -67,7 +123,9 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
         # usual ones for a new file.
         if tmp_path.exists():
             os.chmod(tmp_path, mode)
-        os.replace(tmp_path, path)
+        with _folder_lock(parent):
+            os.replace(tmp_path, path)
+            record_written(path)
     except OSError as exc:  # a full disk, a quota, a vanished folder: one line, nothing replaced
         tmp_path.unlink(missing_ok=True)
         raise _write_error(path, exc) from None
@@ -98,29 +156,38 @@ def atomic_dir(path: str | os.PathLike[str], *, force: bool = False) -> Iterator
     check_dir_target(path, force)
     _check_parent(path)
     parent = path.parent if str(path.parent) else Path(".")
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=parent))
+    _remove_stale(parent, path.name)
+    tmp = Path(tempfile.mkdtemp(prefix=_partial_prefix(path.name), dir=parent))
     try:
         yield tmp
         (tmp / MARKER).write_text("written by camsmooth; it may replace this folder\n", encoding="utf-8")
         os.chmod(tmp, 0o777 & ~_umask())
-        if path.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old.", dir=parent))
-            os.replace(path, old / "content")
-            try:
-                os.replace(tmp, path)
-            except BaseException:
-                os.replace(old / "content", path)  # put the old folder back
-                shutil.rmtree(old, ignore_errors=True)
-                raise
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, path)
+        with _folder_lock(parent):
+            check_dir_target(path, force)  # again: another run may have swapped in meanwhile
+            _swap_in(tmp, path, parent)
     except OSError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         raise _write_error(path, exc) from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def _swap_in(new: Path, path: Path, parent: Path) -> None:
+    """Put the folder ``new`` at ``path``; an old folder there is moved aside first and put
+    back when the swap fails, then removed."""
+    if not path.exists():
+        os.replace(new, path)
+        return
+    old = Path(tempfile.mkdtemp(prefix=_partial_prefix(path.name) + "old-", dir=parent))
+    os.replace(path, old / "content")
+    try:
+        os.replace(new, path)
+    except BaseException:
+        os.replace(old / "content", path)  # put the old folder back
+        shutil.rmtree(old, ignore_errors=True)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def write_text(path: str | os.PathLike[str], text: str) -> None:

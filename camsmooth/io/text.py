@@ -35,7 +35,8 @@ def read_json_object(
     except RecursionError:
         raise InputError("invalid JSON: nested too deeply", p) from None
     if not isinstance(d, dict):
-        raise InputError(f"a {what} must hold a JSON object at the top level", p)
+        article = "an" if what[:1].lower() in "aeiou" else "a"
+        raise InputError(f"{article} {what} must hold a JSON object at the top level", p)
     return d
 
 
