@@ -117,21 +117,36 @@ def _temporaries(folder: Path, name: str) -> list[Path]:
     return [p for p in folder.iterdir() if p.name.startswith(f".{name}.camsmooth-")]
 
 
+def _terminate_mid_write(out: Path) -> subprocess.Popen | None:
+    """Start a large write to ``out`` and send SIGTERM once its temporary file exists; None
+    when the run finished before the temporary was seen (the write window is short)."""
+    proc = subprocess.Popen([*CLI, "fit", str(SAMPLE_TUM), "-o", str(out), "-q", "--frames", "400000"],
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not _temporaries(out.parent, out.name) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.0005)
+    if proc.poll() is not None:
+        proc.communicate()
+        return None
+    proc.send_signal(signal.SIGTERM)
+    return proc
+
+
 def test_sigterm_during_a_large_write_keeps_the_old_output(tmp_path):
     out = tmp_path / "big.tum"
     assert main(["fit", str(SAMPLE_TUM), "-o", str(out), "-q", "--frames", "50"]) == 0
     before = out.read_bytes()
-    proc = subprocess.Popen([*CLI, "fit", str(SAMPLE_TUM), "-o", str(out), "-q", "--frames", "400000"],
-                            stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while not _temporaries(tmp_path, "big.tum") and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.0005)
-    assert proc.poll() is None, "the run ended before its temporary file was seen"
-    proc.send_signal(signal.SIGTERM)
+    for _ in range(4):  # a busy machine can miss the window; a miss replaced the output: restore
+        proc = _terminate_mid_write(out)
+        if proc is not None:
+            break
+        assert main(["fit", str(SAMPLE_TUM), "-o", str(out), "-q", "--frames", "50"]) == 0
+    assert proc is not None, "the temporary file was never seen while the run wrote it"
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert "stopped by SIGTERM" in err and "Traceback" not in err and err.count("\n") == 1, err
-    assert out.read_bytes() == before
+    # the old output, or (when the signal came just after the rename) the whole new one
+    assert out.read_bytes() == before or len(cs.read(out)) == 400_000
     assert _temporaries(tmp_path, "big.tum") == []
 
 
