@@ -220,3 +220,19 @@ def test_a_really_full_disk_is_one_line_and_the_old_model_survives(tmp_path):
     assert (results / "after.txt").read_text() == (results / "before.txt").read_text()
     listing = (results / "listing.txt").read_text().split()
     assert listing == ["after.txt", "before.txt", "err.txt", "listing.txt", "model", "rc.txt"]
+
+
+@pytest.mark.parametrize("command", [
+    lambda out: ["detect", str(out.parent), "-o", str(out), "--tag-id", "0", "--tag-size", "0.1",
+                 "--intrinsics", str(out.parent / "cam.yaml")],
+    lambda out: ["fit", str(SAMPLE_TUM), "-o", str(out), "--format", "tum", "-q", "--force"],
+    lambda out: ["eval", str(SAMPLE_TUM), "-r", str(SAMPLE_TUM), "-o", str(out), "--force"],
+], ids=["detect", "fit --force", "eval --force"])
+def test_a_folder_named_as_a_file_output_is_refused_even_with_force(tmp_path, capsys, command):
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / "notes.txt").write_text("the user's notes\n")
+    before = _digest(tmp_path)
+    assert main(command(results)) == 1
+    _one_line_error(capsys, "is a folder: give a file name")
+    assert _digest(tmp_path) == before
