@@ -12,13 +12,20 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+import sys
+import types
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
 from .errors import CamsmoothError, InputError
-from .fitting import fit
-from .io import read, write
-from .lift import LiftReport, lift
-from .path import PosePath
-from .timebase import TimeOrigin
-from .trajectory import Camera, Trajectory
+
+if TYPE_CHECKING:
+    from .fitting import fit
+    from .io import read, write
+    from .lift import LiftReport, lift
+    from .path import PosePath
+    from .timebase import TimeOrigin
+    from .trajectory import Camera, Trajectory
 
 __all__ = [
     "__version__",
@@ -35,3 +42,35 @@ __all__ = [
     "write",
 ]
 
+
+# Loaded on first use, so that ``import camsmooth.errors`` (the command line's --help, a
+# worker process) does not pay for numpy and scipy.
+_LAZY = {
+    "Camera": "trajectory", "Trajectory": "trajectory", "PosePath": "path", "TimeOrigin": "timebase",
+    "LiftReport": "lift", "fit": "fitting", "read": "io", "write": "io",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(import_module(f"{__name__}.{_LAZY[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+class _Package(types.ModuleType):
+    """The package's module type: ``camsmooth.lift`` is the function, also after the import
+    system has loaded the submodule of that name (it then sets the attribute to the module,
+    which the setter declines)."""
+
+    @property
+    def lift(self) -> Any:
+        return import_module(f"{__name__}.lift").lift
+
+    @lift.setter
+    def lift(self, value: Any) -> None:
+        pass
+
+
+sys.modules[__name__].__class__ = _Package

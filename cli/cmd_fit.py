@@ -8,7 +8,6 @@ import sys
 import camsmooth
 from camsmooth.errors import CamsmoothError
 from camsmooth.io import FORMATS
-from camsmooth.timebase import describe_span
 
 from .common import add_force, claim_outputs, nonnegative_float, positive_float, positive_int
 from .input_options import add_input_arguments, input_format, input_options
@@ -231,6 +230,8 @@ def run(args: argparse.Namespace) -> int:
 def _summary(
     traj: camsmooth.Trajectory, path: camsmooth.PosePath, out: camsmooth.Trajectory, args: argparse.Namespace
 ) -> None:
+    from camsmooth.timebase import describe_span
+
     info = path.info
     lines = [f"read {len(traj)} poses from {args.input} "
              f"({describe_span(traj.times[0], traj.times[-1], traj.time_origin)})"]

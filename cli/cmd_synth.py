@@ -41,10 +41,12 @@ def fraction(text: str) -> float:
     return v
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    from camsmooth.synth import SCENES, load_plugins
+# The scenes of camsmooth.synth.SCENES with its plugins loaded, named here so that --help
+# needs no numpy (a test keeps the two the same).
+SCENE_NAMES = ("flythrough", "gimbal", "handheld", "orbit", "tags", "turntable")
 
-    load_plugins()
+
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "synth",
         help="synthetic scene: ground truth, noisy poses, points, COLMAP model",
@@ -55,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("scene", metavar="SCENE",
-                   help=f"one of: {', '.join(sorted(SCENES))}")
+                   help=f"one of: {', '.join(SCENE_NAMES)}")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
     g = p.add_argument_group("rate and length")
     g.add_argument("--fps", type=positive_float, default=30.0, help="frames per second")

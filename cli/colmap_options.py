@@ -14,12 +14,12 @@ camsmooth.io.nerfstudio, camsmooth.flythrough).
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.flythrough import Flythrough
-from camsmooth.io import guess_read_format, guess_write_format
-from camsmooth.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from camsmooth.trajectory import Trajectory
 
 from .common import positive_float, positive_int, vec3
 
@@ -67,6 +67,8 @@ def add_import_arguments(parser: argparse.ArgumentParser) -> None:
 def import_options(args: argparse.Namespace) -> dict[str, Any]:
     """Keyword options for ``camsmooth.read(args.input, ...)``; rejects COLMAP-only options
     for other inputs."""
+    from camsmooth.io import guess_read_format
+
     fmt = getattr(args, "input_format", None) or guess_read_format(args.input)
     given = {
         "--order": args.order is not None,
@@ -137,6 +139,9 @@ def export_options(
 ) -> tuple[Any, dict[str, Any]]:
     """``(path, write_options)``: ``path`` wrapped so its samples are levelled and carry the
     render camera, and keyword options for ``camsmooth.write`` in the output's format."""
+    from camsmooth.flythrough import Flythrough
+    from camsmooth.io import guess_write_format
+
     fmt = args.format or guess_write_format(args.output)
     shaped = Flythrough(path, source=source, level=args.level_horizon, up=args.up,
                         fov=args.fov, resolution=args.resolution)

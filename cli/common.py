@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import math
+from typing import Any
 
-import numpy as np
 
-
-def vec3(text: str) -> np.ndarray:
+def vec3(text: str) -> Any:
     """``'x,y,z'`` -> array of 3 floats, for argparse ``type=``."""
     try:
         vals = [float(v) for v in text.replace(" ", "").split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected three numbers 'x,y,z', got {text!r}") from None
-    if len(vals) != 3 or not np.all(np.isfinite(vals)):
+    if len(vals) != 3 or not all(map(math.isfinite, vals)):
         raise argparse.ArgumentTypeError(f"expected three finite numbers 'x,y,z', got {text!r}")
+    import numpy as np
+
     return np.array(vals)
 
 
@@ -23,7 +25,7 @@ def positive_float(text: str) -> float:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not v > 0 or not np.isfinite(v):
+    if not v > 0 or not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
     return v
 
@@ -43,7 +45,7 @@ def nonnegative_float(text: str) -> float:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not v >= 0 or not np.isfinite(v):
+    if not v >= 0 or not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
     return v
 

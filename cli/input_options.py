@@ -12,7 +12,7 @@ import argparse
 from typing import Any
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.io import READ_FORMATS, guess_read_format
+from camsmooth.io import READ_FORMATS
 
 __all__ = ["add_input_arguments", "input_format", "input_options"]
 
@@ -39,6 +39,8 @@ def add_input_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def input_format(args: argparse.Namespace) -> str:
+    from camsmooth.io import guess_read_format
+
     return args.input_format or guess_read_format(args.input)
 
 

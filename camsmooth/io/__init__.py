@@ -23,20 +23,15 @@ output appears whole or not at all.
 
 from __future__ import annotations
 
-import inspect
-import os
-import warnings
-from collections.abc import Callable
-from pathlib import Path
-from typing import Any
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+from .formats import FORMATS, READ_FORMATS, WRITE_FORMATS
 
-from ..errors import CamsmoothError, InputError
-from ..trajectory import Trajectory
-from .jsonfmt import read_json, write_json
-from .text import read_json_object
-from .tum import read_tum, write_tum
+if TYPE_CHECKING:
+    from .dispatch import guess_read_format, guess_write_format, read, sniff_text_format, write
+    from .jsonfmt import read_json, write_json
+    from .tum import read_tum, write_tum
 
 __all__ = [
     "read",
@@ -53,206 +48,17 @@ __all__ = [
     "sniff_text_format",
 ]
 
-READ_FORMATS = ("tum", "euroc", "kitti", "json", "colmap", "nerfstudio", "transforms", "ns-cameras", "bag")
-WRITE_FORMATS = ("tum", "euroc", "kitti", "json", "colmap", "nerfstudio", "transforms")
-FORMATS = WRITE_FORMATS  # the output formats (the CLI's --format)
-
-COLMAP_FILES = ("cameras", "images", "points3D", "rigs", "frames")
-# what a reader raises on a value of the wrong kind that it did not check for
-_MALFORMED = (TypeError, ValueError, KeyError, IndexError, AttributeError, OverflowError,
-              ArithmeticError, RecursionError, np.linalg.LinAlgError)
-_BAG_EXTENSIONS = (".bag", ".db3", ".mcap")
-_SNIFF_BYTES = 1 << 14
+# Loaded on first use: naming a format (the command line's --help) needs no numpy.
+_LAZY = {
+    "read": "dispatch", "write": "dispatch", "guess_read_format": "dispatch",
+    "guess_write_format": "dispatch", "sniff_text_format": "dispatch",
+    "read_tum": "tum", "write_tum": "tum", "read_json": "jsonfmt", "write_json": "jsonfmt",
+}
 
 
-def sniff_text_format(path: str | os.PathLike[str]) -> tuple[str, str] | None:
-    """``(format, reason)`` from the first lines of a text trajectory, or ``None`` when they
-    do not tell (empty, unreadable, or no data line in the first 16 KiB)."""
-    from .euroc import is_euroc_header
-    from .kitti import looks_like_kitti
-
-    try:
-        with open(path, "rb") as f:
-            head = f.read(_SNIFF_BYTES).decode("utf-8", errors="replace")
-    except OSError:
-        return None
-    for raw in head.splitlines()[:50]:
-        line = raw.strip()
-        if not line:
-            continue
-        if line.startswith("#") or line[0].isalpha():
-            if is_euroc_header(line):
-                return "euroc", "its header names EuRoC columns (timestamp [ns], p_RS_R_x, q_RS_w, ...)"
-            continue
-        fields = line.replace(",", " ").split()
-        if looks_like_kitti(line):
-            return "kitti", "its lines hold 12 numbers (a KITTI 3x4 [R|t])"
-        if len(fields) in (8, 17) and "," in line and fields[0].isdigit() and len(fields[0]) >= 16:
-            return "euroc", "its lines start with integer nanosecond stamps, comma separated"
-        if len(fields) == 8:
-            return "tum", "its lines hold 8 numbers (timestamp tx ty tz qx qy qz qw)"
-        return None
-    return None
-
-
-def guess_read_format(path: str | os.PathLike[str]) -> str:
-    """The format of an existing input, from its kind, extension and content."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError("no such file or folder", p)
-    if p.is_dir():
-        if (p / "metadata.yaml").is_file():
-            return "bag"
-        return "colmap"
-    ext = p.suffix.lower()
-    if ext in _BAG_EXTENSIONS:
-        return "bag"
-    if ext == ".bin" or (ext == ".txt" and p.stem in COLMAP_FILES):
-        return "colmap"
-    if ext == ".json":
-        import json
-
-        from .text import read_text
-
-        try:
-            d = json.loads(read_text(p, "JSON file"))
-        except (json.JSONDecodeError, RecursionError):
-            d = read_json_object(p)  # the reader's own one-line error
-        if isinstance(d, list):
-            return "ns-cameras"
-        if not isinstance(d, dict):
-            raise InputError("a JSON trajectory must hold an object or a list at the top level", p)
-        if "frames" in d:
-            return "transforms"
-        if "camera_path" in d:
-            return "nerfstudio"
-        return "json"
-    if ext in (".tum", ".txt", ".csv", ".log", ""):
-        sniffed = sniff_text_format(p)
-        return sniffed[0] if sniffed else ("euroc" if ext == ".csv" else "tum")
-    raise InputError(
-        f"cannot tell the format from the extension {ext!r}; use --input-format "
-        f"({', '.join(READ_FORMATS)})", p
-    )
-
-
-def guess_write_format(path: str | os.PathLike[str]) -> str:
-    """The format an output path asks for by its extension (a path without one: COLMAP)."""
-    p = Path(path)
-    ext = p.suffix.lower()
-    if ext in (".tum", ".txt"):
-        return "tum"
-    if ext == ".csv":
-        return "euroc"
-    if ext == ".json":
-        if p.name == "transforms.json":
-            return "transforms"
-        return "nerfstudio" if p.name.startswith("camera_path") else "json"
-    if ext == "" or str(path).endswith(os.sep):
-        return "colmap"
-    raise CamsmoothError(
-        f"{p}: cannot tell the output format from {ext!r}; use .tum, .csv, .json, a folder, or --format"
-    )
-
-
-def _reader(fmt: str) -> Callable[..., Trajectory]:
-    if fmt == "tum":
-        return read_tum
-    if fmt == "json":
-        return read_json
-    if fmt == "colmap":
-        from .colmap import read_colmap
-
-        return read_colmap
-    if fmt == "transforms":
-        from .nerfstudio import read_transforms
-
-        return read_transforms
-    if fmt == "nerfstudio":
-        from .nerfstudio import read_camera_path
-
-        return read_camera_path
-    if fmt == "ns-cameras":
-        from .nerfstudio import read_ns_cameras
-
-        return read_ns_cameras
-    if fmt == "euroc":
-        from .euroc import read_euroc
-
-        return read_euroc
-    if fmt == "kitti":
-        from .kitti import read_kitti
-
-        return read_kitti
-    if fmt == "bag":
-        from .rosbag import read_bag
-
-        return read_bag
-    raise CamsmoothError(f"cannot read format {fmt!r} (readable: {', '.join(READ_FORMATS)})")
-
-
-def read(path: str | os.PathLike[str], format: str | None = None, **options: Any) -> Trajectory:
-    """Read a trajectory in any of :data:`READ_FORMATS` (see the module docstring).
-
-    ``options`` go to the format's reader: ``strict`` (refuse duplicate or unordered stamps
-    instead of dropping / sorting them) for the timed text formats and bags; ``times`` /
-    ``fps`` for KITTI; ``topic``, ``parent_frame``, ``child_frame`` for bags; ``order``,
-    ``time_from_name``, ``fps``, ``camera`` for COLMAP (see
-    :func:`camsmooth.io.colmap.read_colmap`). An option the format does not take is an error.
-    """
-    p = Path(path)
-    fmt = format or guess_read_format(p)
-    reader = _reader(fmt)
-    if format is not None and p.is_file() and fmt in ("tum", "euroc", "kitti"):
-        sniffed = sniff_text_format(p)
-        if sniffed is not None and sniffed[0] != fmt:
-            warnings.warn(f"{p}: reading it as {fmt} as asked, but {sniffed[1]}: is it {sniffed[0]}?",
-                          stacklevel=2)
-    if fmt == "colmap" and p.is_file():
-        p = p.parent  # images.txt, cameras.bin, ...: the model folder they belong to
-    accepted = inspect.signature(reader).parameters
-    wrong = sorted(k for k in options if k not in accepted)
-    if wrong:
-        raise CamsmoothError(f"{p}: option {', '.join(wrong)} does not apply to {fmt} input")
-    try:
-        return reader(p, **options)
-    except CamsmoothError:
-        raise
-    except _MALFORMED as exc:
-        # The readers check what they know to check; a value of the wrong kind deeper in a
-        # file (a string where a matrix belongs, a ragged or singular matrix) still ends as
-        # one line naming the file, never a traceback.
-        what = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
-        raise InputError(f"malformed {fmt} file: {what}", p) from None
-
-
-def write(traj: Trajectory, path: str | os.PathLike[str], format: str | None = None, **options: Any) -> None:
-    """Write ``traj`` to ``path`` atomically; the format comes from ``format`` or the extension."""
-    fmt = format or guess_write_format(path)
-    if len(traj) == 0:
-        raise CamsmoothError(f"{path}: refusing to write an empty trajectory")
-    if fmt == "tum":
-        return write_tum(traj, path, **options)
-    if fmt == "json":
-        return write_json(traj, path, **options)
-    if fmt == "colmap":
-        from .colmap import write_colmap
-
-        return write_colmap(traj, path, **options)
-    if fmt == "nerfstudio":
-        from .nerfstudio import write_nerfstudio
-
-        return write_nerfstudio(traj, path, **options)
-    if fmt == "transforms":
-        from .nerfstudio import write_transforms
-
-        return write_transforms(traj, path, **options)
-    if fmt == "euroc":
-        from .euroc import write_euroc
-
-        return write_euroc(traj, path, **options)
-    if fmt == "kitti":
-        from .kitti import write_kitti
-
-        return write_kitti(traj, path, **options)
-    raise CamsmoothError(f"{path}: unknown output format {fmt!r} (one of {', '.join(FORMATS)})")
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(import_module(f"{__name__}.{_LAZY[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,47 @@
+"""The command line starts light: ``--help`` of every command loads neither numpy nor the
+readers, and the names it lists are the library's."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+COMMANDS = ["", "fit", "detect", "synth", "eval", "preview", "demo"]
+PROBE = """
+import sys
+from camsmooth_cli.main import main
+try:
+    main({args!r})
+except SystemExit:
+    pass
+heavy = sorted(m for m in sys.modules if m.split(".")[0] in ("numpy", "scipy", "cv2", "open3d", "pycolmap"))
+print("HEAVY", heavy)
+"""
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_help_loads_no_numpy(command):
+    args = [command, "--help"] if command else ["--help"]
+    done = subprocess.run([sys.executable, "-c", PROBE.format(args=args)], capture_output=True, text=True,
+                          timeout=60)
+    assert "usage: camsmooth" in done.stdout, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "HEAVY []", done.stdout[-500:]
+
+
+def test_the_scene_names_in_help_are_the_registered_scenes():
+    from camsmooth_cli.cmd_synth import SCENE_NAMES
+
+    from camsmooth.synth import SCENES, load_plugins
+
+    load_plugins()
+    assert tuple(sorted(SCENES)) == SCENE_NAMES
+
+
+def test_the_package_loads_its_api_on_first_use():
+    probe = ("import sys, camsmooth; assert 'numpy' not in sys.modules; "
+             "from camsmooth import fit, lift, read, Trajectory; import camsmooth.lift; "
+             "assert callable(camsmooth.lift) and camsmooth.lift is lift; print(fit.__module__)")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and done.stdout.strip() == "camsmooth.fitting", done.stderr
