@@ -34,9 +34,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from camsmooth.apriltag.detect import TagDetector  # noqa: E402
+from camsmooth.apriltag.detect import TagDetector, single_threaded_opencv  # noqa: E402
 from camsmooth.apriltag.layouts import TAG_CORNERS  # noqa: E402
-from camsmooth.apriltag.parallel import _init_worker  # noqa: E402
 from camsmooth.apriltag.pipeline import detect_trajectory  # noqa: E402
 from camsmooth.apriltag.scenes import tag_trajectory, wall_layout  # noqa: E402
 from camsmooth.apriltag.sources import ImageSource  # noqa: E402
@@ -79,7 +78,7 @@ def _warm(_: int) -> int:
 def warm_pool(n: int) -> ProcessPoolExecutor:
     """A started pool (process start and imports excluded from the timing)."""
     ex = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"),
-                             initializer=_init_worker)
+                             initializer=single_threaded_opencv)
     while len(set(ex.map(_warm, range(8 * n)))) < n:
         pass
     return ex

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 from .errors import CamsmoothError, InputError
 
 if TYPE_CHECKING:
+    from .batch import fit_many
     from .fitting import fit
     from .io import read, write
     from .lift import LiftReport, lift
@@ -37,6 +38,7 @@ __all__ = [
     "LiftReport",
     "Trajectory",
     "fit",
+    "fit_many",
     "lift",
     "read",
     "write",
@@ -47,7 +49,7 @@ __all__ = [
 # worker process) does not pay for numpy and scipy.
 _LAZY = {
     "Camera": "trajectory", "Trajectory": "trajectory", "PosePath": "path", "TimeOrigin": "timebase",
-    "LiftReport": "lift", "fit": "fitting", "read": "io", "write": "io",
+    "LiftReport": "lift", "fit": "fitting", "fit_many": "batch", "read": "io", "write": "io",
 }
 
 

@@ -116,11 +116,11 @@ def run(args: argparse.Namespace) -> int:
     from camsmooth.apriltag import layouts
     from camsmooth.apriltag.detect import TagDetector
     from camsmooth.apriltag.intrinsics import read_intrinsics, write_intrinsics
-    from camsmooth.apriltag.parallel import executor_from_spec
     from camsmooth.apriltag.pipeline import detect_trajectory
     from camsmooth.apriltag.sources import open_source
     from camsmooth.io import guess_write_format, write
     from camsmooth.io.atomic import write_text
+    from camsmooth.parallel import executor_from_spec
 
     if args.tag_size is not None and not (args.tag_size > 0 and math.isfinite(args.tag_size)):
         raise CamsmoothError(f"--tag-size must be a positive length in metres, got {args.tag_size}")

@@ -24,6 +24,10 @@ camsmooth JSON, a nerfstudio camera_path.json or ns-export camera list, or a COL
 format comes from the extension (.tum/.txt, .csv for EuRoC, .json, a folder for COLMAP) or
 from --format.
 
+Many trajectories at once: INPUT a quoted glob ('runs/*.tum') or a folder of trajectory
+files (one that is not a COLMAP model); OUTPUT is then a folder with one file per input,
+named after it, in --format (default tum); --workers / --executor spread the fits.
+
 Without --smooth the path passes through every key (Shoemake's spherical Bezier for the
 orientation, C1 cubics for the positions, both aware of uneven key times). Without --frames,
 --fps or --duration the path is sampled at the input's own times."""
@@ -35,7 +39,10 @@ examples:
   camsmooth fit noisy.tum -o clean.tum --smooth auto
   camsmooth fit mav0/state_groundtruth_estimate0/data.csv -o smooth.csv --fps 200
   camsmooth fit poses/00.txt --times sequences/00/times.txt -o smooth.txt --format kitti
-  camsmooth fit run.bag --topic /orb_slam/pose -o run.tum"""
+  camsmooth fit run.bag --topic /orb_slam/pose -o run.tum
+  camsmooth fit 'fleet/*.tum' -o smoothed/ --smooth auto --workers 4"""
+
+BATCH_SUFFIXES = {"tum": ".tum", "euroc": ".csv", "kitti": ".txt", "json": ".json"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -134,6 +141,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="with --keys auto: how far (degrees, metres) the curve may stray from the smoothed data",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    g = p.add_argument_group("many trajectories (INPUT a glob or a folder)")
+    g.add_argument("--workers", type=positive_int, default=1,
+                   help="processes fitting at once (default 1: all in this one)")
+    g.add_argument("--executor", default=None,
+                   help="'process' (default) or dask://HOST:PORT (a dask.distributed scheduler)")
     add_input_arguments(p)
     _add_extension_options(p)
     p.set_defaults(func=run)
@@ -179,39 +191,67 @@ def _parse_tolerance(text: str | None) -> tuple[float, float] | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    smooth = _parse_smooth(args.smooth)
-    tolerance = _parse_tolerance(args.tolerance)
+    fit_options = _fit_options(args)
     if args.duration is not None and args.frames is None and args.fps is None:
         raise CamsmoothError("--duration needs --fps or --frames to say how many frames to write")
+    batch = camsmooth.io.batch_inputs(args.input)
+    if batch is not None:
+        return _run_batch(args, batch, fit_options)
+    if args.workers != 1 or args.executor is not None:
+        raise CamsmoothError("--workers and --executor are for many trajectories (INPUT a glob or a folder)")
     folder_output = (args.format or camsmooth.io.guess_write_format(args.output)) == "colmap"
     claim_outputs(args.force, ("-o",) if folder_output else (), **{"-o": args.output})  # before the work
-    read_options, export_options = {}, {}
+    colmap_options = _colmap_options()
+    traj = camsmooth.read(args.input, format=input_format(args), **_read_options(args, colmap_options))
+    path = camsmooth.fit(traj, **fit_options)
+    export_options: dict = {}
+    if colmap_options is not None:
+        path, export_options = colmap_options.export_options(args, path, traj)
+    out = _sample(path, traj, args)
+    camsmooth.write(out, args.output, format=args.format, **export_options)
+    if not args.quiet:
+        print(_summary(traj, path, out, args), file=sys.stderr)
+    return 0
+
+
+def _colmap_options():  # noqa: ANN202 - the module, or None
     try:
         from . import colmap_options
     except ImportError:
-        colmap_options = None
-    if colmap_options is not None:
-        read_options = colmap_options.import_options(args)
-    read_options.update(input_options(args))
-    traj = camsmooth.read(args.input, format=input_format(args), **read_options)
-    smooth_options = {}
+        return None
+    return colmap_options
+
+
+def _read_options(args: argparse.Namespace, colmap_options, source: object = None) -> dict:  # noqa: ANN001
+    """The reader's keyword arguments for INPUT, or for the batch input ``source``."""
+    if source is not None:
+        args = argparse.Namespace(**{**vars(args), "input": str(source)})
+    options = colmap_options.import_options(args) if colmap_options is not None else {}
+    options.update(input_options(args))
+    return options
+
+
+def _fit_options(args: argparse.Namespace) -> dict:
+    """The keyword arguments of ``camsmooth.fit`` that the options ask for."""
+    smooth = _parse_smooth(args.smooth)
+    tolerance = _parse_tolerance(args.tolerance)
+    options: dict = {"keys": args.keys, "end": args.end, "position": args.position_tangents, "smooth": smooth}
     if args.smooth_frame != "world":
         if smooth is None:
             raise CamsmoothError("--smooth-frame applies with --smooth")
-        smooth_options["position_frame"] = args.smooth_frame
+        options["position_frame"] = args.smooth_frame
     if tolerance is not None:
         if args.keys != "auto":
             raise CamsmoothError("--tolerance applies to --keys auto")
-        smooth_options["tolerance"] = (tolerance[0], tolerance[1])
-    path = camsmooth.fit(
-        traj, keys=args.keys, end=args.end, position=args.position_tangents, smooth=smooth, **smooth_options
-    )
-    if colmap_options is not None:
-        path, export_options = colmap_options.export_options(args, path, traj)
+        options["tolerance"] = (tolerance[0], tolerance[1])
+    return options
+
+
+def _sample(path, traj: camsmooth.Trajectory, args: argparse.Namespace) -> camsmooth.Trajectory:  # noqa: ANN001
     # Without --frames/--fps/--duration: the input's own times (not the path's keys, which
     # smoothing and keyframe reduction choose for themselves).
     own_times = args.frames is None and args.fps is None and args.duration is None
-    out = path.sample(
+    return path.sample(
         traj.times if own_times else None,
         n=args.frames,
         fps=args.fps,
@@ -221,15 +261,51 @@ def run(args: argparse.Namespace) -> int:
         ease=args.ease,
         exact=args.exact,
     )
-    camsmooth.write(out, args.output, format=args.format, **export_options)
+
+
+def _run_batch(args: argparse.Namespace, inputs: list, fit_options: dict) -> int:
+    """Fit every input on its own (in parallel), write one file each into the folder OUTPUT."""
+    from pathlib import Path
+
+    from camsmooth.io.atomic import atomic_dir
+    from camsmooth.parallel import executor_from_spec
+
+    fmt = args.format or "tum"
+    if fmt not in BATCH_SUFFIXES:
+        raise CamsmoothError(f"--format {fmt}: many trajectories are written as one of "
+                             f"{', '.join(BATCH_SUFFIXES)}")
+    names: dict[str, Path] = {}
+    for source in inputs:
+        name = source.stem + BATCH_SUFFIXES[fmt]
+        if name in names:
+            raise CamsmoothError(f"{names[name]} and {source} would both be written as {name}: "
+                                 "rename one, or fit them apart")
+        names[name] = source
+    claim_outputs(args.force, ("-o",), **{"-o": args.output})
+    colmap_options = _colmap_options()
+    # all read first: a bad file is one line before any work
+    trajectories = [camsmooth.read(f, format=args.input_format, **_read_options(args, colmap_options, f))
+                    for f in inputs]
+    with executor_from_spec(args.executor, args.workers) as executor:
+        paths = camsmooth.fit_many(trajectories, executor=executor, workers=args.workers,
+                                   progress=not args.quiet and sys.stderr.isatty(), **fit_options)
+    with atomic_dir(args.output, force=args.force) as tmp:
+        for name, traj, path in zip(names, trajectories, paths):
+            out = _sample(path, traj, args)
+            camsmooth.write(out, tmp / name, format=fmt)
+            if not args.quiet:
+                level = path.info.get("smooth")
+                how = f", smoothing level {level['rotation_level_s']:.3g} s" if level else ""
+                print(f"{names[name]}: {len(traj)} poses -> {len(out)} frames{how}", file=sys.stderr)
     if not args.quiet:
-        _summary(traj, path, out, args)
+        print(f"wrote {len(inputs)} trajectories into {args.output}", file=sys.stderr)
     return 0
 
 
 def _summary(
     traj: camsmooth.Trajectory, path: camsmooth.PosePath, out: camsmooth.Trajectory, args: argparse.Namespace
-) -> None:
+) -> str:
+    """What was read, fitted and written, for the terminal."""
     from camsmooth.timebase import describe_span
 
     info = path.info
@@ -266,4 +342,4 @@ def _summary(
     )
     how = f", constant {args.constant_speed} speed" if args.constant_speed else ""
     lines.append(f"wrote {len(out)} frames{how} to {args.output}")
-    print("\n".join(lines), file=sys.stderr)
+    return "\n".join(lines)

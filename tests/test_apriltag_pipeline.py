@@ -122,7 +122,7 @@ def test_dask_local_cluster(sequence):
             got = detect_trajectory(ImageSource(out / "images"), SMALL, lay,
                                     executor=client.get_executor(), progress=False)
         np.testing.assert_array_equal(got.trajectory.quaternions, ref.trajectory.quaternions)
-        from camsmooth.apriltag.parallel import executor_from_spec
+        from camsmooth.parallel import executor_from_spec
 
         spec = "dask://" + cluster.scheduler_address.removeprefix("tcp://")
         with executor_from_spec(spec) as ex:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from camsmooth.apriltag.parallel import executor_from_spec, ordered_map
 from camsmooth.apriltag.sources import ImageSource, open_source, time_from_name
 from camsmooth.errors import CamsmoothError
+from camsmooth.parallel import executor_from_spec, ordered_map
 
 
 def _touch(folder, names):

@@ -74,6 +74,14 @@ REFINES = ("edges", "subpix", "apriltag", "none")
 BACKENDS = ("opencv", "pupil")
 
 
+def single_threaded_opencv() -> None:
+    """Keep OpenCV to one thread in this process: detection runs one process per core, and
+    OpenCV's own threads would oversubscribe them (a worker-process initializer)."""
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
 def family_name(family: str) -> str:
     """Normalise ``'tag36h11'``, ``'36h11'``, ``'36H11'`` to ``'36h11'``; reject others."""
     f = str(family).lower().removeprefix("tag")

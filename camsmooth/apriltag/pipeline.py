@@ -2,7 +2,7 @@
 
 The per-frame work (decode, detect, undistort, IPPE / layout PnP) runs in
 :func:`process_frame`, in worker processes or on a dask cluster
-(:mod:`camsmooth.apriltag.parallel`); the choice between the two IPPE candidates of
+(:mod:`camsmooth.parallel`); the choice between the two IPPE candidates of
 single-tag frames runs afterwards over the whole sequence (:mod:`.ambiguity`).
 
 The resulting :class:`~camsmooth.Trajectory` is world_from_cam in the layout's world frame
@@ -111,7 +111,8 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
     constrain it. Unreadable frames are warned about and counted; raises
     :class:`CamsmoothError` when no frame has a known tag.
     """
-    from .parallel import ordered_map
+    from ..parallel import ordered_map
+    from .detect import single_threaded_opencv
 
     if disambiguation not in ("path", "frame"):
         raise CamsmoothError(f"disambiguation must be 'path' or 'frame', got {disambiguation!r}")
@@ -123,7 +124,8 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
                            reject_px=reject_px)
     results: list[FrameResult] = []
     for r in ordered_map(fn, frames, executor=executor, workers=workers, total=total,
-                         progress=progress, description="detecting tags"):
+                         progress=progress, description="detecting tags",
+                         initializer=single_threaded_opencv):
         if not r.readable:
             warnings.warn(f"{r.name}: unreadable image, skipped", stacklevel=2)
         elif r.image_size is not None and r.image_size != (camera.width, camera.height):

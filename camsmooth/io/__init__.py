@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 from .formats import FORMATS, READ_FORMATS, WRITE_FORMATS
 
 if TYPE_CHECKING:
-    from .dispatch import guess_read_format, guess_write_format, read, sniff_text_format, write
+    from .dispatch import batch_inputs, guess_read_format, guess_write_format, read, sniff_text_format, write
     from .jsonfmt import read_json, write_json
     from .tum import read_tum, write_tum
 
@@ -46,12 +46,13 @@ __all__ = [
     "guess_read_format",
     "guess_write_format",
     "sniff_text_format",
+    "batch_inputs",
 ]
 
 # Loaded on first use: naming a format (the command line's --help) needs no numpy.
 _LAZY = {
     "read": "dispatch", "write": "dispatch", "guess_read_format": "dispatch",
-    "guess_write_format": "dispatch", "sniff_text_format": "dispatch",
+    "guess_write_format": "dispatch", "sniff_text_format": "dispatch", "batch_inputs": "dispatch",
     "read_tum": "tum", "write_tum": "tum", "read_json": "jsonfmt", "write_json": "jsonfmt",
 }
 

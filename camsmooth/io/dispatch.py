@@ -98,6 +98,49 @@ def guess_read_format(path: str | os.PathLike[str]) -> str:
     )
 
 
+TRAJECTORY_SUFFIXES = (".tum", ".txt", ".csv", ".json", *_BAG_EXTENSIONS)
+
+
+def _is_single_input_folder(p: Path) -> bool:
+    """A COLMAP model (or a folder holding one in sparse/0) or a ROS 2 bag: one trajectory."""
+    if (p / "metadata.yaml").is_file() or (p / "sparse" / "0").is_dir():
+        return True
+    return any((p / f"{name}{ext}").is_file() for name in COLMAP_FILES for ext in (".bin", ".txt"))
+
+
+def batch_inputs(spec: str) -> list[Path] | None:
+    """The trajectory files a batch input names, or ``None`` for a single input.
+
+    ``spec`` is a batch when it is a glob pattern that is not itself an existing path
+    (``'runs/*.tum'``: the matches, hidden files left out) or a folder that is neither a
+    COLMAP model nor a ROS 2 bag (its files ending in :data:`TRAJECTORY_SUFFIXES`). Either
+    way in natural order (``run2`` before ``run10``); an empty batch is refused.
+    """
+    import glob
+
+    from .colmap import natural_key
+
+    p = Path(spec)
+    if p.exists() and not p.is_dir():
+        return None
+    if p.is_dir():
+        if _is_single_input_folder(p):
+            return None
+        found = [f for f in p.iterdir() if f.is_file() and not f.name.startswith(".")
+                 and f.suffix.lower() in TRAJECTORY_SUFFIXES]
+        if not found:
+            raise InputError(f"no trajectory files in the folder (looked for "
+                             f"{', '.join(TRAJECTORY_SUFFIXES)}) and not a COLMAP model: no "
+                             "cameras.bin/images.bin (or .txt), nor sparse/0", p)
+    elif glob.has_magic(spec):
+        found = [Path(f) for f in glob.glob(spec) if not Path(f).name.startswith(".")]
+        if not found:
+            raise InputError("no file matches the pattern", p)
+    else:
+        return None
+    return sorted(found, key=lambda f: natural_key(str(f)))
+
+
 def guess_write_format(path: str | os.PathLike[str]) -> str:
     """The format an output path asks for by its extension (a path without one: COLMAP)."""
     p = Path(path)

@@ -1,13 +1,14 @@
-"""Run per-frame work in worker processes or on a dask cluster, results in input order.
+"""Run independent work items in worker processes or on a dask cluster, results in input order
+(the frames of a tag video, the trajectories of a fleet).
 
 :func:`ordered_map` takes any :class:`concurrent.futures.Executor` (a process pool, a thread
 pool, ``distributed.Client.get_executor()``), or, with ``workers`` > 1 and no executor, works
 itself beside a pool of ``workers - 1`` processes: the calling process takes a batch whenever
 the pool already has enough queued, so work starts at once instead of after the workers'
-start-up (about 0.3 s each to start Python and import OpenCV), which is most of a short
-run. ``workers=1`` runs in this process. Items are sent in batches (fewer, larger messages)
+start-up (about 0.3 s each to start Python and import numpy or OpenCV), which is most of a
+short run. ``workers=1`` runs in this process. Items are sent in batches (fewer, larger messages)
 with a bounded number in flight, so a long video is never held in memory whole. A rich
-progress bar on stderr shows frames done.
+progress bar on stderr shows the items done.
 
 :func:`executor_from_spec` turns ``--executor`` values into executors: ``process`` (default:
 ``None``, the pool :func:`ordered_map` runs beside the caller) or ``dask://HOST:PORT`` (a
@@ -24,7 +25,7 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, TypeVar
 
-from ..errors import CamsmoothError
+from .errors import CamsmoothError
 
 __all__ = ["ordered_map", "executor_from_spec", "default_workers"]
 
@@ -38,15 +39,6 @@ def default_workers() -> int:
         return max(len(os.sched_getaffinity(0)), 1)
     except AttributeError:  # pragma: no cover - not Linux
         return max(os.cpu_count() or 1, 1)
-
-
-def _init_worker() -> None:
-    try:
-        import cv2
-
-        cv2.setNumThreads(1)  # one process per core; OpenCV's own threads would oversubscribe
-    except ImportError:  # pragma: no cover
-        pass
 
 
 def _run_batch(fn: Callable[[Any], Any], batch: list[Any]) -> list[Any]:
@@ -93,12 +85,14 @@ def executor_from_spec(spec: str | None, workers: int | None = None) -> Iterator
 
 def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, executor: Executor | None = None,
                 workers: int | None = None, batch_size: int = 4, total: int | None = None,
-                progress: bool = True, description: str = "frames") -> Iterator[R]:
+                progress: bool = True, description: str = "items",
+                initializer: Callable[[], None] | None = None) -> Iterator[R]:
     """``fn`` over ``items``, yielding results in the order of ``items``.
 
     ``fn`` must be picklable (a module-level function or a ``functools.partial`` of one)
     when it runs in other processes. Without ``executor``, ``workers`` (default: all cores)
-    processes do the work: this one and ``workers - 1`` started for the call.
+    processes do the work: this one and ``workers - 1`` started for the call, each running
+    ``initializer`` first (for example to keep a library's own threads to one per process).
     """
     from rich.console import Console
     from rich.progress import (
@@ -124,7 +118,7 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, executor: Executor 
         if caller_works:
             executor = stack.enter_context(ProcessPoolExecutor(
                 max_workers=n - 1, mp_context=multiprocessing.get_context("spawn"),
-                initializer=_init_worker))
+                initializer=initializer))
             queue_depth = 2 * (n - 1)  # batches queued in the pool before the caller helps
         # batches held at once (submitted, or done and waiting for their turn): the caller's
         # own results are small, so it may run well ahead while a cold pool starts
