@@ -34,7 +34,7 @@ from ..points import PointCloud
 from ..rotations import quat_from_xyzw, xyzw_from_quat
 from ..trajectory import Camera, Trajectory
 from .atomic import atomic_dir
-from .colmap_files import load_reconstruction, locate_model, read_points3d
+from .colmap_files import MAX_CENTRE_DISTANCE, load_reconstruction, locate_model, read_points3d
 
 __all__ = [
     "read_colmap",
@@ -386,6 +386,34 @@ def _check_read_options(order: str, time_from_name: bool, fps: float) -> None:
         raise CamsmoothError(f"fps must be positive, got {fps}")
 
 
+def _check_composed_poses(q_cw: np.ndarray, t_cw: np.ndarray, image_ids: list[int],
+                          names: list[str], images_file: object) -> None:
+    """Refuse the first pose (cam_from_world, as pycolmap composed it) that is no usable pose:
+    a NaN, infinite or zero quaternion, or a camera centre ``c = -R^T t`` that is not finite
+    or lies farther than :data:`MAX_CENTRE_DISTANCE` from the origin. A rotation keeps
+    lengths, so ``|c| = |t|``: measured on ``t`` (scaled first: no overflow, no warning)."""
+    with np.errstate(all="ignore"):
+        qn = np.linalg.norm(q_cw, axis=1)
+        bad_q = ~np.isfinite(q_cw).all(axis=1) | ~(qn > 0) | ~np.isfinite(qn)
+        big = np.abs(t_cw).max(axis=1)
+        dist = big * np.linalg.norm(t_cw / np.where(big > 0, big, 1.0)[:, None], axis=1)
+        bad_c = ~np.isfinite(t_cw).all(axis=1) | ~(dist <= MAX_CENTRE_DISTANCE)
+    bad = bad_q | bad_c
+    if not bad.any():
+        return
+    i = int(np.argmax(bad))
+    where = f"image {image_ids[i]} {names[i]!r}"
+    if bad_q[i]:
+        what = (f"its rotation quaternion (qw, qx, qy, qz) = {tuple(q_cw[i].tolist())} is not "
+                "finite or zero")
+    elif not np.isfinite(t_cw[i]).all():
+        what = f"its camera centre is not finite (translation {tuple(t_cw[i].tolist())})"
+    else:
+        what = (f"its camera centre lies {dist[i]:.3g} from the origin, beyond "
+                f"{MAX_CENTRE_DISTANCE:.0e}: a corrupt value, not a camera pose")
+    raise InputError(f"{where}: {what}", images_file)
+
+
 def from_reconstruction(
     rec: Any,
     *,
@@ -442,6 +470,7 @@ def from_reconstruction(
 
     q_cw = quat_from_xyzw(np.asarray(quats, dtype=np.float64))
     t_cw = np.asarray(trans, dtype=np.float64)
+    _check_composed_poses(q_cw, t_cw, image_ids, names, images_file)
     cam_cache = {}
     for cid in set(camera_ids):
         try:
