@@ -280,18 +280,24 @@ def write_colmap(
                 rec.write(str(tmp))
         except Exception as exc:  # pycolmap reports I/O failures as RuntimeError/ValueError
             raise CamsmoothError(f"{path}: could not write the COLMAP model ({exc})") from None
-        _verify_written(rec, tmp, path)
+        _verify_written(rec, tmp, path, text)
 
 
-def _verify_written(rec: Any, folder: Path, path: Path) -> None:
+def _verify_written(rec: Any, folder: Path, path: Path, text: bool) -> None:
     """Read the written model back: pycolmap does not report a full disk (it leaves empty or
-    short files), so the image and point counts must come back before anything is replaced."""
+    short files), so the image and point counts must come back before anything is replaced.
+    A binary model is walked first (numpy, fast): pycolmap reads a truncated file slowly."""
     import pycolmap
 
+    from .colmap_files import check_binary_model, read_points3d
+
     try:
+        if not text:
+            lengths = check_binary_model(folder)
+            read_points3d(folder, ".bin", lengths)
         back = pycolmap.Reconstruction(str(folder))
         ok = back.num_reg_images() == rec.num_reg_images() and back.num_points3D() == rec.num_points3D()
-    except Exception:  # pycolmap raises bare RuntimeErrors on short files
+    except Exception:  # a short file: our walk's InputError, or pycolmap's bare RuntimeError
         ok = False
     if not ok:
         raise CamsmoothError(f"{path}: the COLMAP model did not write whole (is the disk full?); "
