@@ -32,6 +32,11 @@ _SINC_SERIES = 1e-3
 
 
 def _xp(*arrays: Any) -> Any:
+    """The array namespace of ``arrays``: NumPy itself for NumPy input (NumPy 2 implements the
+    array API in its main namespace, and array_api_compat's wrapper costs 0.17 s to import),
+    else array_api_compat's (torch)."""
+    if all(isinstance(a, (np.ndarray, np.generic, float, int)) for a in arrays):
+        return np
     return array_namespace(*arrays)
 
 
