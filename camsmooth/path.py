@@ -15,9 +15,15 @@ from .polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached,
 from .quaternion import angle, conjugate, multiply
 from .sbezier import SphericalBezier, check_range
 from .timebase import TimeOrigin
-from .trajectory import Camera, Trajectory
+from .trajectory import Camera, Trajectory, check_times
 
 Array = NDArray[np.float64]
+
+# Building the polynomial table costs about as much as 50 to 300 exact evaluations per key
+# segment (more pieces on fast-turning paths); below this many samples per segment, sampling
+# evaluates De Casteljau directly instead, so a path sampled at its own keys never builds one.
+TABLE_SAMPLES_PER_SEGMENT = 64
+EXACT_CHUNK = 1 << 14  # samples per exact evaluation: bounds De Casteljau's temporaries
 
 
 class PosePath:
@@ -56,6 +62,7 @@ class PosePath:
         self._table: PiecewisePolynomial | None = None
         self._table_failed = False
         self._dtable: PiecewisePolynomial | None = None
+        self._finite: bool | None = None
         self._arc: dict[tuple[str, float], ArcLengthTable] = {}
 
     # -- basic facts --------------------------------------------------------------------
@@ -148,9 +155,10 @@ class PosePath:
                     axis=1,
                 )
 
+            scale = max(1.0, float(np.abs(self.position_curve.keys).max()))
+
             def err(a: Array, e: Array) -> Array:
                 rot = angle(a[:, :4], e[:, :4])
-                scale = max(1.0, float(np.abs(self.position_curve.keys).max()))
                 return np.maximum(rot, np.abs(a[:, 4:] - e[:, 4:]).max(axis=1) / scale)
 
             try:
@@ -174,15 +182,51 @@ class PosePath:
         return self._evaluate_fast_local(self._local(t).reshape(-1), clamp)
 
     def _evaluate_fast_local(self, t: Array, clamp: bool = False) -> Array:
-        lo, hi = self.orientation_curve.t_start, self.orientation_curve.t_end
-        check_range(t, lo, hi, clamp)
-        if clamp:
-            t = np.clip(t, lo, hi)
+        check_range(t, self.orientation_curve.t_start, self.orientation_curve.t_end, clamp)
+        out = np.empty((len(t), 7))
         table = self.fast_table()
         if table is None:
-            return np.concatenate([self.orientation_curve.evaluate(t, clamp),
-                                   self.position_curve.evaluate(t, clamp)], axis=1)
-        return table(t)
+            self._exact_into(t, out[:, :4], out[:, 4:])
+        else:
+            table.evaluate_into(t, out, clamp=True)
+        return out
+
+    def _poses(self, t: Array, exact: bool) -> tuple[Array, Array]:
+        """New contiguous quaternions ``(M, 4)`` and positions ``(M, 3)`` at local times ``t``
+        (held at the ends): from the polynomial table when there are enough samples per key
+        segment to pay for building it, else by De Casteljau directly."""
+        q, p = np.empty((len(t), 4)), np.empty((len(t), 3))
+        few = len(t) < TABLE_SAMPLES_PER_SEGMENT * (len(self.orientation_curve) - 1)
+        table = None if exact or few else self.fast_table()
+        if table is None:
+            self._exact_into(t, q, p)
+        else:
+            table.evaluate_into(t, q, p, clamp=True)
+        return q, p
+
+    def _exact_into(self, t: Array, q: Array, p: Array) -> None:
+        """Exact orientations into ``q`` and positions into ``p`` at local times ``t``, held
+        at the ends, a chunk at a time."""
+        for a in range(0, len(t), EXACT_CHUNK):
+            b = min(a + EXACT_CHUNK, len(t))
+            q[a:b] = self.orientation_curve.evaluate(t[a:b], clamp=True)
+            p[a:b] = self.position_curve.evaluate(t[a:b], clamp=True)
+
+    def _sampled(self, times: Array, q: Array, p: Array, meta: dict[str, Any], origin: TimeOrigin | None,
+                 copy: bool) -> Trajectory:
+        """The samples as a :class:`Trajectory`, without checking or copying again what this
+        path computed. ``copy``: ``times`` may be the caller's array. The times are still
+        checked (they may be the caller's, or a linspace too fine for float64); a path with
+        non-finite coefficients goes through the checking constructor, which reports them."""
+        times = np.array(times, dtype=np.float64) if copy else times
+        check_times(times)
+        if self._finite is None:
+            oc, pc = self.orientation_curve, self.position_curve
+            self._finite = all(bool(np.isfinite(np.asarray(x)).all())
+                               for x in (oc.keys, oc.a, oc.b, pc.coefficients))
+        if not self._finite:
+            return Trajectory(times, q, p, cameras=self.camera, metadata=meta, time_origin=origin)
+        return Trajectory._trusted(times, q, p, camera=self.camera, metadata=meta, time_origin=origin)
 
     # -- arc length ---------------------------------------------------------------------
 
@@ -286,7 +330,9 @@ class PosePath:
         metres per radian for ``both``) re-times the path so that equal output steps cover
         equal arc length; ``ease`` (fraction of the duration at each end, up to 0.5) ramps
         the speed up from and down to rest. ``exact=True`` evaluates De Casteljau directly
-        instead of the polynomial table (same result within 1e-10 rad).
+        instead of the polynomial table (same result within 1e-10 rad); so does sampling
+        with fewer than ``TABLE_SAMPLES_PER_SEGMENT`` (64) samples per key segment, where
+        building the table would cost more than it saves.
         """
         given = sum(x is not None for x in (times, n, fps))
         if given > 1:
@@ -318,15 +364,16 @@ class PosePath:
                      else np.linspace(0.0, span, len(self.knots)))
         if len(out_t) == 0:
             raise CamsmoothError("no sample times")
-        # Fraction of the output clock, then the path time it maps to.
+        reparam = constant_speed is not None or ease > 0 or duration is not None
+        # Fraction of the output clock, then the path time it maps to (only when re-timing:
+        # otherwise the path time is the output time, and the fraction is not needed).
         if duration is not None:
             check_range(out_t, 0.0, span, clamp)
             frac = np.clip(out_t / span, 0.0, 1.0)
         else:
             if times is not None:
                 check_range(given_t, self.t_start, self.t_end, clamp)
-            frac = np.clip((out_t - lo) / self.duration, 0.0, 1.0)
-        reparam = constant_speed is not None or ease > 0 or duration is not None
+            frac = np.clip((out_t - lo) / self.duration, 0.0, 1.0) if reparam else None
         if constant_speed is not None:
             table = self.arc_length(constant_speed, length_scale)
             if table.length <= 0:
@@ -338,20 +385,14 @@ class PosePath:
             path_t = lo + ease_profile(frac, ease) * self.duration
         else:
             path_t = out_t
-        ocurve, pcurve = self.orientation_curve, self.position_curve
-        if exact:
-            q = ocurve.evaluate(path_t, clamp=True)
-            p = pcurve.evaluate(path_t, clamp=True)
-        else:
-            qp = self._evaluate_fast_local(path_t, clamp=True)
-            q, p = qp[:, :4], qp[:, 4:]
+        q, p = self._poses(path_t, exact)
         meta = {"source": "camsmooth path", "end": self.orientation_curve.end}
         if constant_speed is not None:
             meta["constant_speed"] = constant_speed
         if duration is not None:  # a new clock, from 0 to duration
-            return Trajectory(out_t, q, p, cameras=self.camera, metadata=meta)
+            return self._sampled(out_t, q, p, meta, None, copy=times is not None)
         clock_t = given_t if times is not None else self._clock(out_t)
-        return Trajectory(clock_t, q, p, cameras=self.camera, metadata=meta, time_origin=self.time_origin)
+        return self._sampled(clock_t, q, p, meta, self.time_origin, copy=times is not None)
 
 
 MAX_SAMPLES = 50_000_000  # about 10 GB of samples and temporaries: beyond it, refuse up front

@@ -8,12 +8,19 @@ more than ``tol_rad`` (checked against the exact curve at four times as many poi
 degree, between and beyond the nodes) are split in halves until they are not, so the
 accuracy is measured, not assumed. Positions (cubics) are represented exactly.
 
-Evaluation runs two ways, both vectorised:
+Evaluation writes into caller-given arrays (no copies afterwards), one cache-sized chunk of
+samples at a time, so every temporary stays in cache whatever the number of samples. Each
+chunk runs one of two ways, both vectorised:
 
-* sorted sample times (the usual case, sampling a path): each piece's samples are one
-  contiguous run, so a piece costs one small matrix product over its run;
-* otherwise (or for runs too short to amortise that): gather the coefficients per sample
-  and evaluate with Horner's scheme, in cache-sized chunks.
+* sorted times (the usual case, sampling a path): each piece's samples are one contiguous
+  run; the powers of ``s`` are built once for the chunk and a piece costs one small matrix
+  product over its run;
+* otherwise (unsorted, or runs too short to amortise a product per piece): gather the
+  coefficients per sample and evaluate with Horner's scheme.
+
+Fitting is batched the same way: the exact curve is evaluated for a bounded number of pieces
+at a time, so building a table for a million keys needs memory for the table, not for every
+check point at once.
 """
 
 from __future__ import annotations
@@ -27,8 +34,12 @@ Array = NDArray[np.float64]
 
 DEFAULT_DEGREE = 7
 DEFAULT_TOL_RAD = 1e-10
-_CHUNK = 1 << 15
-_MIN_RUN = 48  # below this mean run length per piece, gathering beats per-piece products
+# Samples per evaluation chunk: powers and values then take about 2 MB at degree 7, which
+# stays in cache; measured fastest among 4k to 64k (1M samples, 786 pieces).
+CHUNK = 1 << 14
+_MIN_RUN = 40  # below this mean run length per piece, gathering beats per-piece products
+_FIT_BATCH = 2048  # pieces whose nodes and check points are evaluated together while fitting
+_FIT_BLOCK = 1 << 15  # segments fitted together (their pieces come out in order)
 
 
 def chebyshev_nodes(degree: int) -> Array:
@@ -37,24 +48,54 @@ def chebyshev_nodes(degree: int) -> Array:
     return -np.cos((2 * k + 1) * np.pi / (2 * (degree + 1)))
 
 
+class _Scratch:
+    """Work arrays of one evaluation, reused by every chunk (component-major rows)."""
+
+    def __init__(self, degree: int, components: int, chunk: int) -> None:
+        self.powers = np.empty((degree + 1, chunk))  # s**j, row j
+        self.powers[0] = 1.0
+        self.values = np.empty((components, chunk))
+        self.gathered = np.empty((components, chunk))  # one power's coefficients, per sample
+        self.norm = np.empty(chunk)
+        self.times = np.empty(chunk)  # clamped times
+
+
 class PiecewisePolynomial:
     """Values ``(M, C)`` on pieces ``[breaks[i], breaks[i+1]]``, monomials in ``s``.
 
     ``coefficients[i, j, c]`` multiplies ``s**j`` for component ``c`` on piece ``i``, with
-    ``s = (t - mid_i) * scale_i``. ``normalize`` lists the component slice (the quaternion)
-    to rescale to unit norm after evaluation.
+    ``s = (t - mid_i) * scale_i``. ``normalize`` names the component slice (the quaternion)
+    to rescale to unit norm after evaluation. Times before the first break or after the last
+    take the end pieces' polynomials (callers clamp first).
+
+    The coefficients are stored once, power-major ``(D+1, C, P)``: gathering one power's
+    coefficients for a chunk of samples then reads rows, and a chunk's pieces are
+    transposed into matrices for the products as they are needed (a table for a million
+    keys is hundreds of megabytes, so there is no second copy). ``coefficients`` is a view.
     """
 
     def __init__(self, breaks: Array, coefficients: Array, normalize: slice | None = None) -> None:
         self.breaks = np.asarray(breaks, dtype=np.float64)
-        self.coefficients = np.ascontiguousarray(coefficients, dtype=np.float64)
+        # No copy when ``coefficients`` is already a (P, D+1, C) view of such storage.
+        self._coef = np.ascontiguousarray(np.asarray(coefficients, dtype=np.float64).transpose(1, 2, 0))
         self.mid = 0.5 * (self.breaks[1:] + self.breaks[:-1])
         self.scale = 2.0 / (self.breaks[1:] - self.breaks[:-1])
         self.normalize = normalize
 
     @property
+    def coefficients(self) -> Array:
+        """``(P, D+1, C)`` (a read-only view of the power-major storage)."""
+        view = self._coef.transpose(2, 0, 1)
+        view.flags.writeable = False
+        return view
+
+    @property
     def degree(self) -> int:
-        return self.coefficients.shape[1] - 1
+        return self._coef.shape[0] - 1
+
+    @property
+    def components(self) -> int:
+        return self._coef.shape[1]
 
     def __len__(self) -> int:
         return len(self.mid)
@@ -62,73 +103,121 @@ class PiecewisePolynomial:
     def derivative(self) -> PiecewisePolynomial:
         """The table of ``d/dt`` of every component (before any normalisation)."""
         deg = self.degree
-        j = np.arange(1, deg + 1)[None, :, None]
-        coef = self.coefficients[:, 1:] * j * self.scale[:, None, None]
         if deg == 0:
-            coef = np.zeros_like(self.coefficients)
-        return PiecewisePolynomial(self.breaks, coef, None)
+            return PiecewisePolynomial(self.breaks, np.zeros_like(self.coefficients), None)
+        # Power-major, as stored: the new table takes it without another copy.
+        storage = self._coef[1:] * np.arange(1, deg + 1)[:, None, None] * self.scale
+        return PiecewisePolynomial(self.breaks, storage.transpose(2, 0, 1), None)
 
-    def raw(self, t: Array) -> Array:
-        """Values without the normalisation step."""
-        saved, self.normalize = self.normalize, None
-        try:
-            return self(t)
-        finally:
-            self.normalize = saved
-
-    def __call__(self, t: Array) -> Array:
+    def raw(self, t: Array, *, clamp: bool = False, chunk: int = CHUNK) -> Array:
+        """Values ``(M, C)`` without the normalisation step."""
         t = np.asarray(t, dtype=np.float64).reshape(-1)
-        # Components first: every inner loop below runs over contiguous rows.
-        out = np.empty((self.coefficients.shape[2], len(t)))
-        if len(t) == 0:
-            return out.T
-        if len(t) > 1 and bool(np.all(t[1:] >= t[:-1])):
-            self._eval_sorted(t, out)
-        else:
-            self._eval_gather(t, out)
-        if self.normalize is not None:
-            q = out[self.normalize]
-            n2 = q[0] * q[0]
-            for row in q[1:]:
-                n2 += row * row
-            q /= np.sqrt(n2)
-        return out.T
+        out = np.empty((len(t), self.components))
+        self.evaluate_into(t, out, normalize=False, clamp=clamp, chunk=chunk)
+        return out
 
-    def _eval_sorted(self, t: Array, out: Array) -> None:
-        # Run boundaries: samples of piece i are t[start[i]:start[i+1]].
-        start = np.searchsorted(t, self.breaks, side="left")
-        start[0], start[-1] = 0, len(t)
-        start = np.maximum.accumulate(start)
-        counts = np.diff(start)
-        busy = np.flatnonzero(counts)
-        if len(t) < _MIN_RUN * len(busy):
-            self._eval_gather(t, out)
-            return
-        deg = self.degree
-        coef_t = np.ascontiguousarray(np.swapaxes(self.coefficients, 1, 2))  # (P, C, D+1)
-        v = np.empty((deg + 1, int(counts.max())))
-        for i in busy:
-            a, b = start[i], start[i + 1]
-            m = b - a
-            s = v[1, :m]
-            np.subtract(t[a:b], self.mid[i], out=s)
-            s *= self.scale[i]
-            v[0, :m] = 1.0
-            for j in range(2, deg + 1):
-                np.multiply(v[j - 1, :m], s, out=v[j, :m])
-            np.matmul(coef_t[i], v[:, :m], out=out[:, a:b])
+    def __call__(self, t: Array, *, clamp: bool = False, chunk: int = CHUNK) -> Array:
+        """Values ``(M, C)`` (C-contiguous) at times ``t``, quaternion part normalised."""
+        t = np.asarray(t, dtype=np.float64).reshape(-1)
+        out = np.empty((len(t), self.components))
+        self.evaluate_into(t, out, clamp=clamp, chunk=chunk)
+        return out
 
-    def _eval_gather(self, t: Array, out: Array) -> None:
-        idx = np.clip(np.searchsorted(self.breaks, t, side="right") - 1, 0, len(self) - 1)
-        for a in range(0, len(t), _CHUNK):
-            i = idx[a : a + _CHUNK]
-            s = ((t[a : a + _CHUNK] - self.mid[i]) * self.scale[i])[:, None]
-            c = self.coefficients[i]
-            acc = c[:, -1].copy()
-            for j in range(self.degree - 1, -1, -1):
-                acc *= s
-                acc += c[:, j]
-            out[:, a : a + _CHUNK] = acc.T
+    def evaluate_into(self, t: Array, *outs: Array, normalize: bool = True, clamp: bool = False,
+                      chunk: int = CHUNK) -> None:
+        """Write the values at times ``t (M,)`` into ``outs``, arrays ``(M, c_k)`` whose
+        widths add up to ``C``: the first takes the first ``c_0`` components, and so on
+        (a path's table fills quaternions ``(M, 4)`` and positions ``(M, 3)`` directly).
+
+        ``clamp``: times outside the breaks take the end values (else the end pieces'
+        polynomials extend). Works through ``t`` ``chunk`` samples at a time; the result
+        does not depend on ``chunk`` beyond rounding (about 1e-16).
+        """
+        t = np.asarray(t, dtype=np.float64).reshape(-1)
+        targets = self._targets(outs, len(t))
+        rows = range(*self.normalize.indices(self.components)) if normalize and self.normalize else range(0)
+        chunk = max(1, min(int(chunk), len(t)))
+        work = _Scratch(self.degree, self.components, chunk)
+        for a in range(0, len(t), chunk):
+            b = min(a + chunk, len(t))
+            values = self._values(t[a:b], clamp, work)
+            inv = self._inverse_norm(values, rows, work) if len(rows) else None
+            for out, c0 in targets:
+                for c in range(out.shape[1]):
+                    if inv is not None and c0 + c in rows:
+                        np.multiply(values[c0 + c], inv, out=out[a:b, c])
+                    else:
+                        out[a:b, c] = values[c0 + c]
+
+    def _targets(self, outs: tuple[Array, ...], m: int) -> list[tuple[Array, int]]:
+        """``(array, first component)`` per output, after checking the shapes add up."""
+        widths = [o.shape[1] if o.ndim == 2 else -1 for o in outs]
+        fits = all(o.shape[0] == m for o in outs) and min(widths, default=-1) >= 1
+        if not fits or sum(widths) != self.components:
+            raise ValueError(f"outputs {[o.shape for o in outs]} do not hold {m} samples of "
+                             f"{self.components} components")
+        firsts = np.cumsum([0, *widths[:-1]]).tolist()
+        return list(zip(outs, firsts))
+
+    def _values(self, t: Array, clamp: bool, work: _Scratch) -> Array:
+        """Un-normalised values ``(C, m)`` of one chunk (a view of the scratch rows)."""
+        m = len(t)
+        ordered = m > 1 and bool(np.all(t[1:] >= t[:-1]))
+        lo, hi = self.breaks[0], self.breaks[-1]
+        # Sorted times are inside the breaks when their ends are: no clipping pass then.
+        if clamp and not (ordered and lo <= t[0] and t[-1] <= hi):
+            t = np.minimum(np.maximum(t, lo, out=work.times[:m]), hi, out=work.times[:m])
+        if ordered:
+            # The pieces of the first and last samples (the end pieces for times outside).
+            first, last = np.clip(np.searchsorted(self.breaks, t[[0, -1]], side="right") - 1,
+                                  0, len(self) - 1).tolist()
+            if m >= _MIN_RUN * (last - first + 1):
+                return self._values_sorted(t, first, last, work)
+        return self._values_gather(t, work)
+
+    def _values_sorted(self, t: Array, first: int, last: int, work: _Scratch) -> Array:
+        m = len(t)
+        # Run boundaries: samples of piece first + k are t[start[k]:start[k+1]].
+        start = np.searchsorted(t, self.breaks[first + 1 : last + 1], side="left")
+        start = [0, *start.tolist(), m]
+        runs = np.diff(start)
+        v = work.powers[:, :m]
+        s = v[1]
+        np.subtract(t, np.repeat(self.mid[first : last + 1], runs), out=s)
+        s *= np.repeat(self.scale[first : last + 1], runs)
+        for j in range(2, self.degree + 1):
+            np.multiply(v[j - 1], s, out=v[j])
+        # (k, C, D+1): this chunk's pieces as contiguous matrices, for BLAS.
+        mats = np.ascontiguousarray(self._coef[:, :, first : last + 1].transpose(2, 1, 0))
+        values = work.values[:, :m]
+        for k in range(last - first + 1):
+            a, b = start[k], start[k + 1]
+            if b > a:
+                np.matmul(mats[k], v[:, a:b], out=values[:, a:b])
+        return values
+
+    def _values_gather(self, t: Array, work: _Scratch) -> Array:
+        m = len(t)
+        i = np.clip(np.searchsorted(self.breaks, t, side="right") - 1, 0, len(self) - 1)
+        s = (t - self.mid[i]) * self.scale[i]
+        # Horner, component-major: every operation runs along a contiguous row of samples.
+        acc, c = work.values[:, :m], work.gathered[:, :m]
+        np.take(self._coef[-1], i, axis=1, out=acc, mode="clip")
+        for j in range(self.degree - 1, -1, -1):
+            acc *= s
+            np.take(self._coef[j], i, axis=1, out=c, mode="clip")
+            acc += c
+        return acc
+
+    @staticmethod
+    def _inverse_norm(values: Array, rows: range, work: _Scratch) -> Array:
+        """``1 / |values[rows]|`` per sample, in the scratch row."""
+        n2 = work.norm[: values.shape[1]]
+        part = values[rows.start : rows.stop]
+        np.einsum("cm,cm->m", part, part, out=n2)
+        np.sqrt(n2, out=n2)
+        np.divide(1.0, n2, out=n2)
+        return n2
 
 
 class ToleranceNotReached(RuntimeError):
@@ -140,6 +229,19 @@ class ToleranceNotReached(RuntimeError):
         )
         self.segments = segments
         self.total = total
+
+
+class _Interpolation:
+    """Chebyshev interpolation of one degree: nodes, their inverse Vandermonde matrix, and
+    the check points (and their Vandermonde matrix) where the interpolant is measured."""
+
+    def __init__(self, degree: int) -> None:
+        self.degree = degree
+        self.nodes = chebyshev_nodes(degree)
+        self.vinv = np.linalg.inv(np.vander(self.nodes, degree + 1, increasing=True))
+        check = np.cos(np.pi * (np.arange(4 * (degree + 1)) + 0.5) / (4 * (degree + 1)))
+        self.check = np.concatenate([[-1.0], check, [1.0]])
+        self.vcheck = np.vander(self.check, degree + 1, increasing=True)
 
 
 def fit_pieces(
@@ -156,59 +258,81 @@ def fit_pieces(
     """Interpolate ``exact(t) -> (M, C)`` piecewise on ``knots`` within ``tol``.
 
     ``error(approx, exact) -> (M,)`` measures the deviation (default: max abs difference);
-    pieces above ``tol`` are halved, up to ``max_splits`` times, while the pieces still being
-    fitted number at most ``max_pieces`` (default: 16 per segment plus 4096), which bounds
-    the work and memory to O(segments). Raises :class:`ToleranceNotReached` past either
-    limit (callers fall back to exact evaluation). Returns the table and the largest error
-    measured at the check points. Cost O(P log P) in the number of pieces.
+    pieces above ``tol`` are halved, up to ``max_splits`` times, while the pieces fitted and
+    being fitted number at most ``max_pieces`` (default: 16 per segment plus 4096), which
+    bounds the work and memory to O(segments). Raises :class:`ToleranceNotReached` past
+    either limit (callers fall back to exact evaluation). Returns the table and the largest
+    error measured at the check points. Cost O(P log P) in the number of pieces; ``exact``
+    sees at most a few thousand pieces' nodes or check points per call, so the memory beyond
+    the table itself is bounded.
     """
-    nodes = chebyshev_nodes(degree)
-    vinv = np.linalg.inv(np.vander(nodes, degree + 1, increasing=True))
-    check = np.cos(np.pi * (np.arange(4 * (degree + 1)) + 0.5) / (4 * (degree + 1)))
-    check = np.concatenate([[-1.0], check, [1.0]])
+    basis = _Interpolation(degree)
     err_fn = error or (lambda a, e: np.abs(a - e).max(axis=1))
     nseg = len(knots) - 1
     cap = 16 * nseg + 4096 if max_pieces is None else int(max_pieces)
+    lows: list[Array] = []
+    coefs: list[Array] = []
+    worst = 0.0
+    used = 0
+    for first in range(0, nseg, _FIT_BLOCK):
+        segments = np.arange(first, min(first + _FIT_BLOCK, nseg))
+        lo, coef, w = _fit_block(knots, segments, exact, basis, err_fn, normalize, tol, max_splits,
+                                 cap - used, (nseg, cap))
+        lows.append(lo)
+        coefs.append(coef)
+        used += len(lo)
+        worst = max(worst, w)
+    breaks = np.concatenate([*lows, knots[-1:]])
+    # Straight into the table's power-major storage: one copy of the coefficients, not two.
+    storage = np.concatenate([c.transpose(1, 2, 0) for c in coefs], axis=2)
+    del coefs
+    return PiecewisePolynomial(breaks, storage.transpose(2, 0, 1), normalize), worst
 
-    level = np.zeros(nseg, dtype=int)  # each segment split into 2**level pieces
-    todo = np.arange(nseg)
+
+def _fit_block(
+    knots: Array,
+    segments: Array,
+    exact: Callable[[Array], Array],
+    basis: _Interpolation,
+    err_fn: Callable[[Array, Array], Array],
+    normalize: slice | None,
+    tol: float,
+    max_splits: int,
+    budget: int,
+    limits: tuple[int, int],
+) -> tuple[Array, Array, float]:
+    """Pieces of consecutive ``segments``: their lower ends and coefficients, in time order,
+    and the largest error measured. ``budget``: the pieces this block may still use."""
+    nseg, cap = limits
+    level = np.zeros(len(segments), dtype=int)  # segment k split into 2**level[k] pieces
+    todo = np.arange(len(segments))  # positions in ``segments``
     done_seg: list[Array] = []
     done_lo: list[Array] = []
     done_coef: list[Array] = []
+    accepted = 0
     worst = 0.0
     for _ in range(max_splits + 1):
         if len(todo) == 0:
             break
         reps = 2 ** level[todo]
-        if int(reps.sum()) > cap:
+        if accepted + int(reps.sum()) > budget:
             raise ToleranceNotReached(len(todo), nseg, tol, f"more than {cap} pieces")
         seg = np.repeat(todo, reps)
-        starts = np.repeat(np.cumsum(reps) - reps, reps)
-        part = np.arange(len(seg)) - starts
-        t0, t1 = knots[seg], knots[seg + 1]
-        lo = t0 + (t1 - t0) * part / reps.repeat(reps)
-        hi = t0 + (t1 - t0) * (part + 1) / reps.repeat(reps)
-        hi = np.where(part + 1 == reps.repeat(reps), t1, hi)
-        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        vals = exact((mid[:, None] + half[:, None] * nodes).reshape(-1))
-        vals = vals.reshape(len(lo), degree + 1, -1)
-        coef = np.einsum("jk,pkc->pjc", vinv, vals)
-        tc = (mid[:, None] + half[:, None] * check).reshape(-1)
-        tc = np.clip(tc, np.repeat(lo, len(check)), np.repeat(hi, len(check)))
-        approx = np.einsum("pmj,pjc->pmc", np.vander(check, degree + 1, increasing=True)[None], coef)
-        approx = approx.reshape(len(tc), -1)
-        if normalize is not None:
-            q = approx[:, normalize]
-            q /= np.linalg.norm(q, axis=1, keepdims=True)
-        err = err_fn(approx, exact(tc)).reshape(len(lo), len(check)).max(axis=1)
-        seg_err = np.zeros(nseg)
+        part = np.arange(len(seg)) - np.repeat(np.cumsum(reps) - reps, reps)
+        per = reps.repeat(reps)
+        t0, t1 = knots[segments[seg]], knots[segments[seg] + 1]
+        lo = t0 + (t1 - t0) * part / per
+        hi = np.where(part + 1 == per, t1, t0 + (t1 - t0) * (part + 1) / per)
+        coef, err = _interpolate_pieces(lo, hi, exact, basis, err_fn, normalize)
+        seg_err = np.zeros(len(segments))
         np.maximum.at(seg_err, seg, err)
-        ok_seg = np.zeros(nseg, dtype=bool)
+        ok_seg = np.zeros(len(segments), dtype=bool)
         ok_seg[todo] = seg_err[todo] <= tol
         accept = ok_seg[seg]  # every piece of a segment that met the tolerance
         done_seg.append(seg[accept])
         done_lo.append(lo[accept])
         done_coef.append(coef[accept])
+        accepted += int(accept.sum())
         if ok_seg.any():
             worst = max(worst, float(seg_err[ok_seg].max()))
         todo = todo[~ok_seg[todo]]
@@ -218,6 +342,38 @@ def fit_pieces(
     seg_all = np.concatenate(done_seg)
     lo_all = np.concatenate(done_lo)
     order = np.lexsort((lo_all, seg_all))
-    breaks = np.concatenate([lo_all[order], knots[-1:]])
-    coefs = np.concatenate(done_coef)[order]
-    return PiecewisePolynomial(breaks, coefs, normalize), worst
+    return lo_all[order], np.concatenate(done_coef)[order], worst
+
+
+def _interpolate_pieces(
+    lo: Array,
+    hi: Array,
+    exact: Callable[[Array], Array],
+    basis: _Interpolation,
+    err_fn: Callable[[Array, Array], Array],
+    normalize: slice | None,
+) -> tuple[Array, Array]:
+    """Coefficients ``(P, D+1, C)`` interpolating ``exact`` on pieces ``[lo, hi]`` at the
+    Chebyshev nodes, and each piece's largest error at the check points; ``exact`` is called
+    on at most ``_FIT_BATCH`` pieces at a time."""
+    coef: Array | None = None
+    err = np.empty(len(lo))
+    nodes, check, deg = basis.nodes, basis.check, basis.degree
+    for a in range(0, len(lo), _FIT_BATCH):
+        b = min(a + _FIT_BATCH, len(lo))
+        l, h = lo[a:b, None], hi[a:b, None]
+        mid, half = 0.5 * (l + h), 0.5 * (h - l)
+        vals = exact((mid + half * nodes).reshape(-1))
+        vals = vals.reshape(b - a, deg + 1, -1)
+        c = np.einsum("jk,pkc->pjc", basis.vinv, vals)
+        if coef is None:
+            coef = np.empty((len(lo), deg + 1, c.shape[2]))
+        coef[a:b] = c
+        tc = np.clip(mid + half * check, l, h).reshape(-1)
+        approx = np.einsum("mj,pjc->pmc", basis.vcheck, c).reshape(len(tc), -1)
+        if normalize is not None:
+            q = approx[:, normalize]
+            q /= np.linalg.norm(q, axis=1, keepdims=True)
+        err[a:b] = err_fn(approx, exact(tc)).reshape(b - a, len(check)).max(axis=1)
+    assert coef is not None
+    return coef, err

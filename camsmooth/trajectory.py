@@ -144,6 +144,29 @@ def _as_array(name: str, value: ArrayLike, shape_tail: tuple[int, ...]) -> NDArr
     return a
 
 
+def check_times(times: NDArray[np.float64]) -> None:
+    """Raise :class:`CamsmoothError` unless ``times (N,)`` are finite and strictly increasing,
+    with the constructor's messages. One comparison pass when they are (the usual case)."""
+    n = len(times)
+    if n and bool(np.all(times[1:] > times[:-1])) and math.isfinite(times[0]) and math.isfinite(times[-1]):
+        return
+    bad = ~np.isfinite(times)
+    if bad.any():
+        raise CamsmoothError(f"times: NaN or infinite value at frame {int(np.argmax(bad))}")
+    _require_increasing(times)
+
+
+def _require_increasing(t: NDArray[np.float64]) -> None:
+    if len(t) > 1:
+        steps = np.diff(t)
+        if not (steps > 0).all():
+            i = int(np.argmax(steps <= 0)) + 1
+            raise CamsmoothError(
+                f"times must increase strictly: frame {i} has t={float(t[i])!r} "
+                f"after t={float(t[i - 1])!r}"
+            )
+
+
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """A timed sequence of camera poses (world_from_cam), optionally named and calibrated.
@@ -187,14 +210,7 @@ class Trajectory:
             bad = ~np.isfinite(a.reshape(n, -1)).all(axis=1)
             if bad.any():
                 raise CamsmoothError(f"{name}: NaN or infinite value at frame {int(np.argmax(bad))}")
-        if n > 1:
-            steps = np.diff(t)
-            if not (steps > 0).all():
-                i = int(np.argmax(steps <= 0)) + 1
-                raise CamsmoothError(
-                    f"times must increase strictly: frame {i} has t={float(t[i])!r} "
-                    f"after t={float(t[i - 1])!r}"
-                )
+        _require_increasing(t)
         qn = np.linalg.norm(q, axis=1) if n else np.zeros(0)
         if (qn == 0).any():
             raise CamsmoothError(f"quaternions: zero quaternion at frame {int(np.argmax(qn == 0))}")
@@ -220,6 +236,44 @@ class Trajectory:
         if time_origin is not None and not isinstance(time_origin, TimeOrigin):
             raise CamsmoothError(f"time_origin must be a TimeOrigin, got {type(time_origin).__name__}")
         object.__setattr__(self, "time_origin", time_origin or TimeOrigin())
+
+    @classmethod
+    def _trusted(
+        cls,
+        times: NDArray[np.float64],
+        quaternions: NDArray[np.float64],
+        positions: NDArray[np.float64],
+        *,
+        camera: Camera | None = None,
+        metadata: dict[str, Any] | None = None,
+        time_origin: TimeOrigin | None = None,
+    ) -> Trajectory:
+        """A trajectory around arrays the library has just produced, taken as they are.
+
+        Internal: only for arrays that already keep the constructor's promises (float64 and
+        C-contiguous, shapes ``(N,)``, ``(N, 4)``, ``(N, 3)``; times finite and strictly
+        increasing; unit quaternions; finite positions) and that nobody else holds, since
+        they are made read-only, not copied. A sampled path is such a case: re-checking its
+        output costs more than computing it. Only the O(1) facts are checked here; user data
+        goes through the constructor. ``camera``: one camera for every pose, or ``None``.
+        """
+        n = times.shape[0]
+        arrays = (times, quaternions, positions)
+        if (times.ndim != 1 or quaternions.shape != (n, 4) or positions.shape != (n, 3)
+                or any(a.dtype != np.float64 or not a.flags.c_contiguous for a in arrays)):
+            raise ValueError(f"_trusted needs contiguous float64 (N,), (N, 4), (N, 3) arrays, got "
+                             f"{[(a.shape, a.dtype) for a in arrays]}")
+        for a in arrays:
+            a.setflags(write=False)
+        traj = object.__new__(cls)
+        object.__setattr__(traj, "times", times)
+        object.__setattr__(traj, "quaternions", quaternions)
+        object.__setattr__(traj, "positions", positions)
+        object.__setattr__(traj, "names", None)
+        object.__setattr__(traj, "cameras", None if camera is None else (camera,) * n)
+        object.__setattr__(traj, "metadata", dict(metadata or {}))
+        object.__setattr__(traj, "time_origin", time_origin or TimeOrigin())
+        return traj
 
     # -- construction -------------------------------------------------------------------
 
