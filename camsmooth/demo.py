@@ -31,7 +31,6 @@ from typing import Any
 import numpy as np
 
 from .errors import CamsmoothError
-from .trajectory import Trajectory
 
 __all__ = ["DemoResult", "run_demo", "MARKER_FILE"]
 
@@ -62,25 +61,6 @@ def _check_target(out: Path) -> None:
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise CamsmoothError(f"{out}: folder {parent} does not exist")
-
-
-def _fit(noisy: Trajectory, say: Callable[[str], None]) -> tuple[Any, str, list[str]]:
-    """Smooth when camsmooth has smoothing, else a plain fit through every k-th pose."""
-    from . import fit
-
-    notes: list[str] = []
-    try:
-        path = fit(noisy, smooth="auto")
-        return path, 'fit(noisy, smooth="auto")', notes
-    except ImportError:
-        k = 6
-        note = (
-            f"smoothing (camsmooth.smoothing) is not available in this build: the demo "
-            f"falls back to a plain interpolating fit through every {k}th noisy pose"
-        )
-        say(f"note: {note}")
-        notes.append(note)
-        return fit(noisy, keys=f"every:{k}"), f'fit(noisy, keys="every:{k}")', notes
 
 
 def _metrics_rows(reports: dict[str, Any]) -> list[dict[str, Any]]:
@@ -141,6 +121,7 @@ def run_demo(
     """
     from . import io as cio
     from .evaluation import evaluate
+    from .fitting import fit
     from .io.atomic import atomic_dir
     from .io.scene import write_scene_dir
     from .noise import NoiseModel, apply_noise
@@ -187,8 +168,7 @@ def run_demo(
         step("synthesise", t0)
         # 2-3. fit, smooth, sample
         t0 = time.perf_counter()
-        path, how, fit_notes = _fit(noisy, say)
-        notes += fit_notes
+        path, how = fit(noisy, smooth="auto"), 'fit(noisy, smooth="auto")'
         inside = (gt.times >= path.t_start) & (gt.times <= path.t_end)
         at_gt = path.sample(gt.times[inside])
         fly = path.sample(fps=fps)

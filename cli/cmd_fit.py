@@ -152,11 +152,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_extension_options(p: argparse.ArgumentParser) -> None:
-    """Options of the COLMAP importer and the fly-through exporters, when available."""
-    try:
-        from . import colmap_options
-    except ImportError:  # not part of this build
-        return
+    """Options of the COLMAP importer and the fly-through exporters."""
+    from . import colmap_options
+
     colmap_options.add_import_arguments(p)
     colmap_options.add_export_arguments(p)
 
@@ -201,12 +199,10 @@ def run(args: argparse.Namespace) -> int:
         raise CamsmoothError("--workers and --executor are for many trajectories (INPUT a glob or a folder)")
     folder_output = (args.format or camsmooth.io.guess_write_format(args.output)) == "colmap"
     claim_outputs(args.force, ("-o",) if folder_output else (), **{"-o": args.output})  # before the work
-    colmap_options = _colmap_options()
-    traj = camsmooth.read(args.input, format=input_format(args), **_read_options(args, colmap_options))
-    path = camsmooth.fit(traj, **fit_options)
-    export_options: dict = {}
-    if colmap_options is not None:
-        path, export_options = colmap_options.export_options(args, path, traj)
+    from . import colmap_options
+
+    traj = camsmooth.read(args.input, format=input_format(args), **_read_options(args))
+    path, export_options = colmap_options.export_options(args, camsmooth.fit(traj, **fit_options), traj)
     out = _sample(path, traj, args)
     camsmooth.write(out, args.output, format=args.format, **export_options)
     if not args.quiet:
@@ -214,19 +210,13 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _colmap_options():  # noqa: ANN202 - the module, or None
-    try:
-        from . import colmap_options
-    except ImportError:
-        return None
-    return colmap_options
-
-
-def _read_options(args: argparse.Namespace, colmap_options, source: object = None) -> dict:  # noqa: ANN001
+def _read_options(args: argparse.Namespace, source: object = None) -> dict:
     """The reader's keyword arguments for INPUT, or for the batch input ``source``."""
+    from . import colmap_options
+
     if source is not None:
         args = argparse.Namespace(**{**vars(args), "input": str(source)})
-    options = colmap_options.import_options(args) if colmap_options is not None else {}
+    options = colmap_options.import_options(args)
     options.update(input_options(args))
     return options
 
@@ -282,10 +272,8 @@ def _run_batch(args: argparse.Namespace, inputs: list, fit_options: dict) -> int
                                  "rename one, or fit them apart")
         names[name] = source
     claim_outputs(args.force, ("-o",), **{"-o": args.output})
-    colmap_options = _colmap_options()
     # all read first: a bad file is one line before any work
-    trajectories = [camsmooth.read(f, format=args.input_format, **_read_options(args, colmap_options, f))
-                    for f in inputs]
+    trajectories = [camsmooth.read(f, format=args.input_format, **_read_options(args, f)) for f in inputs]
     with executor_from_spec(args.executor, args.workers) as executor:
         paths = camsmooth.fit_many(trajectories, executor=executor, workers=args.workers,
                                    progress=not args.quiet and sys.stderr.isatty(), **fit_options)

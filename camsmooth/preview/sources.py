@@ -24,29 +24,10 @@ MAX_POINTS = 1_000_000  # more than this is thinned at random (fixed seed) for s
 
 
 def _colmap_points(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        from ..io.colmap import read_points  # issue 5's reader, when present
-    except ImportError:
-        read_points = None
-    if read_points is not None:
-        cloud = read_points(path)
-        return np.asarray(cloud.xyz), np.asarray(cloud.rgb)
-    import pycolmap
+    from ..io.colmap import read_points
 
-    model = path
-    if not any((path / f).exists() for f in ("points3D.bin", "points3D.txt")):
-        raise InputError("not a COLMAP model folder (no points3D.bin or points3D.txt)", path)
-    try:
-        rec = pycolmap.Reconstruction(str(model))
-    except Exception as exc:  # pycolmap raises bare RuntimeErrors on bad files
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InputError(f"cannot read the COLMAP model: {msg}", path) from None
-    pts = rec.points3D
-    if not len(pts):
-        return np.zeros((0, 3)), np.zeros((0, 3), np.uint8)
-    xyz = np.array([p.xyz for p in pts.values()], dtype=np.float64)
-    rgb = np.array([p.color for p in pts.values()], dtype=np.uint8)
-    return xyz, rgb
+    cloud = read_points(path)
+    return np.asarray(cloud.xyz), np.asarray(cloud.rgb)
 
 
 def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
