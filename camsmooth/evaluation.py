@@ -126,7 +126,7 @@ def _check_overlap(est_t: Array, ref_t: Array, slack: float, origin: TimeOrigin)
 
         raise CamsmoothError(
             f"no time overlap: the estimate spans {span(est_t)} and the reference {span(ref_t)} "
-            "(use --offset for a clock offset)"
+            "(use `offset` for a clock offset)"
         )
 
 
@@ -224,7 +224,7 @@ def associate(
     if len(m) < 3:
         raise CamsmoothError(
             f"only {len(m)} poses associated by {method} (need at least 3); check the time "
-            f"ranges, --max-diff ({max_diff} s) or --offset"
+            f"ranges, `max_diff` ({max_diff} s) or `offset`"
         )
     return m
 
@@ -337,7 +337,7 @@ def umeyama(x: ArrayLike, y: ArrayLike, *, with_scale: bool = False) -> tuple[Ar
     if np.count_nonzero(d > np.finfo(d.dtype).eps) < m - 1:
         raise CamsmoothError(
             "cannot align: the matched positions are degenerate (one point or on a line); "
-            "use --align none"
+            "use `alignment` none"
         )
     s = np.ones(m)
     if np.linalg.det(u) * np.linalg.det(vt) < 0:
@@ -678,7 +678,7 @@ def evaluate(
     if len(i) == 0:
         raise CamsmoothError(
             f"RPE: no pose pairs {delta} {delta_unit} apart among {len(m)} matched poses; "
-            "use a smaller --delta"
+            "use a smaller `delta`"
         )
     rt_, rr = rpe((eq, m.ref_quaternions), (ep, m.ref_positions), i, j)
     smooth: dict[str, dict[str, float | int]] = {}

@@ -45,16 +45,16 @@ def render_camera(
         return base
     if resolution is None:
         if base is None:
-            raise CamsmoothError("--fov needs a resolution: the input has no camera (give "
-                                 "--resolution WxH)")
+            raise CamsmoothError("`fov` needs a resolution: the input has no camera (give "
+                                 "`resolution` WxH)")
         resolution = (base.width, base.height)
     w, h = (int(v) for v in resolution)
     if w <= 0 or h <= 0:
         raise CamsmoothError(f"resolution must be positive, got {w}x{h}")
     if fov is None:
         if base is None:
-            raise CamsmoothError("--resolution needs a field of view: the input has no camera "
-                                 "(give --fov DEG)")
+            raise CamsmoothError("`resolution` needs a field of view: the input has no camera "
+                                 "(give `fov` DEG)")
         fov = base.vertical_fov_deg
     return Camera.from_fov(w, h, float(fov))
 

@@ -112,7 +112,7 @@ def estimate_up(quaternions: ArrayLike) -> NDArray[np.float64]:
     if n < 0.1:
         raise CamsmoothError(
             "cannot estimate the up direction: the cameras' up axes point every way "
-            f"(mean length {n:.3f}); give it explicitly (--up x,y,z)"
+            f"(mean length {n:.3f}); give it explicitly (`up` x,y,z)"
         )
     m = m / n
     x = R[:, :, 0]

@@ -68,7 +68,7 @@ def executor_from_spec(spec: str | None, workers: int | None = None) -> Iterator
         try:
             from distributed import Client
         except ImportError:
-            raise CamsmoothError("--executor dask:// needs dask: pip install 'camsmooth[dask]'"
+            raise CamsmoothError("`executor` dask:// needs dask: pip install 'camsmooth[dask]'"
                                  ) from None
         address = "tcp://" + spec[len("dask://"):]
         try:

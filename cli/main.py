@@ -37,8 +37,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# The library names its parameters in backquotes (`tag_size`, or `read(format)` where one
+# name means two things); on the command line they read as the flags that set them. A name
+# not listed here is its flag with dashes: `max_diff` -> --max-diff.
+PARAMETER_FLAGS = {
+    "read(format)": "--input-format",
+    "write(format)": "--format",
+    "TagDetector(backend)": "--detector",
+    "alignment": "--align",
+    "n": "--frames",
+    "at_time": "--time",
+    "preview(width, height)": "--size",
+    "read_bag(parent_frame, child_frame)": "--tf PARENT:CHILD",
+}
+
+
+def as_flags(message: str) -> str:
+    """A library message with its `parameter` names turned into command-line flags."""
+    import re
+
+    return re.sub(r"`([^`\s][^`]*)`",
+                  lambda m: PARAMETER_FLAGS.get(m[1], "--" + m[1].replace("_", "-")), message)
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001
-    print(f"camsmooth: warning: {message}", file=sys.stderr)
+    print(f"camsmooth: warning: {as_flags(str(message))}", file=sys.stderr)
 
 
 class Stopped(BaseException):
@@ -81,7 +104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         result = args.func(args)
     except CamsmoothError as exc:
-        print(f"camsmooth {args.command}: error: {exc}", file=sys.stderr)
+        print(f"camsmooth {args.command}: error: {as_flags(str(exc))}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"camsmooth {args.command}: interrupted", file=sys.stderr)

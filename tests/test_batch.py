@@ -70,8 +70,9 @@ def test_fit_over_a_glob_and_a_folder_writes_what_single_runs_write(tmp_path, ca
 @pytest.mark.parametrize("setup, args, message", [
     (lambda d: None, ["{d}/none-*.tum", "-o", "{d}/out"], "no file matches the pattern"),
     (lambda d: [(d / "a.tum").write_text("0 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n"),
-                (d / "a.csv").write_text("#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],"
-                                         "q_RS_x [],q_RS_y [],q_RS_z []\n0,0,0,0,1,0,0,0\n1,0,0,0,1,0,0,0\n")],
+                (d / "a.csv").write_text("#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],"
+                                         "q_RS_w [],q_RS_x [],q_RS_y [],q_RS_z []\n"
+                                         "0,0,0,0,1,0,0,0\n1,0,0,0,1,0,0,0\n")],
      ["{d}/a.*", "-o", "{d}/out"], "would both be written as a.tum"),
     (lambda d: (d / "a.tum").write_text("0 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n"),
      ["{d}/*.tum", "-o", "{d}/out", "--format", "colmap"], "many trajectories are written as one of"),

@@ -27,9 +27,9 @@ def test_render_camera_choices():
     assert res.distortion == () and res.model == "PINHOLE"
     fov = render_camera(SRC, fov=40.0)
     assert (fov.width, fov.height) == (640, 480) and fov.vertical_fov_deg == pytest.approx(40)
-    with pytest.raises(CamsmoothError, match="--resolution"):
+    with pytest.raises(CamsmoothError, match="`resolution`"):
         render_camera(None, fov=40.0)
-    with pytest.raises(CamsmoothError, match="--fov"):
+    with pytest.raises(CamsmoothError, match="`fov`"):
         render_camera(None, resolution=(10, 10))
 
 

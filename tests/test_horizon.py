@@ -118,7 +118,7 @@ def test_estimated_up_and_trajectory():
     assert info["up_estimated"] and info["undefined"] == 0
     np.testing.assert_allclose(roll_angles(out.quaternions, info["up"]), 0.0, atol=1e-9)
     np.testing.assert_array_equal(out.positions, traj.positions)
-    with pytest.raises(CamsmoothError, match="--up"):
+    with pytest.raises(CamsmoothError, match="`up`"):
         estimate_up(quats(cameras(np.zeros(8), np.zeros(8), np.linspace(0, 2 * np.pi, 8,
                                                                          endpoint=False))))
     with pytest.raises(CamsmoothError, match="non-zero"):

@@ -184,7 +184,7 @@ def test_fov_resolution_fps_and_seconds():
     # the source camera's vertical FOV by default
     d = camera_path_dict(traj)
     assert d["camera_path"][0]["fov"] == pytest.approx(math.degrees(2 * math.atan(240 / 500)))
-    with pytest.raises(CamsmoothError, match="--fov"):
+    with pytest.raises(CamsmoothError, match="`fov`"):
         camera_path_dict(traj.replace(cameras=None), resolution=(640, 480))
 
 

@@ -292,7 +292,8 @@ def test_tf_frame_errors(tmp_path, stores):
         read_bag(path, parent_frame="base_link", child_frame="camera")
     with pytest.raises(InputError, match="only static links"):
         read_bag(path, topic="/tf_static", parent_frame="base_link", child_frame="camera")
-    with pytest.raises(InputError, match=r"no pose topics .* --topic /tf --tf PARENT:CHILD"):
+    with pytest.raises(InputError, match=r"no pose topics .* `topic` /tf and "
+                                         r"`read_bag\(parent_frame, child_frame\)`"):
         read_bag(path)
     assert list_pose_topics(path) == [("/tf", "tf2_msgs/msg/TFMessage", 61)]
 
@@ -300,7 +301,7 @@ def test_tf_frame_errors(tmp_path, stores):
 # -- topic selection and bad input ---------------------------------------------------------------
 
 
-def test_topic_selection_errors(tmp_path, stores):
+def test_topic_selection_errors(tmp_path, stores, capsys):
     ts = stores["bag"]
     stamps, p, q = random_poses(4)
     orb = [(s, pose_msg(ts, "geometry_msgs/msg/PoseStamped", s, p[i], q[i])) for i, s in enumerate(stamps)]
@@ -314,7 +315,14 @@ def test_topic_selection_errors(tmp_path, stores):
     with pytest.raises(InputError) as e:
         read_bag(path)
     assert str(e.value) == (
-        f"{path}: 2 pose topics; choose one with --topic: /odom (Odometry, 3), /orb/pose (PoseStamped, 4)"
+        f"{path}: 2 pose topics; choose one with `topic`: /odom (Odometry, 3), /orb/pose (PoseStamped, 4)"
+    )
+    from camsmooth_cli.main import main
+
+    assert main(["fit", str(path), "-o", str(tmp_path / "o.tum")]) == 1  # the CLI names its flag
+    assert capsys.readouterr().err.strip() == (
+        f"camsmooth fit: error: {path}: 2 pose topics; choose one with --topic: /odom (Odometry, 3), "
+        "/orb/pose (PoseStamped, 4)"
     )
     with pytest.raises(InputError) as e:
         read_bag(path, topic="/nope")

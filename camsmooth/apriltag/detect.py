@@ -150,7 +150,7 @@ class TagDetector:
                     "the pupil detector needs pupil-apriltags: pip install 'camsmooth[pupil]'"
                 ) from None
             if self.family == "36h10":
-                raise CamsmoothError("pupil-apriltags has no 36h10 family; use --detector opencv")
+                raise CamsmoothError("pupil-apriltags has no 36h10 family; use `TagDetector(backend)` opencv")
             return pupil_apriltags.Detector(
                 families="tag" + self.family, nthreads=self.threads,
                 quad_decimate=float(self.decimate), refine_edges=True,

@@ -150,7 +150,7 @@ def _num(d: Any, key: str, where: str, path: Path) -> float:
 def _wpilib(doc: dict[str, Any], path: Path, tag_size: float | None) -> Layout:
     tags = doc.get("field-tags", doc.get("tags"))
     if tag_size is None:
-        raise CamsmoothError(f"{path}: a WPILib layout has no tag size; give --tag-size (metres)")
+        raise CamsmoothError(f"{path}: a WPILib layout has no tag size; give `tag_size` (metres)")
     ids, poses = [], []
     for k, tag in enumerate(tags):
         where = f"tag #{k}"
@@ -187,7 +187,8 @@ def _simple(doc: dict[str, Any], path: Path, tag_size: float | None) -> Layout:
                              path) from None
         size = tag.get("size", default)
         if size is None:
-            raise InputError(f"tag {tid}: no size (give 'size', 'tag_size' or --tag-size)", path)
+            raise InputError(f"tag {tid}: no size (give 'size' or 'tag_size' in the file, or `tag_size`)",
+                             path)
         if not (np.isfinite(p).all() and np.isfinite(q).all()) or np.linalg.norm(q) < 1e-9:
             raise InputError(f"tag {tid}: position/quaternion not finite or zero", path)
         ids.append(tid)

@@ -155,7 +155,7 @@ def open_source(spec: str | os.PathLike[str], *, fps: float | None = None,
     p = Path(spec)
     if p.is_file() and p.suffix.lower() in VIDEO_EXTENSIONS:
         if time_from_name:
-            raise CamsmoothError("--time-from-name applies to images, not to a video")
+            raise CamsmoothError("`time_from_name` applies to images, not to a video")
         return VideoSource(p, fps=fps)
     if p.is_file() and p.suffix.lower() in IMAGE_EXTENSIONS:
         return ImageSource(p, fps=fps or 30.0, use_name_times=time_from_name)

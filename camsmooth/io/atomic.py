@@ -143,7 +143,7 @@ def check_dir_target(path: str | os.PathLike[str], force: bool = False) -> None:
     if path.is_dir() and not force and not (path / MARKER).exists() and any(path.iterdir()):
         raise CamsmoothError(
             f"{path} is a folder camsmooth did not write (it has no {MARKER} marker); "
-            "give another output, or --force to replace it and everything in it"
+            "give another output, or `force` to replace it and everything in it"
         )
 
 

@@ -173,7 +173,7 @@ def build_reconstruction(
     else:
         raise CamsmoothError(
             "a COLMAP model needs camera intrinsics: the trajectory has none "
-            "(give a camera, e.g. --fov and --resolution)"
+            "(give a camera, e.g. `fov` and `resolution`)"
         )
     names = traj.names if traj.names is not None else [f"frame_{i:06d}.png" for i in range(n)]
     if len(set(names)) != n:

@@ -93,7 +93,7 @@ def guess_read_format(path: str | os.PathLike[str]) -> str:
         sniffed = sniff_text_format(p)
         return sniffed[0] if sniffed else ("euroc" if ext == ".csv" else "tum")
     raise InputError(
-        f"cannot tell the format from the extension {ext!r}; use --input-format "
+        f"cannot tell the format from the extension {ext!r}; use `read(format)` "
         f"({', '.join(READ_FORMATS)})", p
     )
 
@@ -156,7 +156,8 @@ def guess_write_format(path: str | os.PathLike[str]) -> str:
     if ext == "" or str(path).endswith(os.sep):
         return "colmap"
     raise CamsmoothError(
-        f"{p}: cannot tell the output format from {ext!r}; use .tum, .csv, .json, a folder, or --format"
+        f"{p}: cannot tell the output format from {ext!r}; use .tum, .csv, .json, a folder, or "
+        "`write(format)`"
     )
 
 

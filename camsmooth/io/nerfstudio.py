@@ -251,7 +251,7 @@ def _render_size(traj: Trajectory, resolution: tuple[int, int] | None) -> tuple[
     if traj.cameras is None:
         raise CamsmoothError(
             "camera_path.json needs a render size and field of view: the trajectory has no "
-            "camera intrinsics (give --fov and --resolution)"
+            "camera intrinsics (give `fov` and `resolution`)"
         )
     return traj.cameras[0].width, traj.cameras[0].height
 
@@ -293,7 +293,7 @@ def camera_path_dict(
         fovs = np.array([c.vertical_fov_deg for c in traj.cameras])
         _warn_if_not_centred(traj.cameras[0])
     else:
-        raise CamsmoothError("camera_path.json needs a field of view: give --fov")
+        raise CamsmoothError("camera_path.json needs a field of view: give `fov`")
     rate = _fps(traj, fps)
     c2w = gl_camera_to_world(traj, world)
     frames = [

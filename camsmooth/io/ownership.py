@@ -122,5 +122,5 @@ def check_file_target(path: str | os.PathLike[str], force: bool = False) -> None
     if not written_by_camsmooth(path):
         raise CamsmoothError(
             f"{path} exists and camsmooth did not write it (or it changed since): give another "
-            "output, or --force to replace it"
+            "output, or `force` to replace it"
         )

@@ -253,7 +253,7 @@ def _choose_topic(path: Path, topics: dict[str, tuple[str, int]], topic: str | N
         msgtype = topics[topic][0]
         if msgtype in TF_TYPES and topic.endswith("_static"):
             raise InputError(
-                f"{topic} holds only static links, no trajectory; read the moving tree with --topic "
+                f"{topic} holds only static links, no trajectory; read the moving tree with `topic` "
                 f"{topic[: -len('_static')]} (its static links are used with it)",
                 path,
             )
@@ -270,12 +270,13 @@ def _choose_topic(path: Path, topics: dict[str, tuple[str, int]], topic: str | N
         if len(tfs) == 1:
             return next(iter(tfs))
         if tfs:
-            raise InputError(f"{len(tfs)} tf topics; choose one with --topic: {_listing(tfs)}", path)
+            raise InputError(f"{len(tfs)} tf topics; choose one with `topic`: {_listing(tfs)}", path)
         raise InputError(f"no tf topic to look the frames up in; topics there: {_listing(topics)}", path)
     if len(poses) == 1:
         return next(iter(poses))
     tf_hint = (
-        f"; or compose the tf tree with --topic {next(iter(tfs))} --tf PARENT:CHILD" if tfs else ""
+        f"; or compose the tf tree with `topic` {next(iter(tfs))} and "
+        "`read_bag(parent_frame, child_frame)`" if tfs else ""
     )
     if not poses:
         raise InputError(
@@ -283,7 +284,7 @@ def _choose_topic(path: Path, topics: dict[str, tuple[str, int]], topic: str | N
             f"topics there: {_listing(topics)}",
             path,
         )
-    raise InputError(f"{len(poses)} pose topics; choose one with --topic: {_listing(poses)}{tf_hint}", path)
+    raise InputError(f"{len(poses)} pose topics; choose one with `topic`: {_listing(poses)}{tf_hint}", path)
 
 
 def _messages(reader: Any, path: Path, topics: tuple[str, ...]) -> Iterator[tuple[str, Any]]:
@@ -435,7 +436,8 @@ def _read_tf(
     frames = sorted({f for child, parents in links.items() for f in (child, *parents)})
     if parent_frame is None or child_frame is None:
         raise InputError(
-            f"a tf topic needs a parent and a child frame (--tf PARENT:CHILD); frames in {where}: "
+            "a tf topic needs a parent and a child frame (`read_bag(parent_frame, child_frame)`); "
+            f"frames in {where}: "
             f"{', '.join(frames) or 'none'}",
             path,
         )

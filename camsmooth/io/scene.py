@@ -39,7 +39,7 @@ def _check_target(out: Path, force: bool) -> None:
     if out.is_dir() and any(out.iterdir()) and not (out / "scene.json").is_file() and not force:
         raise CamsmoothError(
             f"{out}: folder is not empty and holds no scene.json; it would be replaced "
-            "(use --force to replace it)"
+            "(use `force` to replace it)"
         )
 
 

@@ -74,12 +74,12 @@ def order_stamps(
             first = int(order[repeat[0] - 1])
             raise InputError(
                 f"duplicate timestamp {_stamp(stamps[i])} (also on line {int(where[first])}); "
-                "without --strict the first is kept", path, int(where[i]),
+                "without `strict` the first is kept", path, int(where[i]),
             )
         i = int(back[0])
         raise InputError(
             f"timestamp {_stamp(stamps[i])} is before the previous line's {_stamp(stamps[i - 1])}; "
-            "without --strict the rows are sorted", path, int(where[i]),
+            "without `strict` the rows are sorted", path, int(where[i]),
         )
     keep_sorted = np.ones(n, dtype=bool)
     keep_sorted[repeat] = False

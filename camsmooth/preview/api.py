@@ -125,7 +125,7 @@ def plan_view(
         poses = np.repeat(top_pose(layout.centre, layout.radius, layout.up, cam)[None], n, axis=0)
     else:  # fixed
         if eye is None:
-            raise CamsmoothError("--view fixed needs --eye X,Y,Z (and optionally --target)")
+            raise CamsmoothError("`view` fixed needs `eye` X,Y,Z (and optionally `target`)")
         tgt = layout.centre if target is None else np.asarray(target, dtype=np.float64)
         one = look_at(np.asarray(eye, dtype=np.float64), tgt, layout.up)
         poses = np.repeat(one[None], n, axis=0)
@@ -197,7 +197,7 @@ def preview(
         w_out, h_out = width or DEFAULT_SIZE[0], height or DEFAULT_SIZE[1]
     kind = check_output(out, w_out, h_out)
     if view == "follow" and kind == ".mp4" and (w_out % 2 or h_out % 2):
-        raise CamsmoothError(f"{out}: H.264 needs an even size; pass --size")
+        raise CamsmoothError(f"{out}: H.264 needs an even size; pass an even `preview(width, height)`")
     if not (math.isfinite(fps) and fps > 0):
         raise CamsmoothError(f"fps must be positive, got {fps}")
     if frames is not None and frames < 1:
@@ -211,7 +211,7 @@ def preview(
         points = as_points(points.xyz, getattr(points, "rgb", None))
     follow = view == "follow"
     if follow and points is None:
-        raise CamsmoothError("the follow view renders the scene points: give --points (a PLY "
+        raise CamsmoothError("the follow view renders the scene points: give `points` (a PLY "
                              "file or a COLMAP model)")
     layout = build_scene(  # the follow camera flies inside the tubes: draw only the scene
         path, reference=None if follow else reference, raw=None if follow else raw,
@@ -225,7 +225,7 @@ def preview(
     if kind == ".png" and grid is None:
         t0, t1 = float(path.times[0]), float(path.times[-1])
         if at_time is not None and not 0.0 <= at_time <= t1 - t0:
-            raise CamsmoothError(f"--time {at_time:g} s is outside the path (0 to {t1 - t0:g} s)")
+            raise CamsmoothError(f"`at_time` {at_time:g} s is outside the path (0 to {t1 - t0:g} s)")
         single = t0 + at_time if at_time is not None else 0.5 * (t0 + t1)
     elif grid is not None:
         n = grid[0] * grid[1]

@@ -141,7 +141,7 @@ def render_frames(
             yield img
     except BrokenProcessPool:
         raise CamsmoothError(
-            "the render worker processes stopped; render with one process (--workers 1), or "
+            "the render worker processes stopped; render with one process (`workers` 1), or "
             "in a script put the call under  if __name__ == '__main__':"
         ) from None
     finally:

@@ -146,7 +146,7 @@ def build_scene(
         entries.append(LegendEntry("current pose", COLORS["marker"]))
     pts = (points,) if points is not None and len(points.xyz) else ()
     if not meshes and not pts:
-        raise CamsmoothError("nothing to draw: give scene points (--points) or other paths")
+        raise CamsmoothError("nothing to draw: give scene points (`points`) or other paths")
     scene = Scene(meshes=(merge(meshes),) if meshes else (), points=pts, marker=mk,
                   point_size=point_size)
     return SceneLayout(scene, tuple(entries), colorbar, centre, radius, up)
