@@ -280,3 +280,55 @@ def check_range(t: Any, t_start: float, t_end: float, clamp: bool) -> None:
             f"time {format_seconds(bad)} s is outside the path [{format_seconds(t_start)}, "
             f"{format_seconds(t_end)}] s (pass clamp=True to hold the end poses)"
         )
+
+
+BLOCK = 16384  # keys or samples per block below: one block's temporaries stay in cache
+
+
+def control_points_blocked(times: NDArray[np.float64], keys: NDArray[np.float64], end: str = "natural",
+                           block: int = BLOCK) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`control_points` (NumPy), computed ``block`` keys at a time.
+
+    Each block sees one more key on either side, so its interior control points are those
+    of the whole curve, and the first and last blocks hold the real ends: the values are the
+    same as :func:`control_points`, but the temporaries of a block stay in cache, so the
+    cost per key does not grow with the number of keys. NumPy only. A closed curve couples
+    its two ends and is computed in one piece.
+    """
+    n = keys.shape[0]
+    if end == "closed":
+        return control_points(times, keys, end)
+    a_out = np.empty((n - 1, 4))
+    b_out = np.empty((n - 1, 4))
+    for s in range(0, n - 1, block):
+        e = min(s + block, n - 1)  # segments s .. e-1
+        lo, hi = max(s - 1, 0), min(e + 1, n - 1)  # the keys a block needs, inclusive
+        # components as contiguous rows (an (m, 4) view of a (4, m) copy): faster slices
+        a, b = control_points(times[lo : hi + 1], np.ascontiguousarray(keys[lo : hi + 1].T).T, end)
+        # local segment j is global lo + j: drop the block's own (false) end conditions
+        a_out[s:e] = a[s - lo : e - lo]
+        b_out[s:e] = b[s - lo : e - lo]
+    return a_out, b_out
+
+
+def evaluate_located(keys: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64],
+                     idx: NDArray[np.intp], u: NDArray[np.float64], block: int = BLOCK,
+                     ) -> NDArray[np.float64]:
+    """De Casteljau at samples whose segments ``idx`` and local parameters ``u`` are known
+    (from :func:`locate_segments`); ``keys (K, 4)``, ``a``, ``b`` (``(K-1, 4)``, from
+    :func:`control_points`). Returns ``(M, 4)``, the values of :meth:`SphericalBezier.evaluate`.
+
+    Evaluated ``block`` samples at a time on component-first copies (each quaternion
+    component a contiguous row): the slerps then work on contiguous rows that stay in cache,
+    about twice as fast as on ``(M, 4)`` rows, and flat in cost per sample. NumPy only.
+    """
+    kt, at, bt = (np.ascontiguousarray(np.asarray(x, dtype=np.float64).T) for x in (keys, a, b))
+    out = np.empty((len(idx), 4))
+    for s in range(0, len(idx), block):
+        i = idx[s : s + block]
+        # .T of a (4, m) gather: an (m, 4) view whose components are contiguous rows
+        out[s : s + block] = de_casteljau(
+            np.take(kt, i, axis=1).T, np.take(at, i, axis=1).T, np.take(bt, i, axis=1).T,
+            np.take(kt, i + 1, axis=1).T, u[s : s + block],
+        )
+    return out

@@ -30,6 +30,15 @@ rotation and position separately by cross-validation (every fifth frame held out
 the smallest level within a quarter standard error of the best), lowers it while the
 residuals exceed the noise (the discrepancy principle), and relaxes the penalty locally
 where the residuals still look like motion or the fit bends more than the input did.
+
+Cost: linear in the number of samples, in time and memory, at a flat cost per sample. The
+knots and sample times of a fit do not change between its Gauss-Newton steps, reweightings,
+folds and levels, so what depends only on them is found once: the scatter pattern of the
+banded normal equations (:class:`BandScatter`) and each sample's segment on the curve
+(:class:`FrameCurve`). Curves are evaluated block by block on contiguous components, so the
+temporaries stay in cache whatever the length; the latest rotation fit's curve at the samples
+is kept (:class:`SampleFrames`) for the checks that follow it; a fold predicts its held-out
+samples only. The sums run in the order of the straightforward assembly: same results.
 """
 
 from __future__ import annotations
@@ -56,7 +65,7 @@ from .outliers import (
     test_rotations,
 )
 from .path import PosePath
-from .sbezier import SphericalBezier
+from .sbezier import BLOCK, SphericalBezier, control_points_blocked, evaluate_located, locate_segments
 from .trajectory import Camera, Trajectory
 
 Array = NDArray[np.float64]
@@ -112,36 +121,88 @@ def difference_operator(knots: Array, order: int) -> tuple[NDArray[np.intp], Arr
     return cols, coef, np.full(rows, h)
 
 
-def _accumulate_banded(ab: Array, cols: NDArray[np.intp], vals: Array, w: Array) -> None:
-    """Add ``sum_rows w (vals_a vals_b)`` into upper banded storage ``ab`` at (cols_a, cols_b)."""
-    u = ab.shape[0] - 1
-    width = cols.shape[1]
-    for a in range(width):
-        for b in range(a, width):
-            ca, cb = cols[:, a], cols[:, b]
-            lo, hi = np.minimum(ca, cb), np.maximum(ca, cb)
-            off = hi - lo
-            contrib = w * vals[:, a] * vals[:, b]
-            if a != b:
-                # Clipped duplicate columns (at the ends) land on the diagonal twice.
-                contrib = np.where(off == 0, 2.0 * contrib, contrib)
-            for o in np.unique(off):
-                sel = off == o
-                ab[u - o] += np.bincount(hi[sel], weights=contrib[sel], minlength=ab.shape[1])
+class BandScatter:
+    """``sum_rows w (vals_a vals_b)`` into upper banded storage at ``(cols_a, cols_b)``,
+    with the scatter found once.
+
+    Rows ``r`` touch the matrix entries ``(cols[r, a], cols[r, b])``; that pattern does not
+    change between the Gauss-Newton steps, reweightings and folds of a fit, only the
+    weights do. In a banded basis nearly every row has ``cols[r, b] - cols[r, a] = b - a``,
+    so the product of columns ``a, b`` lands on super-diagonal ``b - a`` in column
+    ``cols[r, b]``: one ``bincount`` per column pair, with nothing stored. The few other rows
+    (columns clipped at the ends) have their places stored here. Each entry sums its rows
+    in row order and the pairs in order, as a per-pair, per-offset ``bincount`` would.
+    """
+
+    def __init__(self, cols: NDArray[np.intp], n: int, u: int = 3) -> None:
+        self.shape = (u + 1, n)
+        self.cols_t = np.ascontiguousarray(cols.T)  # (width, rows), each column contiguous
+        width = cols.shape[1]
+        # per column pair (a, b): rows off the regular diagonal, their flat places in the
+        # band, and whether each counts twice (coinciding columns: both cross products)
+        self.pairs: list[tuple[int, int, NDArray[np.intp], NDArray[np.intp], Array]] = []
+        for a in range(width):
+            for b in range(a, width):
+                ca, cb = self.cols_t[a], self.cols_t[b]
+                hi = np.maximum(ca, cb)
+                off = hi - np.minimum(ca, cb)
+                if off.size and int(off.max()) > u:
+                    raise ValueError(f"columns {int(off.max())} apart do not fit {u} super-diagonals")
+                if b - a > u:
+                    raise ValueError(f"columns {a} and {b} of a row cannot both fit {u} super-diagonals")
+                odd = np.flatnonzero(cb - ca != b - a)
+                factor = np.where((off[odd] == 0) & (a != b), 2.0, 1.0)
+                self.pairs.append((a, b, odd, (u - off[odd]) * n + hi[odd], factor))
+
+    def assemble(self, vals_t: Array, w: Array) -> Array:
+        """``sum_rows w vals_a vals_b`` in upper banded storage; ``vals_t``: the values
+        column-first, ``(width, rows)``."""
+        u, n = self.shape[0] - 1, self.shape[1]
+        ab = np.zeros(self.shape)
+        for a, b, odd, flat, factor in self.pairs:
+            contrib = w * vals_t[a] * vals_t[b]
+            if len(odd):
+                # entries of their own (no regular row shares them): added on their own
+                ab += np.bincount(flat, weights=factor * contrib[odd], minlength=ab.size).reshape(self.shape)
+                contrib[odd] = 0.0
+            ab[u - (b - a)] += np.bincount(self.cols_t[b], weights=contrib, minlength=n)
+        return ab
+
+
+def _bincount_columns(cols_t: NDArray[np.intp], weights: Array, y: Array, n: int) -> Array:
+    """``out[k, d] = sum_{r, a: cols[r, a] = k} weights[a, r] y[r, d]``, ``cols_t (width, rows)``."""
+    out = np.zeros((n, y.shape[1]))
+    y_t = np.ascontiguousarray(y.T)
+    for a in range(cols_t.shape[0]):
+        for d in range(y.shape[1]):
+            out[:, d] += np.bincount(cols_t[a], weights=weights[a] * y_t[d], minlength=n)
+    return out
 
 
 class PenalisedSystem:
-    """Banded normal equations ``(B^T W B + lam P) x = B^T W y - lam c`` for one problem."""
+    """Banded normal equations ``(B^T W B + lam P) x = B^T W y - lam c`` for one problem.
+
+    The sparsity pattern is fixed by the basis and the knots, so its scatter is found once
+    (:class:`BandScatter`) and every assembly is linear in the number of samples."""
 
     def __init__(self, basis: Basis, knots: Array, order: int) -> None:
-        self.basis = basis
         self.order = order
         self.n = basis.n_keys
+        # Column-first copies (each column contiguous); the basis keeps views of them, so the
+        # values are held once.
+        self._cols_t = np.ascontiguousarray(basis.cols.T)
+        self._vals_t = np.ascontiguousarray(basis.vals.T)
+        self.basis = Basis(self._cols_t.T, self._vals_t.T, basis.n_keys)
+        self._data = BandScatter(self.basis.cols, self.n)
         pen = np.zeros((4, self.n))
         self.row_weights = np.ones(max(self.n - order, 0))
         if self.n > order:
-            self.dcols, self.dcoef, self.dweight = difference_operator(knots, order)
-            _accumulate_banded(pen, self.dcols, self.dcoef, self.dweight)
+            dcols, dcoef, self.dweight = difference_operator(knots, order)
+            self._dcols_t = np.ascontiguousarray(dcols.T)
+            self._dcoef_t = np.ascontiguousarray(dcoef.T)
+            self.dcols, self.dcoef = self._dcols_t.T, self._dcoef_t.T
+            self._penalty = BandScatter(self.dcols, self.n)
+            pen = self._penalty.assemble(self._dcoef_t, self.dweight)
         self.penalty = pen
         self._uniform_penalty = pen
 
@@ -153,34 +214,20 @@ class PenalisedSystem:
             self.penalty = self._uniform_penalty
             return
         self.row_weights = np.asarray(f, dtype=np.float64)
-        pen = np.zeros((4, self.n))
-        _accumulate_banded(pen, self.dcols, self.dcoef, self.dweight * self.row_weights)
-        self.penalty = pen
+        self.penalty = self._penalty.assemble(self._dcoef_t, self.dweight * self.row_weights)
 
     def data_matrix(self, w: Array) -> Array:
-        ab = np.zeros((4, self.n))
-        _accumulate_banded(ab, self.basis.cols, self.basis.vals, w)
-        return ab
+        """``B^T W B`` in upper banded storage ``(4, K)``; ``w``: per-sample weights."""
+        return self._data.assemble(self._vals_t, w)
 
     def rhs(self, w: Array, y: Array) -> Array:
-        out = np.zeros((self.n, y.shape[1]))
-        for a in range(4):
-            for d in range(y.shape[1]):
-                out[:, d] += np.bincount(
-                    self.basis.cols[:, a], weights=w * self.basis.vals[:, a] * y[:, d], minlength=self.n
-                )
-        return out
+        """``B^T W y``, ``(K, d)``."""
+        return _bincount_columns(self._cols_t, [w * v for v in self._vals_t], y, self.n)
 
     def penalty_rhs(self, g: Array) -> Array:
         """``P``-side offset ``D^T H g`` for an offset ``g (K-2, d)`` of the differences."""
-        out = np.zeros((self.n, g.shape[1]))
-        for a in range(self.order + 1):
-            for d in range(g.shape[1]):
-                out[:, d] += np.bincount(
-                    self.dcols[:, a], weights=self.dweight * self.row_weights * self.dcoef[:, a] * g[:, d],
-                    minlength=self.n,
-                )
-        return out
+        hw = self.dweight * self.row_weights
+        return _bincount_columns(self._dcols_t, [hw * c for c in self._dcoef_t], g, self.n)
 
     def solve(self, data_ab: Array, rhs: Array, lam: float) -> Array:
         ab = data_ab + lam * self.penalty
@@ -193,8 +240,18 @@ class PenalisedSystem:
                 "the smoothing problem is singular: too few usable poses for the keys"
             ) from None
 
-    def predict(self, x: Array) -> Array:
-        return np.einsum("nk,nkd->nd", self.basis.vals, x[self.basis.cols])
+    def rows(self, rows: NDArray[np.intp]) -> Basis:
+        """The basis at the samples ``rows`` only (what a held-out fold is scored on)."""
+        return Basis(self.basis.cols[rows], self.basis.vals[rows], self.n)
+
+    def predict(self, x: Array, at: Basis | None = None) -> Array:
+        """``B x`` at every sample, or at the samples of ``at`` (from :meth:`rows`), in blocks
+        so that the ``(rows, 4, d)`` gather stays small."""
+        vals, cols = (self.basis.vals, self.basis.cols) if at is None else (at.vals, at.cols)
+        out = np.empty((len(vals),) + x.shape[1:])
+        for s in range(0, len(vals), BLOCK):
+            out[s : s + BLOCK] = np.einsum("nk,nkd->nd", vals[s : s + BLOCK], x[cols[s : s + BLOCK]])
+        return out
 
 
 INCONSISTENT_DEG = 15.0  # residual noise per axis beyond which there is no motion to smooth
@@ -228,12 +285,72 @@ def level_to_lambda(tau: float, rate: float, order: int = 3) -> float:
 # -- the two fits -----------------------------------------------------------------------------
 
 
-def _rotation_residuals(curve: SphericalBezier, t: Array, y: Array) -> Array:
-    """Rotation vectors ``2 log(R(t)^-1 y)`` (body frame of the curve), radians."""
-    r = curve.evaluate(t, clamp=True)
-    d = qt.multiply(qt.conjugate(r), y)
-    d = np.where(d[:, :1] < 0, -d, d)
-    return 2.0 * qt.log(d)
+def _rows_first(x: Array) -> Array:
+    """The same ``(m, 4)`` values with each component a contiguous row (a view of a
+    ``(4, m)`` copy): the quaternion functions slice components, which is then fast."""
+    return np.ascontiguousarray(x.T).T
+
+
+def _residuals_to(r: Array, y: Array) -> Array:
+    """Rotation vectors ``2 log(r^-1 y)`` from rotations ``r`` to ``y`` (``(N, 4)`` each),
+    radians, on the short arc: ``qt.log(qt.multiply(qt.conjugate(r), y))`` with the sign of
+    ``w`` made positive, in blocks (the temporaries of a block stay in cache)."""
+    out = np.empty((len(r), 3))
+    for s in range(0, len(r), BLOCK):
+        conj = _rows_first(r[s : s + BLOCK])
+        conj[:, 1:] *= -1.0
+        d = _rows_first(qt.multiply(conj, _rows_first(y[s : s + BLOCK])))
+        d *= np.where(d[:, :1] < 0, -1.0, 1.0)
+        out[s : s + BLOCK] = 2.0 * qt.log(d)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class KeyedCurve:
+    """A spherical Bezier on a :class:`FrameCurve`'s knots: lifted unit ``keys (K, 4)`` and
+    the inner control points ``a``, ``b`` (``(K-1, 4)``, as :func:`control_points`)."""
+
+    keys: Array
+    a: Array
+    b: Array
+
+
+class FrameCurve:
+    """Spherical Bezier curves on fixed knots, evaluated at fixed sample times.
+
+    A Gauss-Newton fit evaluates a new curve at the same samples in every step. What does
+    not change is found once: each sample's segment and local parameter. A curve is then
+    its keys and control points (:meth:`curve`, the values :class:`SphericalBezier` would
+    hold) and its samples come block by block (:func:`evaluate_located`): the same values
+    as ``SphericalBezier(knots, keys, end).evaluate(times, clamp=True)``, at a cost per
+    sample that does not grow with the number of samples.
+    """
+
+    def __init__(self, knots: Array, times: Array, end: str) -> None:
+        self.knots = knots
+        self.end = end
+        self.seg, self.u, _ = locate_segments(knots, times, clamp=True)
+
+    def curve(self, keys: Array) -> KeyedCurve:
+        """Normalised and hemisphere-lifted ``keys`` (as :class:`SphericalBezier` does) and
+        their control points."""
+        q = qt.normalize(np.asarray(keys, dtype=np.float64))
+        # the signs of lift(): a cumulative product of the step signs (no report needed)
+        step = np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1.0, 1.0)
+        q = q * np.concatenate([[1.0], np.cumprod(step)])[:, None]
+        a, b = control_points_blocked(self.knots, q, self.end, block=BLOCK)
+        return KeyedCurve(q, a, b)
+
+    def evaluate(self, c: KeyedCurve) -> Array:
+        """Orientations ``(N, 4)`` at the samples."""
+        return evaluate_located(c.keys, c.a, c.b, self.seg, self.u, block=BLOCK)
+
+
+def _interpolate_at(times: Array, quaternions: Array, at: Array) -> Array:
+    """``SphericalBezier(times, quaternions, "natural").evaluate(at, clamp=True)``, with the
+    control points and the evaluation in blocks (flat cost per sample)."""
+    on = FrameCurve(times, at, "natural")
+    return on.evaluate(on.curve(quaternions))
 
 
 def _key_roughness(keys: Array, knots: Array, order: int) -> Array:
@@ -258,6 +375,37 @@ class FitResult:
     cv: dict[float, float] | None = None
 
 
+@dataclass(frozen=True, eq=False)
+class SampleFrames:
+    """A rotation fit's curve at the samples it was fitted to: residual rotation vectors
+    ``e (N, 3)`` (rad) and orientations ``r (N, 4)``, so that the checks after a fit do not
+    evaluate the curve again. Valid for that ``fit`` and observations ``y`` (the same
+    objects)."""
+
+    fit: FitResult
+    y: Array
+    e: Array
+    r: Array
+
+
+@dataclass(frozen=True, eq=False)
+class Fold:
+    """One cross-validation fold: its banded matrix ``ab`` and right-hand side ``rhs`` (the
+    held-out samples at weight zero), and the held-out samples: their basis rows, values
+    ``y`` and weights ``w``."""
+
+    ab: Array
+    rhs: Array
+    held: Basis
+    y: Array
+    w: Array
+
+    def error(self, predicted: Array) -> Array:
+        """Weighted squared errors of predictions at the held-out samples."""
+        r = predicted - self.y
+        return self.w * np.sum(r * r, axis=1)
+
+
 class Smoother:
     """Robust penalised fits of orientations and positions on one knot grid."""
 
@@ -273,6 +421,8 @@ class Smoother:
         self.rate = (len(times) - 1) / max(times[-1] - times[0], 1e-300)
         self.order = order
         self.system = PenalisedSystem(hermite_basis(knots, times, end), knots, order)
+        self.frames = FrameCurve(knots, times, end)
+        self._last: SampleFrames | None = None  # the latest rotation fit at the samples
 
     # positions ------------------------------------------------------------------------
     def fit_positions(self, tau: float, w0: Array, iterations: int = 10, robust: bool = True) -> FitResult:
@@ -299,28 +449,46 @@ class Smoother:
         """Held-out squared errors of each level, one per held-out frame (folds in order);
         each fold's banded matrices are built once. ``scored``: the frames whose held-out
         error counts (default: those with weight)."""
+        folds = self._folds(w, scored, self.p)
+        scores = {}
+        for tau in taus:
+            lam = level_to_lambda(tau, self.rate, self.order)
+            scores[float(tau)] = np.concatenate(
+                [f.error(self.system.predict(self.system.solve(f.ab, f.rhs, lam), f.held)) for f in folds]
+            )
+        return scores
+
+    def _folds(self, w: Array, scored: NDArray[np.bool_] | None, y: Array) -> list[Fold]:
+        """The ``FOLDS`` folds of fitting ``y`` (every fifth sample held out in turn)."""
         scored = w > 0 if scored is None else scored
         folds = []
         for fold in range(FOLDS):
             wf = self._fold_weights(w, fold)
-            held = scored & (wf == 0)
-            folds.append((self.system.data_matrix(wf), self.system.rhs(wf, self.p), held))
-        scores = {}
-        for tau in taus:
-            lam = level_to_lambda(tau, self.rate, self.order)
-            errs = []
-            for ab, rhs, held in folds:
-                keys = self.system.solve(ab, rhs, lam)
-                r = self.system.predict(keys)[held] - self.p[held]
-                errs.append(w[held] * np.sum(r * r, axis=1))
-            scores[float(tau)] = np.concatenate(errs)
-        return scores
+            held = np.flatnonzero(scored & (wf == 0))
+            folds.append(Fold(self.system.data_matrix(wf), self.system.rhs(wf, y), self.system.rows(held),
+                              y[held], w[held]))
+        return folds
 
     # orientations ---------------------------------------------------------------------
     def initial_keys(self, q_init: Array) -> Array:
-        curve = SphericalBezier(self.t, q_init, "natural")
-        keys, _ = lift(curve.evaluate(self.knots, clamp=True))
+        """Keys on the knots from the natural curve through ``q_init`` at the samples."""
+        keys, _ = lift(_interpolate_at(self.t, q_init, self.knots))
         return keys
+
+    def rotation_residuals(self, c: KeyedCurve) -> tuple[Array, Array]:
+        """``(residual rotation vectors (N, 3) rad, orientations (N, 4))`` of curve ``c`` at
+        the samples: ``2 log(R(t)^-1 y)`` (body frame of the curve)."""
+        r = self.frames.evaluate(c)
+        return _residuals_to(r, self.q), r
+
+    def rotation_frames(self, fit: FitResult) -> tuple[Array, Array]:
+        """``(residuals, orientations)`` at the samples of a rotation fit's curve: kept from
+        the latest rotation fit on these samples and observations (what the checks after a
+        fit ask for; one fit's worth, so that memory stays one copy), else evaluated."""
+        last = self._last
+        if last is not None and last.fit is fit and last.y is self.q:
+            return last.e, last.r
+        return self.rotation_residuals(self.frames.curve(fit.keys))
 
     def fit_rotations(
         self,
@@ -331,52 +499,54 @@ class Smoother:
         robust: bool = True,
         tol_rad: float = 1e-8,
     ) -> FitResult:
-        """Gauss-Newton in the key tangent spaces, reweighting (Tukey) from the second step."""
+        """Gauss-Newton in the key tangent spaces, reweighting (Tukey) from the second step.
+
+        Each step costs one evaluation of the curve at the samples, one assembly of the
+        right-hand side and one banded solve, all linear in the samples; the matrix is
+        assembled again only when the weights change."""
         lam = level_to_lambda(tau, self.rate, self.order)
-        curve = SphericalBezier(self.knots, keys0, self.end)
-        e = _rotation_residuals(curve, self.t, self.q)
+        curve = self.frames.curve(keys0)
+        e, frames = self.rotation_residuals(curve)
         w = w0.copy()
+        data_ab = self.system.data_matrix(w)
         for it in range(iterations):
             rhs = self.system.rhs(w, e)
             if len(self.knots) > self.order:
                 rhs -= lam * self.system.penalty_rhs(_key_roughness(curve.keys, self.knots, self.order))
-            delta = self.system.solve(self.system.data_matrix(w), rhs, lam)
-            curve = SphericalBezier(self.knots, qt.multiply(curve.keys, qt.exp(0.5 * delta)), self.end)
-            e = _rotation_residuals(curve, self.t, self.q)
+            delta = self.system.solve(data_ab, rhs, lam)
+            curve = self.frames.curve(qt.multiply(curve.keys, qt.exp(0.5 * delta)))
+            e, frames = self.rotation_residuals(curve)
             converged = float(np.abs(delta).max()) < tol_rad
             if robust and it >= 1:  # let the chart settle before reweighting
                 r = np.linalg.norm(e, axis=1)
                 w_new = tukey_weights(r, robust_sigma(r))
                 converged = converged and np.allclose(w_new, w, atol=1e-6)
                 w = w_new
+                if not converged:
+                    data_ab = self.system.data_matrix(w)
             if converged:
                 break
         r = np.linalg.norm(e, axis=1)
-        return FitResult(curve.keys, w, robust_sigma(r), tau)
+        fit = FitResult(curve.keys, w, robust_sigma(r), tau)
+        self._last = SampleFrames(fit, self.q, e, frames)
+        return fit
 
     def cv_rotations(self, taus: Array, keys: Array, w: Array,
                      scored: NDArray[np.bool_] | None = None) -> dict[float, Array]:
         """Held-out squared errors of one linearised step from ``keys`` (the chart of a good
         fit), one per held-out frame, as :meth:`cv_positions`."""
-        scored = w > 0 if scored is None else scored
-        curve = SphericalBezier(self.knots, keys, self.end)
-        e = _rotation_residuals(curve, self.t, self.q)
+        curve = self.frames.curve(keys)
+        e, _ = self.rotation_residuals(curve)
         g = _key_roughness(curve.keys, self.knots, self.order) if len(keys) > self.order else np.zeros((0, 3))
         pen_rhs = self.system.penalty_rhs(g) if len(g) else np.zeros((len(keys), 3))
-        folds = []
-        for fold in range(FOLDS):
-            wf = self._fold_weights(w, fold)
-            held = scored & (wf == 0)
-            folds.append((self.system.data_matrix(wf), self.system.rhs(wf, e), held))
+        folds = self._folds(w, scored, e)
         scores = {}
         for tau in taus:
             lam = level_to_lambda(tau, self.rate, self.order)
-            errs = []
-            for ab, rhs, held in folds:
-                delta = self.system.solve(ab, rhs - lam * pen_rhs, lam)
-                r = self.system.predict(delta)[held] - e[held]
-                errs.append(w[held] * np.sum(r * r, axis=1))
-            scores[float(tau)] = np.concatenate(errs)
+            scores[float(tau)] = np.concatenate(
+                [f.error(self.system.predict(self.system.solve(f.ab, f.rhs - lam * pen_rhs, lam), f.held))
+                 for f in folds]
+            )
         return scores
 
     def _fold_weights(self, w: Array, fold: int) -> Array:
@@ -405,8 +575,7 @@ def _check_alternatives(alt: Trajectory, traj: Trajectory) -> tuple[Array, Array
 
 def _prefer_alternative(sm: Smoother, rot: FitResult, pos: FitResult, alt_q: Array, alt_p: Array) -> NDArray:
     """Frames whose alternative candidate fits the current smooth path better (in noise units)."""
-    curve = SphericalBezier(sm.knots, rot.keys, sm.end)
-    r = curve.evaluate(sm.t, clamp=True)
+    _, r = sm.rotation_frames(rot)
     p = sm.system.predict(pos.keys)
     sr, sp = max(rot.sigma, 1e-12), max(pos.sigma, 1e-12)
     cost_a = (qt.angle(r, alt_q) / sr) ** 2 + (np.linalg.norm(p - alt_p, axis=1) / sp) ** 2
@@ -498,16 +667,18 @@ def _bridged_data(t: Array, q: Array, p: Array, outlier: NDArray[np.bool_], dt: 
     fill_t = np.concatenate(fill) if fill else np.zeros(0)
     if not outlier.any() and len(fill_t) == 0:
         return BridgedData(t, q, p, np.ones(len(t)), np.ones(len(t), bool), np.arange(len(t)))
-    rot = SphericalBezier(t[kept], q[kept], "natural")
     pos = HermiteCurve(t[kept], p[kept], "natural")
     q, p = q.copy(), p.copy()
-    if outlier.any():
-        q[outlier] = rot.evaluate(t[outlier], clamp=True)
-        p[outlier] = pos.evaluate(t[outlier], clamp=True)
     all_t = np.concatenate([t, fill_t])
+    # the curve through the kept frames at the rejected frames and in the gaps, in one go
+    bridged = _interpolate_at(t[kept], q[kept], np.concatenate([t[outlier], fill_t]))
+    n_bad = int(outlier.sum())
+    if n_bad:
+        q[outlier] = bridged[:n_bad]
+        p[outlier] = pos.evaluate(t[outlier], clamp=True)
     order = np.argsort(all_t, kind="stable")
     real = np.argsort(order)[: len(t)]
-    all_q = np.concatenate([q, rot.evaluate(fill_t, clamp=True)])[order]
+    all_q = np.concatenate([q, bridged[n_bad:]])[order]
     all_q, _ = lift(all_q)
     all_p = np.concatenate([p, pos.evaluate(fill_t, clamp=True)])[order]
     w = np.full(len(all_t), GAP_WEIGHT)
@@ -571,6 +742,7 @@ def _relaxed_fit(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: 
     rounds = 0
     z = np.zeros(len(data.t))
     last = np.inf
+    steps_in = rotation_steps(sm.q) if part == "rotation" else np.diff(sm.p, axis=0)  # the input's motion
     try:
         for rounds in range(1, RELAX_ROUNDS + 1):
             sm.system.set_row_weights(factor)
@@ -580,9 +752,8 @@ def _relaxed_fit(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: 
                     fit = uniform
                 else:
                     fit = sm.fit_rotations(max(tau, 1e-9), start, data.w, robust=False)
-                curve = SphericalBezier(sm.knots, fit.keys, sm.end)
-                e = _rotation_residuals(curve, sm.t, sm.q)
-                s_in, s_fit = rotation_steps(sm.q), rotation_steps(curve.evaluate(sm.t, clamp=True))
+                e, r = sm.rotation_frames(fit)
+                s_in, s_fit = steps_in, rotation_steps(r)
             else:
                 if rounds == 1 and uniform is not None:
                     fit = uniform
@@ -590,7 +761,7 @@ def _relaxed_fit(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: 
                     fit = sm.fit_positions(max(tau, 1e-9), data.w, robust=False)
                 y = sm.system.predict(fit.keys)
                 e = y - sm.p
-                s_in, s_fit = np.diff(sm.p, axis=0), np.diff(y, axis=0)
+                s_in, s_fit = steps_in, np.diff(y, axis=0)
             z = _windowed_significance(sm.t, _clipped(e, sigma), data.scored, sigma, width)
             # where the fit bends more than the input did, it adds jerk: relax there too
             jerk = added_jerk(s_in, s_fit, sigma) & data.scored
@@ -634,7 +805,7 @@ def _clipped(e: Array, sigma: float) -> Array:
 
 def _part_residuals(sm: Smoother, part: str, fit: FitResult) -> Array:
     if part == "rotation":
-        return _rotation_residuals(SphericalBezier(sm.knots, fit.keys, sm.end), sm.t, sm.q)
+        return sm.rotation_frames(fit)[0]
     return sm.system.predict(fit.keys) - sm.p
 
 
@@ -704,8 +875,7 @@ def _missed_outliers(sm: Smoother, rot: FitResult, pos: FitResult, data: Bridged
     for part, fit, test in (("rotation", rot, tests[0]), ("position", pos, tests[1])):
         e = np.linalg.norm(_part_residuals(sm, part, fit)[data.real], axis=1)
         if part == "rotation":
-            f = SphericalBezier(sm.knots, fit.keys, sm.end).evaluate(sm.t[data.real], clamp=True)
-            steps = rotation_steps(f)
+            steps = rotation_steps(sm.rotation_frames(fit)[1][data.real])
         else:
             steps = np.diff(sm.system.predict(fit.keys)[data.real], axis=0)
         floor = motion_floor(bends(steps, len(e)))
@@ -788,7 +958,7 @@ def _check_harm(t: Array, q_in: Array, p_in: Array, q_fit: Array, p_fit: Array, 
             warnings.warn(
                 f"the {name} residuals look like motion, not noise (level {tau:.3g} s, "
                 f"{rep['max_significance']:.2g} times what noise gives): the fit may cut real "
-                "motion there; a smaller --smooth keeps it",
+                "motion there; a smaller `smooth` keeps it",
                 stacklevel=4,
             )
     return out
@@ -1005,7 +1175,8 @@ def smooth_fit(
         },
     }
     _report_rejections(outlier, t, info)
-    info["checks"] = _check_harm(t, q, p, SphericalBezier(knots, rot.keys, end).evaluate(t, clamp=True),
+    # the data's samples at the input frames are the input times: the fit's curve is there
+    info["checks"] = _check_harm(t, q, p, sm.rotation_frames(rot)[1][data.real],
                                  HermiteCurve(knots, pos.keys, end).evaluate(t, clamp=True), ~outlier,
                                  (rot_test.sigma, pos_test.sigma), (rot_relax, pos_relax), (tau_r, tau_p))
     orientation = SphericalBezier(knots, rot.keys, end)
