@@ -43,7 +43,7 @@ TUKEY_C = 5.0  # residual threshold in noise standard deviations per axis
 ROUGHNESS_FACTOR = 2.0  # residuals below this many local second differences are motion
 MAXWELL_MEDIAN = 1.5382  # median of |x| for x ~ N(0, I_3): turns a median norm into sigma
 MAX_RUN = 4  # longer runs of disagreeing frames are real motion, kept
-_CHUNK = 1 << 15
+_CHUNK = 1 << 12  # rows predicted at once: about 75 MB of temporaries, and cache-friendlier
 
 
 @dataclass(frozen=True)
