@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .arclength import MODES, ArcLengthTable, ease_profile
+from .arclength import MODES, ArcLengthTable, PathSpeed, ease_profile
 from .errors import CamsmoothError
 from .hermite import HermiteCurve
 from .polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached, fit_pieces
@@ -297,10 +297,11 @@ class PosePath:
         """The arc-length table of ``mode``, on the curves' local clock (``t - clock_offset``)."""
         key = (mode, -1.0 if length_scale is None else float(length_scale))
         if key not in self._arc:
-            self._arc[key] = ArcLengthTable(
-                np.asarray(self.orientation_curve.times),
-                lambda t: self._speed_local(t, mode, length_scale),
-            )
+            ocurve, pcurve = self.orientation_curve, self.position_curve
+            L = self.length_scale() if length_scale is None and mode == "both" else length_scale
+            speed = PathSpeed(mode, np.asarray(ocurve.times), lambda t: ocurve.evaluate(t, clamp=True),
+                              lambda t: pcurve.velocity(t, clamp=True), 1.0 if L is None else L)
+            self._arc[key] = ArcLengthTable(np.asarray(ocurve.times), speed)
         return self._arc[key]
 
     # -- sampling -----------------------------------------------------------------------
@@ -404,5 +405,5 @@ def _check_count(count: float) -> None:
         gb = 200.0 * count / 1e9 if np.isfinite(count) else float("inf")
         raise CamsmoothError(
             f"{count:.3g} frames would need about {gb:.3g} GB; ask for at most {MAX_SAMPLES:,} "
-            "(fewer --frames, a lower --fps or a shorter --duration)"
+            "(fewer `n`, a lower `fps` or a shorter `duration`)"
         )

@@ -1,0 +1,180 @@
+"""Constant-speed re-timing against plain sampling: time, peak memory, accuracy.
+
+    .venv/bin/python benchmarks/bench_constant_speed.py [--keys 2000 20000] [--modes both]
+        [--baseline OLD_arclength.py]
+
+The path: a car drive (tests/strategies.py: straights, turns, stops) at 300 Hz with
+SLAM-like errors, fitted without smoothing, so that the speed is noisy and dips often. Each
+row runs in a fresh process: ``fit`` then ``sample`` at the input's own times (what
+``camsmooth fit`` does), plain or with ``constant_speed``; same path, same number of frames.
+Reported: wall seconds of fit + sample, the process's peak resident memory (``ru_maxrss``,
+which includes the interpreter and the input, shown on the plain row), and for constant speed
+the ratios to plain in the same run and the largest deviation of the re-timed speed from
+constant over all frames (arc per frame by adaptive Gauss-Legendre quadrature of the speed
+between frames, split at knots, against the arc the frame should cover).
+
+``--baseline`` runs the constant-speed rows with ``ArcLengthTable`` from another
+``arclength.py`` (the version before this one, say) on ``PosePath.speed``, to compare.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+HZ = 300.0
+_X8, _W8 = np.polynomial.legendre.leggauss(8)
+
+
+def noisy_drive(keys: int, seed: int = 0):
+    """A :class:`camsmooth.Trajectory` of ``keys`` poses at 300 Hz: a car drive with SLAM-like
+    noise, drift and jumps (the tests' realistic motion)."""
+    from strategies import car_drive, slam_errors
+
+    import camsmooth as cs
+
+    t = np.arange(keys) / HZ
+    q, p = car_drive(t, seed)
+    q, p = slam_errors(t, q, p, seed)
+    return cs.Trajectory(t, q, p)
+
+
+def frame_arcs(speed, knots: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Arc length between consecutive sorted times ``t``: Gauss-Legendre (8 points) on the
+    pieces between frames and knots, each in 4 parts, then twice as many wherever halving
+    the parts changes the piece's arc by more than 1e-11 of it (speed dips), up to 4096."""
+    pts = np.union1d(t, knots[(knots > t[0]) & (knots < t[-1])])
+    a, b = pts[:-1], pts[1:]
+
+    def parts(a: np.ndarray, b: np.ndarray, k: int) -> np.ndarray:
+        u = np.linspace(0.0, 1.0, k + 1)
+        lo = a[:, None] + (b - a)[:, None] * u[None, :-1]
+        hi = a[:, None] + (b - a)[:, None] * u[None, 1:]
+        tq = 0.5 * (lo + hi)[..., None] + 0.5 * (hi - lo)[..., None] * _X8
+        sp = speed(tq.reshape(-1)).reshape(tq.shape)
+        return (0.5 * (hi - lo) * (sp @ _W8)).sum(axis=1)
+
+    arc = parts(a, b, 4)
+    todo, k = np.arange(len(a)), 4
+    while len(todo) and k < 4096:
+        k *= 2
+        finer = parts(a[todo], b[todo], k)
+        unsure = np.abs(finer - arc[todo]) > 1e-11 * np.abs(finer)
+        arc[todo] = finer
+        todo = todo[unsure]
+    return np.add.reduceat(arc, np.searchsorted(pts, t[:-1]))
+
+
+def use_baseline(filename: str) -> None:
+    """Make ``PosePath.arc_length`` build ``ArcLengthTable`` from ``filename`` on the speeds
+    of ``PosePath.speed`` (from the polynomial table), as the version before ``PathSpeed``."""
+    import camsmooth.path as cs_path
+
+    spec = importlib.util.spec_from_file_location("camsmooth._baseline_arclength", filename)
+    module = importlib.util.module_from_spec(spec)
+    module.__package__ = "camsmooth"
+    spec.loader.exec_module(module)
+
+    def arc_length(self, mode="both", length_scale=None):
+        key = (mode, -1.0 if length_scale is None else float(length_scale))
+        if key not in self._arc:
+            self._arc[key] = module.ArcLengthTable(np.asarray(self.orientation_curve.times),
+                                                   lambda t: self._speed_local(t, mode, length_scale))
+        return self._arc[key]
+
+    cs_path.PosePath.arc_length = arc_length
+
+
+def child(keys: int, mode: str | None, baseline: str | None) -> dict:
+    """One measurement, in this (fresh) process."""
+    import warnings
+
+    import camsmooth as cs
+
+    if baseline and mode:
+        use_baseline(baseline)
+    traj = noisy_drive(keys)
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        path = cs.fit(traj)
+        out = path.sample(traj.times, constant_speed=mode)
+    wall = time.perf_counter() - t0
+    row = {
+        "wall_s": wall,
+        "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "input_mb": rss0 / 1024,
+        "frames": len(out),
+    }
+    if mode:
+        table = path.arc_length(mode)
+        local = traj.times - path.clock_offset
+        frac = (local - local[0]) / (local[-1] - local[0])
+        t = table.time_at(frac * table.length)
+        np.testing.assert_allclose(out.positions, path.position(path._clock(t)), atol=1e-9)
+        knots = np.asarray(path.orientation_curve.times)
+        arcs = frame_arcs(lambda u: path._speed_local(u, mode, None), knots, t)
+        row["speed_error"] = float(np.abs(arcs / (np.diff(frac) * table.length) - 1).max())
+        row["cells_per_key"] = getattr(table, "cells", float("nan")) / keys
+    return row
+
+
+def run_child(keys: int, mode: str | None, baseline: str | None, timeout: float) -> dict:
+    cmd = [sys.executable, __file__, "--child", str(keys), mode or "plain"]
+    if baseline:
+        cmd += ["--baseline", baseline]
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
+    except subprocess.TimeoutExpired:
+        return {"failed": f"over {timeout:.0f} s"}
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or ["?"])[-1]
+        return {"failed": last[:60]}
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--keys", type=int, nargs="+", default=[2000, 20000])
+    ap.add_argument("--modes", nargs="+", default=["rotation", "position", "both"])
+    ap.add_argument("--baseline", help="arclength.py whose ArcLengthTable the constant-speed rows use")
+    ap.add_argument("--timeout", type=float, default=600.0, help="seconds per row")
+    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.child:
+        mode = None if a.child[1] == "plain" else a.child[1]
+        print(json.dumps(child(int(a.child[0]), mode, a.baseline)))
+        return
+    table = "this checkout" if not a.baseline else f"ArcLengthTable from {a.baseline}"
+    print(f"noisy car drive at {HZ:g} Hz, fit + sample at the input's times; constant speed: {table}\n")
+    print("| keys | sampling | wall s | peak RSS MB | time / plain | peak / plain | cells per key | "
+          "max speed error |")
+    print("|---:|---|---:|---:|---:|---:|---:|---:|")
+    for keys in a.keys:
+        plain = run_child(keys, None, None, a.timeout)
+        print(f"| {keys} | plain | {plain['wall_s']:.2f} | {plain['peak_mb']:.0f} "
+              f"(input {plain['input_mb']:.0f}) | 1 | 1 | | |", flush=True)
+        for mode in a.modes:
+            r = run_child(keys, mode, a.baseline, a.timeout)
+            if "failed" in r:
+                print(f"| {keys} | {mode} | failed: {r['failed']} | | | | | |", flush=True)
+                continue
+            print(f"| {keys} | {mode} | {r['wall_s']:.2f} | {r['peak_mb']:.0f} | "
+                  f"{r['wall_s'] / plain['wall_s']:.2f} | {r['peak_mb'] / plain['peak_mb']:.2f} | "
+                  f"{r['cells_per_key']:.2f} | {r['speed_error']:.1e} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,237 @@
+"""Constant-speed re-timing on hard and large paths: accuracy, exact ends, monotone inverse,
+and a table whose size and memory grow linearly with the keys."""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import pytest
+from strategies import car_drive, slam_errors
+
+import camsmooth as cs
+from camsmooth import rotations as rt
+from camsmooth.arclength import _CHUNK, ArcLengthTable, PathSpeed
+
+MODES = ["rotation", "position", "both"]
+_X8, _W8 = np.polynomial.legendre.leggauss(8)
+
+
+def frame_arcs(speed, knots, t):
+    """Arc length between consecutive sorted times ``t``, independently of the table:
+    Gauss-Legendre on the pieces between frames and knots, in 4 parts, then twice as many
+    wherever halving the parts moves the piece's arc by more than 1e-11 of it (dips)."""
+    pts = np.union1d(t, knots[(knots > t[0]) & (knots < t[-1])])
+    a, b = pts[:-1], pts[1:]
+
+    def parts(a, b, k):
+        u = np.linspace(0.0, 1.0, k + 1)
+        lo = a[:, None] + (b - a)[:, None] * u[None, :-1]
+        hi = a[:, None] + (b - a)[:, None] * u[None, 1:]
+        tq = 0.5 * (lo + hi)[..., None] + 0.5 * (hi - lo)[..., None] * _X8
+        return (0.5 * (hi - lo) * (speed(tq.reshape(-1)).reshape(tq.shape) @ _W8)).sum(axis=1)
+
+    arc, todo, k = parts(a, b, 4), np.arange(len(a)), 4
+    while len(todo) and k < 4096:
+        k *= 2
+        finer = parts(a[todo], b[todo], k)
+        unsure = np.abs(finer - arc[todo]) > 1e-11 * np.abs(finer)
+        arc[todo] = finer
+        todo = todo[unsure]
+    return np.add.reduceat(arc, np.searchsorted(pts, t[:-1]))
+
+
+def dips_and_stops(hz: float = 50.0, seconds: float = 12.0, seed: int = 0) -> cs.Trajectory:
+    """A camera that drives and swings its yaw back and forth (the angular speed passes
+    through zero between keys), stops dead for a second (identical poses from 3 to 4 s),
+    crawls at about 1 percent of its speed, then drives and turns with a little noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(hz * seconds)) / hz
+    v = np.interp(t, [0, 2, 3, 4, 4.2, 6, 6.5, 12], [2, 2, 0, 0, 0.02, 0.02, 3, 3])
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / hz)])
+    yaw = np.where(t < 3, 0.5 * np.sin(1.2 * t), 0.5 * np.sin(3.6))
+    yaw = yaw + 0.005 * np.clip(t - 4, 0, 2.5) + 0.3 * np.maximum(t - 6.5, 0)
+    pos = np.c_[x, 0.3 * np.sin(0.5 * np.minimum(t, 3)) + 0.01 * np.maximum(t - 4, 0), np.full_like(t, 1.5)]
+    rv = np.c_[np.zeros_like(t), np.zeros_like(t), yaw]
+    late = t > 6.5
+    pos[late] += 0.001 * rng.normal(size=(int(late.sum()), 3))
+    rv[late] += np.radians(0.05) * rng.normal(size=(int(late.sum()), 3))
+    return cs.Trajectory(t, rt.quat_from_rotvec(rv), pos)
+
+
+def helix(n: int = 25, seed: int = 3) -> cs.Trajectory:
+    """Few keys, long segments (0.5 to 1.5 s), large turns between them."""
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.uniform(0.5, 1.5, n))
+    ang = np.linspace(0, 3 * np.pi, n)
+    pos = np.c_[3 * np.cos(ang), 3 * np.sin(ang), 0.3 * ang]
+    rv = np.c_[0.3 * np.sin(ang), 0.2 * np.cos(2 * ang), ang]
+    return cs.Trajectory(t, rt.quat_from_rotvec(rv), pos)
+
+
+def noisy_drive(keys: int, hz: float = 300.0, seed: int = 0) -> cs.Trajectory:
+    """The benchmark's path: a car drive with SLAM-like errors, at ``hz``."""
+    t = np.arange(keys) / hz
+    q, p = car_drive(t, seed)
+    q, p = slam_errors(t, q, p, seed)
+    return cs.Trajectory(t, q, p)
+
+
+def path_speed(path: cs.PosePath, mode: str) -> PathSpeed:
+    """The arc-length table's speed of ``path``, on its local clock."""
+    oc, pc = path.orientation_curve, path.position_curve
+    return PathSpeed(mode, np.asarray(oc.times), lambda u: oc.evaluate(u, True),
+                     lambda u: pc.velocity(u, True), path.length_scale())
+
+
+def worst_frame_error(path: cs.PosePath, mode: str, frames: int) -> float:
+    """Largest ``|arc per frame / (length / (frames - 1)) - 1|`` of the re-timed samples,
+    with arcs from the polynomial table's speeds (not the arc-length table's)."""
+    table = path.arc_length(mode)
+    s = np.linspace(0.0, table.length, frames)
+    t = table.time_at(s)
+    knots = np.asarray(path.orientation_curve.times)
+    arcs = frame_arcs(lambda u: path.speed(u + path.clock_offset, mode), knots, t)
+    return float(np.abs(arcs / (s[1] - s[0]) - 1).max())
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_speed_is_constant_within_0_1_percent_through_dips_and_stops(mode):
+    path = cs.fit(dips_and_stops())
+    t = np.linspace(path.t_start, path.t_end, 20001)
+    sp = path.speed(t, mode)
+    assert sp.min() < 1e-3 * np.median(sp)  # the path does dip (or stop) in this mode
+    assert worst_frame_error(path, mode, 3 * len(path.knots)) < 1e-3
+    # The same measure on plain sampling: far from constant, so the check above can fail.
+    knots = np.asarray(path.orientation_curve.times)
+    plain = frame_arcs(lambda u: path.speed(u, mode), knots, np.linspace(knots[0], knots[-1], 1800))
+    assert np.abs(plain / plain.mean() - 1).max() > 0.5
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_speed_is_constant_within_0_1_percent_on_a_noisy_300_hz_path(mode):
+    path = cs.fit(noisy_drive(600))
+    assert worst_frame_error(path, mode, 1800) < 1e-3
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_path_speed_agrees_with_the_exact_jets(mode):
+    rng = np.random.default_rng(5)
+    for traj in (noisy_drive(300), dips_and_stops(seconds=6.0), helix()):
+        path = cs.fit(traj)
+        t = np.sort(rng.uniform(path.t_start, path.t_end, 4000))
+        exact = path.speed(t, mode, exact=True)
+        np.testing.assert_allclose(path_speed(path, mode)(t - path.clock_offset), exact, rtol=1e-6,
+                                   atol=1e-9 * exact.max())
+    with pytest.raises(cs.CamsmoothError, match="unknown speed mode"):
+        path_speed(path, "yaw")
+
+
+def test_path_speed_splits_pieces_where_the_squared_speed_is_not_a_polynomial():
+    # |v|^2 = exp(8 t) on segments a second long: 17 nodes per segment are not enough.
+    knots = np.arange(4.0)
+    speed = PathSpeed("position", knots, None, lambda t: np.c_[np.exp(4 * t), np.zeros((len(t), 2))])
+    assert len(speed) > len(knots) - 1
+    t = np.linspace(0.0, 3.0, 3001)
+    np.testing.assert_allclose(speed(t), np.exp(4 * t), rtol=1e-8)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_ends_are_exact_and_the_inverse_is_monotone(mode):
+    path = cs.fit(dips_and_stops(), end="clamped")
+    table = path.arc_length(mode)
+    knots = np.asarray(path.orientation_curve.times)
+    assert table.time_at(0.0) == knots[0] and table.time_at(table.length) == knots[-1]
+    s = np.linspace(0.0, table.length, 200_001)
+    t = table.time_at(s)
+    assert np.all(np.diff(t) >= 0)
+    perm = np.random.default_rng(2).permutation(len(s))
+    np.testing.assert_array_equal(table.time_at(s[perm]), t[perm])
+    for ease in (0.0, 0.2):
+        out = path.sample(n=500, constant_speed=mode, ease=ease)
+        assert out.times[0] == path.t_start and out.times[-1] == path.t_end
+        ends = path.sample(np.array([path.t_start, path.t_end]))
+        np.testing.assert_allclose(out.positions[[0, -1]], ends.positions, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(out.quaternions[[0, -1]], ends.quaternions, rtol=0, atol=1e-12)
+
+
+def test_constant_position_speed_skips_a_full_stop():
+    path = cs.fit(dips_and_stops())
+    table = path.arc_length("position")
+    t = table.time_at(np.linspace(0.0, table.length, 5000)) + path.clock_offset
+    # Keys 3.0 .. 4.0 s are one position: the segments between 3.02 and 3.98 s are at rest.
+    assert not np.any((t > 3.02 + 1e-9) & (t < 3.98 - 1e-9))
+    assert np.any(t < 3.02) and np.any(t > 3.98)
+
+
+def _sqrt_speed(c: float, a: float):
+    """``sigma = sqrt((t - c)^2 + a^2)`` and its exact arc length ``S(t)`` from 0."""
+
+    def prim(t):
+        x = t - c
+        r = np.sqrt(x * x + a * a)
+        return 0.5 * x * r + (0.5 * a * a * np.arcsinh(x / a) if a > 0 else 0.0)
+
+    return (lambda t: np.sqrt((t - c) ** 2 + a * a)), (lambda t: prim(t) - prim(0.0))
+
+
+@pytest.mark.parametrize("a", [1e-2, 1e-5, 0.0])
+def test_a_sharp_dip_inside_a_cell_against_the_exact_arc_length(a):
+    speed, S = _sqrt_speed(0.3137, a)
+    knots = np.linspace(0.0, 1.0, 4)
+    table = ArcLengthTable(knots, speed)
+    assert abs(table.length / S(1.0) - 1) < 1e-6
+    s = np.linspace(0.0, table.length, 4001)
+    t = table.time_at(s)
+    assert np.abs(np.diff(S(t)) / (s[1] - s[0]) - 1).max() < 1e-3
+    assert np.all(np.diff(t) > 0) and t[0] == 0.0 and t[-1] == 1.0
+
+
+def test_a_rest_inside_a_cell_maps_to_its_end():
+    # sigma = max(0, |t - 0.5| - 0.1): at rest on [0.4, 0.6], kinks inside the cells.
+    knots = np.linspace(0.0, 1.0, 4)
+    table = ArcLengthTable(knots, lambda t: np.maximum(0.0, np.abs(t - 0.5) - 0.1))
+
+    def S(t):
+        return np.where(t <= 0.4, 0.4 * t - 0.5 * t * t, 0.08 + 0.5 * np.maximum(t - 0.6, 0.0) ** 2)
+
+    assert abs(table.length - S(1.0)) < 1e-9
+    assert table.time_at(0.08) == pytest.approx(0.6, abs=1e-6)
+    s = np.linspace(0.0, table.length, 2001)
+    t = table.time_at(s)
+    assert np.abs(np.diff(S(t)) / (s[1] - s[0]) - 1).max() < 1e-3
+    assert not np.any((t > 0.4 + 1e-6) & (t < 0.6 - 1e-6))
+
+
+def test_table_size_and_memory_grow_linearly_with_the_keys():
+    stats = []
+    for keys in (3000, 12000):
+        path = cs.fit(noisy_drive(keys))
+        speed = path_speed(path, "both")
+        calls = []
+
+        def counted(t, calls=calls, speed=speed):
+            calls.append(len(t))
+            return speed(t)
+
+        tracemalloc.start()
+        table = ArcLengthTable(np.asarray(path.orientation_curve.times), counted)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        assert table.cells <= 8 * keys and sum(calls) <= 200 * keys
+        assert max(calls) <= _CHUNK  # the speed is asked for in bounded chunks
+        stats.append((keys, table.cells, peak))
+    (k0, c0, m0), (k1, c1, m1) = stats
+    assert 0.7 < (c1 / k1) / (c0 / k0) < 1.3  # cells per key does not grow
+    assert (m1 - m0) / (k1 - k0) < 4096  # under 4 kB more per key (it was some 200 kB)
+    assert m1 < 64e6
+
+
+def test_a_speed_of_pure_noise_stops_at_the_cell_cap():
+    rng = np.random.default_rng(0)
+    knots = np.linspace(0.0, 10.0, 201)
+    with pytest.warns(UserWarning, match="coarser than"):
+        table = ArcLengthTable(knots, lambda t: rng.uniform(0.5, 1.5, len(t)))
+    assert table.cells <= 16 * 200 + 4096 and table.unresolved > 0
+    t = table.time_at(np.linspace(0.0, table.length, 10001))
+    assert np.all(np.diff(t) >= 0) and t[0] == 0.0 and t[-1] == 10.0
