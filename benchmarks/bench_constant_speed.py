@@ -79,7 +79,7 @@ def frame_arcs(speed, knots: np.ndarray, t: np.ndarray) -> np.ndarray:
 def use_baseline(filename: str) -> None:
     """Make ``PosePath.arc_length`` build ``ArcLengthTable`` from ``filename`` on the speeds
     of ``PosePath.speed`` (from the polynomial table), as the version before ``PathSpeed``."""
-    import camsmooth.path as cs_path
+    import camsmooth.curves.path as cs_path
 
     spec = importlib.util.spec_from_file_location("camsmooth._baseline_arclength", filename)
     module = importlib.util.module_from_spec(spec)

@@ -17,8 +17,8 @@ import time
 import numpy as np
 
 import camsmooth as cs
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
 
 
 def random_walk_keys(n: int = 200, seed: int = 0) -> cs.Trajectory:

@@ -37,9 +37,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from camsmooth.apriltag.detect import TagDetector, single_threaded_opencv  # noqa: E402
 from camsmooth.apriltag.layouts import TAG_CORNERS  # noqa: E402
 from camsmooth.apriltag.pipeline import detect_trajectory  # noqa: E402
-from camsmooth.apriltag.scenes import tag_trajectory, wall_layout  # noqa: E402
 from camsmooth.apriltag.sources import ImageSource  # noqa: E402
-from camsmooth.apriltag.synth_images import DEFAULT_CAMERA, render_sequence  # noqa: E402
+from camsmooth.synth.tag_images import DEFAULT_CAMERA, render_sequence  # noqa: E402
+from camsmooth.synth.tags import tag_trajectory, wall_layout  # noqa: E402
 
 
 def bare_loop(paths: list[Path], K: np.ndarray, size: float) -> int:

@@ -24,10 +24,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from camsmooth import evaluation as ev
-from camsmooth import synth
+from camsmooth.evaluation import metrics as ev
 from camsmooth.io import read_tum, write_tum
-from camsmooth.noise import NoiseModel, apply_noise
+from camsmooth.synth import scenes as synth
+from camsmooth.synth.noise import NoiseModel, apply_noise
 
 
 def make_files(folder: Path, poses: int) -> tuple[Path, Path]:
@@ -36,8 +36,8 @@ def make_files(folder: Path, poses: int) -> tuple[Path, Path]:
                    time_jitter_s=0.001, drop_fraction=0.02)
     n = apply_noise(s.trajectory, m, seed=1).trajectory
     # a similarity transform, so that Sim(3) alignment has work to do
-    from camsmooth import quaternion as qt
-    from camsmooth import rotations as rt
+    from camsmooth.geometry import quaternion as qt
+    from camsmooth.geometry import rotations as rt
 
     g = rt.quat_from_axis_angle([1.0, 2.0, 3.0], 0.4)
     est = n.replace(quaternions=qt.multiply(g, n.quaternions),

@@ -2,13 +2,13 @@
 
     .venv/bin/python benchmarks/bench_flips.py [--seeds 10] [--frames 300] [--rendered 150]
 
-Sequences of the ``tags`` motion (:mod:`camsmooth.apriltag.scenes`) at 30 frames/s with a
+Sequences of the ``tags`` motion (:mod:`camsmooth.synth.tags`) at 30 frames/s with a
 small or distant tag, 1280x720, f = 1000 px. A frame counts as *flipped* when the chosen IPPE
 candidate is more than 1 degree further from the true rotation than the other candidate.
 
 * corner noise: exact projections plus Gaussian corner noise (``--seeds`` sequences of
   ``--frames`` frames per regime);
-* rendered: images rendered by :mod:`camsmooth.apriltag.synth_images` (blur 0.5 px, noise 2
+* rendered: images rendered by :mod:`camsmooth.synth.tag_images` (blur 0.5 px, noise 2
   grey levels) and detected (default detector), ``--rendered`` frames, 2 seeds.
 
 Prints a markdown table: flipped frames per method and the reduction (target >= 90 %).
@@ -28,8 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from camsmooth.apriltag.ambiguity import choose_path, choose_per_frame, rotation_angle  # noqa: E402
 from camsmooth.apriltag.detect import TagDetector  # noqa: E402
 from camsmooth.apriltag.pose import layout_candidates, project  # noqa: E402
-from camsmooth.apriltag.scenes import tag_trajectory, wall_layout  # noqa: E402
-from camsmooth.apriltag.synth_images import DEFAULT_CAMERA, render_sequence  # noqa: E402
+from camsmooth.synth.tag_images import DEFAULT_CAMERA, render_sequence  # noqa: E402
+from camsmooth.synth.tags import tag_trajectory, wall_layout  # noqa: E402
 
 CAM = DEFAULT_CAMERA
 

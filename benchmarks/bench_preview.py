@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from camsmooth import Camera, Trajectory  # noqa: E402
-from camsmooth import rotations as rt  # noqa: E402
+from camsmooth.geometry import rotations as rt  # noqa: E402
 from camsmooth.preview import Points, preview  # noqa: E402
 from camsmooth.preview.api import plan_view  # noqa: E402
 from camsmooth.preview.frames import render_frames  # noqa: E402

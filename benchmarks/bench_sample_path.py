@@ -40,9 +40,9 @@ import numpy as np
 from bench_curves import random_walk_keys
 
 import camsmooth as cs
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
-from camsmooth.polyfast import PiecewisePolynomial
+from camsmooth.curves.polyfast import PiecewisePolynomial
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
 
 C_SOURCE = r"""
 #include <math.h>

@@ -28,11 +28,12 @@ sys.path.insert(0, str(Path(__file__).parent))
 from oracle_smoothing import oracle_fit  # noqa: E402
 
 import camsmooth as cs  # noqa: E402
-from camsmooth import noise, synth  # noqa: E402
-from camsmooth import quaternion as qt  # noqa: E402
-from camsmooth import rotations as rt  # noqa: E402
-from camsmooth.evaluation import smoothness  # noqa: E402
-from camsmooth.lift import lift  # noqa: E402
+from camsmooth import synth  # noqa: E402
+from camsmooth.evaluation.metrics import smoothness  # noqa: E402
+from camsmooth.geometry import quaternion as qt  # noqa: E402
+from camsmooth.geometry import rotations as rt  # noqa: E402
+from camsmooth.geometry.lift import lift  # noqa: E402
+from camsmooth.synth import noise  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -49,7 +50,7 @@ def noise_model(outlier_deg: float) -> noise.NoiseModel:
 
 
 def make_noisy(gt: cs.Trajectory, seed: int) -> tuple[cs.Trajectory, np.ndarray, cs.Trajectory]:
-    """1 deg / 1 cm noise and sign flips (camsmooth.noise), then 5 % outliers whose rotation
+    """1 deg / 1 cm noise and sign flips (camsmooth.synth.noise), then 5 % outliers whose rotation
     error is uniform in 10 to 90 degrees (random axes) and position error 0.5 m."""
     base = noise.apply_noise(
         gt, noise.NoiseModel(rotation_deg=1.0, position_m=0.01, sign_flip_fraction=0.5), seed=seed

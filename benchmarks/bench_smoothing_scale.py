@@ -10,13 +10,13 @@ timed), then ``camsmooth.fit(traj, smooth=level)`` is timed (the best of ``--rep
 the process reports its peak resident memory (``ru_maxrss``) and its resident memory just
 before the fit (what the input and the imports hold).
 
-``--baseline`` names another copy of ``camsmooth/smoothing.py`` (for example the file before
-a change, copied aside): it replaces ``camsmooth.smoothing`` in its processes, so both are
+``--baseline`` names another copy of ``camsmooth/fitting/smoothing.py`` (for example the file before
+a change, copied aside): it replaces ``camsmooth.fitting.smoothing`` in its processes, so both are
 timed on the same input in the same run, and the table gives the speed-up and the largest
 difference between the two fits' keys (rotation in rad, position in m).
 
 A whole fit's cost per pose also follows the data: how many Gauss-Newton steps, rejection
-rounds and refits it takes, and the neighbour test of :mod:`camsmooth.outliers`. ``--stages``
+rounds and refits it takes, and the neighbour test of :mod:`camsmooth.fitting.outliers`. ``--stages``
 adds the cost per pose of the fit's own stages at each size, on the same input: one
 Gauss-Newton step of the rotation fit (the mean of 4, robust, level 0.5 s) and one level of
 the rotation and position cross-validation (the mean of 4 levels, 5 folds each).
@@ -44,9 +44,9 @@ def child(n: int, level: str, baseline: str | None, repeat: int, out: str) -> No
     import warnings
 
     if baseline:  # before anything imports the real one
-        spec = importlib.util.spec_from_file_location("camsmooth.smoothing", baseline)
+        spec = importlib.util.spec_from_file_location("camsmooth.fitting.smoothing", baseline)
         module = importlib.util.module_from_spec(spec)
-        sys.modules["camsmooth.smoothing"] = module
+        sys.modules["camsmooth.fitting.smoothing"] = module
         spec.loader.exec_module(module)
     if level == "stages":
         print(json.dumps(stages(n, repeat)))
@@ -55,7 +55,7 @@ def child(n: int, level: str, baseline: str | None, repeat: int, out: str) -> No
     from bench_smoothing import make_noisy
 
     import camsmooth as cs
-    from camsmooth import synth
+    from camsmooth.synth import scenes as synth
 
     scene = synth.make_scene("handheld", fps=30, frames=n, seed=3, n_points=10)
     obs, _, _ = make_noisy(scene.trajectory, seed=4)
@@ -75,13 +75,13 @@ def child(n: int, level: str, baseline: str | None, repeat: int, out: str) -> No
 
 def stages(n: int, repeat: int) -> dict:
     """Seconds per Gauss-Newton step and per cross-validation level, in this process (the
-    ``camsmooth.smoothing`` that :func:`child` installed)."""
+    ``camsmooth.fitting.smoothing`` that :func:`child` installed)."""
     sys.path.insert(0, str(HERE))
     from bench_smoothing import make_noisy
 
-    from camsmooth import synth
-    from camsmooth.lift import lift
-    from camsmooth.smoothing import Smoother, make_knots
+    from camsmooth.fitting.smoothing import Smoother, make_knots
+    from camsmooth.geometry.lift import lift
+    from camsmooth.synth import scenes as synth
 
     scene = synth.make_scene("handheld", fps=30, frames=n, seed=3, n_points=10)
     obs, _, _ = make_noisy(scene.trajectory, seed=4)
@@ -113,7 +113,7 @@ def measure(n: int, level: str, baseline: str | None, repeat: int, out: str) -> 
 
 def key_difference(a: str, b: str) -> tuple[float, float]:
     """Largest rotation (rad) and position (m) difference between two fits' keys."""
-    from camsmooth import quaternion as qt
+    from camsmooth.geometry import quaternion as qt
 
     x, y = np.load(a), np.load(b)
     if x["q"].shape != y["q"].shape:
@@ -125,7 +125,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10_000, 100_000])
     ap.add_argument("--levels", nargs="*", default=["0.5", "auto"], help="none: --stages only")
-    ap.add_argument("--baseline", help="another camsmooth/smoothing.py to compare against")
+    ap.add_argument("--baseline", help="another camsmooth/fitting/smoothing.py to compare against")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--stages", action="store_true", help="also time one Gauss-Newton step and one CV level")
     ap.add_argument("--child", nargs=2, metavar=("N", "LEVEL"), help=argparse.SUPPRESS)

@@ -25,9 +25,9 @@ import camsmooth  # noqa: E402
 from camsmooth.apriltag.ambiguity import rotation_angle  # noqa: E402
 from camsmooth.apriltag.detect import TagDetector  # noqa: E402
 from camsmooth.apriltag.pipeline import detect_trajectory  # noqa: E402
-from camsmooth.apriltag.scenes import tag_trajectory, wall_layout  # noqa: E402
 from camsmooth.apriltag.sources import Frame  # noqa: E402
-from camsmooth.apriltag.synth_images import DEFAULT_CAMERA, render_sequence  # noqa: E402
+from camsmooth.synth.tag_images import DEFAULT_CAMERA, render_sequence  # noqa: E402
+from camsmooth.synth.tags import tag_trajectory, wall_layout  # noqa: E402
 
 
 def errors(est, gt, idx):  # noqa: ANN001

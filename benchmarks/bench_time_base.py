@@ -27,10 +27,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from strategies import car_drive  # noqa: E402  (the tests' realistic motion)
 
 import camsmooth as cs  # noqa: E402
-from camsmooth import quaternion as qt  # noqa: E402
+from camsmooth.geometry import quaternion as qt  # noqa: E402
 
 UNIX_T0 = 1305031102.1753
-RUN = ("import resource, sys; from camsmooth_cli.main import main; rc = main(sys.argv[1:]); "
+RUN = ("import resource, sys; from camsmooth.cli.main import main; rc = main(sys.argv[1:]); "
        "print('maxrss_kb', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr); "
        "sys.exit(rc)")
 VARIANTS = {"fit": [], "fit --smooth auto": ["--smooth", "auto"],

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from camsmooth import quaternion as qt
-from camsmooth.hermite import HermiteCurve
-from camsmooth.lift import lift
-from camsmooth.sbezier import SphericalBezier
-from camsmooth.smoothing import Smoother, make_knots
+from camsmooth.curves.hermite import HermiteCurve
+from camsmooth.curves.sbezier import SphericalBezier
+from camsmooth.fitting.smoothing import Smoother, make_knots
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry.lift import lift
 from camsmooth.trajectory import Trajectory
 
 STEPS = (2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60, 80)

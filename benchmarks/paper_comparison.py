@@ -36,12 +36,12 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
-from camsmooth import synth
-from camsmooth.evaluation import motion_profile, rotation_angle
+from camsmooth.evaluation.metrics import motion_profile, rotation_angle
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
+from camsmooth.geometry.lift import lift
 from camsmooth.io.atomic import write_text
-from camsmooth.lift import lift
+from camsmooth.synth import scenes as synth
 from camsmooth.trajectory import Trajectory
 
 Array = np.ndarray

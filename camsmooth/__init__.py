@@ -12,21 +12,19 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-import sys
-import types
 from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
-from .errors import CamsmoothError, InputError
+from camsmooth.errors import CamsmoothError, InputError
 
 if TYPE_CHECKING:
-    from .batch import fit_many
-    from .fitting import fit
-    from .io import read, write
-    from .lift import LiftReport, lift
-    from .path import PosePath
-    from .timebase import TimeOrigin
-    from .trajectory import Camera, Trajectory
+    from camsmooth.curves.path import PosePath
+    from camsmooth.fitting.batch import fit_many
+    from camsmooth.fitting.interpolate import fit
+    from camsmooth.geometry.lift import LiftReport, lift
+    from camsmooth.io import read, write
+    from camsmooth.timebase import TimeOrigin
+    from camsmooth.trajectory import Camera, Trajectory
 
 __all__ = [
     "__version__",
@@ -48,8 +46,9 @@ __all__ = [
 # Loaded on first use, so that ``import camsmooth.errors`` (the command line's --help, a
 # worker process) does not pay for numpy and scipy.
 _LAZY = {
-    "Camera": "trajectory", "Trajectory": "trajectory", "PosePath": "path", "TimeOrigin": "timebase",
-    "LiftReport": "lift", "fit": "fitting", "fit_many": "batch", "read": "io", "write": "io",
+    "Camera": "trajectory", "Trajectory": "trajectory", "PosePath": "curves.path", "TimeOrigin": "timebase",
+    "LiftReport": "geometry.lift", "lift": "geometry.lift", "fit": "fitting.interpolate",
+    "fit_many": "fitting.batch", "read": "io", "write": "io",
 }
 
 
@@ -60,19 +59,3 @@ def __getattr__(name: str) -> Any:
         return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
-
-class _Package(types.ModuleType):
-    """The package's module type: ``camsmooth.lift`` is the function, also after the import
-    system has loaded the submodule of that name (it then sets the attribute to the module,
-    which the setter declines)."""
-
-    @property
-    def lift(self) -> Any:
-        return import_module(f"{__name__}.lift").lift
-
-    @lift.setter
-    def lift(self, value: Any) -> None:
-        pass
-
-
-sys.modules[__name__].__class__ = _Package

@@ -25,7 +25,7 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, TypeVar
 
-from .errors import CamsmoothError
+from camsmooth.errors import CamsmoothError
 
 __all__ = ["ordered_map", "executor_from_spec", "default_workers"]
 

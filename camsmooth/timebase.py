@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import CamsmoothError
+from camsmooth.errors import CamsmoothError
 
 __all__ = ["TimeOrigin", "rebase_seconds", "rebase_nanoseconds", "describe_span", "format_seconds"]
 

@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import quaternion as qt
-from . import rotations as rt
-from .errors import CamsmoothError
-from .timebase import TimeOrigin
+from camsmooth.errors import CamsmoothError
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
+from camsmooth.timebase import TimeOrigin
 
 __all__ = ["Camera", "RepeatedRows", "Trajectory", "REPEATED_ROWS_KEY"]
 
@@ -297,7 +297,7 @@ class Trajectory:
         """From 4x4 (or 3x4) world_from_cam matrices; rotations are re-orthonormalised.
 
         ``check_rotations``: refuse reflections and singular matrices, warn for rotation
-        parts far from orthonormal (:func:`camsmooth.rotations.check_rotation_matrices`).
+        parts far from orthonormal (:func:`camsmooth.geometry.rotations.check_rotation_matrices`).
         """
         m = np.asarray(world_from_cam, dtype=np.float64)
         if m.ndim != 3 or m.shape[1:] not in ((4, 4), (3, 4)):

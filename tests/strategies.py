@@ -31,7 +31,7 @@ def key_sequences(
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
     ang = np.radians(rng.uniform(1.0, max_step_deg, n))
     steps = np.c_[np.cos(ang / 2), np.sin(ang / 2)[:, None] * axes]
-    from camsmooth import quaternion as qt
+    from camsmooth.geometry import quaternion as qt
 
     q = [qt.normalize(rng.normal(size=4))]
     for s in steps[1:]:
@@ -52,8 +52,8 @@ def car_drive(times: np.ndarray, seed: int, noise_deg: float = 0.0, noise_m: flo
     the camera (x right, y down, z forward) looks along the direction of travel, with a
     little pitch from the suspension. Optional white noise in degrees and metres per axis.
     """
-    from camsmooth import quaternion as qt
-    from camsmooth.synth import camera_from_body_euler
+    from camsmooth.geometry import quaternion as qt
+    from camsmooth.synth.scenes import camera_from_body_euler
 
     rng = np.random.default_rng(seed)
     t = np.asarray(times, dtype=np.float64) - float(times[0])
@@ -87,7 +87,7 @@ def slam_errors(times: np.ndarray, q: np.ndarray, p: np.ndarray, seed: int, rot_
     """``(quaternions, positions)`` as a SLAM estimate has them: small white noise, a slow
     random-walk drift (degrees and metres per sqrt(second)), and a few relocalisation jumps
     of 0.5-2 deg and 5-20 cm that persist."""
-    from camsmooth import quaternion as qt
+    from camsmooth.geometry import quaternion as qt
 
     rng = np.random.default_rng(seed)
     n = len(times)

@@ -13,8 +13,8 @@ from scipy.spatial.transform import Rotation
 from camsmooth.apriltag.ambiguity import _triple, choose_path, choose_per_frame, rotation_angle
 from camsmooth.apriltag.layouts import Layout
 from camsmooth.apriltag.pose import layout_candidates, project
-from camsmooth.apriltag.scenes import tag_trajectory, wall_layout
-from camsmooth.apriltag.synth_images import DEFAULT_CAMERA
+from camsmooth.synth.tag_images import DEFAULT_CAMERA
+from camsmooth.synth.tags import tag_trajectory, wall_layout
 
 
 def _random_candidates(rng, n):

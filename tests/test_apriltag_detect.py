@@ -15,8 +15,8 @@ import pytest
 from camsmooth.apriltag.detect import OPENCV_CORNER_SHIFT, TagDetector, family_name
 from camsmooth.apriltag.layouts import Layout
 from camsmooth.apriltag.pose import project
-from camsmooth.apriltag.synth_images import _finish, render_frame, tag_texture
 from camsmooth.errors import CamsmoothError
+from camsmooth.synth.tag_images import _finish, render_frame, tag_texture
 from camsmooth.trajectory import Camera
 
 CAM = Camera(480, 360, 420.0, 420.0, 239.5, 179.5)

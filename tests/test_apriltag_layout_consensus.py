@@ -16,16 +16,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from camsmooth import rotations as rt
 from camsmooth.apriltag.ambiguity import rotation_angle
 from camsmooth.apriltag.detect import TagDetector
 from camsmooth.apriltag.layouts import WPI_FROM_CS, Layout, tag_corners
 from camsmooth.apriltag.pipeline import FrameResult, process_frame
 from camsmooth.apriltag.pose import layout_candidates, project, tag_candidates, tag_weights
 from camsmooth.apriltag.sources import Frame
-from camsmooth.apriltag.synth_images import DEFAULT_CAMERA, _finish, render_frame
 from camsmooth.errors import CamsmoothError
-from camsmooth.synth import look_at
+from camsmooth.geometry import rotations as rt
+from camsmooth.synth.scenes import look_at
+from camsmooth.synth.tag_images import DEFAULT_CAMERA, _finish, render_frame
 
 CAM = DEFAULT_CAMERA  # 1280x720, f = 1000 px
 FRC_TAG = 0.1651  # metres

@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from camsmooth import rotations as rt
 from camsmooth.apriltag.layouts import Layout, grid_board, read_layout, write_layout
 from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.geometry import rotations as rt
 
 
 def _wpilib_files(shared_data):

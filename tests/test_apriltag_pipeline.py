@@ -16,11 +16,11 @@ from camsmooth.apriltag.detect import TagDetector
 from camsmooth.apriltag.layouts import Layout, read_layout
 from camsmooth.apriltag.pipeline import detect_trajectory
 from camsmooth.apriltag.pose import tag_candidates
-from camsmooth.apriltag.scenes import tag_trajectory
 from camsmooth.apriltag.sources import ImageSource
-from camsmooth.apriltag.synth_images import write_tag_sequence
 from camsmooth.errors import CamsmoothError
 from camsmooth.io import read_tum
+from camsmooth.synth.tag_images import write_tag_sequence
+from camsmooth.synth.tags import tag_trajectory
 from camsmooth.trajectory import Camera
 
 SMALL = Camera(1280, 720, 1000.0, 1000.0, 639.5, 359.5)  # the issue's 720p (few frames)
@@ -72,7 +72,7 @@ def test_detect_meets_accuracy_targets(sequence):
 
 
 def _cli(argv):
-    from camsmooth_cli import cmd_detect
+    from camsmooth.cli import cmd_detect
 
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="command")
@@ -360,9 +360,9 @@ def test_smoothing_halves_the_single_tag_errors():
     and 0.47x). Shorter runs gain less (100-120 frames: 0.50-0.59x with the best fixed level
     too), so the target is stated for these lengths."""
     import camsmooth
-    from camsmooth.apriltag.scenes import wall_layout
     from camsmooth.apriltag.sources import Frame
-    from camsmooth.apriltag.synth_images import DEFAULT_CAMERA, render_sequence
+    from camsmooth.synth.tag_images import DEFAULT_CAMERA, render_sequence
+    from camsmooth.synth.tags import wall_layout
 
     lay = wall_layout()
     before, after = [], []

@@ -12,7 +12,7 @@ from camsmooth.apriltag.ambiguity import rotation_angle
 from camsmooth.apriltag.detect import TagDetector
 from camsmooth.apriltag.layouts import Layout, grid_board
 from camsmooth.apriltag.pose import layout_candidates, project, tag_candidates, undistort_corners
-from camsmooth.apriltag.synth_images import _finish, render_frame
+from camsmooth.synth.tag_images import _finish, render_frame
 from camsmooth.trajectory import Camera
 
 CAM = Camera(640, 480, 600.0, 605.0, 319.5, 241.0)

@@ -10,8 +10,8 @@ import pytest
 from strategies import car_drive, slam_errors
 
 import camsmooth as cs
-from camsmooth import rotations as rt
-from camsmooth.arclength import _CHUNK, ArcLengthTable, PathSpeed
+from camsmooth.curves.arclength import _CHUNK, ArcLengthTable, PathSpeed
+from camsmooth.geometry import rotations as rt
 
 MODES = ["rotation", "position", "both"]
 _X8, _W8 = np.polynomial.legendre.leggauss(8)

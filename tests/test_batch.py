@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from camsmooth_cli.main import main
 from strategies import car_drive
 
 import camsmooth as cs
+from camsmooth.cli.main import main
 from camsmooth.timebase import TimeOrigin
 
 

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pycolmap
 import pytest
-from camsmooth_cli.main import main
 from scipy.spatial.transform import Rotation
 
 import camsmooth
-from camsmooth.horizon import estimate_up, roll_angles
+from camsmooth.cli.main import main
+from camsmooth.flythrough.horizon import estimate_up, roll_angles
 from camsmooth.io.nerfstudio import write_transforms
 
 

@@ -11,7 +11,7 @@ import pytest
 COMMANDS = ["", "fit", "detect", "synth", "eval", "preview", "demo"]
 PROBE = """
 import sys
-from camsmooth_cli.main import main
+from camsmooth.cli.main import main
 try:
     main({args!r})
 except SystemExit:
@@ -31,17 +31,15 @@ def test_help_loads_no_numpy(command):
 
 
 def test_the_scene_names_in_help_are_the_registered_scenes():
-    from camsmooth_cli.cmd_synth import SCENE_NAMES
+    from camsmooth.cli.cmd_synth import SCENE_NAMES
+    from camsmooth.synth import SCENES
 
-    from camsmooth.synth import SCENES, load_plugins
-
-    load_plugins()
     assert tuple(sorted(SCENES)) == SCENE_NAMES
 
 
 def test_the_package_loads_its_api_on_first_use():
     probe = ("import sys, camsmooth; assert 'numpy' not in sys.modules; "
-             "from camsmooth import fit, lift, read, Trajectory; import camsmooth.lift; "
+             "from camsmooth import fit, lift, read, Trajectory; "
              "assert callable(camsmooth.lift) and camsmooth.lift is lift; print(fit.__module__)")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
-    assert done.returncode == 0 and done.stdout.strip() == "camsmooth.fitting", done.stderr
+    assert done.returncode == 0 and done.stdout.strip() == "camsmooth.fitting.interpolate", done.stderr

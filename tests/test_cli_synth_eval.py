@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from camsmooth.geometry.rotations import xyzw_from_quat
 from camsmooth.io import read_tum
-from camsmooth.rotations import xyzw_from_quat
 
 
 def _main(argv: list[str]) -> int:
-    from camsmooth_cli.main import main
+    from camsmooth.cli.main import main
 
     return main(argv)
 
@@ -131,7 +131,7 @@ def test_eval_table_and_plot(scene_dir: Path, tmp_path: Path, capsys: pytest.Cap
 
 
 def test_plot_motion_with_trajectories_and_a_path(scene_dir: Path, tmp_path: Path) -> None:
-    from camsmooth import plots
+    from camsmooth.evaluation import plots
 
     gt, noisy = read_tum(scene_dir / "gt.tum"), read_tum(scene_dir / "noisy.tum")
     motions: dict = {"raw": noisy, "reference": gt}
@@ -226,7 +226,7 @@ def test_eval_key_hits_and_path_association(scene_dir: Path, tmp_path: Path,
 
 
 def test_synth_images(tmp_path: Path) -> None:
-    pytest.importorskip("camsmooth.apriltag.synth_images")
+    pytest.importorskip("camsmooth.synth.tag_images")
     out = tmp_path / "tags"
     assert _main(["synth", "tags", "-o", str(out), "--frames", "3", "--images",
                   "--no-colmap", "--points", "100"]) == 0

@@ -490,7 +490,7 @@ def test_read_points_and_project_layout(tmp_path):
 
 
 def test_point_cloud_ply_round_trip(tmp_path):
-    from camsmooth.points import PointCloud, read_ply, write_ply
+    from camsmooth.io.points import PointCloud, read_ply, write_ply
 
     rng = np.random.default_rng(0)
     cloud = PointCloud(rng.normal(size=(50, 3)), rng.integers(0, 256, (50, 3)))

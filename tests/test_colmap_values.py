@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 import pycolmap
 import pytest
-from camsmooth_cli.main import main
 from scipy.spatial.transform import Rotation
 
 import camsmooth as cs
 from camsmooth import InputError
+from camsmooth.cli.main import main
 from camsmooth.io import colmap_files
 
 NAN, INF = float("nan"), float("inf")

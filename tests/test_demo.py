@@ -10,14 +10,14 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from camsmooth.demo import MARKER_FILE
+from camsmooth.cli.demo import MARKER_FILE
 
 ARGS = ["--duration", "2", "--size", "320x180", "--orbit-frames", "12", "--scene-points",
         "4000", "--no-progress"]
 
 
 def _cli(argv, capfd):
-    from camsmooth_cli.main import main
+    from camsmooth.cli.main import main
 
     rc = main(argv)
     cap = capfd.readouterr()
@@ -26,7 +26,7 @@ def _cli(argv, capfd):
 
 @pytest.fixture(scope="module")
 def demo_dir(tmp_path_factory):
-    from camsmooth_cli.main import main
+    from camsmooth.cli.main import main
 
     out = tmp_path_factory.mktemp("demo") / "demo-out"
     assert main(["demo", "-o", str(out), *ARGS]) == 0
@@ -61,7 +61,7 @@ def test_smoothed_path_beats_the_raw_input_and_the_page_shows_the_numbers(demo_d
     assert truth["trajectory"] == "ground truth"
     assert raw["trajectory"].startswith("raw") and ours["trajectory"] == "camsmooth"
     # errors recomputed here from the files the demo wrote, not taken from its report
-    from camsmooth.evaluation import evaluate
+    from camsmooth.evaluation.metrics import evaluate
     from camsmooth.io import read
 
     gt = read(demo_dir / "scene" / "gt.tum")
@@ -93,7 +93,7 @@ def test_missing_parent_folder_is_one_line(tmp_path, capfd):
 
 
 def test_demo_folder_can_be_written_again(tmp_path):
-    from camsmooth.demo import run_demo
+    from camsmooth.cli.demo import run_demo
 
     out = tmp_path / "again"
     kw = dict(duration_s=1.0, size=(160, 90), orbit_frames=4, n_points=1000, progress=False,

@@ -16,10 +16,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from strategies import unit_quaternions
 
-from camsmooth import evaluation as ev
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
 from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.evaluation import metrics as ev
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
 from camsmooth.io.euroc import is_euroc_header, read_euroc, write_euroc
 from camsmooth.io.kitti import looks_like_kitti, read_kitti, write_kitti
 from camsmooth.io.tum import read_tum
@@ -537,7 +537,7 @@ def test_ape_euroc_reference_tum_estimate_matches_evo(euroc_pair: dict, align: s
 def test_cli_eval_gives_evos_ape_on_a_euroc_reference(euroc_pair: dict, capsys) -> None:
     """The command, end to end: ``camsmooth eval est.tum -r gt.csv --align se3 --json``."""
     pytest.importorskip("evo")
-    from camsmooth_cli.main import main
+    from camsmooth.cli.main import main
 
     evo_raw, _ = _evo_ape_files(euroc_pair["gt"], euroc_pair["est"], "euroc", "tum", "se3")
     assert main(["eval", str(euroc_pair["est"]), "-r", str(euroc_pair["gt"]), "--align", "se3",
@@ -637,8 +637,9 @@ def test_ape_kitti_sim3_matches_evo(tmp_path: Path) -> None:
 def test_cli_eval_kitti_sim3_gives_evos_ape(tmp_path: Path, capsys) -> None:
     """``camsmooth eval est.txt -r ref.txt --align sim3`` = ``evo_ape kitti ref.txt est.txt -as``."""
     pytest.importorskip("evo")
-    from camsmooth_cli.main import main
     from evo.tools import file_interface
+
+    from camsmooth.cli.main import main
 
     rng = np.random.default_rng(9)
     t, m = _kitti_sequence(90)

@@ -12,12 +12,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
-from camsmooth import evaluation as ev
-from camsmooth import synth
 from camsmooth.errors import CamsmoothError
+from camsmooth.evaluation import metrics as ev
+from camsmooth.geometry.rotations import quat_from_xyzw, xyzw_from_quat
 from camsmooth.io import read_tum, write_tum
-from camsmooth.noise import NoiseModel, apply_noise
-from camsmooth.rotations import quat_from_xyzw, xyzw_from_quat
+from camsmooth.synth import scenes as synth
+from camsmooth.synth.noise import NoiseModel, apply_noise
 from camsmooth.trajectory import Trajectory
 
 
@@ -338,7 +338,7 @@ def test_cli_numbers_match_the_evo_command_line(pair: tuple[Path, Path], tmp_pat
     bindir = Path(sys.executable).parent
     if not (bindir / "evo_ape").exists():
         pytest.skip("evo's command-line tools are not installed beside this Python")
-    from camsmooth_cli.main import main
+    from camsmooth.cli.main import main
 
     gt, est = pair
     assert main(["eval", str(est), "-r", str(gt), "--align", "sim3", "--delta", "2",

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 import camsmooth as cs
-from camsmooth import polyfast
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
-from camsmooth.polyfast import PiecewisePolynomial, fit_pieces
+from camsmooth.curves import polyfast
+from camsmooth.curves.polyfast import PiecewisePolynomial, fit_pieces
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
 
 
 def random_walk(n=60, seed=0):

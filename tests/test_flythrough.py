@@ -10,8 +10,8 @@ from scipy.spatial.transform import Rotation
 
 import camsmooth
 from camsmooth import Camera, CamsmoothError, Trajectory
-from camsmooth.flythrough import Flythrough, override_intrinsics, render_camera
-from camsmooth.horizon import roll_angles
+from camsmooth.flythrough.horizon import roll_angles
+from camsmooth.flythrough.shaping import Flythrough, override_intrinsics, render_camera
 
 SRC = Camera(640, 480, 525.0, 526.0, 315.0, 239.0, model="OPENCV",
              distortion=(0.01, -0.05, 0.002, -0.009))

@@ -6,8 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
 
+from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.errors import CamsmoothError
-from camsmooth.hermite import HermiteCurve
 
 
 @st.composite

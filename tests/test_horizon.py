@@ -13,10 +13,7 @@ from scipy.spatial.transform import Rotation
 
 import camsmooth
 from camsmooth import CamsmoothError, Trajectory
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
-from camsmooth.flythrough import Flythrough
-from camsmooth.horizon import (
+from camsmooth.flythrough.horizon import (
     POLE_BLEND,
     POLE_TILT,
     estimate_up,
@@ -26,8 +23,11 @@ from camsmooth.horizon import (
     pole_angles,
     roll_angles,
 )
+from camsmooth.flythrough.shaping import Flythrough
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
 from camsmooth.io.colmap import read_colmap
-from camsmooth.synth import CAMERA_MOUNT, camera_from_body_euler
+from camsmooth.synth.scenes import CAMERA_MOUNT, camera_from_body_euler
 
 UP = np.array([0.0, 0.0, 1.0])
 

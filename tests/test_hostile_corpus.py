@@ -8,8 +8,9 @@ import zlib
 from pathlib import Path
 
 import pytest
-from camsmooth_cli.main import main
 from hostile_corpus import GOOD_TUM, write_corpus
+
+from camsmooth.cli.main import main
 
 
 @pytest.fixture(scope="module")

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from camsmooth_cli.main import main
 from scipy.spatial.transform import Rotation
 
 import camsmooth as cs
+from camsmooth.cli.main import main
 from camsmooth.io import guess_read_format
 from camsmooth.io.nerfstudio import gl_camera_to_world
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import camsmooth as cs
-from camsmooth import quaternion as qt
+from camsmooth.geometry import quaternion as qt
 from camsmooth.io import read_tum, write_tum
 
 

@@ -5,8 +5,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from strategies import key_sequences
 
-from camsmooth import quaternion as qt
-from camsmooth.lift import lift
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry.lift import lift
 
 
 @given(key_sequences(min_keys=2, max_keys=30, max_step_deg=170.0), st.integers(0, 2**31 - 1))

@@ -7,7 +7,7 @@ import ast
 import re
 from pathlib import Path
 
-from camsmooth_cli.main import as_flags
+from camsmooth.cli.main import as_flags
 
 PACKAGE = Path(__file__).resolve().parents[1] / "camsmooth"
 FLAG = re.compile(r"(^|[\s(])--[a-z]")
@@ -32,7 +32,7 @@ def _message_strings(tree: ast.AST):
 def test_no_library_message_names_a_command_line_flag():
     found = []
     for path in sorted(PACKAGE.rglob("*.py")):
-        if path.name == "demo.py":  # the application, not the library
+        if path.relative_to(PACKAGE).parts[0] == "cli":  # the command line names its own flags
             continue
         for line, text in _message_strings(ast.parse(path.read_text(encoding="utf-8"))):
             if FLAG.search(text):

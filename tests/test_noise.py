@@ -9,10 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from camsmooth import synth
 from camsmooth.errors import CamsmoothError
-from camsmooth.noise import NoiseModel, apply_noise
-from camsmooth.rotations import xyzw_from_quat
+from camsmooth.geometry.rotations import xyzw_from_quat
+from camsmooth.synth import scenes as synth
+from camsmooth.synth.noise import NoiseModel, apply_noise
 from camsmooth.trajectory import Trajectory
 
 

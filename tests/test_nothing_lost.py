@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from camsmooth_cli.main import main
 
 import camsmooth as cs
+from camsmooth.cli.main import main
 from camsmooth.io.atomic import MARKER
 
 SAMPLE_MODEL = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
@@ -173,7 +173,7 @@ def test_a_full_disk_is_one_line_and_replaces_nothing(tmp_path, capsys, monkeypa
 
 
 def test_silent_bad_values_are_refused_or_said():
-    from camsmooth import rotations as rt
+    from camsmooth.geometry import rotations as rt
 
     with pytest.raises(cs.CamsmoothError, match="whole number of pixels"):
         cs.Camera(640.7, 480, 500.0, 500.0, 320.0, 240.0)

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from camsmooth.ordering import (
+from camsmooth.geometry.ordering import (
     _nearest_neighbour,
     pose_distance,
     pose_embedding,

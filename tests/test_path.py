@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import camsmooth as cs
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
 
 
 def random_walk(n=200, seed=0, flip=True):

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
 from camsmooth import Camera, CamsmoothError, Trajectory
-from camsmooth import rotations as rt
+from camsmooth.geometry import rotations as rt
 from camsmooth.io import write_tum
 from camsmooth.preview import DEBIAN_PACKAGES, Points, Renderer, RenderError, Scene, preview
 from camsmooth.preview import renderer as renderer_mod
@@ -320,7 +320,7 @@ def test_open3d_import_failure_names_the_debian_packages(monkeypatch):
 
 
 def _cli(argv, capfd):
-    from camsmooth_cli.main import main
+    from camsmooth.cli.main import main
 
     rc = main(argv)
     cap = capfd.readouterr()  # file-descriptor level: open3d's C++ output would show here
@@ -458,7 +458,7 @@ def test_machine_without_egl_gets_one_line_naming_the_packages(tmp_path, good_tu
 
     out = tmp_path / "x.png"
     r = subprocess.run(
-        [sys.executable, "-m", "camsmooth_cli", "preview", str(good_tum), "-o", str(out),
+        [sys.executable, "-m", "camsmooth.cli", "preview", str(good_tum), "-o", str(out),
          "--size", "64x48"],
         env={**os.environ, **env}, capture_output=True, text=True, timeout=120,
     )

@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 from strategies import unit_quaternions
 
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
 
 
 def scipy_rot(q):

@@ -317,7 +317,7 @@ def test_topic_selection_errors(tmp_path, stores, capsys):
     assert str(e.value) == (
         f"{path}: 2 pose topics; choose one with `topic`: /odom (Odometry, 3), /orb/pose (PoseStamped, 4)"
     )
-    from camsmooth_cli.main import main
+    from camsmooth.cli.main import main
 
     assert main(["fit", str(path), "-o", str(tmp_path / "o.tum")]) == 1  # the CLI names its flag
     assert capsys.readouterr().err.strip() == (
@@ -371,7 +371,7 @@ def test_missing_rosbags_names_the_extra(tmp_path, monkeypatch):
 
 def test_cli_fit_a_bag_by_topic_and_by_tf(tmp_path, stores, capsys):
     """``camsmooth fit run.bag --topic ...`` and ``--tf map:camera``, as a user runs them."""
-    from camsmooth_cli.main import main
+    from camsmooth.cli.main import main
 
     path, stamps, p, _ = pose_bag(tmp_path, "bag", stores, n=8)
     out = tmp_path / "run.csv"  # EuRoC out: the bag's nanoseconds back exactly

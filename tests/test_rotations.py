@@ -9,8 +9,8 @@ from hypothesis import given
 from scipy.spatial.transform import Rotation
 from strategies import unit_quaternions
 
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
 
 SEQUENCES = ["".join(a) for a in itertools.product("xyz", repeat=3) if a[0] != a[1] and a[1] != a[2]]
 SEQUENCES += [s.upper() for s in SEQUENCES]

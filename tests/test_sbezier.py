@@ -7,10 +7,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from strategies import key_sequences
 
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
+from camsmooth.curves.sbezier import SphericalBezier, de_casteljau_jet
 from camsmooth.errors import CamsmoothError
-from camsmooth.sbezier import SphericalBezier, de_casteljau_jet
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
 
 ENDS = ["natural", "clamped"]
 

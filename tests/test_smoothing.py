@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 import camsmooth as cs
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
-from camsmooth.hermite import HermiteCurve
-from camsmooth.smoothing import PenalisedSystem, difference_operator, hermite_basis, level_to_lambda
+from camsmooth.curves.hermite import HermiteCurve
+from camsmooth.fitting.smoothing import PenalisedSystem, difference_operator, hermite_basis, level_to_lambda
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
 
 
 def truth(n=300, fps=30.0, seed=0):

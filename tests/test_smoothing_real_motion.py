@@ -17,10 +17,10 @@ from hypothesis import strategies as st
 from strategies import car_drive, slam_errors
 
 import camsmooth as cs
-from camsmooth import quaternion as qt
-from camsmooth import synth
-from camsmooth.evaluation import evaluate
-from camsmooth.lift import lift
+from camsmooth.evaluation.metrics import evaluate
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry.lift import lift
+from camsmooth.synth import scenes as synth
 
 
 def _rms(a) -> float:
@@ -69,7 +69,7 @@ def test_accurate_input_comes_back_as_it_was(scene, hz):
 def test_the_synth_orbit_ground_truth_through_the_command(tmp_path, capsys):
     """The reported case: `synth orbit`, then `fit gt.tum --smooth auto`: no frame rejected,
     the ends where they were."""
-    from camsmooth_cli.main import main
+    from camsmooth.cli.main import main
 
     assert main(["synth", "orbit", "-o", str(tmp_path / "s"), "--no-colmap"]) == 0
     capsys.readouterr()

@@ -12,12 +12,10 @@ import numpy as np
 import pytest
 
 import camsmooth as cs
-from camsmooth import quaternion as qt
-from camsmooth import rotations as rt
-from camsmooth import sbezier, smoothing
-from camsmooth.lift import lift
-from camsmooth.sbezier import SphericalBezier
-from camsmooth.smoothing import (
+from camsmooth.curves import sbezier
+from camsmooth.curves.sbezier import SphericalBezier
+from camsmooth.fitting import smoothing
+from camsmooth.fitting.smoothing import (
     BandScatter,
     FrameCurve,
     PenalisedSystem,
@@ -30,6 +28,9 @@ from camsmooth.smoothing import (
     robust_sigma,
     tukey_weights,
 )
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
+from camsmooth.geometry.lift import lift
 
 TOL = 1e-12
 

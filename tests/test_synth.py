@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from camsmooth import synth
 from camsmooth.errors import CamsmoothError
-from camsmooth.evaluation import motion_profile
-from camsmooth.rotations import xyzw_from_quat
+from camsmooth.evaluation.metrics import motion_profile
+from camsmooth.geometry.rotations import xyzw_from_quat
+from camsmooth.synth import scenes as synth
 from camsmooth.trajectory import Camera
 
 BUILTIN = ("orbit", "flythrough", "handheld", "turntable", "gimbal")

@@ -13,15 +13,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from camsmooth_cli.main import main
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from strategies import car_drive
 
 import camsmooth as cs
-from camsmooth import quaternion as qt
+from camsmooth.cli.main import main
+from camsmooth.curves.polyfast import ToleranceNotReached, fit_pieces
+from camsmooth.geometry import quaternion as qt
 from camsmooth.io import read_tum, write_tum
-from camsmooth.polyfast import ToleranceNotReached, fit_pieces
 from camsmooth.timebase import TimeOrigin, format_seconds, rebase_nanoseconds, rebase_seconds
 
 NS = 1_000_000_000

@@ -7,11 +7,11 @@ torch = pytest.importorskip("torch", reason="torch not installed (extra 'torch';
 pytest.importorskip("kornia", reason="kornia not installed (extra 'torch')")
 
 import camsmooth as cs  # noqa: E402
-from camsmooth import quaternion as qt  # noqa: E402
-from camsmooth import rotations as rt  # noqa: E402
-from camsmooth.lift import lift  # noqa: E402
-from camsmooth.smoothing import Smoother, make_knots  # noqa: E402
-from camsmooth.torch_backend import TorchPosePath, fit_torch  # noqa: E402
+from camsmooth.fitting.smoothing import Smoother, make_knots  # noqa: E402
+from camsmooth.fitting.torch_backend import TorchPosePath, fit_torch  # noqa: E402
+from camsmooth.geometry import quaternion as qt  # noqa: E402
+from camsmooth.geometry import rotations as rt  # noqa: E402
+from camsmooth.geometry.lift import lift  # noqa: E402
 
 
 def noisy(n=120, seed=0):

@@ -12,29 +12,23 @@ Modules, one job each:
 ``pose``           both IPPE solutions per tag; layout PnP with rejection of disagreeing tags
 ``ambiguity``      the shortest path (Viterbi) over the IPPE candidates of every frame
 ``sources``        image folders, globs and videos, with frame times
-``parallel``       ordered map over worker processes or any ``concurrent.futures.Executor``
-                   (dask.distributed included)
 ``pipeline``       :func:`detect_trajectory`, the whole chain, with per-frame diagnostics
-``synth_images``   rendering tag image sequences with ground truth (``write_tag_sequence``)
-``scenes``         the ``tags`` synthetic scene and its wall layout
 =================  ===================================================================
 
 Poses are world_from_cam with OpenCV camera axes (x right, y down, z forward), metres,
-seconds. Import the submodules directly (they load OpenCV).
+seconds. Import the submodules directly (they load OpenCV). Rendered tag sequences and the
+``tags`` scene are in :mod:`camsmooth.synth`; the ordered parallel map in
+:mod:`camsmooth.parallel`.
 """
 
 from __future__ import annotations
 
-__all__ = ["detect_trajectory", "write_tag_sequence"]
+__all__ = ["detect_trajectory"]
 
 
 def __getattr__(name: str):  # noqa: ANN202 - lazy: importing camsmooth must not load OpenCV
     if name == "detect_trajectory":
-        from .pipeline import detect_trajectory
+        from camsmooth.apriltag.pipeline import detect_trajectory
 
         return detect_trajectory
-    if name == "write_tag_sequence":
-        from .synth_images import write_tag_sequence
-
-        return write_tag_sequence
     raise AttributeError(name)

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import CamsmoothError
+from camsmooth.errors import CamsmoothError
 
 __all__ = ["FAMILIES", "TagDetector", "opencv_corner_shift", "opencv_dictionary", "to_gray"]
 
@@ -189,7 +189,7 @@ class TagDetector:
             if self.refine == "apriltag":
                 corners -= 0.5
             elif self.refine == "edges":
-                from .edges import refine_edges
+                from camsmooth.apriltag.edges import refine_edges
 
                 corners = refine_edges(gray, corners, cells=CELLS[self.family])
         order = np.argsort(ids, kind="stable")

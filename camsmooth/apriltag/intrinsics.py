@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import CamsmoothError, InputError
-from ..io.text import read_json_object
-from ..trajectory import Camera
+from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.io.text import read_json_object
+from camsmooth.trajectory import Camera
 
 __all__ = ["read_intrinsics", "write_intrinsics", "camera_to_opencv"]
 
@@ -192,7 +192,7 @@ def camera_to_opencv(camera: Camera) -> tuple[np.ndarray, np.ndarray]:
 
 def write_intrinsics(camera: Camera, path: str | os.PathLike[str]) -> None:
     """Write an OpenCV-style YAML file (readable by ``cv2.FileStorage`` and this module)."""
-    from ..io.atomic import write_text
+    from camsmooth.io.atomic import write_text
 
     k = camera.K.reshape(-1)
     d = list(camera.distortion) or [0.0, 0.0, 0.0, 0.0, 0.0]

@@ -41,11 +41,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .. import quaternion as qt
-from .. import rotations as rt
-from ..errors import CamsmoothError, InputError
-from ..io.text import read_json_object
-from .detect import family_name
+from camsmooth.apriltag.detect import family_name
+from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry import rotations as rt
+from camsmooth.io.text import read_json_object
 
 __all__ = ["Layout", "TAG_CORNERS", "tag_corners", "read_layout", "write_layout", "grid_board"]
 
@@ -207,7 +207,7 @@ def grid_board(markers_x: int, markers_y: int, marker_length: float, marker_sepa
     """
     import cv2
 
-    from .detect import OPENCV_CORNER_SHIFT, opencv_dictionary
+    from camsmooth.apriltag.detect import OPENCV_CORNER_SHIFT, opencv_dictionary
 
     if markers_x < 1 or markers_y < 1 or not marker_length > 0 or not marker_separation >= 0:
         raise CamsmoothError("grid board needs markers_x, markers_y >= 1, marker_length > 0 and "
@@ -270,6 +270,6 @@ def read_layout(path: str | os.PathLike[str], tag_size: float | None = None) -> 
 
 def write_layout(layout: Layout, path: str | os.PathLike[str]) -> None:
     """Write ``layout`` as camsmooth's simple JSON, atomically."""
-    from ..io.atomic import write_text
+    from camsmooth.io.atomic import write_text
 
     write_text(path, json.dumps(layout.to_json(), indent=1) + "\n")

@@ -22,16 +22,16 @@ from typing import Any
 import cv2
 import numpy as np
 
-from .. import rotations as rt
-from ..errors import CamsmoothError
-from ..trajectory import Camera, Trajectory
-from .ambiguity import choose_path, choose_per_frame
-from .detect import TagDetector
-from .layouts import Layout
-from .pose import Candidates, layout_candidates
-from .selfcalib import REFINE_INTRINSICS, IntrinsicsRefinement
-from .selfcalib import refine_intrinsics as refine_intrinsics_from_views
-from .sources import Frame
+from camsmooth.apriltag.ambiguity import choose_path, choose_per_frame
+from camsmooth.apriltag.detect import TagDetector
+from camsmooth.apriltag.layouts import Layout
+from camsmooth.apriltag.pose import Candidates, layout_candidates
+from camsmooth.apriltag.selfcalib import REFINE_INTRINSICS, IntrinsicsRefinement
+from camsmooth.apriltag.selfcalib import refine_intrinsics as refine_intrinsics_from_views
+from camsmooth.apriltag.sources import Frame
+from camsmooth.errors import CamsmoothError
+from camsmooth.geometry import rotations as rt
+from camsmooth.trajectory import Camera, Trajectory
 
 __all__ = ["FrameResult", "DetectionResult", "process_frame", "detect_trajectory"]
 
@@ -111,8 +111,8 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
     constrain it. Unreadable frames are warned about and counted; raises
     :class:`CamsmoothError` when no frame has a known tag.
     """
-    from ..parallel import ordered_map
-    from .detect import single_threaded_opencv
+    from camsmooth.apriltag.detect import single_threaded_opencv
+    from camsmooth.parallel import ordered_map
 
     if disambiguation not in ("path", "frame"):
         raise CamsmoothError(f"disambiguation must be 'path' or 'frame', got {disambiguation!r}")

@@ -19,9 +19,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import CamsmoothError
-from ..trajectory import Camera
-from .layouts import TAG_CORNERS, Layout
+from camsmooth.apriltag.layouts import TAG_CORNERS, Layout
+from camsmooth.errors import CamsmoothError
+from camsmooth.trajectory import Camera
 
 #: IPPE solutions that polish to within this (matrix entries; relative translation) are one
 MERGE_TOL = 0.01
@@ -352,7 +352,7 @@ def _alternative(K: NDArray, R_best: NDArray, world: NDArray, pix: NDArray,
     one further from ``R_best`` is polished jointly and kept when every tag fits it within
     ``reject_px`` and it is more than 1 degree from ``R_best``. Tags off one plane: none.
     """
-    from .ambiguity import rotation_angle
+    from camsmooth.apriltag.ambiguity import rotation_angle
 
     pts = world.reshape(-1, 3)
     sv = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)

@@ -32,8 +32,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import CamsmoothError
-from ..trajectory import Camera
+from camsmooth.errors import CamsmoothError
+from camsmooth.trajectory import Camera
 
 __all__ = ["REFINE_INTRINSICS", "IntrinsicsRefinement", "refine_intrinsics"]
 

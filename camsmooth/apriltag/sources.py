@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import CamsmoothError
+from camsmooth.errors import CamsmoothError
 
 __all__ = ["Frame", "ImageSource", "VideoSource", "open_source", "IMAGE_EXTENSIONS"]
 

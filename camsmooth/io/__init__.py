@@ -26,12 +26,19 @@ from __future__ import annotations
 from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
-from .formats import FORMATS, READ_FORMATS, WRITE_FORMATS
+from camsmooth.io.formats import FORMATS, READ_FORMATS, WRITE_FORMATS
 
 if TYPE_CHECKING:
-    from .dispatch import batch_inputs, guess_read_format, guess_write_format, read, sniff_text_format, write
-    from .jsonfmt import read_json, write_json
-    from .tum import read_tum, write_tum
+    from camsmooth.io.dispatch import (
+        batch_inputs,
+        guess_read_format,
+        guess_write_format,
+        read,
+        sniff_text_format,
+        write,
+    )
+    from camsmooth.io.jsonfmt import read_json, write_json
+    from camsmooth.io.tum import read_tum, write_tum
 
 __all__ = [
     "read",

@@ -25,8 +25,8 @@ import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import CamsmoothError
-from .ownership import MARKER, check_file_target, record_written
+from camsmooth.errors import CamsmoothError
+from camsmooth.io.ownership import MARKER, check_file_target, record_written
 
 __all__ = ["MARKER", "atomic_dir", "atomic_path", "check_dir_target", "check_file_target", "write_text"]
 

@@ -28,13 +28,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import quaternion as qt
-from ..errors import CamsmoothError, InputError
-from ..points import PointCloud
-from ..rotations import quat_from_xyzw, xyzw_from_quat
-from ..trajectory import Camera, Trajectory
-from .atomic import atomic_dir
-from .colmap_files import MAX_CENTRE_DISTANCE, load_reconstruction, locate_model, read_points3d
+from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry.rotations import quat_from_xyzw, xyzw_from_quat
+from camsmooth.io.atomic import atomic_dir
+from camsmooth.io.colmap_files import MAX_CENTRE_DISTANCE, load_reconstruction, locate_model, read_points3d
+from camsmooth.io.points import PointCloud
+from camsmooth.trajectory import Camera, Trajectory
 
 __all__ = [
     "read_colmap",
@@ -258,7 +258,7 @@ def write_colmap(
     The folder is written whole or not at all (it replaces an existing one); its parent
     must exist. See :func:`build_reconstruction` for ids, names and ``observations``.
     ``points``/``colors`` default to the trajectory's own ``metadata["points"]`` when it
-    holds a :class:`camsmooth.points.PointCloud` and no observations are given.
+    holds a :class:`camsmooth.io.points.PointCloud` and no observations are given.
     """
     if points is None and observations is None:
         cloud = traj.metadata.get("points")
@@ -289,7 +289,7 @@ def _verify_written(rec: Any, folder: Path, path: Path, text: bool) -> None:
     A binary model is walked first (numpy, fast): pycolmap reads a truncated file slowly."""
     import pycolmap
 
-    from .colmap_files import check_binary_model, read_points3d
+    from camsmooth.io.colmap_files import check_binary_model, read_points3d
 
     try:
         if not text:
@@ -360,11 +360,11 @@ def read_colmap(
     * ``order="name"``: natural sort of the image names (``img2`` before ``img10``); times
       are ``index / fps`` seconds. ``time_from_name=True``: times are the last number in each
       name (seconds), images ordered by them. ``order="tour"``: a short tour over the views
-      (:func:`camsmooth.ordering.tour`, ``tour_angle_weight`` is its ``angle_weight``),
+      (:func:`camsmooth.geometry.ordering.tour`, ``tour_angle_weight`` is its ``angle_weight``),
       beginning near the first image by name; times ``index / fps``.
     * Poses world_from_cam (see the module notes), names, one :class:`Camera` per pose,
       and ``metadata``: source, layout, counts, ``image_ids``, ``camera_ids`` and, with
-      ``points=True``, ``"points"``: a :class:`camsmooth.points.PointCloud`.
+      ``points=True``, ``"points"``: a :class:`camsmooth.io.points.PointCloud`.
     """
     folder, ext = locate_model(path)
     _check_read_options(order, time_from_name, fps)
@@ -505,7 +505,7 @@ def from_reconstruction(
         idx = np.array(sorted(range(n), key=lambda i: natural_key(names[i])), dtype=np.int64)
         how = "name"
         if order == "tour" and n > 2:
-            from ..ordering import tour
+            from camsmooth.geometry.ordering import tour
 
             q_wc = qt.conjugate(q_cw)
             c = -qt.rotate(q_wc, t_cw)

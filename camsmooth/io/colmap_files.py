@@ -53,8 +53,8 @@ from pathlib import Path
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from ..errors import InputError
-from ..points import PointCloud
+from camsmooth.errors import InputError
+from camsmooth.io.points import PointCloud
 
 __all__ = ["MAX_CENTRE_DISTANCE", "locate_model", "check_binary_model", "check_values",
            "read_points3d", "load_reconstruction", "ImageTable", "RigTable", "FrameTable",

@@ -12,12 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import CamsmoothError, InputError
-from ..trajectory import Trajectory
-from .formats import FORMATS, READ_FORMATS
-from .jsonfmt import read_json, write_json
-from .text import read_json_object
-from .tum import read_tum, write_tum
+from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.io.formats import FORMATS, READ_FORMATS
+from camsmooth.io.jsonfmt import read_json, write_json
+from camsmooth.io.text import read_json_object
+from camsmooth.io.tum import read_tum, write_tum
+from camsmooth.trajectory import Trajectory
 
 COLMAP_FILES = ("cameras", "images", "points3D", "rigs", "frames")
 # what a reader raises on a value of the wrong kind that it did not check for
@@ -30,8 +30,8 @@ _SNIFF_BYTES = 1 << 14
 def sniff_text_format(path: str | os.PathLike[str]) -> tuple[str, str] | None:
     """``(format, reason)`` from the first lines of a text trajectory, or ``None`` when they
     do not tell (empty, unreadable, or no data line in the first 16 KiB)."""
-    from .euroc import is_euroc_header
-    from .kitti import looks_like_kitti
+    from camsmooth.io.euroc import is_euroc_header
+    from camsmooth.io.kitti import looks_like_kitti
 
     try:
         with open(path, "rb") as f:
@@ -74,7 +74,7 @@ def guess_read_format(path: str | os.PathLike[str]) -> str:
     if ext == ".json":
         import json
 
-        from .text import read_text
+        from camsmooth.io.text import read_text
 
         try:
             d = json.loads(read_text(p, "JSON file"))
@@ -118,7 +118,7 @@ def batch_inputs(spec: str) -> list[Path] | None:
     """
     import glob
 
-    from .colmap import natural_key
+    from camsmooth.io.colmap import natural_key
 
     p = Path(spec)
     if p.exists() and not p.is_dir():
@@ -167,31 +167,31 @@ def _reader(fmt: str) -> Callable[..., Trajectory]:
     if fmt == "json":
         return read_json
     if fmt == "colmap":
-        from .colmap import read_colmap
+        from camsmooth.io.colmap import read_colmap
 
         return read_colmap
     if fmt == "transforms":
-        from .nerfstudio import read_transforms
+        from camsmooth.io.nerfstudio import read_transforms
 
         return read_transforms
     if fmt == "nerfstudio":
-        from .nerfstudio import read_camera_path
+        from camsmooth.io.nerfstudio import read_camera_path
 
         return read_camera_path
     if fmt == "ns-cameras":
-        from .nerfstudio import read_ns_cameras
+        from camsmooth.io.nerfstudio import read_ns_cameras
 
         return read_ns_cameras
     if fmt == "euroc":
-        from .euroc import read_euroc
+        from camsmooth.io.euroc import read_euroc
 
         return read_euroc
     if fmt == "kitti":
-        from .kitti import read_kitti
+        from camsmooth.io.kitti import read_kitti
 
         return read_kitti
     if fmt == "bag":
-        from .rosbag import read_bag
+        from camsmooth.io.rosbag import read_bag
 
         return read_bag
     raise CamsmoothError(f"cannot read format {fmt!r} (readable: {', '.join(READ_FORMATS)})")
@@ -242,23 +242,23 @@ def write(traj: Trajectory, path: str | os.PathLike[str], format: str | None = N
     if fmt == "json":
         return write_json(traj, path, **options)
     if fmt == "colmap":
-        from .colmap import write_colmap
+        from camsmooth.io.colmap import write_colmap
 
         return write_colmap(traj, path, **options)
     if fmt == "nerfstudio":
-        from .nerfstudio import write_nerfstudio
+        from camsmooth.io.nerfstudio import write_nerfstudio
 
         return write_nerfstudio(traj, path, **options)
     if fmt == "transforms":
-        from .nerfstudio import write_transforms
+        from camsmooth.io.nerfstudio import write_transforms
 
         return write_transforms(traj, path, **options)
     if fmt == "euroc":
-        from .euroc import write_euroc
+        from camsmooth.io.euroc import write_euroc
 
         return write_euroc(traj, path, **options)
     if fmt == "kitti":
-        from .kitti import write_kitti
+        from camsmooth.io.kitti import write_kitti
 
         return write_kitti(traj, path, **options)
     raise CamsmoothError(f"{path}: unknown output format {fmt!r} (one of {', '.join(FORMATS)})")

@@ -32,13 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from ..timebase import rebase_nanoseconds
-from ..trajectory import REPEATED_ROWS_KEY, Trajectory
-from .atomic import atomic_path
-from .stamps import order_stamps
-from .text import is_number, read_text
-from .tum import check_unit_norm
+from camsmooth.errors import InputError
+from camsmooth.io.atomic import atomic_path
+from camsmooth.io.stamps import order_stamps
+from camsmooth.io.text import is_number, read_text
+from camsmooth.io.tum import check_unit_norm
+from camsmooth.timebase import rebase_nanoseconds
+from camsmooth.trajectory import REPEATED_ROWS_KEY, Trajectory
 
 __all__ = ["read_euroc", "write_euroc", "is_euroc_header", "EUROC_HEADER"]
 

@@ -23,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
-from ..timebase import TimeOrigin
-from ..trajectory import Camera, Trajectory
-from .atomic import atomic_path
-from .text import read_json_object
+from camsmooth.errors import InputError
+from camsmooth.io.atomic import atomic_path
+from camsmooth.io.text import read_json_object
+from camsmooth.timebase import TimeOrigin
+from camsmooth.trajectory import Camera, Trajectory
 
 FORMAT = "camsmooth-trajectory"
 VERSION = 1
@@ -99,7 +99,7 @@ def from_json_dict(d: dict[str, Any], path: object = "<json>") -> Trajectory:
         cameras = [cams[p["camera"]] for p in poses] if cams and all("camera" in p for p in poses) else None
     except (KeyError, IndexError, TypeError) as exc:
         raise InputError(f"malformed camsmooth JSON ({type(exc).__name__}: {exc})", path) from None
-    from ..errors import CamsmoothError
+    from camsmooth.errors import CamsmoothError
 
     try:
         origin = TimeOrigin.from_dict(d["time_origin"]) if "time_origin" in d else None

@@ -21,12 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import CamsmoothError, InputError
-from ..timebase import rebase_seconds
-from ..trajectory import Trajectory
-from .atomic import atomic_path
-from .stamps import order_stamps
-from .text import is_number, read_text
+from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.io.atomic import atomic_path
+from camsmooth.io.stamps import order_stamps
+from camsmooth.io.text import is_number, read_text
+from camsmooth.timebase import rebase_seconds
+from camsmooth.trajectory import Trajectory
 
 __all__ = ["read_kitti", "write_kitti", "looks_like_kitti", "KITTI_FPS", "ORTHONORMAL_TOL"]
 

@@ -41,12 +41,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .. import rotations as rt
-from ..errors import CamsmoothError, InputError
-from ..timebase import TimeOrigin
-from ..trajectory import Camera, Trajectory
-from .atomic import atomic_path
-from .text import read_json_object
+from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.geometry import rotations as rt
+from camsmooth.io.atomic import atomic_path
+from camsmooth.io.text import read_json_object
+from camsmooth.timebase import TimeOrigin
+from camsmooth.trajectory import Camera, Trajectory
 
 __all__ = [
     "GL_FROM_CV",
@@ -419,7 +419,7 @@ def read_ns_cameras(path: str | os.PathLike[str], *, fps: float = 30.0,
     stay in nerfstudio's world). The list has no times: frame ``i`` is at ``i / fps``.
     Names are the image file names.
     """
-    from .text import read_text
+    from camsmooth.io.text import read_text
 
     try:
         d = json.loads(read_text(path, "JSON file"))
@@ -588,7 +588,7 @@ def read_transforms(
     the file's own world. ``order="name"``: natural order of the image names (the path
     after a leading ``./`` and ``images/``); ``"file"``: as listed. Times ``index / fps``.
     """
-    from .colmap import natural_key
+    from camsmooth.io.colmap import natural_key
 
     if order not in ("name", "file"):
         raise CamsmoothError(f"order must be 'name' or 'file', got {order!r}")

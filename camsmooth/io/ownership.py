@@ -22,7 +22,7 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import CamsmoothError
+from camsmooth.errors import CamsmoothError
 
 LEDGER_NAME = "written.json"
 LEDGER_LIMIT = 20_000  # entries; past it, files that changed since are forgotten first

@@ -39,12 +39,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import quaternion as qt
-from ..errors import CamsmoothError, InputError
-from ..timebase import rebase_nanoseconds
-from ..trajectory import REPEATED_ROWS_KEY, Trajectory
-from .stamps import order_stamps
-from .tum import check_unit_norm
+from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.geometry import quaternion as qt
+from camsmooth.io.stamps import order_stamps
+from camsmooth.io.tum import check_unit_norm
+from camsmooth.timebase import rebase_nanoseconds
+from camsmooth.trajectory import REPEATED_ROWS_KEY, Trajectory
 
 __all__ = ["read_bag", "list_pose_topics", "POSE_TYPES", "TF_TYPES"]
 

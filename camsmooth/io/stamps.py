@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InputError
-from ..trajectory import RepeatedRows
+from camsmooth.errors import InputError
+from camsmooth.trajectory import RepeatedRows
 
 __all__ = ["StampOrder", "order_stamps"]
 

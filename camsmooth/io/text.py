@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
+from camsmooth.errors import InputError
 
 
 def read_text(path: str | os.PathLike[str], what: str = "file", missing: str = "no such file") -> str:

@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from ..timebase import rebase_seconds
-from ..trajectory import REPEATED_ROWS_KEY, Trajectory
-from .atomic import atomic_path
-from .stamps import order_stamps
-from .text import is_number, read_text
+from camsmooth.errors import InputError
+from camsmooth.io.atomic import atomic_path
+from camsmooth.io.stamps import order_stamps
+from camsmooth.io.text import is_number, read_text
+from camsmooth.timebase import rebase_seconds
+from camsmooth.trajectory import REPEATED_ROWS_KEY, Trajectory
 
 # Quaternions are normalised silently up to this distance from unit norm (files print 4 to
 # 9 decimals: 0.99995 is a rounded unit quaternion, not a mistake); beyond it, one warning.

@@ -14,9 +14,9 @@ Modules: :mod:`.geometry` (tube and frustum meshes, NumPy), :mod:`.views` (view 
 
 from __future__ import annotations
 
-from .api import PreviewResult, preview
-from .renderer import DEBIAN_PACKAGES, Points, Renderer, RenderError, Scene
-from .sources import load_points
+from camsmooth.preview.api import PreviewResult, preview
+from camsmooth.preview.renderer import DEBIAN_PACKAGES, Points, Renderer, RenderError, Scene
+from camsmooth.preview.sources import load_points
 
 __all__ = [
     "DEBIAN_PACKAGES",

@@ -23,15 +23,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import CamsmoothError
-from ..trajectory import Trajectory
-from .frames import FramePlan, auto_workers, render_frames
-from .output import check_output, contact_sheet, write_mp4, write_png
-from .overlay import Overlay
-from .renderer import Points
-from .scene import SceneLayout, build_scene
-from .sources import as_points, load_points
-from .views import VIEWS, fit_camera, interpolate_poses, look_at, orbit_poses, top_pose
+from camsmooth.errors import CamsmoothError
+from camsmooth.preview.frames import FramePlan, auto_workers, render_frames
+from camsmooth.preview.output import check_output, contact_sheet, write_mp4, write_png
+from camsmooth.preview.overlay import Overlay
+from camsmooth.preview.renderer import Points
+from camsmooth.preview.scene import SceneLayout, build_scene
+from camsmooth.preview.sources import as_points, load_points
+from camsmooth.preview.views import VIEWS, fit_camera, interpolate_poses, look_at, orbit_poses, top_pose
+from camsmooth.trajectory import Trajectory
 
 __all__ = ["preview", "PreviewResult", "plan_view"]
 
@@ -179,7 +179,7 @@ def preview(
     seconds after the path's start, default mid-path, or a ``sheet`` "COLSxROWS" contact
     sheet).
 
-    ``points``: a :class:`Points`, a :class:`camsmooth.points.PointCloud`, or a path to a PLY
+    ``points``: a :class:`Points`, a :class:`camsmooth.io.points.PointCloud`, or a path to a PLY
     file or COLMAP model folder. ``up``: the world up direction (default: guessed from the
     cameras). ``workers``: render processes, or ``"auto"``. Sizes in pixels; ``fps`` frames
     per second of video. ``title``: the top-right text (None: the view's name; "": none).

@@ -21,11 +21,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import CamsmoothError
-from ..trajectory import Camera
-from .geometry import frustum_segments
-from .overlay import Overlay, draw_overlay, draw_segments
-from .renderer import Renderer, Scene
+from camsmooth.errors import CamsmoothError
+from camsmooth.preview.geometry import frustum_segments
+from camsmooth.preview.overlay import Overlay, draw_overlay, draw_segments
+from camsmooth.preview.renderer import Renderer, Scene
+from camsmooth.trajectory import Camera
 
 __all__ = ["FramePlan", "render_frames", "auto_workers"]
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import CamsmoothError
-from ..io.atomic import atomic_path
+from camsmooth.errors import CamsmoothError
+from camsmooth.io.atomic import atomic_path
 
 __all__ = ["write_mp4", "write_png", "contact_sheet", "check_output"]
 

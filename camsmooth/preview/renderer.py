@@ -28,9 +28,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import CamsmoothError
-from ._capture import captured_output
-from .geometry import MeshData
+from camsmooth.errors import CamsmoothError
+from camsmooth.preview._capture import captured_output
+from camsmooth.preview.geometry import MeshData
 
 __all__ = [
     "RenderError", "Renderer", "Marker", "Points", "Scene", "DEBIAN_PACKAGES", "MAX_VFOV_DEG",

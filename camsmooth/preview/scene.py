@@ -13,12 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import CamsmoothError
-from ..trajectory import Trajectory
-from .geometry import MeshData, frustums, merge, polyline_tube, speed_colors
-from .overlay import LegendEntry
-from .renderer import Marker, Points, Scene
-from .views import guess_up, scene_bounds
+from camsmooth.errors import CamsmoothError
+from camsmooth.preview.geometry import MeshData, frustums, merge, polyline_tube, speed_colors
+from camsmooth.preview.overlay import LegendEntry
+from camsmooth.preview.renderer import Marker, Points, Scene
+from camsmooth.preview.views import guess_up, scene_bounds
+from camsmooth.trajectory import Trajectory
 
 __all__ = ["COLORS", "SceneLayout", "build_scene", "marker_for"]
 

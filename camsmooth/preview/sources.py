@@ -1,6 +1,6 @@
 """Scene points for previews: from a PLY file, a COLMAP model folder, or arrays.
 
-Readers come from :mod:`camsmooth.points` (PLY through open3d) and pycolmap (COLMAP models);
+Readers come from :mod:`camsmooth.io.points` (PLY through open3d) and pycolmap (COLMAP models);
 this module only turns them into the renderer's :class:`~camsmooth.preview.renderer.Points`
 (colours as floats in [0, 1]) and thins very large clouds.
 """
@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import CamsmoothError, InputError
-from ._capture import captured_output
-from .renderer import Points
+from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.preview._capture import captured_output
+from camsmooth.preview.renderer import Points
 
 __all__ = ["load_points", "as_points", "MAX_POINTS"]
 
@@ -24,7 +24,7 @@ MAX_POINTS = 1_000_000  # more than this is thinned at random (fixed seed) for s
 
 
 def _colmap_points(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    from ..io.colmap import read_points
+    from camsmooth.io.colmap import read_points
 
     cloud = read_points(path)
     return np.asarray(cloud.xyz), np.asarray(cloud.rgb)
@@ -35,8 +35,8 @@ def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
         head = f.read(4)
     if head not in (b"ply\n", b"ply\r"):
         raise InputError("not a PLY file (it does not start with 'ply')", path, 1)
-    from ..points import read_ply
-    from .renderer import import_open3d
+    from camsmooth.io.points import read_ply
+    from camsmooth.preview.renderer import import_open3d
 
     o3d = import_open3d()
     o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Warning)

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import CamsmoothError
-from ..trajectory import Camera
+from camsmooth.errors import CamsmoothError
+from camsmooth.trajectory import Camera
 
 __all__ = [
     "VIEWS",
@@ -179,8 +179,8 @@ def interpolate_poses(
     For placing preview cameras and markers on an already dense path (not a fit): times
     outside the range are clamped to the ends.
     """
-    from .. import quaternion as qt
-    from .. import rotations as rt
+    from camsmooth.geometry import quaternion as qt
+    from camsmooth.geometry import rotations as rt
 
     t = np.asarray(times, dtype=np.float64)
     q = np.asarray(quaternions, dtype=np.float64)

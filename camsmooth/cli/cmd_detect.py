@@ -1,0 +1,183 @@
+"""`camsmooth detect INPUT -o poses.tum`: camera poses from AprilTag images or video.
+
+Parses options and calls :func:`camsmooth.apriltag.pipeline.detect_trajectory`; writes the
+trajectory (format from the extension or ``--format``) and a diagnostics side file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from camsmooth.cli.common import add_force, claim_outputs, nonnegative_float, positive_float, positive_int
+from camsmooth.errors import CamsmoothError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "detect",
+        help="camera poses from AprilTag images or video",
+        description="Detect AprilTags in images (a folder or glob) or a video and write the "
+        "camera trajectory (world_from_cam). One tag (--tag-id: the world is that tag's frame: "
+        "x right, y up, z out of the face) or a layout (--layout: WPILib field JSON, camsmooth "
+        "layout JSON or an OpenCV grid board JSON). Single-tag flips are settled by a shortest "
+        "path over time. Frames without a pose are gaps, listed in the diagnostics file.",
+    )
+    p.add_argument("input", help="image folder, glob pattern (quoted) or video file")
+    p.add_argument("-o", "--output", required=True, help="poses file (.tum, .json, ...)")
+    p.add_argument("--format", default=None, help="output format (default: from the extension)")
+    add_force(p)
+    p.add_argument("--intrinsics", required=True,
+                   help="OpenCV YAML/JSON (camera_matrix, distortion_coefficients) or COLMAP "
+                   "cameras.txt")
+    p.add_argument("--family", default="36h11", help="16h5, 25h9, 36h10 or 36h11 (default)")
+    p.add_argument("--tag-size", type=float, default=None,
+                   help="tag edge (the black square) in metres; needed for --tag-id and WPILib "
+                   "layouts")
+    mode = p.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--tag-id", type=int, help="single-tag mode: poses relative to this tag")
+    mode.add_argument("--layout", help="layout file: tag id -> pose (see docs/apriltag.md)")
+    p.add_argument("--detector", choices=("opencv", "pupil"), default="opencv",
+                   help="opencv aruco (default) or pupil-apriltags (optional extra)")
+    p.add_argument("--refine", choices=("edges", "subpix", "apriltag", "none"), default="edges",
+                   help="corner refinement: edges (default: lines fitted to the tag edges after "
+                        "OpenCV's subpix; the most accurate), subpix (OpenCV's alone; corners sit "
+                        "slightly inside the tag), apriltag (OpenCV's AprilTag refinement; slower), none")
+    p.add_argument("--decimate", type=positive_float, default=1.0,
+                   help="quad detection decimation (>= 1; 2 is faster on large frames)")
+    p.add_argument("--fps", type=positive_float, default=None,
+                   help="frame rate for image times index/fps (default 30) or to override a "
+                   "video's timestamps")
+    p.add_argument("--time-from-name", action="store_true",
+                   help="image times from the last number in each file name (seconds; "
+                   ">= 16 digits: nanoseconds)")
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="worker processes (default: all cores)")
+    p.add_argument("--executor", default=None,
+                   help="'process' (default) or dask://HOST:PORT (a dask.distributed scheduler)")
+    p.add_argument("--disambiguation", choices=("path", "frame"), default="path",
+                   help="single-tag flips: shortest path over time (default) or per-frame "
+                   "lowest reprojection error")
+    p.add_argument("--rotation-rate", type=positive_float, default=60.0,
+                   help="expected camera rotation rate for the path cost, deg/s (default 60)")
+    p.add_argument("--speed", type=positive_float, default=1.0,
+                   help="expected camera speed for the path cost, m/s (default 1)")
+    p.add_argument("--reject-px", type=positive_float, default=4.0,
+                   help="layout mode: a tag whose RMS reprojection error under the joint pose "
+                   "exceeds this is rejected (default 4 px)")
+    p.add_argument("--sigma-px", type=nonnegative_float, default=None,
+                   help="corner noise for the path cost, px (default: estimated)")
+    p.add_argument("--refine-intrinsics", choices=("none", "focal", "pinhole", "radial"),
+                   default="none",
+                   help="refine the intrinsics from the sequence itself before solving the poses "
+                   "(a planar tag seen from several orientations determines them): focal (fx, "
+                   "fy), pinhole (fx, fy, cx, cy) or radial (pinhole plus k1, k2). Used only "
+                   "when the views constrain them to 1 percent; the summary says which "
+                   "(default: none, the given intrinsics)")
+    p.add_argument("--intrinsics-out", default=None,
+                   help="write the intrinsics the poses were solved with (refined or given) "
+                   "as OpenCV YAML")
+    p.add_argument("--diagnostics", default=None,
+                   help="per-frame diagnostics JSON (default: OUTPUT with .diagnostics.json)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def _size_of_first_image(source) -> tuple[int, int] | None:  # noqa: ANN001
+    import cv2
+    import numpy as np
+
+    for frame in source:
+        if isinstance(frame.data, bytes):
+            img = cv2.imdecode(np.frombuffer(frame.data, np.uint8), cv2.IMREAD_GRAYSCALE)
+        else:
+            img = frame.data
+        if img is not None:
+            return int(img.shape[1]), int(img.shape[0])
+    return None
+
+
+def _calibration_line(record: dict, given) -> str:  # noqa: ANN001
+    """The summary's ``intrinsics`` record as one line for the terminal."""
+    if not record["accepted"]:
+        return f"kept the given intrinsics: {record['reason']}"
+    r = record["refined"]
+    moved = ", ".join(f"{k} {getattr(given, k):.2f} -> {r[k]:.2f}" for k in ("fx", "fy", "cx", "cy")
+                      if r[k] != getattr(given, k))
+    return (f"intrinsics refined from {record['views']} views: {moved}; reprojection "
+            f"{record['rms_before_px']:.3f} -> {record['rms_after_px']:.3f} px")
+
+
+def run(args: argparse.Namespace) -> int:
+    from camsmooth.apriltag import layouts
+    from camsmooth.apriltag.detect import TagDetector
+    from camsmooth.apriltag.intrinsics import read_intrinsics, write_intrinsics
+    from camsmooth.apriltag.pipeline import detect_trajectory
+    from camsmooth.apriltag.sources import open_source
+    from camsmooth.io import guess_write_format, write
+    from camsmooth.io.atomic import write_text
+    from camsmooth.parallel import executor_from_spec
+
+    if args.tag_size is not None and not (args.tag_size > 0 and math.isfinite(args.tag_size)):
+        raise CamsmoothError(f"--tag-size must be a positive length in metres, got {args.tag_size}")
+    fmt = args.format or guess_write_format(args.output)
+    diag = Path(args.diagnostics) if args.diagnostics else \
+        Path(args.output).with_name(Path(args.output).stem + ".diagnostics.json")
+    claim_outputs(args.force, **{"-o": args.output, "--diagnostics": diag,
+                                 "--intrinsics-out": args.intrinsics_out})
+    detector = TagDetector(family=args.family, backend=args.detector, refine=args.refine,
+                           decimate=args.decimate)
+    if args.layout:
+        layout = layouts.read_layout(args.layout, args.tag_size)
+        if layout.family and layout.family != detector.family and args.family == "36h11":
+            detector = TagDetector(family=layout.family, backend=args.detector,
+                                   refine=args.refine, decimate=args.decimate)
+    else:
+        if args.tag_size is None:
+            raise CamsmoothError("--tag-id needs --tag-size (the tag's edge in metres)")
+        layout = layouts.Layout.single(args.tag_id, args.tag_size, detector.family)
+    source = open_source(args.input, fps=args.fps, time_from_name=args.time_from_name)
+    try:
+        camera = read_intrinsics(args.intrinsics)
+    except CamsmoothError as exc:
+        if "no image size" not in str(exc):
+            raise
+        size = _size_of_first_image(source)
+        if size is None:
+            raise CamsmoothError(f"{args.input}: no readable image") from None
+        camera = read_intrinsics(args.intrinsics, image_size=size)
+    with executor_from_spec(args.executor, args.workers) as ex:
+        result = detect_trajectory(
+            source, camera, layout, detector=detector, executor=ex,
+            workers=args.workers if ex is None else None, progress=not args.no_progress,
+            total=len(source) or None, disambiguation=args.disambiguation,
+            rotation_rate=math.radians(args.rotation_rate), speed=args.speed,
+            sigma_px=args.sigma_px or None, reject_px=args.reject_px,
+            refine_intrinsics=args.refine_intrinsics)
+    s = result.summary
+    header = (f"camsmooth detect {args.input}: {s['posed']} of {s['frames']} frames posed, "
+              f"{s['gaps']} gaps; layout {layout.name}; world_from_cam")
+    if fmt == "tum":
+        write(result.trajectory, args.output, format=fmt, header=header)
+    else:
+        write(result.trajectory, args.output, format=fmt)
+    if "intrinsics" in s:
+        print(_calibration_line(s["intrinsics"], camera), file=sys.stderr)
+    if args.intrinsics_out:
+        write_intrinsics(result.trajectory.cameras[0], args.intrinsics_out)
+    frames = ",\n  ".join(json.dumps(f, separators=(",", ":")) for f in result.frames)
+    write_text(diag, '{"summary": ' + json.dumps(s) + ',\n "frames": [\n  ' + frames + "\n ]}\n")
+    print(f"{s['posed']} of {s['frames']} frames posed, {s['gaps']} gaps"
+          f"{' (' + str(s['unreadable']) + ' unreadable)' if s['unreadable'] else ''}; "
+          f"median reprojection {s['median_reprojection_px']:.3f} px; "
+          f"{s['changed_by_path']} flips settled by the path; "
+          f"{s['rejected_tags']} tag observations rejected -> {args.output} (diagnostics: {diag})",
+          file=sys.stderr)
+    if args.tag_id is not None:
+        # a single tag measures its position in the camera well, the camera centre less so
+        print(f"to smooth: camsmooth fit {args.output} --smooth auto --smooth-frame camera",
+              file=sys.stderr)
+    return 0

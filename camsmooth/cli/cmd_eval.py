@@ -1,0 +1,162 @@
+"""`camsmooth eval ESTIMATE --reference GT`: APE, RPE and smoothness against a reference."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Any
+
+from camsmooth.cli.common import add_force, claim_outputs, nonnegative_float, positive_float
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "eval",
+        help="errors of an estimate against a reference (APE, RPE, smoothness)",
+        description="Associate ESTIMATE with the reference by time, optionally align it "
+        "(Umeyama SE(3)/Sim(3)), and report absolute and relative pose errors (translation in "
+        "metres, rotation in degrees; the same definitions as evo_ape/evo_rpe) and "
+        "smoothness (angular speed, acceleration, jerk). Inputs: TUM, EuRoC csv, KITTI poses, "
+        "ROS bags, camsmooth JSON or a COLMAP model, told apart by content; absolute stamps "
+        "(Unix seconds, nanoseconds) are matched exactly across formats.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("estimate", metavar="ESTIMATE", help="the trajectory to evaluate")
+    p.add_argument("-r", "--reference", required=True, metavar="GT", help="ground truth")
+    p.add_argument("--associate", choices=("nearest", "interpolate", "path"), default="nearest",
+                   help="nearest: nearest reference pose within --max-diff (as evo); "
+                   "interpolate: slerp/linear between reference poses at the estimate's times; "
+                   "path: the reference fitted as a camsmooth path")
+    p.add_argument("--max-diff", type=nonnegative_float, default=0.01,
+                   help="seconds: largest time difference for nearest association")
+    p.add_argument("--max-gap", type=positive_float, default=None,
+                   help="seconds: reference gaps longer than this are not interpolated; "
+                   "None: 5x the median reference interval")
+    p.add_argument("--offset", type=float, default=0.0,
+                   help="seconds added to the estimate's timestamps before association")
+    p.add_argument("--align", choices=("none", "se3", "sim3"), default="none",
+                   help="Umeyama alignment of the estimate onto the reference")
+    p.add_argument("--delta", type=positive_float, default=1.0,
+                   help="RPE pose distance, in --delta-unit")
+    p.add_argument("--delta-unit", choices=("frames", "seconds"), default="frames")
+    p.add_argument("--all-pairs", action="store_true",
+                   help="RPE over all pairs (i, i+delta) instead of consecutive ones")
+    p.add_argument("--keys", metavar="KEYS",
+                   help="the keys ESTIMATE was interpolated through: report how far it misses "
+                   "them (key-hit error; ESTIMATE interpolated at the key times)")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse duplicate or unordered timestamps (default: keep the first of a "
+                   "repeated stamp and sort, with a warning, as evo reads such files)")
+    p.add_argument("--duplicates", choices=("all", "first"), default="all",
+                   help="rows that repeat a stamp exactly: all counts every row of the files, as "
+                   "evo does (nearest association); first uses the first row of each stamp only")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("-o", "--output", metavar="REPORT.json", help="also write the JSON report")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="plot the errors and the angular speed over time")
+    add_force(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from camsmooth.errors import CamsmoothError
+    from camsmooth.evaluation.metrics import evaluate
+    from camsmooth.io import guess_read_format, read
+
+    if args.delta_unit == "frames" and args.delta != int(args.delta):
+        raise CamsmoothError(f"--delta in frames must be a whole number, got {args.delta:g}")
+    def load(path: str):
+        timed = guess_read_format(path) in ("tum", "euroc", "kitti", "bag")
+        return read(path, **({"strict": True} if args.strict and timed else {}))
+
+    if args.plot:
+        from camsmooth.evaluation.plots import check_plot_path
+
+        check_plot_path(args.plot)  # before any work
+    claim_outputs(args.force, **{"-o": args.output, "--plot": args.plot})
+    est = load(args.estimate)
+    ref = load(args.reference)
+    keys = load(args.keys) if args.keys else None
+    report = evaluate(est, ref, association=args.associate, max_diff=args.max_diff,
+                      offset=args.offset, max_gap=args.max_gap, alignment=args.align,
+                      delta=int(args.delta) if args.delta_unit == "frames" else args.delta,
+                      delta_unit=args.delta_unit, all_pairs=args.all_pairs, keys=keys,
+                      duplicates=args.duplicates)
+    d = report.to_dict()
+    d["sources"] = {"estimate": str(args.estimate), "reference": str(args.reference)}
+    if args.output:
+        from camsmooth.io.atomic import write_text
+
+        write_text(args.output, json.dumps(d, indent=2) + "\n")
+    if args.plot:
+        from camsmooth.evaluation.plots import plot_evaluation
+
+        plot_evaluation(report, args.plot)
+    if args.json:
+        print(json.dumps(d, indent=2))
+    else:
+        _print_table(d)
+    return 0
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float) and not math.isfinite(v):
+        return "-"
+    return f"{v:.6g}"
+
+
+def _print_table(d: dict[str, Any]) -> None:
+    import sys
+
+    from rich.console import Console
+    from rich.table import Table
+
+    # a pipe or a file gets the whole table, not rich's 80-column default
+    console = Console(width=None if sys.stdout.isatty() else 120)
+    a = d["association"]
+    al = d["alignment"]
+    lines = [
+        f"estimate {d['sources']['estimate']}  vs  reference {d['sources']['reference']}",
+        f"association: {a['method']}"
+        + (f" (max diff {a['max_diff_s']:g} s)" if "max_diff_s" in a else
+           f" (reference evaluated at the estimate's times, max gap {a['max_gap_s']:.3g} s)")
+        + f"; matched {a['matched']}, unmatched estimate poses {a['unmatched_estimate']}"
+        + (f", unused reference poses {a['unmatched_reference']}"
+           if "unmatched_reference" in a else ""),
+        f"alignment: {al['kind']}"
+        + ("" if al["kind"] == "none" else
+           f" (rotation {al['rotation_angle_deg']:.4g} deg, translation "
+           f"[{', '.join(f'{v:.4g}' for v in al['translation_m'])}] m, scale {al['scale']:.6g})"),
+    ]
+    for line in lines:
+        console.print(line, highlight=False, markup=False)
+    r = d["rpe"]
+    console.print(f"RPE over {_fmt(r['delta'])} {r['delta_unit']}, {r['pairs']} pairs "
+                  "(std and min in --json)", highlight=False, markup=False)
+    cols = ("rmse", "mean", "median", "max", "count")
+    t = Table()
+    for col in ("error", "unit", *cols):
+        t.add_column(col, justify="left" if col in ("error", "unit") else "right", no_wrap=True)
+    for name, block in (("APE", d["ape"]), ("RPE", r)):
+        for part in ("translation", "rotation"):
+            s = block[part]
+            t.add_row(f"{name} {part}", s["unit"], *(_fmt(s[k]) for k in cols))
+    console.print(t)
+    if d.get("key_hit"):
+        k = d["key_hit"]
+        console.print(f"key-hit error over {k['keys']} keys ({k['keys_outside']} outside): "
+                      f"rotation max {k['rotation_max_deg']:.4g} deg, RMS "
+                      f"{k['rotation_rms_deg']:.4g} deg; position max {k['position_max_m']:.4g} m, "
+                      f"RMS {k['position_rms_m']:.4g} m", highlight=False, markup=False)
+    if d.get("smoothness"):
+        s = Table(title="smoothness (divided differences at the matched times)")
+        keys = list(next(iter(d["smoothness"].values())))
+        s.add_column("quantity")
+        for name in d["smoothness"]:
+            s.add_column(name, justify="right")
+        for k in keys:
+            s.add_row(k, *(_fmt(v[k]) for v in d["smoothness"].values()))
+        console.print(s)

@@ -1,0 +1,332 @@
+"""``camsmooth fit INPUT -o OUTPUT``: fit a smooth path to poses and sample it."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import camsmooth
+from camsmooth.cli.common import add_force, claim_outputs, nonnegative_float, positive_float, positive_int
+from camsmooth.cli.input_options import add_input_arguments, input_format, input_options
+from camsmooth.errors import CamsmoothError
+from camsmooth.io import FORMATS
+
+MAX_LEVEL_S = 1e6  # a smoothing time scale beyond eleven days smooths nothing more
+
+DESCRIPTION = """\
+Fit a smooth camera path to the poses in INPUT and write it, sampled, to OUTPUT.
+
+INPUT: a TUM file (timestamp tx ty tz qx qy qz qw), a EuRoC csv, KITTI poses, a ROS bag,
+camsmooth JSON, a nerfstudio camera_path.json or ns-export camera list, or a COLMAP model
+(its folder or a file in it); chosen by content, or by --input-format. Absolute stamps
+(Unix seconds, nanoseconds) are kept exactly and written back as they came. OUTPUT: the
+format comes from the extension (.tum/.txt, .csv for EuRoC, .json, a folder for COLMAP) or
+from --format.
+
+Many trajectories at once: INPUT a quoted glob ('runs/*.tum') or a folder of trajectory
+files (one that is not a COLMAP model); OUTPUT is then a folder with one file per input,
+named after it, in --format (default tum); --workers / --executor spread the fits.
+
+Without --smooth the path passes through every key (Shoemake's spherical Bezier for the
+orientation, C1 cubics for the positions, both aware of uneven key times). Without --frames,
+--fps or --duration the path is sampled at the input's own times."""
+
+EXAMPLES = """\
+examples:
+  camsmooth fit poses.tum -o smooth.tum --frames 900 --constant-speed
+  camsmooth fit poses.tum -o loop.json --end closed --fps 30
+  camsmooth fit noisy.tum -o clean.tum --smooth auto
+  camsmooth fit mav0/state_groundtruth_estimate0/data.csv -o smooth.csv --fps 200
+  camsmooth fit poses/00.txt --times sequences/00/times.txt -o smooth.txt --format kitti
+  camsmooth fit run.bag --topic /orb_slam/pose -o run.tum
+  camsmooth fit 'fleet/*.tum' -o smoothed/ --smooth auto --workers 4"""
+
+BATCH_SUFFIXES = {"tum": ".tum", "euroc": ".csv", "kitti": ".txt", "json": ".json"}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "fit",
+        help="fit a smooth path to poses and sample it",
+        description=DESCRIPTION,
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("input", metavar="INPUT",
+                   help="poses: TUM, EuRoC csv, KITTI, ROS bag, JSON, or a COLMAP model")
+    p.add_argument("-o", "--output", required=True, metavar="OUTPUT", help="where to write the sampled path")
+    p.add_argument("--format", choices=FORMATS, help="output format (default: from OUTPUT's extension)")
+    add_force(p)
+
+    g = p.add_argument_group("sampling")
+    when = g.add_mutually_exclusive_group()
+    when.add_argument(
+        "--frames",
+        type=positive_int,
+        metavar="N",
+        help="N frames evenly from the first to the last key time, both included",
+    )
+    when.add_argument("--fps", type=positive_float, metavar="F", help="one frame every 1/F seconds")
+    g.add_argument(
+        "--duration",
+        type=positive_float,
+        metavar="S",
+        help="output clock runs from 0 to S seconds over the whole path (with --fps or --frames)",
+    )
+    g.add_argument(
+        "--constant-speed",
+        nargs="?",
+        const="both",
+        choices=("rotation", "position", "both"),
+        help="re-time to constant speed along the path (default when given: both)",
+    )
+    g.add_argument(
+        "--length-scale",
+        type=positive_float,
+        metavar="M",
+        help="metres per radian weighing rotation against translation for --constant-speed both "
+        "(default: the path's translation length over its rotation length)",
+    )
+    g.add_argument(
+        "--ease",
+        type=nonnegative_float,
+        default=0.0,
+        metavar="FRAC",
+        help="ease in and out: fraction of the duration spent speeding up / slowing down at each end "
+        "(0 to 0.5; default 0)",
+    )
+    g.add_argument(
+        "--exact",
+        action="store_true",
+        help="evaluate De Casteljau exactly instead of the 1e-10 rad polynomial table",
+    )
+
+    g = p.add_argument_group("the curve")
+    g.add_argument(
+        "--end",
+        choices=("natural", "clamped", "closed"),
+        default="natural",
+        help="end condition: natural (zero acceleration), clamped (at rest), closed (loop)",
+    )
+    g.add_argument(
+        "--position-tangents",
+        choices=("bessel", "pchip"),
+        default="bessel",
+        help="bessel (smooth, default) or pchip (no overshoot between close keys, per axis)",
+    )
+    g.add_argument(
+        "--keys",
+        default="all",
+        metavar="all|every:K|auto",
+        help="which poses are keys: all (default), every K-th, or auto (with --smooth: "
+        "the fewest keys within --tolerance)",
+    )
+    g.add_argument(
+        "--smooth",
+        metavar="LEVEL|auto",
+        help="approximate noisy poses instead of interpolating: a level >= 0 or auto",
+    )
+    g.add_argument(
+        "--smooth-frame",
+        choices=("world", "camera"),
+        default="world",
+        help="with --smooth: smooth the camera centres (world, default) or the translation in the camera "
+        "frame, t = -R c (camera: best for poses relative to one tag at the origin, such as single-tag "
+        "'camsmooth detect' output)",
+    )
+    g.add_argument(
+        "--tolerance",
+        metavar="DEG,M",
+        help="with --keys auto: how far (degrees, metres) the curve may stray from the smoothed data",
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    g = p.add_argument_group("many trajectories (INPUT a glob or a folder)")
+    g.add_argument("--workers", type=positive_int, default=1,
+                   help="processes fitting at once (default 1: all in this one)")
+    g.add_argument("--executor", default=None,
+                   help="'process' (default) or dask://HOST:PORT (a dask.distributed scheduler)")
+    add_input_arguments(p)
+    _add_extension_options(p)
+    p.set_defaults(func=run)
+
+
+def _add_extension_options(p: argparse.ArgumentParser) -> None:
+    """Options of the COLMAP importer and the fly-through exporters."""
+    from camsmooth.cli import colmap_options
+
+    colmap_options.add_import_arguments(p)
+    colmap_options.add_export_arguments(p)
+
+
+def _parse_smooth(text: str | None) -> float | str | None:
+    if text is None:
+        return None
+    if text == "auto":
+        return "auto"
+    try:
+        v = float(text)
+    except ValueError:
+        raise CamsmoothError(f"--smooth: expected a level >= 0 or 'auto', got {text!r}") from None
+    if not v >= 0:
+        raise CamsmoothError(f"--smooth: expected a level >= 0, got {text!r}")
+    if not v <= MAX_LEVEL_S:
+        raise CamsmoothError(f"--smooth: a level is a time scale in seconds, at most {MAX_LEVEL_S:g}; "
+                             f"got {text!r}")
+    return v
+
+
+def _parse_tolerance(text: str | None) -> tuple[float, float] | None:
+    if text is None:
+        return None
+    try:
+        deg, m = (float(v) for v in text.split(","))
+    except ValueError:
+        raise CamsmoothError(f"--tolerance: expected DEG,M (for example 0.5,0.01), got {text!r}") from None
+    if not (deg > 0 and m > 0):
+        raise CamsmoothError(f"--tolerance: both parts must be positive, got {text!r}")
+    return deg, m
+
+
+def run(args: argparse.Namespace) -> int:
+    fit_options = _fit_options(args)
+    if args.duration is not None and args.frames is None and args.fps is None:
+        raise CamsmoothError("--duration needs --fps or --frames to say how many frames to write")
+    batch = camsmooth.io.batch_inputs(args.input)
+    if batch is not None:
+        return _run_batch(args, batch, fit_options)
+    if args.workers != 1 or args.executor is not None:
+        raise CamsmoothError("--workers and --executor are for many trajectories (INPUT a glob or a folder)")
+    folder_output = (args.format or camsmooth.io.guess_write_format(args.output)) == "colmap"
+    claim_outputs(args.force, ("-o",) if folder_output else (), **{"-o": args.output})  # before the work
+    from camsmooth.cli import colmap_options
+
+    traj = camsmooth.read(args.input, format=input_format(args), **_read_options(args))
+    path, export_options = colmap_options.export_options(args, camsmooth.fit(traj, **fit_options), traj)
+    out = _sample(path, traj, args)
+    camsmooth.write(out, args.output, format=args.format, **export_options)
+    if not args.quiet:
+        print(_summary(traj, path, out, args), file=sys.stderr)
+    return 0
+
+
+def _read_options(args: argparse.Namespace, source: object = None) -> dict:
+    """The reader's keyword arguments for INPUT, or for the batch input ``source``."""
+    from camsmooth.cli import colmap_options
+
+    if source is not None:
+        args = argparse.Namespace(**{**vars(args), "input": str(source)})
+    options = colmap_options.import_options(args)
+    options.update(input_options(args))
+    return options
+
+
+def _fit_options(args: argparse.Namespace) -> dict:
+    """The keyword arguments of ``camsmooth.fit`` that the options ask for."""
+    smooth = _parse_smooth(args.smooth)
+    tolerance = _parse_tolerance(args.tolerance)
+    options: dict = {"keys": args.keys, "end": args.end, "position": args.position_tangents, "smooth": smooth}
+    if args.smooth_frame != "world":
+        if smooth is None:
+            raise CamsmoothError("--smooth-frame applies with --smooth")
+        options["position_frame"] = args.smooth_frame
+    if tolerance is not None:
+        if args.keys != "auto":
+            raise CamsmoothError("--tolerance applies to --keys auto")
+        options["tolerance"] = (tolerance[0], tolerance[1])
+    return options
+
+
+def _sample(path, traj: camsmooth.Trajectory, args: argparse.Namespace) -> camsmooth.Trajectory:  # noqa: ANN001
+    # Without --frames/--fps/--duration: the input's own times (not the path's keys, which
+    # smoothing and keyframe reduction choose for themselves).
+    own_times = args.frames is None and args.fps is None and args.duration is None
+    return path.sample(
+        traj.times if own_times else None,
+        n=args.frames,
+        fps=args.fps,
+        duration=args.duration,
+        constant_speed=args.constant_speed,
+        length_scale=args.length_scale,
+        ease=args.ease,
+        exact=args.exact,
+    )
+
+
+def _run_batch(args: argparse.Namespace, inputs: list, fit_options: dict) -> int:
+    """Fit every input on its own (in parallel), write one file each into the folder OUTPUT."""
+    from pathlib import Path
+
+    from camsmooth.io.atomic import atomic_dir
+    from camsmooth.parallel import executor_from_spec
+
+    fmt = args.format or "tum"
+    if fmt not in BATCH_SUFFIXES:
+        raise CamsmoothError(f"--format {fmt}: many trajectories are written as one of "
+                             f"{', '.join(BATCH_SUFFIXES)}")
+    names: dict[str, Path] = {}
+    for source in inputs:
+        name = source.stem + BATCH_SUFFIXES[fmt]
+        if name in names:
+            raise CamsmoothError(f"{names[name]} and {source} would both be written as {name}: "
+                                 "rename one, or fit them apart")
+        names[name] = source
+    claim_outputs(args.force, ("-o",), **{"-o": args.output})
+    # all read first: a bad file is one line before any work
+    trajectories = [camsmooth.read(f, format=args.input_format, **_read_options(args, f)) for f in inputs]
+    with executor_from_spec(args.executor, args.workers) as executor:
+        paths = camsmooth.fit_many(trajectories, executor=executor, workers=args.workers,
+                                   progress=not args.quiet and sys.stderr.isatty(), **fit_options)
+    with atomic_dir(args.output, force=args.force) as tmp:
+        for name, traj, path in zip(names, trajectories, paths):
+            out = _sample(path, traj, args)
+            camsmooth.write(out, tmp / name, format=fmt)
+            if not args.quiet:
+                level = path.info.get("smooth")
+                how = f", smoothing level {level['rotation_level_s']:.3g} s" if level else ""
+                print(f"{names[name]}: {len(traj)} poses -> {len(out)} frames{how}", file=sys.stderr)
+    if not args.quiet:
+        print(f"wrote {len(inputs)} trajectories into {args.output}", file=sys.stderr)
+    return 0
+
+
+def _summary(
+    traj: camsmooth.Trajectory, path: camsmooth.PosePath, out: camsmooth.Trajectory, args: argparse.Namespace
+) -> str:
+    """What was read, fitted and written, for the terminal."""
+    from camsmooth.timebase import describe_span
+
+    info = path.info
+    lines = [f"read {len(traj)} poses from {args.input} "
+             f"({describe_span(traj.times[0], traj.times[-1], traj.time_origin)})"]
+    lift = info.get("lift")
+    if lift:
+        extra = ""
+        if lift["ambiguous"]:
+            extra += f", {len(lift['ambiguous'])} steps near 180 deg (ambiguous)"
+        if lift["gaps"]:
+            extra += f", {len(lift['gaps'])} large time gaps"
+        lines.append(f"lift: {lift['flipped']} quaternion signs corrected{extra}")
+    sm = info.get("smooth")
+    if sm is not None:
+        lines.append(
+            f"smoothing ({sm['chosen_by']}): rotation level {sm['rotation_level_s']:.3g} s, position level "
+            f"{sm['position_level_s']:.3g} s; residual noise about {sm['rotation_noise_deg']:.3g} deg and "
+            f"{sm['position_noise_m'] * 100:.3g} cm per axis; {sm['knots']} knots"
+        )
+        rejected = info.get("rejected_frames", [])
+        if rejected:
+            shown = ", ".join(str(i) for i in rejected[:10]) + (", ..." if len(rejected) > 10 else "")
+            lines.append(f"outliers: {len(rejected)} frames rejected (indices {shown})")
+        if info.get("gaps"):
+            lines.append(f"gaps: {len(info['gaps'])} bridged, before frames {info['gaps'][:10]}")
+    if "keyframes" in info:
+        kf = info["keyframes"]
+        lines.append(f"keyframes: {kf['keys']} of {kf['candidates']} keys keep the path within "
+                     f"{kf['tolerance_deg']} deg and {kf['tolerance_m']} m")
+    lines.append(
+        f"path: {len(path.knots)} keys, end={args.end}, "
+        f"{describe_span(path.t_start, path.t_end, path.time_origin)}"
+    )
+    how = f", constant {args.constant_speed} speed" if args.constant_speed else ""
+    lines.append(f"wrote {len(out)} frames{how} to {args.output}")
+    return "\n".join(lines)

@@ -1,0 +1,141 @@
+"""`camsmooth preview PATH -o preview.mp4|preview.png`: an open3d render of a camera path."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from camsmooth.cli.common import add_force, bounded_int, claim_outputs, positive_float, positive_int, vec3
+from camsmooth.errors import CamsmoothError
+
+VIEW_HELP = (
+    "orbit: a camera circling the scene while a marker rides the path; top: from above; "
+    "follow: through the path's own cameras (the fly-through; needs points); "
+    "fixed: from --eye towards --target"
+)
+
+
+def size(text: str) -> tuple[int, int]:
+    """``'WxH'`` -> (W, H), for argparse."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT like 1280x720, got {text!r}"
+        ) from None
+    if w < 16 or h < 16 or w > 8192 or h > 8192:
+        raise argparse.ArgumentTypeError(f"size must be between 16 and 8192 pixels, got {text!r}")
+    return w, h
+
+
+def workers(text: str) -> int | str:
+    if text == "auto":
+        return text
+    return positive_int(text)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "preview",
+        help="render a camera path with open3d (MP4 video or PNG)",
+        description="Render a camera path offscreen with open3d: the path as a thick tube with "
+        "camera frustums, the reference and raw input in their own colours, the scene points, "
+        "a legend. MP4 (H.264, plays in browsers) or PNG (one still, or a contact sheet).",
+    )
+    p.add_argument("path", metavar="PATH",
+                   help="the camera path: TUM file, camsmooth JSON or COLMAP model folder")
+    p.add_argument("-o", "--output", required=True, metavar="OUT",
+                   help="preview.mp4 (video) or preview.png (still / contact sheet)")
+    p.add_argument("--reference", metavar="GT", help="reference (ground-truth) trajectory, green")
+    p.add_argument("--raw", metavar="RAW", help="raw input poses, blue")
+    p.add_argument("--keys", metavar="KEYS", help="key poses: drawn as darker frustums")
+    p.add_argument("--points", metavar="POINTS",
+                   help="scene points: a .ply file or a COLMAP model folder (default: PATH's "
+                   "own points when PATH is a COLMAP model)")
+    p.add_argument("--view", choices=("orbit", "top", "follow", "fixed"), default="orbit",
+                   help=VIEW_HELP)
+    p.add_argument("--eye", type=vec3, metavar="X,Y,Z", help="camera position for --view fixed")
+    p.add_argument("--target", type=vec3, metavar="X,Y,Z",
+                   help="point looked at for --view fixed (default: the scene centre)")
+    p.add_argument("--up", type=vec3, metavar="X,Y,Z",
+                   help="world up direction (default: guessed from the cameras' image-up)")
+    p.add_argument("--elevation", type=float, default=30.0, metavar="DEG",
+                   help="orbit height above the horizon in degrees (default 30)")
+    p.add_argument("--size", type=size, metavar="WxH",
+                   help="output size in pixels (default 1280x720; follow: the path's camera)")
+    p.add_argument("--frames", type=bounded_int(100_000, "frames"), metavar="N",
+                   help="frames to render (default: orbit/top/fixed 120, follow every pose)")
+    p.add_argument("--fps", type=positive_float, default=30.0, help="video frame rate (default 30)")
+    p.add_argument("--time", type=float, metavar="SEC",
+                   help="for a PNG still: seconds after the path's start (default: the middle)")
+    p.add_argument("--sheet", metavar="COLSxROWS",
+                   help="PNG contact sheet of COLS x ROWS frames spread over the path")
+    p.add_argument("--color-by", choices=("speed",), help="colour the path tube by speed")
+    p.add_argument("--frustum-every", type=int, metavar="K",
+                   help="a frustum every K-th pose (default: about 24 in all; 0: none)")
+    p.add_argument("--point-size", type=positive_float, default=2.0, metavar="PX",
+                   help="point size in pixels (default 2)")
+    p.add_argument("--workers", type=workers, default="auto", metavar="N|auto",
+                   help="render processes (default auto: 1 below 4 cores, where a second "
+                   "process was measured not to help; else one per two cores, at most 4)")
+    p.add_argument("--title", help="text at the top right of every frame (default: the view; "
+                   "'' for none)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_force(p)
+    p.set_defaults(func=run)
+
+
+def _read(path: str | None):  # noqa: ANN202
+    if path is None:
+        return None
+    from camsmooth.io import read
+
+    return read(path)
+
+
+def run(args: argparse.Namespace) -> int:
+    from camsmooth.preview import preview
+
+    claim_outputs(args.force, **{"-o": args.output})
+    traj = _read(args.path)
+    if args.frustum_every is not None and args.frustum_every < 0:
+        raise CamsmoothError(f"--frustum-every must be 0 or more, got {args.frustum_every}")
+    if args.view != "fixed" and args.eye is not None:
+        raise CamsmoothError("--eye is for --view fixed")
+    points = args.points
+    if points is None and Path(args.path).is_dir():
+        embedded = traj.metadata.get("points")
+        points = embedded if embedded is not None and hasattr(embedded, "xyz") else args.path
+    w, h = args.size if args.size else (None, None)
+    result = preview(
+        traj,
+        args.output,
+        reference=_read(args.reference),
+        raw=_read(args.raw),
+        keys=_read(args.keys),
+        points=points,
+        view=args.view,
+        frames=args.frames,
+        fps=args.fps,
+        width=w,
+        height=h,
+        eye=args.eye,
+        target=args.target,
+        up=args.up,
+        elevation_deg=args.elevation,
+        color_by=args.color_by,
+        frustum_every=args.frustum_every,
+        sheet=args.sheet,
+        at_time=args.time,
+        workers=args.workers,
+        point_size=args.point_size,
+        title=args.title,
+        progress=not args.no_progress and sys.stderr.isatty(),
+    )
+    print(
+        f"wrote {result.path} ({result.frames} frame{'s' if result.frames != 1 else ''}, "
+        f"{result.width}x{result.height}, {result.seconds:.1f} s, {result.workers} process"
+        f"{'es' if result.workers != 1 else ''})"
+    )
+    return 0

@@ -1,0 +1,554 @@
+"""Constant-speed re-timing: the paper's open question of arc-length parameterisation.
+
+The path's speed ``sigma(t)`` is one of
+
+* ``rotation``: ``|omega|`` (rad/s), the angular speed;
+* ``position``: ``|v|`` (m/s);
+* ``both``: ``sqrt(|v|^2 + (L |omega|)^2)`` with a length scale ``L`` (metres per radian).
+
+Two stages, each O(keys) in time and memory:
+
+* :class:`PathSpeed` makes ``sigma`` cheap to evaluate: ``sigma^2`` (no square-root dips,
+  unlike ``sigma``; nearly a polynomial on a knot segment) is interpolated per segment from
+  an interpolant of the orientation (8 exact orientations per segment) and exact velocities.
+* :class:`ArcLengthTable` replaces ``sigma`` on cells of the knot segments by Chebyshev
+  interpolants ``p`` (degree 16, at Chebyshev-Lobatto points) and integrates them exactly,
+  so the arc length ``S(t)`` is a polynomial on each cell and re-timing solves ``S(t) = s``
+  there (safeguarded Newton). The re-timed speed is then ``sigma / p``: a relative error of
+  the interpolant is that relative error of the re-timed speed, and nothing else is. So
+  that is what is refined for: the degree-8 interpolant on every other node is compared
+  with the speed at the nodes between (measured, not assumed), and a cell is halved while
+  it misses by more than ``rtol`` (1e-4, ten times inside the promised 0.1 percent; the
+  degree-16 interpolant kept is closer still). Only failing cells are evaluated again,
+  speeds are computed over sorted times in chunks of 32768, and a cell keeps 18 numbers.
+  A knot segment of a noisy 300 Hz path needs one to four cells.
+
+An optional ease (a fraction of the duration at each end) turns the constant speed into a
+smooth trapezoid: speed ramps up with a smoothstep, holds, and ramps down to rest.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+from numpy.polynomial import chebyshev as cheb
+from numpy.typing import NDArray
+
+from camsmooth.errors import CamsmoothError
+
+Array = NDArray[np.float64]
+
+MODES = ("rotation", "position", "both")
+
+_DEGREE = 16  # Chebyshev-Lobatto degree of the speed on a cell (even: the check nests in it)
+_CHUNK = 1 << 15  # speeds, and re-timed frames, are computed this many at a time
+# A cell whose miss, over its duration, is worth less than rtol * _FLOOR of the whole arc
+# length passes without meeting rtol relative: rests and rounding noise have no relative
+# accuracy to meet, and a frame of more than _FLOOR of the length (under a billion frames)
+# still gets its arc within about rtol.
+_FLOOR = 1e-9
+_NEWTON_STEPS = 100  # bisection halves the bracket when Newton would leave it: 60 reach eps
+
+
+def _lobatto(n: int) -> Array:
+    """``n + 1`` Chebyshev-Lobatto points in ``[-1, 1]``, ascending, ends included."""
+    x = -np.cos(np.pi * np.arange(n + 1) / n)
+    x[0], x[-1] = -1.0, 1.0
+    if n % 2 == 0:
+        x[n // 2] = 0.0
+    return x
+
+
+def _values_to_coefficients(n: int) -> Array:
+    """``(n + 1, n + 1)`` matrix: values at :func:`_lobatto` points -> Chebyshev coefficients
+    of the interpolant (the discrete cosine transform, written out)."""
+    x = _lobatto(n)
+    T = np.cos(np.outer(np.arange(n + 1), np.arccos(x)))  # T[k, j] = T_k(x_j)
+    w = np.full(n + 1, 2.0 / n)
+    w[[0, -1]] /= 2.0
+    A = T * w[None, :]
+    A[[0, -1]] /= 2.0
+    return A
+
+
+def _nested_check(n: int) -> Array:
+    """``(n/2, n + 1)``: values at the :func:`_lobatto` nodes -> the miss of the degree-``n/2``
+    interpolant on the even nodes at each odd node."""
+    x = _lobatto(n)
+    T_odd = np.cos(np.outer(np.arange(n // 2 + 1), np.arccos(x[1::2])))
+    check = np.zeros((n // 2, n + 1))
+    check[:, 1::2] = np.eye(n // 2)
+    check[:, ::2] -= T_odd.T @ _values_to_coefficients(n // 2)
+    return check
+
+
+def _operators(n: int) -> tuple[Array, Array, Array, Array]:
+    """Linear maps used on every cell, for degree ``n``:
+
+    * ``check (n/2, n + 1)``: values at the nodes -> the miss of the degree-``n/2``
+      interpolant on the even nodes at each odd node;
+    * ``integral (n + 2, n + 1)``: values -> Chebyshev coefficients of ``Q(x) = int_-1^x p``;
+    * ``derivative (n + 1, n + 2)``: coefficients of ``Q`` -> those of ``p = Q'``;
+    * ``weights (n + 1,)``: values -> ``Q(1)`` (Clenshaw-Curtis weights).
+    """
+    check = _nested_check(n)
+    integral = cheb.chebint(_values_to_coefficients(n), lbnd=-1.0, axis=0)
+    derivative = cheb.chebder(np.eye(n + 2), axis=0)
+    return check, integral, derivative, integral.sum(axis=0)
+
+
+_CHECK, _INTEGRAL, _DERIVATIVE, _WEIGHTS = _operators(_DEGREE)
+_X = _lobatto(_DEGREE)
+
+
+class ArcLengthTable:
+    """Cumulative arc length ``s`` at cell boundaries ``t`` and its inverse ``t(s)``.
+
+    ``speed(t) -> (M,)`` must be exact and non-negative (it is called with sorted times, a
+    chunk at a time); ``knots`` are the curve's key times (the speed is smooth between
+    them). Cells start as ``per_segment`` equal parts of each knot segment and are halved,
+    at most ``max_rounds`` times, while the interpolated speed misses the exact one by more
+    than ``rtol`` relative (see the module docstring), unless the miss is worth less than
+    ``rtol * 1e-9`` of the whole arc length over the cell (speeds at rest, rounding noise).
+    The table holds at most ``max_cells`` cells (default 16 per segment plus 4096), which
+    bounds time and memory to O(keys) whatever the speed; cells left coarser by that cap or
+    by ``max_rounds`` are counted in ``unresolved`` (with a warning).
+
+    Attributes: ``t (C + 1,)`` cell boundaries, ``s (C + 1,)`` arc length there,
+    ``node_speed (C + 1,)`` the speed there, ``cells`` (C), ``coefficients (C, 18)``
+    the Chebyshev series of ``Q`` per cell: arc length ``(t_hi - t_lo) / 2 * Q(x)`` from
+    the cell's start to ``x`` in ``[-1, 1]`` across it.
+    """
+
+    def __init__(
+        self,
+        knots: Array,
+        speed: Callable[[Array], Array],
+        per_segment: int = 1,
+        rtol: float = 1e-4,
+        max_rounds: int = 40,
+        max_cells: int | None = None,
+    ) -> None:
+        knots = np.asarray(knots, dtype=np.float64)
+        frac = np.arange(per_segment) / per_segment
+        lo = (knots[:-1, None] + np.diff(knots)[:, None] * frac[None, :]).reshape(-1)
+        hi = np.append(lo[1:], knots[-1])
+        cap = 16 * len(lo) + 4096 if max_cells is None else max(int(max_cells), len(lo))
+        bounds = _speeds(speed, np.append(lo, knots[-1]))
+        floor = [0.0]
+
+        def fit(lo: Array, hi: Array, ends: tuple[Array, Array], round_: int) -> tuple[Array, Array, Array]:
+            f = _node_speeds(speed, lo, hi, *ends, knots[0], knots[-1])
+            h = hi - lo
+            if round_ == 0:  # a tiny fraction of the whole length, from the first pass
+                floor[0] = rtol * _FLOOR * float(np.sum(0.5 * h * (f @ _WEIGHTS)))
+            miss = np.abs(f @ _CHECK.T)
+            ok = np.all(miss <= rtol * f[:, 1::2], axis=1) | (miss.max(axis=1) * h <= floor[0])
+            # and no halving where the halves would not be representable (a few ulps wide)
+            ok |= h <= 64 * np.finfo(np.float64).eps * np.maximum(np.abs(lo), np.abs(hi))
+            return ok, f @ _INTEGRAL.T, f
+
+        c_lo, c_hi, self.coefficients, self.unresolved = _refine(
+            lo, hi, (bounds[:-1], bounds[1:]), fit, max_rounds, cap
+        )
+        if self.unresolved:
+            warnings.warn(
+                f"constant speed: {self.unresolved} of {len(c_lo)} arc-length cells are coarser than "
+                f"rtol={rtol:g} (at the {cap}-cell or {max_rounds}-halving limit)",
+                stacklevel=3,
+            )
+        ds = np.maximum(0.5 * (c_hi - c_lo) * self.coefficients.sum(axis=1), 0.0)  # Q(1): the sum
+        self.t = np.append(c_lo, knots[-1])
+        self.s = np.concatenate([[0.0], np.cumsum(ds)])
+        p_end = self.coefficients @ _DERIVATIVE.T  # p at x = -1 (first cell) and x = 1 (all)
+        self.node_speed = np.append(p_end[:1] @ (-1.0) ** np.arange(_DEGREE + 1), p_end.sum(axis=1))
+        self.node_speed = np.maximum(self.node_speed, 0.0)
+        self.cells = len(c_lo)
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    def time_at(self, s: Array) -> Array:
+        """Times ``t`` where the arc length reaches ``s`` (clipped to ``[0, length]``).
+
+        Non-decreasing in ``s``; ``s = 0`` gives the first knot and ``s = length`` the last,
+        exactly. The arc length of a rest (a stretch of zero speed) maps to the rest's end.
+        """
+        s = np.asarray(s, dtype=np.float64)
+        flat = np.clip(s.reshape(-1), 0.0, self.length)
+        out = np.empty_like(flat)
+        for a in range(0, len(flat), _CHUNK):
+            out[a : a + _CHUNK] = self._solve(flat[a : a + _CHUNK])
+        # Rounding can put two nearly equal arc lengths' times a few ulps out of order.
+        if len(flat) > 1:
+            if bool(np.all(flat[1:] >= flat[:-1])):
+                np.maximum.accumulate(out, out=out)
+            else:
+                order = np.argsort(flat, kind="stable")
+                out[order] = np.maximum.accumulate(out[order])
+        out[flat <= 0.0] = self.t[0]
+        out[flat >= self.length] = self.t[-1]
+        return out.reshape(s.shape)
+
+    def _solve(self, s: Array) -> Array:
+        """``t`` with ``S(t) = s`` for one chunk: the cell by binary search, then Newton on
+        that cell's polynomial ``Q``, kept inside a bracket by bisection."""
+        i = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, self.cells - 1)
+        lo, hi = self.t[i], self.t[i + 1]
+        half = 0.5 * (hi - lo)
+        qc = self.coefficients[i]
+        qend = qc.sum(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(half > 0, (s - self.s[i]) / half, 0.0)
+        r = np.clip(r, 0.0, np.maximum(qend, 0.0))
+        # First guess: the monotone cubic through the cell's ends, with the exact slopes.
+        x = _hermite_inverse(r, qend, np.full_like(r, 2.0), self.node_speed[i], self.node_speed[i + 1]) - 1.0
+        x = np.clip(x, -1.0, 1.0)
+        moving = np.flatnonzero(qend > 0)
+        _newton(qc[moving], r[moving], qend[moving], x, moving)
+        t = np.clip(lo + half * (x + 1.0), lo, hi)
+        return np.where(x >= 1.0, hi, t)
+
+
+def _refine(
+    lo: Array,
+    hi: Array,
+    ends: tuple[Array, Array] | None,
+    fit: Callable[..., tuple[Array, Array, Array | None]],
+    max_rounds: int,
+    cap: int,
+) -> tuple[Array, Array, Array, int]:
+    """Halve the sorted, adjacent intervals ``[lo, hi]`` until ``fit`` accepts them all.
+
+    ``fit(lo, hi, ends, round) -> (ok, kept, nodes)`` judges intervals of one round: ``ok``
+    which to accept, ``kept (C, ...)`` what to keep of each, and ``nodes (C, n + 1, ...)``
+    its values at the Lobatto nodes, whose ends and middle are the halves' ends (``ends``
+    of the next round; ``None`` where ``fit`` takes no ends). Halving stops after
+    ``max_rounds`` and before the intervals would number more than ``cap``; what is then
+    still rejected is accepted too, and counted. Returns the accepted intervals sorted,
+    ``lo``, ``hi`` and ``kept``, and that count.
+    """
+    parts: list[tuple[Array, Array, Array]] = []
+    kept = 0
+    unresolved = 0
+    for round_ in range(max_rounds + 1):
+        ok, keep, nodes = fit(lo, hi, ends, round_)
+        bad = ~ok
+        if round_ == max_rounds or kept + len(lo) + int(np.count_nonzero(bad)) > cap:
+            unresolved = int(np.count_nonzero(bad))
+            bad[:] = False
+        parts.append((lo[~bad], hi[~bad], keep[~bad]))
+        kept += len(parts[-1][0])
+        if not bad.any():
+            break
+        lo, hi = _halves(lo[bad], hi[bad])
+        if nodes is not None:
+            n = nodes.shape[1] - 1
+            ends = _halves(nodes[bad, 0], nodes[bad, n], nodes[bad, n // 2])
+    c_lo, c_hi, c_keep = (np.concatenate(p) for p in zip(*parts))
+    del parts
+    order = np.argsort(c_lo, kind="stable")
+    return c_lo[order], c_hi[order], c_keep[order], unresolved
+
+
+def _halves(lo: Array, hi: Array, mid: Array | None = None) -> tuple[Array, Array]:
+    """Starts and ends of the halves of intervals ``[lo, hi]`` (or of values at their ends
+    and middles ``mid``), interleaved so that sorted intervals give sorted halves."""
+    mid = 0.5 * (lo + hi) if mid is None else mid
+    shape = (-1, *lo.shape[1:])
+    return np.stack([lo, mid], axis=1).reshape(shape), np.stack([mid, hi], axis=1).reshape(shape)
+
+
+def _speeds(speed: Callable[[Array], Array], t: Array) -> Array:
+    """``speed`` at sorted times ``t``, a chunk at a time, clipped at zero."""
+    out = np.empty(len(t))
+    for a in range(0, len(t), _CHUNK):
+        out[a : a + _CHUNK] = np.asarray(speed(t[a : a + _CHUNK]), dtype=np.float64).reshape(-1)
+    return np.maximum(out, 0.0, out=out)
+
+
+def _node_speeds(
+    speed: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Array, f_hi: Array, t0: float, t1: float
+) -> Array:
+    """Speeds ``(C, DEGREE + 1)`` at every cell's Lobatto nodes: the ends given, the inner
+    nodes computed over sorted times in chunks (cells are sorted and disjoint)."""
+    out = np.empty((len(lo), _DEGREE + 1))
+    out[:, 0], out[:, -1] = f_lo, f_hi
+    step = max(1, _CHUNK // (_DEGREE - 1))
+    inner = _X[1:-1]
+    for a in range(0, len(lo), step):
+        cl, ch = lo[a : a + step, None], hi[a : a + step, None]
+        t = np.clip(0.5 * (cl + ch) + 0.5 * (ch - cl) * inner[None, :], t0, t1)
+        out[a : a + step, 1:-1] = np.asarray(speed(t.reshape(-1)), dtype=np.float64).reshape(t.shape)
+    np.maximum(out, 0.0, out=out)
+    return out
+
+
+_Q_DEGREE = 8  # Chebyshev-Lobatto degree of the orientation on a piece
+_G_DEGREE = 16  # of the squared speed: |P'|^2 has degree 14 and |v|^2 degree 4 on a piece
+
+
+class PathSpeed:
+    """A pose path's speed for arc-length tables: ``sigma = sqrt(g)``, where the squared
+    speed ``g = |v|^2 + (L |omega|)^2`` (or one of its terms) is a piecewise polynomial.
+
+    The speed itself has square-root dips wherever the motion nearly reverses, which take
+    many cells to integrate; its square does not, and on each piece of the orientation's
+    interpolant ``P`` (see :class:`_OrientationInterpolant`) it is a polynomial of degree
+    14 (``4 |P'|^2``, up to ``P``'s normalisation) plus the quartic ``|v|^2`` of a cubic
+    position segment. So ``g`` is interpolated at 17 Chebyshev-Lobatto points per piece,
+    which costs no exact evaluation beyond the orientation's 8 per segment and the
+    velocities at the nodes, and a speed is then a polynomial and a square root. The
+    interpolant's top two coefficients measure what is not polynomial; a piece where they
+    exceed ``rtol`` of its largest ``g`` is halved (at most ``max_splits`` times).
+    """
+
+    def __init__(
+        self,
+        mode: str,
+        knots: Array,
+        orientation: Callable[[Array], Array],
+        velocity: Callable[[Array], Array],
+        length_scale: float = 1.0,
+        rtol: float = 1e-9,
+        max_splits: int = 12,
+    ) -> None:
+        if mode not in MODES:
+            raise CamsmoothError(f"unknown speed mode {mode!r}; choose one of {', '.join(MODES)}")
+        knots = np.asarray(knots, dtype=np.float64)
+        self._velocity = None if mode == "rotation" else velocity
+        self._weight = float(length_scale) ** 2 if mode == "both" else 1.0
+        self._rotation = None if mode == "position" else _OrientationInterpolant(knots, orientation)
+        breaks = knots if self._rotation is None else self._rotation.breaks
+        lo, hi = breaks[:-1], breaks[1:]
+        to_coef = _values_to_coefficients(_G_DEGREE)
+
+        def fit(lo: Array, hi: Array, ends: None, round_: int) -> tuple[Array, Array, None]:
+            g = self._squared_at_nodes(lo, hi, on_pieces=round_ == 0)
+            coef = g @ to_coef.T
+            tail = np.abs(coef[:, -2:]).max(axis=1)
+            return tail <= rtol * np.abs(g).max(axis=1) + 64 * np.finfo(np.float64).tiny, coef, None
+
+        c_lo, _, self.coefficients, _ = _refine(lo, hi, None, fit, max_splits, 16 * (len(knots) - 1) + 4096)
+        self.breaks = np.append(c_lo, knots[-1])  # coefficients (P, 17)
+        self._by_degree = np.ascontiguousarray(self.coefficients.T)
+        self.scale = 2.0 / np.diff(self.breaks)
+        self._rotation = None  # only needed to build the pieces
+
+    def __len__(self) -> int:
+        return len(self.scale)
+
+    def __call__(self, t: Array) -> Array:
+        """``sigma`` at times ``t`` (inside the knots): rad/s, m/s, or m/s for ``both``."""
+        t = np.asarray(t, dtype=np.float64).reshape(-1)
+        out = np.empty(len(t))
+        for a in range(0, len(t), _CHUNK):
+            tc = t[a : a + _CHUNK]
+            i = np.clip(np.searchsorted(self.breaks, tc, side="right") - 1, 0, len(self) - 1)
+            x = np.clip((tc - self.breaks[i]) * self.scale[i] - 1.0, -1.0, 1.0)
+            out[a : a + _CHUNK] = _clenshaw(np.take(self._by_degree, i, axis=1), x)
+        return np.sqrt(np.maximum(out, 0.0, out=out), out=out)
+
+    def _squared_at_nodes(self, lo: Array, hi: Array, on_pieces: bool) -> Array:
+        """``g`` at the 17 Lobatto nodes of each ``[lo, hi]``, ``(C, 17)``. ``on_pieces``:
+        the intervals are the orientation's pieces, whose nodes are fixed linear maps of
+        the piece's coefficients (no search, no gather)."""
+        x = _lobatto(_G_DEGREE)
+        g = np.zeros((len(lo), _G_DEGREE + 1))
+        step = max(1, _CHUNK // (_G_DEGREE + 1))
+        for a in range(0, len(lo), step):
+            cl, ch = lo[a : a + step, None], hi[a : a + step, None]
+            t = 0.5 * (cl + ch) + 0.5 * (ch - cl) * x[None, :]
+            t[:, 0], t[:, -1] = cl[:, 0], ch[:, 0]
+            if self._velocity is not None:
+                v = np.asarray(self._velocity(t.reshape(-1)), dtype=np.float64)
+                g[a : a + step] = np.einsum("ij,ij->i", v, v).reshape(t.shape)
+            if self._rotation is not None:
+                rot = self._rotation
+                w2 = rot.omega_squared_on_pieces(slice(a, a + step)) if on_pieces else rot.omega_squared(t)
+                g[a : a + step] += self._weight * w2
+        return g
+
+
+class _OrientationInterpolant:
+    """Piecewise Chebyshev interpolant ``P`` of the orientation, for its angular speed.
+
+    Degree 8 at Chebyshev-Lobatto points of each knot segment (8 exact orientations per
+    segment: the pose sampler's polynomial table takes some 40 with its checks), a piece
+    halved while the degree-4 interpolant on every other node misses the orientation at the
+    nodes between by more than ``rtol`` of the piece's rotation (plus rounding). Kept at
+    degree 8 the interpolant is far closer, and ``|omega| = 2 |vec(P' P*)| / |P|^2`` agrees
+    with the exact jets to about 1e-8 (tested). At most ``max_splits`` halvings and 16
+    pieces per segment plus 4096.
+    """
+
+    def __init__(
+        self, knots: Array, orientation: Callable[[Array], Array], rtol: float = 1e-5, max_splits: int = 12
+    ) -> None:
+        ends = _curve_values(orientation, knots)
+        inner = _lobatto(_Q_DEGREE)[1:-1]
+        check = _nested_check(_Q_DEGREE)
+        to_coef = _values_to_coefficients(_Q_DEGREE)
+
+        def fit(lo: Array, hi: Array, ends: tuple[Array, Array], round_: int) -> tuple[Array, Array, Array]:
+            f = np.empty((len(lo), _Q_DEGREE + 1, 4))
+            f[:, 0], f[:, -1] = ends
+            step = max(1, _CHUNK // (_Q_DEGREE - 1))
+            for a in range(0, len(lo), step):
+                cl, ch = lo[a : a + step, None], hi[a : a + step, None]
+                t = 0.5 * (cl + ch) + 0.5 * (ch - cl) * inner[None, :]
+                f[a : a + step, 1:-1] = _curve_values(orientation, t.reshape(-1)).reshape(*t.shape, 4)
+            miss = np.abs(_along_nodes(check, f)).max(axis=(1, 2))
+            turn = np.linalg.norm(np.diff(f, axis=1), axis=2).sum(axis=1)
+            return miss <= rtol * turn + 64 * np.finfo(np.float64).eps, _along_nodes(to_coef, f), f
+
+        c_lo, _, self.coefficients, _ = _refine(
+            knots[:-1], knots[1:], (ends[:-1], ends[1:]), fit, max_splits, 16 * (len(knots) - 1) + 4096
+        )
+        self.breaks = np.append(c_lo, knots[-1])  # coefficients (P, 9, 4)
+        self.scale = 2.0 / np.diff(self.breaks)  # dx/dt
+
+    def omega_squared_on_pieces(self, pieces: slice) -> Array:
+        """``|omega|^2`` at the 17 ``_G_DEGREE`` Lobatto nodes of the pieces, ``(P, 17)``."""
+        T, dT = _chebyshev_basis(_lobatto(_G_DEGREE), _Q_DEGREE)
+        c = self.coefficients[pieces]
+        P = _along_nodes(T, c)
+        D = _along_nodes(dT, c) * self.scale[pieces, None, None]
+        return _omega_squared(P.reshape(-1, 4), D.reshape(-1, 4)).reshape(len(c), -1)
+
+    def omega_squared(self, t: Array) -> Array:
+        """``|omega|^2`` (rad^2/s^2) at times ``t`` (any shape, inside the knots)."""
+        flat = t.reshape(-1)
+        i = np.clip(np.searchsorted(self.breaks, flat, side="right") - 1, 0, len(self.scale) - 1)
+        x = np.clip((flat - self.breaks[i]) * self.scale[i] - 1.0, -1.0, 1.0)
+        T, dT = _chebyshev_basis(x, _Q_DEGREE)
+        c = np.take(self.coefficients, i, axis=0)  # (M, 9, 4): one gather serves P and P'
+        P = np.einsum("mk,mkc->mc", T, c)
+        D = np.einsum("mk,mkc->mc", dT, c) * self.scale[i][:, None]
+        return _omega_squared(P, D).reshape(t.shape)
+
+
+def _along_nodes(M: Array, f: Array) -> Array:
+    """``M (K, J)`` applied to the node axis of ``f (P, J, C)``: ``(P, K, C)``, as one
+    matrix product."""
+    return np.tensordot(f, M, axes=([1], [1])).transpose(0, 2, 1)
+
+
+def _omega_squared(P: Array, D: Array) -> Array:
+    """``|omega|^2 = 4 |vec(D conj(P))|^2 / |P|^4`` for quaternions ``P`` (not unit) and
+    their time derivatives ``D``, both ``(M, 4)``."""
+    w, v, dw, dv = P[:, :1], P[:, 1:], D[:, :1], D[:, 1:]
+    vec = w * dv - dw * v + np.cross(v, dv)
+    n2 = np.einsum("ij,ij->i", P, P)
+    return 4.0 * np.einsum("ij,ij->i", vec, vec) / (n2 * n2)
+
+
+def _chebyshev_basis(x: Array, n: int) -> tuple[Array, Array]:
+    """``T_k(x)`` and ``T_k'(x) = k U_{k-1}(x)`` for ``k = 0..n``, each ``(M, n + 1)``."""
+    T = np.empty((n + 1, len(x)))
+    U = np.empty((n + 1, len(x)))  # U[k] = U_{k-1}, U[0] unused
+    T[0], T[1] = 1.0, x
+    U[0], U[1] = 0.0, 1.0
+    x2 = 2.0 * x
+    if n >= 2:
+        U[2] = x2
+    for k in range(2, n + 1):
+        np.multiply(x2, T[k - 1], out=T[k])
+        T[k] -= T[k - 2]
+        if k >= 3:
+            np.multiply(x2, U[k - 1], out=U[k])
+            U[k] -= U[k - 2]
+    U *= np.arange(n + 1)[:, None]
+    return T.T, U.T
+
+
+def _curve_values(curve: Callable[[Array], Array], t: Array) -> Array:
+    """``curve`` at times ``t``, a chunk at a time."""
+    out = np.empty((len(t), 4))
+    for a in range(0, len(t), _CHUNK):
+        out[a : a + _CHUNK] = curve(t[a : a + _CHUNK])
+    return out
+
+
+def _clenshaw(c: Array, x: Array) -> Array:
+    """Chebyshev series ``sum_k c[k, m] T_k(x[m])`` for each ``m`` (coefficients first, so
+    that every step reads one contiguous row)."""
+    b1 = np.zeros_like(x)
+    b2 = np.zeros_like(x)
+    x2 = 2.0 * x
+    tmp = np.empty_like(x)
+    for k in range(c.shape[0] - 1, 0, -1):
+        np.multiply(x2, b1, out=tmp)
+        tmp -= b2
+        tmp += c[k]
+        b1, b2, tmp = tmp, b1, b2
+    return x * b1 - b2 + c[0]
+
+
+def _newton(qc: Array, r: Array, qend: Array, x: Array, where: Array) -> None:
+    """Solve ``Q(x) = r`` in ``[-1, 1]`` (``Q`` increasing from 0 to ``qend``) for the rows
+    ``where`` of ``x``, in place, starting from ``x[where]``."""
+    pc = qc @ _DERIVATIVE.T
+    xa = x[where]
+    lo = np.full_like(xa, -1.0)
+    hi = np.full_like(xa, 1.0)
+    active = np.arange(len(xa))
+    tol = 64.0 * np.finfo(np.float64).eps
+    for _ in range(_NEWTON_STEPS):
+        if len(active) == 0:
+            break
+        xs = xa[active]
+        g = _clenshaw(qc[active].T, xs) - r[active]
+        d = _clenshaw(pc[active].T, xs)
+        done = (np.abs(g) <= tol * qend[active]) | (hi[active] - lo[active] <= 4 * tol)
+        above = g > 0
+        lo[active] = np.where(above, lo[active], xs)
+        hi[active] = np.where(above, xs, hi[active])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = xs - g / d
+        inside = (d > 0) & (step > lo[active]) & (step < hi[active])
+        xa[active] = np.where(done, xs, np.where(inside, step, 0.5 * (lo[active] + hi[active])))
+        active = active[~done]
+    x[where] = xa
+
+
+def _hermite_inverse(s: Array, ds: Array, dt: Array, v0: Array, v1: Array) -> Array:
+    """Time into a cell at arc length ``s`` into it: the cubic Hermite ``t(s)`` with slopes
+    ``dt/ds = 1/speed`` at both ends, limited (Fritsch-Carlson) to stay monotone; an end at
+    rest (speed 0) takes the secant slope."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        secant = dt / ds
+        m0 = np.where(v0 > 0, 1.0 / v0, np.inf)
+        m1 = np.where(v1 > 0, 1.0 / v1, np.inf)
+        m0 = np.where(np.isfinite(m0), np.minimum(m0, 3.0 * secant), secant)
+        m1 = np.where(np.isfinite(m1), np.minimum(m1, 3.0 * secant), secant)
+        x = np.where(ds > 0, s / ds, 0.0)
+    x2, x3 = x * x, x * x * x
+    out = (x3 - 2 * x2 + x) * ds * m0 + (-2 * x3 + 3 * x2) * dt + (x3 - x2) * ds * m1
+    return np.where(ds > 0, out, 0.0)
+
+
+def ease_profile(x: Array, ease: float) -> Array:
+    """Fraction of the way ``E(x)`` at time fraction ``x`` in [0, 1] with eased ends.
+
+    Speed is a smoothstep ramp over the first and last ``ease`` of the time, constant
+    between: ``E(0) = 0``, ``E(1) = 1``, ``E'`` continuous, at rest at both ends.
+    ``ease = 0`` is the identity.
+    """
+    x = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
+    if ease <= 0:
+        return x
+    if not ease <= 0.5:
+        raise CamsmoothError(f"ease must be at most 0.5 of the duration, got {ease}")
+    v = 1.0 / (1.0 - ease)
+
+    def ramp(y: Array) -> Array:  # integral of smoothstep from 0 to y, times ease
+        return ease * (y**3 - 0.5 * y**4)
+
+    head = v * ramp(np.minimum(x, ease) / ease)
+    body = v * (0.5 * ease + (x - ease))
+    tail = 1.0 - v * ramp(np.minimum(1.0 - x, ease) / ease)
+    return np.where(x < ease, head, np.where(x > 1.0 - ease, tail, body))

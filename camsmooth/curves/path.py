@@ -1,0 +1,409 @@
+"""PosePath: orientation and position curves on the same knots, sampled into trajectories."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from camsmooth.curves.arclength import MODES, ArcLengthTable, PathSpeed, ease_profile
+from camsmooth.curves.hermite import HermiteCurve
+from camsmooth.curves.polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached, fit_pieces
+from camsmooth.curves.sbezier import SphericalBezier, check_range
+from camsmooth.errors import CamsmoothError
+from camsmooth.geometry.quaternion import angle, conjugate, multiply
+from camsmooth.timebase import TimeOrigin
+from camsmooth.trajectory import Camera, Trajectory, check_times
+
+Array = NDArray[np.float64]
+
+# Building the polynomial table costs about as much as 50 to 300 exact evaluations per key
+# segment (more pieces on fast-turning paths); below this many samples per segment, sampling
+# evaluates De Casteljau directly instead, so a path sampled at its own keys never builds one.
+TABLE_SAMPLES_PER_SEGMENT = 64
+EXACT_CHUNK = 1 << 14  # samples per exact evaluation: bounds De Casteljau's temporaries
+
+
+class PosePath:
+    """A smooth camera path: a :class:`SphericalBezier` for orientation (world_from_cam) and
+    a :class:`HermiteCurve` for the camera centre, on the same key times (seconds).
+
+    Evaluate it at any times inside ``[t_start, t_end]``; outside, a clear error unless
+    ``clamp=True`` (which holds the end poses). :meth:`sample` returns a :class:`Trajectory`.
+    ``info`` records how the path was fitted (keys used, smoothing, outliers).
+
+    Two clocks (see :mod:`camsmooth.timebase`): the path is evaluated at times on its
+    trajectory's clock (seconds from ``time_origin``, which samples carry on to writers);
+    the curves themselves run on local times ``t - clock_offset`` that start near zero, so
+    that a trajectory given in Unix seconds is fitted and sampled as accurately as one that
+    starts at 0. ``clock_offset`` is the first key time when that round trip is exact, else 0.
+    """
+
+    def __init__(
+        self,
+        orientation: SphericalBezier,
+        position: HermiteCurve,
+        camera: Camera | None = None,
+        info: dict[str, Any] | None = None,
+        *,
+        time_origin: TimeOrigin | None = None,
+        clock_offset: float = 0.0,
+    ) -> None:
+        if not np.array_equal(np.asarray(orientation.times), np.asarray(position.times)):
+            raise ValueError("orientation and position curves must share their knots")
+        self.orientation_curve = orientation
+        self.position_curve = position
+        self.camera = camera
+        self.info = dict(info or {})
+        self.time_origin = time_origin or TimeOrigin()
+        self.clock_offset = float(clock_offset)
+        self._table: PiecewisePolynomial | None = None
+        self._table_failed = False
+        self._dtable: PiecewisePolynomial | None = None
+        self._finite: bool | None = None
+        self._arc: dict[tuple[str, float], ArcLengthTable] = {}
+
+    # -- basic facts --------------------------------------------------------------------
+
+    @property
+    def knots(self) -> Array:
+        """Key times on the trajectory's clock (seconds)."""
+        return self._clock(np.asarray(self.orientation_curve.times))
+
+    @property
+    def t_start(self) -> float:
+        return self.orientation_curve.t_start + self.clock_offset
+
+    @property
+    def t_end(self) -> float:
+        return self.orientation_curve.t_end + self.clock_offset
+
+    @property
+    def duration(self) -> float:
+        return self.orientation_curve.t_end - self.orientation_curve.t_start
+
+    @property
+    def keys(self) -> Trajectory:
+        """The keys the path interpolates (lifted quaternions)."""
+        return Trajectory(
+            self.knots, self.orientation_curve.keys, self.position_curve.keys, cameras=self.camera,
+            time_origin=self.time_origin,
+        )
+
+    def with_curves(self, orientation: SphericalBezier, position: HermiteCurve,
+                    info: dict[str, Any] | None = None) -> PosePath:
+        """A path with other curves (on the same local clock), camera and clock kept."""
+        return PosePath(orientation, position, self.camera, self.info if info is None else info,
+                        time_origin=self.time_origin, clock_offset=self.clock_offset)
+
+    def _local(self, t: ArrayLike) -> Array:
+        """Times on the trajectory's clock -> the curves' local times."""
+        t = np.asarray(t, dtype=np.float64)
+        return t - self.clock_offset if self.clock_offset else t
+
+    def _clock(self, t: Array) -> Array:
+        return t + self.clock_offset if self.clock_offset else t
+
+    def __repr__(self) -> str:
+        return (
+            f"PosePath({len(self.knots)} keys, t=[{self.t_start:.6g}, {self.t_end:.6g}] s, "
+            f"end={self.orientation_curve.end!r})"
+        )
+
+    # -- evaluation ---------------------------------------------------------------------
+
+    def orientation(self, t: ArrayLike, clamp: bool = False, exact: bool = True) -> Array:
+        """Unit quaternions ``(M, 4)`` (world_from_cam) at times ``t``."""
+        if exact:
+            return self.orientation_curve.evaluate(self._local(t), clamp)
+        return self.evaluate_fast(t, clamp)[:, :4]
+
+    def position(self, t: ArrayLike, clamp: bool = False) -> Array:
+        """Camera centres ``(M, 3)`` at times ``t``."""
+        return self.position_curve.evaluate(self._local(t), clamp)
+
+    def angular_velocity(self, t: ArrayLike, clamp: bool = False) -> Array:
+        """World-frame angular velocity (rad/s), exact."""
+        return self.orientation_curve.angular_velocity(self._local(t), clamp)
+
+    def angular_acceleration(self, t: ArrayLike, clamp: bool = False) -> Array:
+        return self.orientation_curve.angular_acceleration(self._local(t), clamp)
+
+    def angular_jerk(self, t: ArrayLike, clamp: bool = False) -> Array:
+        return self.orientation_curve.angular_jerk(self._local(t), clamp)
+
+    def velocity(self, t: ArrayLike, clamp: bool = False) -> Array:
+        """Camera-centre velocity (m/s)."""
+        return self.position_curve.velocity(self._local(t), clamp)
+
+    def acceleration(self, t: ArrayLike, clamp: bool = False) -> Array:
+        return self.position_curve.acceleration(self._local(t), clamp)
+
+    def jerk(self, t: ArrayLike, clamp: bool = False) -> Array:
+        return self.position_curve.jerk(self._local(t), clamp)
+
+    def fast_table(self, tol_rad: float = DEFAULT_TOL_RAD) -> PiecewisePolynomial | None:
+        """The polynomial table behind fast sampling (built once, then cached); ``None``
+        when it cannot meet ``tol_rad`` within its size limits (then sampling is exact)."""
+        if self._table is None and not self._table_failed:
+
+            def exact(t: Array) -> Array:
+                return np.concatenate(
+                    [self.orientation_curve.evaluate(t, True), self.position_curve.evaluate(t, True)],
+                    axis=1,
+                )
+
+            scale = max(1.0, float(np.abs(self.position_curve.keys).max()))
+
+            def err(a: Array, e: Array) -> Array:
+                rot = angle(a[:, :4], e[:, :4])
+                return np.maximum(rot, np.abs(a[:, 4:] - e[:, 4:]).max(axis=1) / scale)
+
+            try:
+                self._table, worst = fit_pieces(np.asarray(self.orientation_curve.times), exact,
+                                                tol=tol_rad, error=err, normalize=slice(0, 4))
+            except ToleranceNotReached as exc:
+                self._table_failed = True
+                self.info["fast_table"] = {"failed": str(exc)}
+                warnings.warn(f"fast sampling: {exc}; evaluating the curve exactly instead (slower, "
+                              "same poses)", stacklevel=3)
+                return None
+            self.info["fast_table"] = {
+                "pieces": len(self._table),
+                "degree": self._table.degree,
+                "max_error_rad": worst,
+            }
+        return self._table
+
+    def evaluate_fast(self, t: ArrayLike, clamp: bool = False) -> Array:
+        """``(M, 7)``: quaternion and position, from the polynomial table (error < 1e-10 rad)."""
+        return self._evaluate_fast_local(self._local(t).reshape(-1), clamp)
+
+    def _evaluate_fast_local(self, t: Array, clamp: bool = False) -> Array:
+        check_range(t, self.orientation_curve.t_start, self.orientation_curve.t_end, clamp)
+        out = np.empty((len(t), 7))
+        table = self.fast_table()
+        if table is None:
+            self._exact_into(t, out[:, :4], out[:, 4:])
+        else:
+            table.evaluate_into(t, out, clamp=True)
+        return out
+
+    def _poses(self, t: Array, exact: bool) -> tuple[Array, Array]:
+        """New contiguous quaternions ``(M, 4)`` and positions ``(M, 3)`` at local times ``t``
+        (held at the ends): from the polynomial table when there are enough samples per key
+        segment to pay for building it, else by De Casteljau directly."""
+        q, p = np.empty((len(t), 4)), np.empty((len(t), 3))
+        few = len(t) < TABLE_SAMPLES_PER_SEGMENT * (len(self.orientation_curve) - 1)
+        table = None if exact or few else self.fast_table()
+        if table is None:
+            self._exact_into(t, q, p)
+        else:
+            table.evaluate_into(t, q, p, clamp=True)
+        return q, p
+
+    def _exact_into(self, t: Array, q: Array, p: Array) -> None:
+        """Exact orientations into ``q`` and positions into ``p`` at local times ``t``, held
+        at the ends, a chunk at a time."""
+        for a in range(0, len(t), EXACT_CHUNK):
+            b = min(a + EXACT_CHUNK, len(t))
+            q[a:b] = self.orientation_curve.evaluate(t[a:b], clamp=True)
+            p[a:b] = self.position_curve.evaluate(t[a:b], clamp=True)
+
+    def _sampled(self, times: Array, q: Array, p: Array, meta: dict[str, Any], origin: TimeOrigin | None,
+                 copy: bool) -> Trajectory:
+        """The samples as a :class:`Trajectory`, without checking or copying again what this
+        path computed. ``copy``: ``times`` may be the caller's array. The times are still
+        checked (they may be the caller's, or a linspace too fine for float64); a path with
+        non-finite coefficients goes through the checking constructor, which reports them."""
+        times = np.array(times, dtype=np.float64) if copy else times
+        check_times(times)
+        if self._finite is None:
+            oc, pc = self.orientation_curve, self.position_curve
+            self._finite = all(bool(np.isfinite(np.asarray(x)).all())
+                               for x in (oc.keys, oc.a, oc.b, pc.coefficients))
+        if not self._finite:
+            return Trajectory(times, q, p, cameras=self.camera, metadata=meta, time_origin=origin)
+        return Trajectory._trusted(times, q, p, camera=self.camera, metadata=meta, time_origin=origin)
+
+    # -- arc length ---------------------------------------------------------------------
+
+    def angular_speed_fast(self, t: ArrayLike) -> Array:
+        """``|omega|`` (rad/s) from the polynomial table: ``2 |vec(P' P*)| / |P|^2``.
+
+        Agrees with the exact jets to about 1e-8 relative, at a hundred times the speed;
+        used for arc-length tables.
+        """
+        return self._angular_speed_fast_local(self._local(t).reshape(-1))
+
+    def _angular_speed_fast_local(self, t: Array) -> Array:
+        t = np.clip(t, self.orientation_curve.t_start, self.orientation_curve.t_end)
+        table = self.fast_table()
+        if table is None:
+            return np.linalg.norm(self.orientation_curve.angular_velocity(t, True), axis=1)
+        if self._dtable is None:
+            self._dtable = table.derivative()
+        P = table.raw(t)[:, :4]
+        D = self._dtable(t)[:, :4]
+        w = multiply(D, conjugate(P))[:, 1:]
+        return 2.0 * np.linalg.norm(w, axis=1) / np.einsum("ij,ij->i", P, P)
+
+    def speed(
+        self,
+        t: ArrayLike,
+        mode: str = "both",
+        length_scale: float | None = None,
+        exact: bool = False,
+    ) -> Array:
+        """Speed along the path: rad/s (rotation), m/s (position) or combined (m/s).
+
+        ``exact=False`` takes the angular speed from the polynomial table (relative error
+        about 1e-8); ``exact=True`` from the exact jets.
+        """
+        return self._speed_local(self._local(t), mode, length_scale, exact)
+
+    def _speed_local(self, t: Array, mode: str, length_scale: float | None, exact: bool = False) -> Array:
+        if mode not in MODES:
+            raise CamsmoothError(f"unknown speed mode {mode!r}; choose one of {', '.join(MODES)}")
+        ocurve, pcurve = self.orientation_curve, self.position_curve
+
+        def angular() -> Array:
+            if exact:
+                return np.linalg.norm(ocurve.angular_velocity(t, clamp=True), axis=1)
+            return self._angular_speed_fast_local(t.reshape(-1))
+
+        if mode == "rotation":
+            return angular()
+        v = np.linalg.norm(pcurve.velocity(t, clamp=True), axis=1)
+        if mode == "position":
+            return v
+        L = self.length_scale() if length_scale is None else float(length_scale)
+        return np.sqrt(v * v + (L * angular()) ** 2)
+
+    def length_scale(self) -> float:
+        """Metres per radian that weighs rotation like translation in ``both`` mode.
+
+        The ratio of the path's translation length to its rotation length (keys' chords), so
+        both contribute equally; 1.0 when either is zero.
+        """
+        k = self.keys
+        lp = float(np.linalg.norm(np.diff(k.positions, axis=0), axis=1).sum())
+        lr = float(angle(k.quaternions[1:], k.quaternions[:-1]).sum())
+        return lp / lr if lp > 0 and lr > 0 else 1.0
+
+    def arc_length(self, mode: str = "both", length_scale: float | None = None) -> ArcLengthTable:
+        """The arc-length table of ``mode``, on the curves' local clock (``t - clock_offset``)."""
+        key = (mode, -1.0 if length_scale is None else float(length_scale))
+        if key not in self._arc:
+            ocurve, pcurve = self.orientation_curve, self.position_curve
+            L = self.length_scale() if length_scale is None and mode == "both" else length_scale
+            speed = PathSpeed(mode, np.asarray(ocurve.times), lambda t: ocurve.evaluate(t, clamp=True),
+                              lambda t: pcurve.velocity(t, clamp=True), 1.0 if L is None else L)
+            self._arc[key] = ArcLengthTable(np.asarray(ocurve.times), speed)
+        return self._arc[key]
+
+    # -- sampling -----------------------------------------------------------------------
+
+    def sample(
+        self,
+        times: ArrayLike | None = None,
+        *,
+        n: int | None = None,
+        fps: float | None = None,
+        duration: float | None = None,
+        constant_speed: str | None = None,
+        length_scale: float | None = None,
+        ease: float = 0.0,
+        clamp: bool = False,
+        exact: bool = False,
+    ) -> Trajectory:
+        """Sample the path into a :class:`Trajectory`.
+
+        Which times: ``times`` (seconds on the path's clock), or ``n`` frames evenly from
+        ``t_start`` to ``t_end`` (both included), or every ``1/fps`` seconds from
+        ``t_start``; with none of them, the key times. With ``duration`` (seconds) the output
+        clock runs from 0 to ``duration`` instead, mapped onto the whole path (``n`` or
+        ``fps`` then count frames of that clock).
+
+        ``constant_speed`` (``rotation``, ``position`` or ``both``, with ``length_scale`` in
+        metres per radian for ``both``) re-times the path so that equal output steps cover
+        equal arc length; ``ease`` (fraction of the duration at each end, up to 0.5) ramps
+        the speed up from and down to rest. ``exact=True`` evaluates De Casteljau directly
+        instead of the polynomial table (same result within 1e-10 rad); so does sampling
+        with fewer than ``TABLE_SAMPLES_PER_SEGMENT`` (64) samples per key segment, where
+        building the table would cost more than it saves.
+        """
+        given = sum(x is not None for x in (times, n, fps))
+        if given > 1:
+            raise CamsmoothError("give at most one of times, n and fps")
+        span = self.duration if duration is None else float(duration)
+        if duration is not None and not (np.isfinite(span) and span > 0):
+            raise CamsmoothError(f"duration must be a positive number of seconds, got {duration}")
+        # Everything below runs on local times (the curves' clock); the output times are
+        # the given ones, or local times moved back to the trajectory's clock.
+        lo = self.orientation_curve.t_start
+        origin = lo if duration is None else 0.0
+        if times is not None:
+            given_t = np.asarray(times, dtype=np.float64).reshape(-1)
+            out_t = given_t if duration is not None else self._local(given_t)
+        elif n is not None:
+            if int(n) < 1:
+                raise CamsmoothError(f"the number of frames must be at least 1, got {n}")
+            _check_count(int(n))
+            out_t = origin + np.linspace(0.0, span, int(n)) if n > 1 else np.array([origin])
+        elif fps is not None:
+            if not (np.isfinite(fps) and fps > 0):
+                raise CamsmoothError(f"fps must be positive, got {fps}")
+            frames = span * fps
+            _check_count(frames + 1 if np.isfinite(frames) else float("inf"))
+            count = int(np.floor(frames * (1 + 1e-12))) + 1
+            out_t = origin + np.arange(count) / fps
+        else:
+            out_t = (np.asarray(self.orientation_curve.times).copy() if duration is None
+                     else np.linspace(0.0, span, len(self.knots)))
+        if len(out_t) == 0:
+            raise CamsmoothError("no sample times")
+        reparam = constant_speed is not None or ease > 0 or duration is not None
+        # Fraction of the output clock, then the path time it maps to (only when re-timing:
+        # otherwise the path time is the output time, and the fraction is not needed).
+        if duration is not None:
+            check_range(out_t, 0.0, span, clamp)
+            frac = np.clip(out_t / span, 0.0, 1.0)
+        else:
+            if times is not None:
+                check_range(given_t, self.t_start, self.t_end, clamp)
+            frac = np.clip((out_t - lo) / self.duration, 0.0, 1.0) if reparam else None
+        if constant_speed is not None:
+            table = self.arc_length(constant_speed, length_scale)
+            if table.length <= 0:
+                raise CamsmoothError(
+                    f"the path does not move in {constant_speed}: constant speed is undefined"
+                )
+            path_t = table.time_at(ease_profile(frac, ease) * table.length)
+        elif reparam:
+            path_t = lo + ease_profile(frac, ease) * self.duration
+        else:
+            path_t = out_t
+        q, p = self._poses(path_t, exact)
+        meta = {"source": "camsmooth path", "end": self.orientation_curve.end}
+        if constant_speed is not None:
+            meta["constant_speed"] = constant_speed
+        if duration is not None:  # a new clock, from 0 to duration
+            return self._sampled(out_t, q, p, meta, None, copy=times is not None)
+        clock_t = given_t if times is not None else self._clock(out_t)
+        return self._sampled(clock_t, q, p, meta, self.time_origin, copy=times is not None)
+
+
+MAX_SAMPLES = 50_000_000  # about 10 GB of samples and temporaries: beyond it, refuse up front
+
+
+def _check_count(count: float) -> None:
+    """Refuse, before allocating, a sample count that would not fit in memory."""
+    if not count <= MAX_SAMPLES:
+        gb = 200.0 * count / 1e9 if np.isfinite(count) else float("inf")
+        raise CamsmoothError(
+            f"{count:.3g} frames would need about {gb:.3g} GB; ask for at most {MAX_SAMPLES:,} "
+            "(fewer `n`, a lower `fps` or a shorter `duration`)"
+        )

@@ -1,0 +1,334 @@
+"""Spherical Bezier orientation curves (Shoemake 1985, section 4).
+
+Each segment between keys ``q_n`` and ``q_{n+1}`` is a cubic Bezier curve on S^3 with the
+inner control points ``a_n`` and ``b_{n+1}``, evaluated by De Casteljau's construction with
+slerp in place of linear interpolation (paper 4.3). The control points follow paper 4.2 and
+4.4, generalised to uneven key times:
+
+Paper (keys one time unit apart)::
+
+    a_n = Bisect(Double(q_{n-1}, q_n), q_{n+1}),  b_n = Double(a_n, q_n),
+    both then truncated to a third of their arc from q_n.
+
+In the tangent space at ``q_n`` (``v_in = log(q_{n-1}* q_n)``, ``v_out = log(q_n* q_{n+1})``):
+``Double(q_{n-1}, q_n) = q_n exp(v_in)``, so ``a_n = q_n m^(1/3)`` and ``b_n = q_n m^(-1/3)``
+with ``m = normalize(exp(v_in) + exp(v_out))``.
+
+Time-aware construction (ours), for key times ``t_n`` and steps ``h_n = t_{n+1} - t_n``:
+the incoming and outgoing arcs are rescaled to a common step ``hbar = (h_{n-1} + h_n)/2``
+and averaged with Bessel's weights (the derivative of the parabola through three keys)::
+
+    m   = normalize(w_in exp(v_in hbar/h_{n-1}) + w_out exp(v_out hbar/h_n)),
+          w_in = h_n/(h_{n-1}+h_n), w_out = h_{n-1}/(h_{n-1}+h_n)
+    a_n = q_n exp( log(m) h_n/hbar / 3),   b_n = q_n exp(-log(m) h_{n-1}/hbar / 3)
+
+For even steps ``hbar/h = 1`` and the weights are 1/2, so this *is* the paper's construction.
+Since ``dq/dt`` leaves ``q_n`` as ``q_n log(m)/hbar`` on both sides, the angular velocity is
+continuous in seconds at every key, whatever the steps.
+
+End conditions (the paper is silent on the first and last keys):
+
+* ``natural`` (default): zero second derivative of the control polygon at the ends,
+  ``a_0 = Slerp(q_0, b_1; 1/2)`` (the spherical form of ``P1 = (P0 + P2)/2``);
+  two keys give constant-speed slerp.
+* ``clamped``: at rest at the ends, ``a_0 = q_0`` and ``b_N = q_N`` (zero angular velocity).
+* ``closed``: a loop; the last key must be the first rotation again, and the join gets the
+  same time-aware tangent as an interior key, so the loop is C1 there too.
+
+Evaluation is written against the array API: the same code runs on NumPy and torch.
+Derivatives (angular velocity, acceleration, jerk) are exact, through :mod:`camsmooth.curves.jets`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from array_api_compat import array_namespace
+from numpy.typing import ArrayLike, NDArray
+
+from camsmooth.curves import jets
+from camsmooth.errors import CamsmoothError
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry.lift import LiftReport, lift
+from camsmooth.timebase import format_seconds
+
+END_CONDITIONS = ("natural", "clamped", "closed")
+CLOSED_TOL_RAD = 1e-6  # how close the last key must be to the first for a closed curve
+
+
+def tangent_control_points(q_prev: Any, q_mid: Any, q_next: Any, h_in: Any, h_out: Any) -> tuple[Any, Any]:
+    """The control points ``(a_n, b_n)`` around keys ``q_mid`` (time-aware Shoemake).
+
+    ``h_in``, ``h_out``: the time steps before and after each key (seconds).
+    """
+    xp = array_namespace(q_mid, h_in)
+    v_in = qt.log(qt.multiply(qt.conjugate(q_prev), q_mid))
+    v_out = qt.log(qt.multiply(qt.conjugate(q_mid), q_next))
+    span = h_in + h_out
+    hbar = span / 2.0
+    w_in = (h_out / span)[..., None]
+    w_out = (h_in / span)[..., None]
+    m = w_in * qt.exp(v_in * (hbar / h_in)[..., None]) + w_out * qt.exp(v_out * (hbar / h_out)[..., None])
+    L = qt.log(m / xp.sqrt(xp.sum(m * m, axis=-1, keepdims=True)))
+    a = qt.multiply(q_mid, qt.exp(L * (h_out / hbar)[..., None] / 3.0))
+    b = qt.multiply(q_mid, qt.exp(-L * (h_in / hbar)[..., None] / 3.0))
+    return a, b
+
+
+def control_points(times: Any, keys: Any, end: str = "natural") -> tuple[Any, Any]:
+    """Inner control points of every segment: ``A[n] = a_n``, ``B[n] = b_{n+1}``.
+
+    ``keys`` must already be lifted (consecutive dot products >= 0). Shapes: ``times (N,)``,
+    ``keys (N, 4)``; returns two ``(N-1, 4)`` arrays.
+    """
+    xp = array_namespace(times, keys)
+    if end not in END_CONDITIONS:
+        raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CONDITIONS)}")
+    n = keys.shape[0]
+    h = times[1:] - times[:-1]
+    if n == 2:
+        if end == "clamped":
+            return keys[:1], keys[1:]
+        if end == "closed":
+            raise CamsmoothError("a closed curve needs at least 3 keys (the last equal to the first)")
+        third = xp.asarray([1.0 / 3.0], dtype=keys.dtype)
+        return qt.slerp(keys[:1], keys[1:], third), qt.slerp(keys[:1], keys[1:], 2.0 * third)
+    a_mid, b_mid = tangent_control_points(keys[:-2], keys[1:-1], keys[2:], h[:-1], h[1:])
+    if end == "closed":
+        s = xp.where(qt.dot(keys[-1], keys[0]) < 0, -1.0, 1.0)
+        a_j, b_j = tangent_control_points(keys[-2:-1], keys[-1:], s * keys[1:2], h[-1:], h[:1])
+        a0, b_last = s * a_j, b_j
+    elif end == "clamped":
+        a0, b_last = keys[:1], keys[-1:]
+    else:  # natural: a_0 = Slerp(q_0, b_1; 1/2), b_N = Slerp(q_N, a_{N-1}; 1/2)
+        half = xp.asarray([0.5], dtype=keys.dtype)
+        a0 = qt.slerp(keys[:1], b_mid[:1], half)
+        b_last = qt.slerp(keys[-1:], a_mid[-1:], half)
+    return xp.concat([a0, a_mid], axis=0), xp.concat([b_mid, b_last], axis=0)
+
+
+def de_casteljau(q0: Any, a: Any, b: Any, q1: Any, u: Any) -> Any:
+    """One spherical Bezier segment at local parameters ``u`` in [0, 1] (paper 4.3)."""
+    p01 = qt.slerp(q0, a, u)
+    p11 = qt.slerp(a, b, u)
+    p21 = qt.slerp(b, q1, u)
+    p02 = qt.slerp(p01, p11, u)
+    p12 = qt.slerp(p11, p21, u)
+    return qt.slerp(p02, p12, u)
+
+
+def de_casteljau_jet(q0: Any, a: Any, b: Any, q1: Any, u: NDArray[np.float64], order: int) -> Any:
+    """Taylor coefficients in ``u`` (``(order+1, N, 4)``) of a segment at ``u``."""
+    c = [jets.constant(x, order) for x in (q0, a, b, q1)]
+    uj = jets.variable(u, order)
+    p01 = jets.slerp_jet(c[0], c[1], uj)
+    p11 = jets.slerp_jet(c[1], c[2], uj)
+    p21 = jets.slerp_jet(c[2], c[3], uj)
+    p02 = jets.slerp_jet(p01, p11, uj)
+    p12 = jets.slerp_jet(p11, p21, uj)
+    return jets.slerp_jet(p02, p12, uj)
+
+
+class KnotCurve:
+    """What every curve on knots shares: ``times`` (the knots, seconds) and ``keys``."""
+
+    times: Any
+    keys: Any
+
+    def __len__(self) -> int:
+        return int(self.keys.shape[0])
+
+    @property
+    def t_start(self) -> float:
+        return float(self.times[0])
+
+    @property
+    def t_end(self) -> float:
+        return float(self.times[-1])
+
+
+class SphericalBezier(KnotCurve):
+    """A C1 orientation curve through unit-quaternion keys at given times.
+
+    ``times (N,)`` seconds, strictly increasing; ``quaternions (N, 4)`` wxyz, any signs (they
+    are lifted onto one hemisphere chain first; see :attr:`lift_report`). Evaluating returns
+    unit quaternions on the lifted chain.
+    """
+
+    def __init__(self, times: ArrayLike, quaternions: ArrayLike, end: str = "natural") -> None:
+        xp = array_namespace(times, quaternions) if hasattr(times, "shape") else np
+        t = (
+            times
+            if hasattr(times, "__array_namespace__") or qt._is_tensor(times)
+            else np.asarray(times, dtype=np.float64)
+        )
+        q = qt.asquat(quaternions)
+        n = q.shape[0]
+        if n < 2:
+            raise CamsmoothError(f"an orientation curve needs at least 2 keys, got {n}")
+        if t.shape[0] != n:
+            raise CamsmoothError(f"{t.shape[0]} key times for {n} key rotations")
+        if not bool(xp.all(t[1:] > t[:-1])):
+            raise CamsmoothError("key times must increase strictly")
+        q = qt.normalize(q)
+        if qt._is_tensor(q):
+            lifted, report = _lift_tensor(q)
+        else:
+            lifted, report = lift(q, t)
+        if end == "closed" and float(qt.angle(lifted[0], lifted[-1])) > CLOSED_TOL_RAD:
+            raise CamsmoothError(
+                "end='closed' needs the last key to repeat the first rotation "
+                f"(they differ by {np.degrees(float(qt.angle(lifted[0], lifted[-1]))):.3g} deg)"
+            )
+        self.times = t
+        self.keys = lifted
+        self.end = end
+        self.lift_report: LiftReport | None = report
+        self.a, self.b = control_points(t, lifted, end)
+
+    def locate(self, t: Any, clamp: bool = False) -> tuple[Any, Any]:
+        """Segment indices and local parameters ``u`` in [0, 1] of times ``t``."""
+        idx, u, _ = locate_segments(self.times, t, clamp)
+        return idx, u
+
+    def evaluate(self, t: Any, clamp: bool = False) -> Any:
+        """Exact orientations ``(M, 4)`` at times ``t``, by De Casteljau with slerp."""
+        xp = array_namespace(self.times)
+        idx, u = self.locate(t, clamp)
+        return de_casteljau(
+            xp.take(self.keys, idx, axis=0),
+            xp.take(self.a, idx, axis=0),
+            xp.take(self.b, idx, axis=0),
+            xp.take(self.keys, idx + 1, axis=0),
+            u,
+        )
+
+    __call__ = evaluate
+
+    def time_jet(self, t: ArrayLike, order: int, clamp: bool = False) -> NDArray[np.float64]:
+        """Taylor coefficients in *time* (``q^(k)(t)/k!``), shape ``(order+1, M, 4)``. NumPy."""
+        idx, u = self.locate(t, clamp)
+        idx = np.asarray(idx)
+        u = np.asarray(u)
+        jet = de_casteljau_jet(self.keys[idx], self.a[idx], self.b[idx], self.keys[idx + 1], u, order)
+        h = (self.times[idx + 1] - self.times[idx])[None, :, None]
+        return jet / h ** np.arange(order + 1)[:, None, None]
+
+    def _omega_jet(self, t: ArrayLike, order: int, clamp: bool) -> NDArray[np.float64]:
+        q = self.time_jet(t, order + 1, clamp)
+        w = 2.0 * jets.quat_mul(jets.derivative(q), qt.conjugate(q)[: order + 1])
+        return w[..., 1:]
+
+    def angular_velocity(self, t: ArrayLike, clamp: bool = False) -> NDArray[np.float64]:
+        """World-frame angular velocity ``omega`` (rad/s), ``dR/dt = [omega]x R``; exact."""
+        return self._omega_jet(t, 0, clamp)[0]
+
+    def angular_acceleration(self, t: ArrayLike, clamp: bool = False) -> NDArray[np.float64]:
+        """``d omega / dt`` in rad/s^2 (world frame); exact."""
+        return self._omega_jet(t, 1, clamp)[1]
+
+    def angular_jerk(self, t: ArrayLike, clamp: bool = False) -> NDArray[np.float64]:
+        """``d^2 omega / dt^2`` in rad/s^3 (world frame); exact."""
+        return 2.0 * self._omega_jet(t, 2, clamp)[2]
+
+
+def _lift_tensor(q: Any) -> tuple[Any, None]:
+    """Hemisphere lift for torch tensors (no report): cumulative product of step signs."""
+    import torch
+
+    d = (q[1:] * q[:-1]).sum(-1)
+    sign = torch.cat(
+        [torch.ones(1, dtype=q.dtype), torch.cumprod(torch.where(d < 0, -1.0, 1.0).to(q.dtype), 0)]
+    )
+    return q * sign[:, None], None
+
+
+def locate_segments(knots: Any, t: Any, clamp: bool = False) -> tuple[Any, Any, Any]:
+    """For times ``t``: segment indices, local parameters ``u`` in [0, 1] and segment lengths.
+
+    Shared by every curve on knots. Times outside ``[knots[0], knots[-1]]`` are an error
+    unless ``clamp`` (then they hold the end values).
+    """
+    xp = array_namespace(knots)
+    t = _as_times(t, knots)
+    check_range(t, float(knots[0]), float(knots[-1]), clamp)
+    idx = xp.clip(xp.searchsorted(knots, t, side="right") - 1, 0, knots.shape[0] - 2)
+    t0 = xp.take(knots, idx)
+    h = xp.take(knots, idx + 1) - t0
+    return idx, xp.clip((t - t0) / h, 0.0, 1.0), h
+
+
+def _as_times(t: Any, like: Any) -> Any:
+    if qt._is_tensor(like):
+        import torch
+
+        return torch.as_tensor(t, dtype=like.dtype).reshape(-1)
+    return np.asarray(t, dtype=np.float64).reshape(-1)
+
+
+def check_range(t: Any, t_start: float, t_end: float, clamp: bool) -> None:
+    """Raise a clear error for times outside ``[t_start, t_end]`` unless clamping."""
+    if clamp or t.shape[0] == 0:
+        return
+    span = t_end - t_start
+    tol = 1e-9 * max(span, 1.0)
+    lo, hi = float(t.min()), float(t.max())
+    if lo < t_start - tol or hi > t_end + tol:
+        bad = lo if lo < t_start - tol else hi
+        raise CamsmoothError(
+            f"time {format_seconds(bad)} s is outside the path [{format_seconds(t_start)}, "
+            f"{format_seconds(t_end)}] s (pass clamp=True to hold the end poses)"
+        )
+
+
+BLOCK = 16384  # keys or samples per block below: one block's temporaries stay in cache
+
+
+def control_points_blocked(times: NDArray[np.float64], keys: NDArray[np.float64], end: str = "natural",
+                           block: int = BLOCK) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`control_points` (NumPy), computed ``block`` keys at a time.
+
+    Each block sees one more key on either side, so its interior control points are those
+    of the whole curve, and the first and last blocks hold the real ends: the values are the
+    same as :func:`control_points`, but the temporaries of a block stay in cache, so the
+    cost per key does not grow with the number of keys. NumPy only. A closed curve couples
+    its two ends and is computed in one piece.
+    """
+    n = keys.shape[0]
+    if end == "closed":
+        return control_points(times, keys, end)
+    a_out = np.empty((n - 1, 4))
+    b_out = np.empty((n - 1, 4))
+    for s in range(0, n - 1, block):
+        e = min(s + block, n - 1)  # segments s .. e-1
+        lo, hi = max(s - 1, 0), min(e + 1, n - 1)  # the keys a block needs, inclusive
+        # components as contiguous rows (an (m, 4) view of a (4, m) copy): faster slices
+        a, b = control_points(times[lo : hi + 1], np.ascontiguousarray(keys[lo : hi + 1].T).T, end)
+        # local segment j is global lo + j: drop the block's own (false) end conditions
+        a_out[s:e] = a[s - lo : e - lo]
+        b_out[s:e] = b[s - lo : e - lo]
+    return a_out, b_out
+
+
+def evaluate_located(keys: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64],
+                     idx: NDArray[np.intp], u: NDArray[np.float64], block: int = BLOCK,
+                     ) -> NDArray[np.float64]:
+    """De Casteljau at samples whose segments ``idx`` and local parameters ``u`` are known
+    (from :func:`locate_segments`); ``keys (K, 4)``, ``a``, ``b`` (``(K-1, 4)``, from
+    :func:`control_points`). Returns ``(M, 4)``, the values of :meth:`SphericalBezier.evaluate`.
+
+    Evaluated ``block`` samples at a time on component-first copies (each quaternion
+    component a contiguous row): the slerps then work on contiguous rows that stay in cache,
+    about twice as fast as on ``(M, 4)`` rows, and flat in cost per sample. NumPy only.
+    """
+    kt, at, bt = (np.ascontiguousarray(np.asarray(x, dtype=np.float64).T) for x in (keys, a, b))
+    out = np.empty((len(idx), 4))
+    for s in range(0, len(idx), block):
+        i = idx[s : s + block]
+        # .T of a (4, m) gather: an (m, 4) view whose components are contiguous rows
+        out[s : s + block] = de_casteljau(
+            np.take(kt, i, axis=1).T, np.take(at, i, axis=1).T, np.take(bt, i, axis=1).T,
+            np.take(kt, i + 1, axis=1).T, u[s : s + block],
+        )
+    return out

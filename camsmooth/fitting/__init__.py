@@ -1,0 +1,13 @@
+"""From poses to a path: interpolation, smoothing, keyframes, many trajectories at once.
+
+``interpolate``    :func:`fit`, the entry point: keys, end conditions, the lift
+``smoothing``      penalised least squares on a knot grid, levels chosen by cross-validation
+``outliers``       frames judged against their neighbours before any fit
+``keyframes``      the fewest keys within a tolerance of a smoothed path
+``torch_backend``  the smoothing loop on torch tensors (optional extra)
+``batch``          :func:`fit_many` over worker processes or a dask cluster
+"""
+
+from camsmooth.fitting.interpolate import clock_offset, close_loop, fit, select_keys
+
+__all__ = ["clock_offset", "close_loop", "fit", "select_keys"]

@@ -1,0 +1,185 @@
+"""``fit``: from a trajectory of poses to a :class:`PosePath`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from camsmooth.curves.hermite import TANGENTS, HermiteCurve
+from camsmooth.curves.path import PosePath
+from camsmooth.curves.sbezier import END_CONDITIONS, SphericalBezier
+from camsmooth.errors import CamsmoothError
+from camsmooth.trajectory import Camera, Trajectory
+
+
+def select_keys(traj: Trajectory, keys: str | ArrayLike = "all") -> np.ndarray:
+    """Indices of the poses used as keys.
+
+    ``"all"``; ``"every:K"`` (every K-th pose, the last one always included); or an
+    explicit array of indices (sorted, unique).
+    """
+    n = len(traj)
+    if isinstance(keys, str):
+        if keys == "all":
+            return np.arange(n)
+        if keys.startswith("every:"):
+            try:
+                k = int(keys.split(":", 1)[1])
+            except ValueError:
+                raise CamsmoothError(f"keys {keys!r}: expected every:K with an integer K") from None
+            if k < 1:
+                raise CamsmoothError(f"keys {keys!r}: K must be at least 1")
+            idx = np.arange(0, n, k)
+            return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
+        raise CamsmoothError(f"keys {keys!r}: expected 'all', 'every:K', 'auto' or indices")
+    idx = np.unique(np.asarray(keys, dtype=np.int64))
+    if len(idx) and (idx[0] < 0 or idx[-1] >= n):
+        raise CamsmoothError(f"key indices must be in [0, {n - 1}]")
+    return idx
+
+
+def close_loop(traj: Trajectory) -> Trajectory:
+    """Append the first pose after the last one (one median step later) to close a loop."""
+    step = float(np.median(np.diff(traj.times)))
+    return Trajectory(
+        np.append(traj.times, traj.times[-1] + step),
+        np.vstack([traj.quaternions, traj.quaternions[:1]]),
+        np.vstack([traj.positions, traj.positions[:1]]),
+        cameras=None if traj.cameras is None else traj.cameras + traj.cameras[:1],
+        metadata=traj.metadata,
+    )
+
+
+def fit(
+    traj: Trajectory,
+    *,
+    keys: str | ArrayLike = "all",
+    end: str = "natural",
+    position: str = "bessel",
+    smooth: float | str | None = None,
+    camera: Camera | None = None,
+    **smooth_options: Any,
+) -> PosePath:
+    """Fit a smooth :class:`PosePath` to ``traj``.
+
+    Without ``smooth`` the path interpolates the keys (Shoemake's spherical Bezier for
+    orientations, C1 Hermite cubics for positions, both time-aware). ``keys`` picks the keys
+    (``"all"``, ``"every:K"``, indices). ``end``: ``natural``, ``clamped`` (at rest at both
+    ends) or ``closed`` (a loop; the first pose is appended one median step after the last
+    when the input does not already end where it starts). ``position``: ``bessel`` or
+    ``pchip`` tangents (see :mod:`camsmooth.curves.hermite`).
+
+    With ``smooth`` (a level >= 0 or ``"auto"``) the path approximates noisy poses instead
+    (see :mod:`camsmooth.fitting.smoothing`); ``smooth_options`` go there.
+    """
+    if end not in END_CONDITIONS:
+        raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CONDITIONS)}")
+    if position not in TANGENTS:
+        raise CamsmoothError(f"unknown position tangents {position!r}; choose one of {', '.join(TANGENTS)}")
+    if len(traj) < 2:
+        raise CamsmoothError(f"a path needs at least 2 poses, got {len(traj)}")
+    camera = camera if camera is not None else traj.camera
+    # The curves run on local times that start near zero (Unix seconds would quantise every
+    # table node to 0.24 us); the path maps its trajectory's clock onto them.
+    offset = clock_offset(traj.times)
+    local = traj.replace(times=traj.times - offset) if offset else traj
+    if smooth is not None:
+        from camsmooth.fitting.smoothing import smooth_fit
+
+        path = smooth_fit(
+            local, level=smooth, keys=keys, end=end, position=position, camera=camera, **smooth_options
+        )
+    else:
+        path = _interpolate(local, keys, end, position, camera, smooth_options)
+    path.time_origin = traj.time_origin
+    path.clock_offset = offset
+    return path
+
+
+def clock_offset(times: np.ndarray) -> float:
+    """The first time, when subtracting it and adding it back is exact for every time (all
+    within a factor of two of it, Sterbenz's lemma) and it is large enough to matter; else 0."""
+    if len(times) == 0:
+        return 0.0
+    t0, t1 = float(times[0]), float(times[-1])
+    span = t1 - t0
+    if t0 > 0 and t1 <= 2 * t0 and t0 > span:
+        return t0
+    if t1 < 0 and t0 >= 2 * t1 and -t1 > span:
+        return t0
+    return 0.0
+
+
+def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: str, position: str, camera: Camera | None,
+                 smooth_options: dict[str, Any]) -> PosePath:
+    if smooth_options:
+        raise CamsmoothError(f"options {sorted(smooth_options)} only apply with smooth=...")
+    if isinstance(keys, str) and keys == "auto":
+        raise CamsmoothError("keys='auto' needs smoothing (smooth=LEVEL or 'auto')")
+    idx = select_keys(traj, keys)
+    if len(idx) < 2:
+        raise CamsmoothError(f"a path needs at least 2 keys, got {len(idx)}")
+    k = traj.select(idx)
+    info: dict[str, Any] = {"keys": len(idx), "input_poses": len(traj), "smooth": None}
+    if end == "closed":
+        if len(k) < 3 and not _is_closed(k):
+            k = close_loop(k)
+        elif not _is_closed(k):
+            k = close_loop(k)
+            info["closed_by_appending_first_pose"] = True
+        if len(k) < 3:
+            raise CamsmoothError("a closed path needs at least 2 distinct poses")
+    orientation = SphericalBezier(k.times, k.quaternions, end)
+    pos = HermiteCurve(k.times, k.positions, end, position)
+    _warn_close_keys(k.times, orientation.keys, k.positions)
+    if orientation.lift_report is not None:
+        info["lift"] = {
+            "flipped": len(orientation.lift_report.flipped),
+            "ambiguous": orientation.lift_report.ambiguous.tolist(),
+            "gaps": orientation.lift_report.gaps.tolist(),
+        }
+    return PosePath(orientation, pos, camera, info)
+
+
+def _is_closed(k: Trajectory) -> bool:
+    from camsmooth.geometry.quaternion import angle
+
+    scale = max(1.0, float(np.abs(k.positions).max()))
+    return bool(
+        float(angle(k.quaternions[0], k.quaternions[-1])) <= 1e-6
+        and np.abs(k.positions[0] - k.positions[-1]).max() <= 1e-9 * scale
+    )
+
+
+CLOSE_KEYS = 0.05  # a key step this much shorter than the typical one is "close"
+FAST_STEP = 5.0  # ... and a problem when the motion over it is this much faster than typical
+
+
+def _warn_close_keys(t: np.ndarray, q: np.ndarray, p: np.ndarray) -> None:
+    """Warn when two keys sit much closer in time than the others yet apart in pose: an
+    interpolating curve must then turn fast between them, and its tangents (which see that
+    fast step) make it swing around the neighbouring keys."""
+    import warnings
+
+    from camsmooth.geometry.quaternion import angle
+
+    h = np.diff(t)
+    if len(h) < 2:
+        return
+    typical = float(np.median(h))
+    rate = angle(q[1:], q[:-1]) / h
+    speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / h
+    close = (h < CLOSE_KEYS * typical) & ((rate > FAST_STEP * max(float(np.median(rate)), 1e-12))
+                                          | (speed > FAST_STEP * max(float(np.median(speed)), 1e-12)))
+    if close.any():
+        i = int(np.argmax(close))
+        more = f" ({int(close.sum())} such pairs)" if close.sum() > 1 else ""
+        warnings.warn(
+            f"keys {i} and {i + 1} (t = {t[i]:.6g} and {t[i + 1]:.6g} s) are {h[i]:.3g} s apart where keys "
+            f"are usually {typical:.3g} s apart, yet {np.degrees(angle(q[i], q[i + 1])):.3g} deg and "
+            f"{float(np.linalg.norm(p[i + 1] - p[i])):.3g} m apart: the curve must swing between them"
+            f"{more}; drop one of them, or smooth (smooth='auto')",
+            stacklevel=3,
+        )

@@ -1,0 +1,82 @@
+"""Hemisphere lift (Shoemake 1985, section 3.4).
+
+``q`` and ``-q`` are the same rotation; an interpolating curve must not jump between them.
+The lift walks the sequence and gives each quaternion the sign nearer its predecessor, so
+small rotation steps become small steps on S^3. It also reports where that choice was
+uncertain: a step near 180 degrees (the two signs are nearly equally near) or a long gap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from camsmooth.geometry import quaternion as qt
+
+
+@dataclass(frozen=True)
+class LiftReport:
+    """What the lift did and what it could not be sure of.
+
+    ``flipped``: indices whose sign was changed. ``ambiguous``: indices ``i`` whose step
+    from ``i - 1`` is within ``ambiguous_deg`` of 180 degrees of rotation, where either sign
+    is about as near. ``gaps``: indices ``i`` whose time step from ``i - 1`` exceeds
+    ``gap_factor`` times the median step. ``step_deg``: the rotation angle of every step.
+    """
+
+    flipped: NDArray[np.intp]
+    ambiguous: NDArray[np.intp]
+    gaps: NDArray[np.intp]
+    step_deg: NDArray[np.float64]
+
+    def summary(self) -> str:
+        parts = [f"{len(self.flipped)} sign flips corrected"]
+        if len(self.ambiguous):
+            parts.append(f"{len(self.ambiguous)} steps near 180 deg (ambiguous) at {_few(self.ambiguous)}")
+        if len(self.gaps):
+            parts.append(f"{len(self.gaps)} large time gaps before frames {_few(self.gaps)}")
+        return "; ".join(parts)
+
+
+def _few(idx: NDArray[np.intp], n: int = 5) -> str:
+    s = ", ".join(str(int(i)) for i in idx[:n])
+    return s + (", ..." if len(idx) > n else "")
+
+
+def lift(
+    quaternions: ArrayLike,
+    times: ArrayLike | None = None,
+    *,
+    ambiguous_deg: float = 10.0,
+    gap_factor: float = 5.0,
+) -> tuple[NDArray[np.float64], LiftReport]:
+    """Lift ``quaternions (N, 4)`` onto one consistent hemisphere chain.
+
+    The first quaternion keeps its sign; each next one takes the sign with the non-negative
+    dot product with its (already lifted) predecessor. Since the sign flips only depend on
+    the signs of consecutive dot products, the whole lift is a cumulative product of signs:
+    vectorised, no Python loop. Returns the lifted array and a :class:`LiftReport`.
+    """
+    q = qt.asquat(quaternions)
+    if q.ndim != 2:
+        raise ValueError(f"lift expects (N, 4) quaternions, got shape {q.shape}")
+    n = len(q)
+    if n == 0:
+        empty = np.zeros(0, dtype=np.intp)
+        return q.copy(), LiftReport(empty, empty, empty, np.zeros(0))
+    d = np.einsum("ij,ij->i", q[1:], q[:-1])
+    step_sign = np.where(d < 0, -1.0, 1.0)
+    sign = np.concatenate([[1.0], np.cumprod(step_sign)])
+    lifted = q * sign[:, None]
+    step_deg = np.degrees(qt.angle(q[1:], q[:-1]))
+    flipped = np.flatnonzero(sign < 0)
+    ambiguous = np.flatnonzero(step_deg > 180.0 - ambiguous_deg) + 1
+    gaps = np.zeros(0, dtype=np.intp)
+    if times is not None and n > 2:
+        dt = np.diff(np.asarray(times, dtype=np.float64))
+        med = np.median(dt)
+        if med > 0:
+            gaps = np.flatnonzero(dt > gap_factor * med) + 1
+    return lifted, LiftReport(flipped, ambiguous, gaps, step_deg)

@@ -1,0 +1,242 @@
+"""Unit-quaternion algebra on arrays.
+
+Conventions (DESIGN.md, binding):
+
+* quaternions are float64 arrays of shape ``(..., 4)``, scalar first: ``(w, x, y, z)``;
+* the product is Hamilton's, ``i**2 = j**2 = k**2 = ijk = -1``;
+* a unit quaternion ``q`` rotates a column vector as ``v' = q v q*``;
+* ``log`` and ``exp`` use the paper's half-angle convention: a rotation by ``theta`` about
+  the unit axis ``n`` is ``exp([0, theta/2 * n])``. Rotation vectors (full angle) live in
+  :mod:`camsmooth.geometry.rotations`.
+
+Every function broadcasts over leading axes. The core operations are written against the
+array API (via ``array_api_compat``), so the same code runs on NumPy arrays and on torch
+tensors, differentiably; that is how the torch backend avoids a second copy of the math.
+Small-angle branches use series so that nearly equal inputs keep full relative accuracy.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from array_api_compat import array_namespace
+from numpy.typing import ArrayLike, NDArray
+
+Array = NDArray[np.float64]
+
+IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+
+# Below this |x|, sin(x)/x = 1 - x^2/6 + x^4/120 to within one ulp.
+_SINC_SERIES = 1e-3
+
+
+def _xp(*arrays: Any) -> Any:
+    """The array namespace of ``arrays``: NumPy itself for NumPy input (NumPy 2 implements the
+    array API in its main namespace, and array_api_compat's wrapper costs 0.17 s to import),
+    else array_api_compat's (torch)."""
+    if all(isinstance(a, (np.ndarray, np.generic, float, int)) for a in arrays):
+        return np
+    return array_namespace(*arrays)
+
+
+def asquat(q: ArrayLike) -> Any:
+    """``q`` as a float64 array (NumPy unless already a tensor) with a last axis of 4."""
+    if not hasattr(q, "__array_namespace__") and not _is_tensor(q):
+        q = np.asarray(q, dtype=np.float64)
+    if tuple(q.shape[-1:]) != (4,):
+        raise ValueError(f"quaternions need a last axis of length 4, got shape {tuple(q.shape)}")
+    return q
+
+
+def _is_tensor(x: Any) -> bool:
+    return type(x).__module__.startswith("torch")
+
+
+def _vec(v: ArrayLike) -> Any:
+    if not hasattr(v, "__array_namespace__") and not _is_tensor(v):
+        v = np.asarray(v, dtype=np.float64)
+    return v
+
+
+def _norm(xp: Any, a: Any, keepdims: bool = False) -> Any:
+    return xp.sqrt(xp.sum(a * a, axis=-1, keepdims=keepdims))
+
+
+def multiply(p: ArrayLike, q: ArrayLike) -> Any:
+    """Hamilton product ``p q`` (as rotations: apply ``q`` first, then ``p``)."""
+    p, q = asquat(p), asquat(q)
+    xp = _xp(p, q)
+    pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return xp.stack(
+        [
+            pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+        ],
+        axis=-1,
+    )
+
+
+def conjugate(q: ArrayLike) -> Any:
+    """``q* = (w, -x, -y, -z)``: the inverse of a unit quaternion."""
+    q = asquat(q)
+    xp = _xp(q)
+    return xp.concat([q[..., :1], -q[..., 1:]], axis=-1)
+
+
+def norm(q: ArrayLike) -> Any:
+    """Euclidean norm over the last axis."""
+    q = asquat(q)
+    return _norm(_xp(q), q)
+
+
+def inverse(q: ArrayLike) -> Any:
+    """``q^-1 = q* / |q|^2`` for any non-zero quaternion."""
+    q = asquat(q)
+    xp = _xp(q)
+    n2 = xp.sum(q * q, axis=-1, keepdims=True)
+    if bool(xp.any(n2 == 0)):
+        raise ValueError("the zero quaternion has no inverse")
+    return conjugate(q) / n2
+
+
+def normalize(q: ArrayLike) -> Any:
+    """``q / |q|``; raises on a zero or non-finite quaternion."""
+    q = asquat(q)
+    xp = _xp(q)
+    if not bool(xp.all(xp.isfinite(q))):
+        raise ValueError("quaternion has NaN or infinite components")
+    n = _norm(xp, q, keepdims=True)
+    if bool(xp.any(n == 0)):
+        raise ValueError("the zero quaternion has no direction")
+    return q / n
+
+
+def dot(p: ArrayLike, q: ArrayLike) -> Any:
+    """4-D dot product ``p . q`` (the cosine of the arc between unit quaternions)."""
+    p, q = asquat(p), asquat(q)
+    return _xp(p, q).sum(p * q, axis=-1)
+
+
+def _cross(xp: Any, a: Any, b: Any) -> Any:
+    return xp.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
+def rotate(q: ArrayLike, v: ArrayLike) -> Any:
+    """Rotate 3-vectors ``v`` by unit quaternions ``q``: ``v' = q v q*``."""
+    q, v = asquat(q), _vec(v)
+    xp = _xp(q, v)
+    w, u = q[..., :1], q[..., 1:]
+    # v' = v + 2w (u x v) + 2 u x (u x v): two cross products, no matrix.
+    t = 2.0 * _cross(xp, u, v)
+    return v + w * t + _cross(xp, u, t)
+
+
+def sinc(x: Any) -> Any:
+    """``sin(x)/x`` (unnormalised), with the series near 0; works on arrays and tensors."""
+    xp = _xp(x)
+    small = xp.abs(x) < _SINC_SERIES
+    xs = xp.where(small, xp.ones_like(x), x)
+    x2 = x * x
+    return xp.where(small, 1.0 - x2 / 6.0 + x2 * x2 / 120.0, xp.sin(xs) / xs)
+
+
+def exp(v: ArrayLike) -> Any:
+    """Exponential of pure quaternions given as 3-vectors ``v`` (half-angle convention).
+
+    ``exp(v) = (cos|v|, sin|v| v/|v|)``: a rotation by ``2|v|`` about ``v``.
+    """
+    v = _vec(v)
+    xp = _xp(v)
+    a = _norm(xp, v, keepdims=True)
+    return xp.concat([xp.cos(a), sinc(a) * v], axis=-1)
+
+
+def log(q: ArrayLike) -> Any:
+    """Logarithm of unit quaternions as 3-vectors: the inverse of :func:`exp`.
+
+    Returns ``theta/2 * n`` with ``theta/2 = atan2(|xyz|, w)`` in ``[0, pi]``; the atan2 form
+    keeps full accuracy near the identity, unlike ``arccos(w)``.
+    """
+    q = asquat(q)
+    xp = _xp(q)
+    s = _norm(xp, q[..., 1:], keepdims=True)
+    half = xp.atan2(s, q[..., :1])
+    return q[..., 1:] / (sinc(half) * _norm(xp, q, keepdims=True))
+
+
+def power(q: ArrayLike, t: ArrayLike) -> Any:
+    """``q**t = exp(t log q)`` for unit ``q`` and real ``t`` (broadcast)."""
+    lq = log(q)
+    t = _vec(t)
+    return exp(lq * t[..., None])
+
+
+def angle(p: ArrayLike, q: ArrayLike) -> Any:
+    """Geodesic distance in SO(3) between the rotations ``p`` and ``q``, in radians.
+
+    Sign-blind (``q`` and ``-q`` are the same rotation); in ``[0, pi]``. The arc between
+    ``p`` and ``q`` on S^3 is ``2 atan2(|p - q|, |p + q|)`` and the rotation angle twice that;
+    the chord form is accurate for tiny angles (``arccos`` of the dot product loses half the
+    digits there).
+    """
+    p, q = asquat(p), asquat(q)
+    xp = _xp(p, q)
+    q = xp.where(dot(p, q)[..., None] < 0, -q, q)
+    return 4.0 * xp.atan2(_norm(xp, p - q), _norm(xp, p + q))
+
+
+def slerp(p: ArrayLike, q: ArrayLike, u: ArrayLike) -> Any:
+    """Spherical linear interpolation ``p (p^-1 q)^u`` along the great arc of S^3.
+
+    Follows the arc from ``p`` to ``q`` as given (no sign flip: lift first to take the short
+    way, as the paper says). ``u`` broadcasts against the leading axes; ``p`` and ``q`` are
+    unit quaternions.
+
+    Accuracy: the arc is written about its midpoint, with ``m = p + q`` and ``d = q - p``
+    (orthogonal for unit inputs, ``|d| = 2 sin(theta/2)``, ``|m| = 2 cos(theta/2)``)::
+
+        slerp = cos((u - 1/2) theta) m/|m| + (u - 1/2) sinc((u - 1/2) theta)/sinc(theta/2) d
+
+    Neither term divides by ``sin(theta)``, so nearly equal inputs keep full relative accuracy
+    and nearly opposite ones stay as accurate as the great circle through them is defined.
+    Exactly opposite inputs (``m = 0``) have no unique arc: a half-turn about an axis
+    orthogonal to ``p`` is taken (``p i``).
+    """
+    p, q = asquat(p), asquat(q)
+    u = _vec(u)
+    xp = _xp(p, q, u)
+    u = u[..., None]
+    m = p + q
+    d = q - p
+    mn = _norm(xp, m, keepdims=True)
+    theta = 2.0 * xp.atan2(_norm(xp, d, keepdims=True), mn)
+    c = u - 0.5
+    antipodal = mn == 0
+    mn_safe = xp.where(antipodal, xp.ones_like(mn), mn)
+    out = (xp.cos(c * theta) / mn_safe) * m + (c * sinc(c * theta) / sinc(0.5 * theta)) * d
+    if bool(xp.any(antipodal)):
+        perp = xp.stack([-p[..., 1], p[..., 0], p[..., 3], -p[..., 2]], axis=-1)  # p i
+        half_turn = xp.cos(np.pi * u) * p + xp.sin(np.pi * u) * perp
+        out = xp.where(antipodal, half_turn, out)
+    return out
+
+
+def canonical(q: ArrayLike) -> Any:
+    """The representative with ``w >= 0`` (ties broken by the first non-zero component)."""
+    q = asquat(q)
+    xp = _xp(q)
+    lead = q[..., 0]
+    for k in (1, 2, 3):
+        lead = xp.where(lead != 0, lead, q[..., k])
+    return xp.where(lead[..., None] < 0, -q, q)
