@@ -158,7 +158,7 @@ def check_model(path: Path, poses: dict[int, object], n_images: int, n_points: i
     rec = pycolmap.Reconstruction(str(path))
     assert rec.num_reg_images() == n_images and rec.num_points3D() == n_points
     traj = camsmooth.read(path)
-    assert len(traj) == n_images and len(traj.metadata["points"]) == n_points
+    assert len(traj) == n_images and len(traj.points) == n_points
     for image_id, (q, t) in poses.items():
         pose = rec.images[image_id].cam_from_world()
         np.testing.assert_allclose(pose.rotation.quat, np.asarray(q)[[1, 2, 3, 0]], atol=1e-12)
@@ -166,7 +166,7 @@ def check_model(path: Path, poses: dict[int, object], n_images: int, n_points: i
         k = traj.metadata["image_ids"].index(image_id)
         np.testing.assert_allclose(traj.positions[k], rec.images[image_id].projection_center(),
                                    atol=1e-9)
-    cloud = traj.metadata["points"]
+    cloud = traj.points
     for k in (0, n_points // 2, n_points - 1):
         p = rec.points3D[int(cloud.ids[k])]
         assert (cloud.xyz[k] == p.xyz).all() and (cloud.rgb[k] == p.color).all()

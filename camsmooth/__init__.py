@@ -24,13 +24,14 @@ if TYPE_CHECKING:
     from camsmooth.geometry.lift import LiftReport, lift
     from camsmooth.io import read, write
     from camsmooth.timebase import TimeOrigin
-    from camsmooth.trajectory import Camera, Trajectory
+    from camsmooth.trajectory import Camera, PointCloud, Trajectory
 
 __all__ = [
     "__version__",
     "Camera",
     "CamsmoothError",
     "InputError",
+    "PointCloud",
     "PosePath",
     "TimeOrigin",
     "LiftReport",
@@ -46,7 +47,8 @@ __all__ = [
 # Loaded on first use, so that ``import camsmooth.errors`` (the command line's --help, a
 # worker process) does not pay for numpy and scipy.
 _LAZY = {
-    "Camera": "trajectory", "Trajectory": "trajectory", "PosePath": "curves.path", "TimeOrigin": "timebase",
+    "Camera": "trajectory", "PointCloud": "trajectory", "Trajectory": "trajectory",
+    "PosePath": "curves.path", "TimeOrigin": "timebase",
     "LiftReport": "geometry.lift", "lift": "geometry.lift", "fit": "fitting.interpolate",
     "fit_many": "fitting.batch", "read": "io", "write": "io",
 }

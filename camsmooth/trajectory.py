@@ -9,7 +9,9 @@ Conventions (DESIGN.md, binding):
 * ``times`` are seconds, float64, strictly increasing, counted from ``time_origin`` (the
   absolute time of ``t = 0``, kept exactly; see :mod:`camsmooth.timebase`). Readers of
   files with absolute stamps start the times at zero and keep the stamp of the first pose
-  as the origin, so every stage computes on small times.
+  as the origin, so every stage computes on small times;
+* ``points`` (a :class:`PointCloud`, optional) are scene points in the same world as the
+  poses, such as a COLMAP model's; they belong to the scene, not to any pose.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
 from camsmooth.timebase import TimeOrigin
 
-__all__ = ["Camera", "RepeatedRows", "Trajectory", "REPEATED_ROWS_KEY"]
+__all__ = ["Camera", "PointCloud", "RepeatedRows", "Trajectory", "REPEATED_ROWS_KEY"]
 
 # metadata key under which readers leave the rows they dropped for a repeated stamp
 REPEATED_ROWS_KEY = "repeated_rows"
@@ -132,6 +134,71 @@ class RepeatedRows:
         return {"twins": self.twins.tolist(), "count": len(self)}
 
 
+@dataclass(frozen=True, eq=False)
+class PointCloud:
+    """``xyz`` ``(M, 3)`` float64 world points and ``rgb`` ``(M, 3)`` uint8 colours.
+
+    Both arrays are read-only (open3d's ``Vector3dVector`` refuses read-only arrays: pass
+    ``np.array(cloud.xyz)``). ``ids`` optionally keeps the source's point ids (COLMAP
+    ``point3D_id``), ``(M,)`` int64. ``rgb=None`` means white. Readers and writers (PLY,
+    COLMAP) live in :mod:`camsmooth.io`; this is only the data.
+    """
+
+    xyz: NDArray[np.float64]
+    rgb: NDArray[np.uint8]
+    ids: NDArray[np.int64] | None = None
+
+    def __init__(self, xyz: ArrayLike, rgb: ArrayLike | None = None,
+                 ids: ArrayLike | None = None) -> None:
+        p = np.array(xyz, dtype=np.float64).reshape(-1, 3) if np.size(xyz) else np.zeros((0, 3))
+        if rgb is None:
+            c = np.full((len(p), 3), 255, dtype=np.uint8)
+        else:
+            c = np.asarray(rgb)
+            if c.size == 0:
+                c = np.zeros((0, 3), dtype=np.uint8)
+            if c.ndim != 2 or c.shape[1] != 3 or len(c) != len(p):
+                raise CamsmoothError(f"point colours must have shape ({len(p)}, 3), got {c.shape}")
+            if c.dtype != np.uint8:
+                c = np.clip(np.rint(c), 0, 255).astype(np.uint8)
+            else:
+                c = c.copy()
+        if not np.isfinite(p).all():
+            raise CamsmoothError("point cloud has NaN or infinite coordinates")
+        i = None
+        if ids is not None:
+            i = np.array(ids, dtype=np.int64).reshape(-1)
+            if len(i) != len(p):
+                raise CamsmoothError(f"point ids: {len(i)} given for {len(p)} points")
+            i.setflags(write=False)
+        p.setflags(write=False)
+        c.setflags(write=False)
+        object.__setattr__(self, "xyz", p)
+        object.__setattr__(self, "rgb", c)
+        object.__setattr__(self, "ids", i)
+
+    def __len__(self) -> int:
+        return len(self.xyz)
+
+    def __repr__(self) -> str:  # short: a cloud can hold millions of points
+        return f"PointCloud({len(self)} points)"
+
+    def select(self, index: ArrayLike) -> PointCloud:
+        """The points at ``index`` (indices or boolean mask)."""
+        return PointCloud(self.xyz[index], self.rgb[index],
+                          None if self.ids is None else self.ids[index])
+
+    def transformed(self, matrix: ArrayLike) -> PointCloud:
+        """The points mapped by a 4x4 (or 3x4) similarity/rigid transform ``x' = A x + b``."""
+        m = np.asarray(matrix, dtype=np.float64)
+        return PointCloud(self.xyz @ m[:3, :3].T + m[:3, 3], self.rgb, self.ids)
+
+    def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(min (3,), max (3,))``; raises on an empty cloud."""
+        if not len(self):
+            raise CamsmoothError("empty point cloud has no bounds")
+        return self.xyz.min(axis=0), self.xyz.max(axis=0)
+
 
 def _as_array(name: str, value: ArrayLike, shape_tail: tuple[int, ...]) -> NDArray[np.float64]:
     try:
@@ -175,9 +242,12 @@ class Trajectory:
     ``quaternions`` non-zero and finite (normalised to unit length; the sign is kept),
     ``positions`` finite. ``cameras`` is ``None`` or one :class:`Camera` per pose (the same
     object may repeat); ``names`` is ``None`` or one string per pose. ``metadata`` carries
-    free-form facts about where the poses came from (JSON-serialisable values).
+    free-form facts about where the poses came from (JSON-serialisable values: typed data
+    such as the scene points has its own attribute).
     ``time_origin`` is the absolute time of ``t = 0`` (zero by default): writers add it back
     to the stamps, and :func:`camsmooth.evaluation.associate` matches two trajectories on it.
+    ``points``: the scene's :class:`PointCloud` in the poses' world, or ``None``; it is not
+    per pose, so :meth:`select` keeps it whole.
     """
 
     times: NDArray[np.float64]
@@ -187,6 +257,7 @@ class Trajectory:
     cameras: tuple[Camera, ...] | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
     time_origin: TimeOrigin = field(default_factory=TimeOrigin)
+    points: PointCloud | None = None
 
     def __init__(
         self,
@@ -197,6 +268,7 @@ class Trajectory:
         cameras: Sequence[Camera] | Camera | None = None,
         metadata: dict[str, Any] | None = None,
         time_origin: TimeOrigin | None = None,
+        points: PointCloud | None = None,
     ) -> None:
         t = _as_array("times", times, ())
         q = _as_array("quaternions", quaternions, (4,))
@@ -236,6 +308,9 @@ class Trajectory:
         if time_origin is not None and not isinstance(time_origin, TimeOrigin):
             raise CamsmoothError(f"time_origin must be a TimeOrigin, got {type(time_origin).__name__}")
         object.__setattr__(self, "time_origin", time_origin or TimeOrigin())
+        if points is not None and not isinstance(points, PointCloud):
+            raise CamsmoothError(f"points must be a PointCloud, got {type(points).__name__}")
+        object.__setattr__(self, "points", points)
 
     @classmethod
     def _trusted(
@@ -247,6 +322,7 @@ class Trajectory:
         camera: Camera | None = None,
         metadata: dict[str, Any] | None = None,
         time_origin: TimeOrigin | None = None,
+        points: PointCloud | None = None,
     ) -> Trajectory:
         """A trajectory around arrays the library has just produced, taken as they are.
 
@@ -255,7 +331,8 @@ class Trajectory:
         increasing; unit quaternions; finite positions) and that nobody else holds, since
         they are made read-only, not copied. A sampled path is such a case: re-checking its
         output costs more than computing it. Only the O(1) facts are checked here; user data
-        goes through the constructor. ``camera``: one camera for every pose, or ``None``.
+        goes through the constructor. ``camera``: one camera for every pose, or ``None``;
+        ``points``: the scene points to carry (shared, not copied: a cloud is immutable).
         """
         n = times.shape[0]
         arrays = (times, quaternions, positions)
@@ -273,6 +350,9 @@ class Trajectory:
         object.__setattr__(traj, "cameras", None if camera is None else (camera,) * n)
         object.__setattr__(traj, "metadata", dict(metadata or {}))
         object.__setattr__(traj, "time_origin", time_origin or TimeOrigin())
+        if points is not None and not isinstance(points, PointCloud):
+            raise ValueError(f"_trusted needs a PointCloud or None for points, got {type(points).__name__}")
+        object.__setattr__(traj, "points", points)
         return traj
 
     # -- construction -------------------------------------------------------------------
@@ -359,7 +439,8 @@ class Trajectory:
         return q_cw, -qt.rotate(q_cw, self.positions)
 
     def select(self, index: ArrayLike) -> Trajectory:
-        """The poses at ``index`` (indices, slice or boolean mask), metadata kept."""
+        """The poses at ``index`` (indices, slice or boolean mask); metadata and the scene
+        ``points`` (not per pose) are kept."""
         idx = np.arange(len(self))[index]
         return Trajectory(
             self.times[idx],
@@ -369,6 +450,7 @@ class Trajectory:
             cameras=None if self.cameras is None else [self.cameras[i] for i in idx],
             metadata=self.metadata,
             time_origin=self.time_origin,
+            points=self.points,
         )
 
     def replace(self, **changes: Any) -> Trajectory:
@@ -381,6 +463,7 @@ class Trajectory:
             cameras=self.cameras,
             metadata=self.metadata,
             time_origin=self.time_origin,
+            points=self.points,
         )
         fields.update(changes)
         return Trajectory(**fields)

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import camsmooth
-from camsmooth import Camera, CamsmoothError, InputError, Trajectory
+from camsmooth import Camera, CamsmoothError, InputError, PointCloud, Trajectory
 from camsmooth.io import colmap_files
 from camsmooth.io.colmap import (
     build_reconstruction,
@@ -109,7 +109,7 @@ def test_real_model_matches_pycolmap(shared_data):
     c = traj.cameras[0]
     assert (c.width, c.height, c.model) == (640, 480, "OPENCV")
     np.testing.assert_array_equal([c.fx, c.fy, c.cx, c.cy, *c.distortion], cam.params)
-    pts = traj.metadata["points"]
+    pts = traj.points
     assert len(pts) == rec.num_points3D() == 5255
     for k in [0, 17, 5254]:
         p = rec.points3D[int(pts.ids[k])]
@@ -137,7 +137,7 @@ def test_real_model_round_trip_binary_and_text(shared_data, tmp_path):
             other = b.find_image_with_name(im.name)
             np.testing.assert_allclose(other.cam_from_world().matrix(),
                                        im.cam_from_world().matrix(), atol=1e-9)
-        np.testing.assert_allclose(back.metadata["points"].xyz, traj.metadata["points"].xyz,
+        np.testing.assert_allclose(back.points.xyz, traj.points.xyz,
                                    atol=1e-12)
 
 
@@ -175,8 +175,8 @@ def test_text_and_binary_identical(tmp_path):
     assert a.names == b.names and a.cameras == b.cameras
     np.testing.assert_allclose(a.positions, b.positions, atol=1e-9)
     np.testing.assert_allclose(a.rotation_matrices(), b.rotation_matrices(), atol=1e-12)
-    np.testing.assert_allclose(a.metadata["points"].xyz, b.metadata["points"].xyz, atol=1e-9)
-    np.testing.assert_array_equal(a.metadata["points"].rgb, b.metadata["points"].rgb)
+    np.testing.assert_allclose(a.points.xyz, b.points.xyz, atol=1e-9)
+    np.testing.assert_array_equal(a.points.rgb, b.points.rgb)
     assert (a.metadata["layout"], b.metadata["layout"]) == ("binary", "text")
     assert_matches_peer(a, rec)
 
@@ -519,4 +519,75 @@ def test_legacy_layout_and_missing_points_file(tmp_path):
     assert_matches_peer(old, rec)
     (tmp_path / "old" / "points3D.bin").unlink()
     bare = read_colmap(tmp_path / "old")
-    assert len(bare.metadata["points"]) == 0 and len(bare) == 5
+    assert len(bare.points) == 0 and len(bare) == 5
+
+
+# -- the scene points: a typed attribute, not metadata ---------------------------------------
+
+
+def _peer_cloud(rec: pycolmap.Reconstruction) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """point3D_id -> (xyz, rgb) as pycolmap holds them."""
+    return {int(pid): (np.asarray(p.xyz), np.asarray(p.color)) for pid, p in rec.points3D.items()}
+
+
+def test_read_colmap_gives_points_as_an_attribute_and_json_metadata(tmp_path):
+    import json
+
+    rec = peer_model(n_images=5, n_points=25, seed=11)
+    write_peer(rec, tmp_path / "m")
+    traj = read_colmap(tmp_path / "m")
+    assert isinstance(traj.points, camsmooth.PointCloud)
+    peer = _peer_cloud(rec)
+    assert sorted(traj.points.ids.tolist()) == sorted(peer)
+    for k, pid in enumerate(traj.points.ids):
+        np.testing.assert_array_equal(traj.points.xyz[k], peer[int(pid)][0])
+        np.testing.assert_array_equal(traj.points.rgb[k], peer[int(pid)][1])
+    assert "points" not in traj.metadata and traj.metadata["num_points3D"] == 25
+    assert json.loads(json.dumps(traj.metadata)) == traj.metadata  # plain JSON values only
+    bare = read_colmap(tmp_path / "m", points=False)
+    assert bare.points is None and "num_points3D" not in bare.metadata
+
+
+def test_points_travel_with_select_replace_rebased_and_trusted():
+    cloud = PointCloud(np.arange(12.0).reshape(4, 3), ids=[7, 8, 9, 10])
+    traj = Trajectory(np.arange(6) + 2.0, np.tile([1.0, 0, 0, 0], (6, 1)), np.zeros((6, 3)),
+                      points=cloud)
+    assert traj.select([1, 3]).points is cloud  # the scene, not per pose: kept whole
+    assert traj.select(np.arange(6) > 2).points is cloud
+    assert traj.replace(positions=np.ones((6, 3))).points is cloud
+    assert traj.replace(points=None).points is None
+    moved = traj.rebased()
+    assert moved.times[0] == 0.0 and moved.points is cloud
+    fast = Trajectory._trusted(np.arange(3.0), np.tile([1.0, 0, 0, 0], (3, 1)), np.zeros((3, 3)),
+                               points=cloud)
+    assert fast.points is cloud and fast.replace(times=fast.times + 1).points is cloud
+    assert Trajectory._trusted(np.arange(3.0), np.tile([1.0, 0, 0, 0], (3, 1)),
+                               np.zeros((3, 3))).points is None
+    with pytest.raises(CamsmoothError, match="points must be a PointCloud"):
+        Trajectory([0.0], [[1.0, 0, 0, 0]], [[0.0, 0, 0]], points=np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="PointCloud"):
+        Trajectory._trusted(np.arange(1.0), np.array([[1.0, 0, 0, 0]]), np.zeros((1, 3)),
+                            points=np.zeros((3, 3)))
+
+
+def test_write_colmap_writes_the_trajectory_points(tmp_path):
+    rng = np.random.default_rng(4)
+    xyz, rgb = rng.normal(size=(30, 3)), rng.integers(0, 256, (30, 3)).astype(np.uint8)
+    traj = _random_traj(4, seed=6).replace(points=PointCloud(xyz, rgb))
+    write_colmap(traj, tmp_path / "with")
+    got = _peer_cloud(pycolmap.Reconstruction(str(tmp_path / "with")))
+    order = np.lexsort(xyz.T)
+    back_xyz = np.array([v[0] for v in got.values()])
+    back_rgb = np.array([v[1] for v in got.values()])
+    back = np.lexsort(back_xyz.T)
+    np.testing.assert_array_equal(back_xyz[back], xyz[order])
+    np.testing.assert_array_equal(back_rgb[back], rgb[order])
+    write_colmap(traj.replace(points=None), tmp_path / "without")
+    assert pycolmap.Reconstruction(str(tmp_path / "without")).num_points3D() == 0
+
+
+def test_point_cloud_is_one_class_from_every_import():
+    from camsmooth.io import points as io_points
+    from camsmooth.trajectory import PointCloud as model_cloud
+
+    assert io_points.PointCloud is model_cloud is camsmooth.PointCloud is PointCloud

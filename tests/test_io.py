@@ -91,6 +91,40 @@ def test_json_roundtrip_keeps_names_cameras_metadata(tmp_path):
     assert doc["conventions"]["quaternion"] == "wxyz" and len(doc["cameras"]) == 1
 
 
+# One output name per writable format; each is read back by format guessing.
+WRITTEN_AS = {"tum": "a.tum", "euroc": "a.csv", "kitti": "a.txt", "json": "a.json", "colmap": "model",
+              "nerfstudio": "camera_path.json", "transforms": "transforms.json"}
+
+
+@pytest.mark.parametrize("fmt", sorted(WRITTEN_AS))
+def test_every_reader_leaves_json_metadata_and_typed_points(tmp_path, fmt):
+    """Metadata is plain JSON (it survives ``json.dumps`` unchanged); scene points are the
+    ``points`` attribute, never a metadata entry, and only formats that store points have them."""
+    rng = np.random.default_rng(1)
+    cloud = cs.PointCloud(rng.normal(size=(20, 3)), rng.integers(0, 256, (20, 3)))
+    traj = sample_traj().replace(points=cloud)
+    out = tmp_path / WRITTEN_AS[fmt]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # nerfstudio: approximating the distorted camera
+        cs.write(traj, out, format=fmt)
+        back = cs.read(out, format="kitti" if fmt == "kitti" else None)
+    assert json.loads(json.dumps(back.metadata)) == back.metadata
+    assert "points" not in back.metadata
+    if fmt == "colmap":
+        assert isinstance(back.points, cs.PointCloud)
+        np.testing.assert_allclose(back.points.xyz[np.lexsort(back.points.xyz.T)],
+                                   cloud.xyz[np.lexsort(cloud.xyz.T)], atol=1e-12)
+    else:
+        assert back.points is None
+
+
+def test_json_writer_leaves_points_out_of_metadata(tmp_path):
+    traj = sample_traj().replace(points=cs.PointCloud(np.zeros((3, 3))))
+    cs.write(traj, tmp_path / "a.json")
+    doc = json.loads((tmp_path / "a.json").read_text())
+    assert doc["metadata"] == {"source": "test", "fps": 10}
+
+
 def test_json_bad_input(tmp_path):
     p = write(tmp_path, "{not json", "x.json")
     with pytest.raises(cs.InputError, match="x.json:1: invalid JSON"):

@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
-from camsmooth import Camera, CamsmoothError, Trajectory
+from camsmooth import Camera, CamsmoothError, PointCloud, Trajectory
 from camsmooth.geometry import rotations as rt
 from camsmooth.io import write_tum
 from camsmooth.preview import DEBIAN_PACKAGES, Points, Renderer, RenderError, Scene, preview
@@ -291,6 +291,21 @@ def test_follow_view_uses_the_path_intrinsics(tmp_path):
     img = iio.imread(out)
     assert img.shape == (480, 640, 3)  # the path camera's own size
     assert img.std() > 5.0
+
+
+def test_a_point_cloud_renders_as_its_points_in_their_colours(tmp_path):
+    """A trajectory's ``PointCloud`` (uint8 colours) draws exactly like the same points given
+    as :class:`Points` with the colours scaled to [0, 1] by hand; other objects are refused."""
+    tr = circle_path(20)
+    rng = np.random.default_rng(2)
+    xyz = rng.uniform(-1, 1, size=(2000, 3)) * [1, 1, 0.3]
+    rgb = rng.integers(0, 256, (2000, 3)).astype(np.uint8)
+    a, b = tmp_path / "cloud.png", tmp_path / "points.png"
+    preview(tr, a, points=PointCloud(xyz, rgb), view="follow", progress=False)
+    preview(tr, b, points=Points(xyz, rgb / 255.0), view="follow", progress=False)
+    np.testing.assert_array_equal(iio.imread(a), iio.imread(b))
+    with pytest.raises(CamsmoothError, match="points must be Points, a PointCloud"):
+        preview(tr, tmp_path / "x.png", points=xyz, view="follow", progress=False)
 
 
 def test_contact_sheet_tiles():

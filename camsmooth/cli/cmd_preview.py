@@ -105,8 +105,7 @@ def run(args: argparse.Namespace) -> int:
         raise CamsmoothError("--eye is for --view fixed")
     points = args.points
     if points is None and Path(args.path).is_dir():
-        embedded = traj.metadata.get("points")
-        points = embedded if embedded is not None and hasattr(embedded, "xyz") else args.path
+        points = traj.points if traj.points is not None else args.path
     w, h = args.size if args.size else (None, None)
     result = preview(
         traj,

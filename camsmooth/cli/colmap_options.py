@@ -163,7 +163,7 @@ def export_options(
     if fmt == "colmap":
         opts["text"] = bool(args.colmap_text)
         opts["force"] = bool(args.force)
-        cloud = source.metadata.get("points")
+        cloud = source.points
         if args.colmap_points == "source" and cloud is not None and len(cloud):
             opts["points"] = cloud.xyz
             opts["colors"] = cloud.rgb

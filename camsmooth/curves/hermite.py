@@ -20,22 +20,20 @@ End conditions as for orientations: ``natural`` (zero acceleration at the ends),
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-from array_api_compat import array_namespace
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from camsmooth.curves.sbezier import END_CONDITIONS, KnotCurve, locate_segments
 from camsmooth.errors import CamsmoothError
-from camsmooth.geometry.quaternion import _is_tensor
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry.quaternion import QuatArray, QuatLike
 
 TANGENTS = ("bessel", "pchip")
 
 
-def bessel_tangents(h: Any, d: Any, end: str) -> Any:
+def bessel_tangents(h: QuatArray, d: QuatArray, end: str) -> QuatArray:
     """Bessel tangents ``(N, 3)`` from steps ``h (N-1,)`` and chord slopes ``d (N-1, 3)``."""
-    xp = array_namespace(h, d)
+    xp = qt.namespace(h, d)
     if h.shape[0] == 1:
         m = xp.concat([d, d], axis=0)
         return m * 0.0 if end == "clamped" else m
@@ -94,19 +92,10 @@ class HermiteCurve(KnotCurve):
     """A C1 piecewise cubic through ``positions (N, 3)`` at ``times (N,)`` seconds."""
 
     def __init__(
-        self, times: ArrayLike, positions: ArrayLike, end: str = "natural", tangents: str = "bessel"
+        self, times: QuatLike, positions: QuatLike, end: str = "natural", tangents: str = "bessel"
     ) -> None:
-        t = (
-            times
-            if hasattr(times, "__array_namespace__") or _is_tensor(times)
-            else np.asarray(times, dtype=np.float64)
-        )
-        p = (
-            positions
-            if hasattr(positions, "__array_namespace__") or _is_tensor(positions)
-            else np.asarray(positions, dtype=np.float64)
-        )
-        xp = array_namespace(t, p)
+        t, p = qt.asarray(times), qt.asarray(positions)
+        xp = qt.namespace(t, p)
         if end not in END_CONDITIONS:
             raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CONDITIONS)}")
         if tangents not in TANGENTS:
@@ -129,7 +118,7 @@ class HermiteCurve(KnotCurve):
         d = (p[1:] - p[:-1]) / h[:, None]
         if tangents == "pchip":
             m = pchip_tangents(np.asarray(h), np.asarray(d), end)
-            m = xp.asarray(m, dtype=p.dtype) if _is_tensor(p) else m
+            m = xp.asarray(m, dtype=p.dtype) if qt.is_tensor(p) else m
         else:
             m = bessel_tangents(h, d, end)
         self.times, self.keys, self.tangents, self.end, self.kind = t, p, m, end, tangents
@@ -146,9 +135,9 @@ class HermiteCurve(KnotCurve):
             axis=1,
         )
 
-    def derivative(self, t: Any, order: int = 0, clamp: bool = False) -> Any:
+    def derivative(self, t: QuatLike, order: int = 0, clamp: bool = False) -> QuatArray:
         """The ``order``-th time derivative (0: position, m; 1: velocity, m/s; ...)."""
-        xp = array_namespace(self.times)
+        xp = qt.namespace(self.times)
         idx, u, h = locate_segments(self.times, t, clamp)
         c = xp.take(self.coefficients, idx, axis=0)  # (M, 4, 3)
         # d^k/du^k of sum c_j u^j, then divide by h^k for time.
@@ -158,18 +147,18 @@ class HermiteCurve(KnotCurve):
             out = out * u[:, None] + fall * c[:, j]
         return out / h[:, None] ** order
 
-    def evaluate(self, t: Any, clamp: bool = False) -> Any:
+    def evaluate(self, t: QuatLike, clamp: bool = False) -> QuatArray:
         """Positions ``(M, 3)`` at times ``t``."""
         return self.derivative(t, 0, clamp)
 
     __call__ = evaluate
 
-    def velocity(self, t: Any, clamp: bool = False) -> Any:
+    def velocity(self, t: QuatLike, clamp: bool = False) -> QuatArray:
         return self.derivative(t, 1, clamp)
 
-    def acceleration(self, t: Any, clamp: bool = False) -> Any:
+    def acceleration(self, t: QuatLike, clamp: bool = False) -> QuatArray:
         return self.derivative(t, 2, clamp)
 
-    def jerk(self, t: Any, clamp: bool = False) -> Any:
+    def jerk(self, t: QuatLike, clamp: bool = False) -> QuatArray:
         return self.derivative(t, 3, clamp)
 

@@ -35,34 +35,34 @@ End conditions (the paper is silent on the first and last keys):
 * ``closed``: a loop; the last key must be the first rotation again, and the join gets the
   same time-aware tangent as an interior key, so the loop is C1 there too.
 
-Evaluation is written against the array API: the same code runs on NumPy and torch.
+Evaluation is written against the array API (:func:`camsmooth.geometry.quaternion.namespace`):
+the same code runs on NumPy and torch, and NumPy input never loads array_api_compat.
 Derivatives (angular velocity, acceleration, jerk) are exact, through :mod:`camsmooth.curves.jets`.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-from array_api_compat import array_namespace
 from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.curves import jets
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import LiftReport, lift
+from camsmooth.geometry.quaternion import QuatArray, QuatLike
 from camsmooth.timebase import format_seconds
 
 END_CONDITIONS = ("natural", "clamped", "closed")
 CLOSED_TOL_RAD = 1e-6  # how close the last key must be to the first for a closed curve
 
 
-def tangent_control_points(q_prev: Any, q_mid: Any, q_next: Any, h_in: Any, h_out: Any) -> tuple[Any, Any]:
+def tangent_control_points(q_prev: QuatArray, q_mid: QuatArray, q_next: QuatArray, h_in: QuatArray,
+                           h_out: QuatArray) -> tuple[QuatArray, QuatArray]:
     """The control points ``(a_n, b_n)`` around keys ``q_mid`` (time-aware Shoemake).
 
     ``h_in``, ``h_out``: the time steps before and after each key (seconds).
     """
-    xp = array_namespace(q_mid, h_in)
+    xp = qt.namespace(q_mid, h_in)
     v_in = qt.log(qt.multiply(qt.conjugate(q_prev), q_mid))
     v_out = qt.log(qt.multiply(qt.conjugate(q_mid), q_next))
     span = h_in + h_out
@@ -76,13 +76,13 @@ def tangent_control_points(q_prev: Any, q_mid: Any, q_next: Any, h_in: Any, h_ou
     return a, b
 
 
-def control_points(times: Any, keys: Any, end: str = "natural") -> tuple[Any, Any]:
+def control_points(times: QuatArray, keys: QuatArray, end: str = "natural") -> tuple[QuatArray, QuatArray]:
     """Inner control points of every segment: ``A[n] = a_n``, ``B[n] = b_{n+1}``.
 
     ``keys`` must already be lifted (consecutive dot products >= 0). Shapes: ``times (N,)``,
     ``keys (N, 4)``; returns two ``(N-1, 4)`` arrays.
     """
-    xp = array_namespace(times, keys)
+    xp = qt.namespace(times, keys)
     if end not in END_CONDITIONS:
         raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CONDITIONS)}")
     n = keys.shape[0]
@@ -108,7 +108,7 @@ def control_points(times: Any, keys: Any, end: str = "natural") -> tuple[Any, An
     return xp.concat([a0, a_mid], axis=0), xp.concat([b_mid, b_last], axis=0)
 
 
-def de_casteljau(q0: Any, a: Any, b: Any, q1: Any, u: Any) -> Any:
+def de_casteljau(q0: QuatArray, a: QuatArray, b: QuatArray, q1: QuatArray, u: QuatArray) -> QuatArray:
     """One spherical Bezier segment at local parameters ``u`` in [0, 1] (paper 4.3)."""
     p01 = qt.slerp(q0, a, u)
     p11 = qt.slerp(a, b, u)
@@ -118,7 +118,8 @@ def de_casteljau(q0: Any, a: Any, b: Any, q1: Any, u: Any) -> Any:
     return qt.slerp(p02, p12, u)
 
 
-def de_casteljau_jet(q0: Any, a: Any, b: Any, q1: Any, u: NDArray[np.float64], order: int) -> Any:
+def de_casteljau_jet(q0: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64],
+                     q1: NDArray[np.float64], u: NDArray[np.float64], order: int) -> jets.Jet:
     """Taylor coefficients in ``u`` (``(order+1, N, 4)``) of a segment at ``u``."""
     c = [jets.constant(x, order) for x in (q0, a, b, q1)]
     uj = jets.variable(u, order)
@@ -133,8 +134,8 @@ def de_casteljau_jet(q0: Any, a: Any, b: Any, q1: Any, u: NDArray[np.float64], o
 class KnotCurve:
     """What every curve on knots shares: ``times`` (the knots, seconds) and ``keys``."""
 
-    times: Any
-    keys: Any
+    times: QuatArray
+    keys: QuatArray
 
     def __len__(self) -> int:
         return int(self.keys.shape[0])
@@ -156,14 +157,10 @@ class SphericalBezier(KnotCurve):
     unit quaternions on the lifted chain.
     """
 
-    def __init__(self, times: ArrayLike, quaternions: ArrayLike, end: str = "natural") -> None:
-        xp = array_namespace(times, quaternions) if hasattr(times, "shape") else np
-        t = (
-            times
-            if hasattr(times, "__array_namespace__") or qt._is_tensor(times)
-            else np.asarray(times, dtype=np.float64)
-        )
+    def __init__(self, times: QuatLike, quaternions: QuatLike, end: str = "natural") -> None:
+        t = qt.asarray(times)
         q = qt.asquat(quaternions)
+        xp = qt.namespace(t)
         n = q.shape[0]
         if n < 2:
             raise CamsmoothError(f"an orientation curve needs at least 2 keys, got {n}")
@@ -172,8 +169,8 @@ class SphericalBezier(KnotCurve):
         if not bool(xp.all(t[1:] > t[:-1])):
             raise CamsmoothError("key times must increase strictly")
         q = qt.normalize(q)
-        if qt._is_tensor(q):
-            lifted, report = _lift_tensor(q)
+        if qt.is_tensor(q):
+            lifted, report = _lift_signs(q), None
         else:
             lifted, report = lift(q, t)
         if end == "closed" and float(qt.angle(lifted[0], lifted[-1])) > CLOSED_TOL_RAD:
@@ -187,14 +184,14 @@ class SphericalBezier(KnotCurve):
         self.lift_report: LiftReport | None = report
         self.a, self.b = control_points(t, lifted, end)
 
-    def locate(self, t: Any, clamp: bool = False) -> tuple[Any, Any]:
+    def locate(self, t: QuatLike, clamp: bool = False) -> tuple[QuatArray, QuatArray]:
         """Segment indices and local parameters ``u`` in [0, 1] of times ``t``."""
         idx, u, _ = locate_segments(self.times, t, clamp)
         return idx, u
 
-    def evaluate(self, t: Any, clamp: bool = False) -> Any:
+    def evaluate(self, t: QuatLike, clamp: bool = False) -> QuatArray:
         """Exact orientations ``(M, 4)`` at times ``t``, by De Casteljau with slerp."""
-        xp = array_namespace(self.times)
+        xp = qt.namespace(self.times)
         idx, u = self.locate(t, clamp)
         return de_casteljau(
             xp.take(self.keys, idx, axis=0),
@@ -233,24 +230,28 @@ class SphericalBezier(KnotCurve):
         return 2.0 * self._omega_jet(t, 2, clamp)[2]
 
 
-def _lift_tensor(q: Any) -> tuple[Any, None]:
-    """Hemisphere lift for torch tensors (no report): cumulative product of step signs."""
-    import torch
+def _lift_signs(q: QuatArray) -> QuatArray:
+    """Hemisphere lift without a report, in any array namespace (the tensor path).
 
-    d = (q[1:] * q[:-1]).sum(-1)
-    sign = torch.cat(
-        [torch.ones(1, dtype=q.dtype), torch.cumprod(torch.where(d < 0, -1.0, 1.0).to(q.dtype), 0)]
-    )
-    return q * sign[:, None], None
+    Key ``n`` flips when an odd number of the steps up to it have a negative dot product:
+    the sign is ``(-1)**(count of negative steps)``, the cumulative product of step signs.
+    The signs are constants, so gradients pass through unchanged.
+    """
+    xp = qt.namespace(q)
+    negative = xp.astype(xp.sum(q[1:] * q[:-1], axis=-1) < 0, q.dtype)
+    flips = xp.cumulative_sum(negative)  # small whole numbers: exact in floating point
+    sign = xp.concat([xp.ones_like(q[:1, 0]), 1.0 - 2.0 * (flips % 2.0)])
+    return q * sign[:, None]
 
 
-def locate_segments(knots: Any, t: Any, clamp: bool = False) -> tuple[Any, Any, Any]:
+def locate_segments(knots: QuatArray, t: QuatLike,
+                    clamp: bool = False) -> tuple[QuatArray, QuatArray, QuatArray]:
     """For times ``t``: segment indices, local parameters ``u`` in [0, 1] and segment lengths.
 
     Shared by every curve on knots. Times outside ``[knots[0], knots[-1]]`` are an error
     unless ``clamp`` (then they hold the end values).
     """
-    xp = array_namespace(knots)
+    xp = qt.namespace(knots)
     t = _as_times(t, knots)
     check_range(t, float(knots[0]), float(knots[-1]), clamp)
     idx = xp.clip(xp.searchsorted(knots, t, side="right") - 1, 0, knots.shape[0] - 2)
@@ -259,15 +260,15 @@ def locate_segments(knots: Any, t: Any, clamp: bool = False) -> tuple[Any, Any, 
     return idx, xp.clip((t - t0) / h, 0.0, 1.0), h
 
 
-def _as_times(t: Any, like: Any) -> Any:
-    if qt._is_tensor(like):
-        import torch
-
-        return torch.as_tensor(t, dtype=like.dtype).reshape(-1)
+def _as_times(t: QuatLike, like: QuatArray) -> QuatArray:
+    """Times ``t`` as a flat array of the knots' kind: float64 NumPy, or a tensor of their dtype."""
+    if qt.is_tensor(like):
+        xp = qt.namespace(like)
+        return xp.reshape(xp.asarray(t, dtype=like.dtype, device=like.device), (-1,))
     return np.asarray(t, dtype=np.float64).reshape(-1)
 
 
-def check_range(t: Any, t_start: float, t_end: float, clamp: bool) -> None:
+def check_range(t: QuatArray, t_start: float, t_end: float, clamp: bool) -> None:
     """Raise a clear error for times outside ``[t_start, t_end]`` unless clamping."""
     if clamp or t.shape[0] == 0:
         return

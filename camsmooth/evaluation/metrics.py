@@ -311,8 +311,8 @@ class Alignment:
         return {
             "kind": self.kind,
             "rotation": self.rotation.tolist(),
-            "rotation_angle_deg": float(np.degrees(
-                np.arccos(np.clip((np.trace(self.rotation) - 1) / 2, -1, 1)))),
+            "rotation_angle_deg": float(np.degrees(rotation_angle(rt.quat_from_matrix(self.rotation),
+                                                                  qt.IDENTITY))),
             "translation_m": self.translation.tolist(),
             "scale": float(self.scale),
         }
@@ -366,13 +366,10 @@ def align(matched: Matched, kind: AlignKind = "none") -> Alignment:
 def rotation_angle(p: ArrayLike, q: ArrayLike) -> Array:
     """The angle (radians, in ``[0, pi]``) of the rotation taking ``p`` to ``q``, sign-blind.
 
-    ``4 atan2(|p - q|, |p + q|)`` on the nearer sign: the 4-D arc between the quaternions is
-    half the rotation angle; the atan2 form keeps full accuracy for tiny angles.
+    :func:`camsmooth.geometry.quaternion.angle` on float64 NumPy arrays (any input is read
+    as one), accurate for tiny angles.
     """
-    p = np.asarray(p, float)
-    q = np.asarray(q, float)
-    q = np.where((np.sum(p * q, axis=-1) < 0)[..., None], -q, q)
-    return 4.0 * np.arctan2(np.linalg.norm(p - q, axis=-1), np.linalg.norm(p + q, axis=-1))
+    return qt.angle(np.asarray(p, float), np.asarray(q, float))
 
 
 

@@ -10,20 +10,29 @@ Conventions (DESIGN.md, binding):
   :mod:`camsmooth.geometry.rotations`.
 
 Every function broadcasts over leading axes. The core operations are written against the
-array API (via ``array_api_compat``), so the same code runs on NumPy arrays and on torch
-tensors, differentiably; that is how the torch backend avoids a second copy of the math.
+array API, through :func:`namespace` (NumPy for NumPy input, ``array_api_compat``'s namespace
+for torch tensors), so the same code runs on NumPy arrays and on torch tensors,
+differentiably; that is how the torch backend avoids a second copy of the math. The curves
+use the same :func:`namespace`, :func:`is_tensor` and :func:`asarray`.
 Small-angle branches use series so that nearly equal inputs keep full relative accuracy.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from types import ModuleType
+from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
-from array_api_compat import array_namespace
 from numpy.typing import ArrayLike, NDArray
 
+if TYPE_CHECKING:
+    import torch
+
 Array = NDArray[np.float64]
+#: What the functions here return: a float64 NumPy array, or a torch tensor for tensor input.
+QuatArray: TypeAlias = "NDArray[np.float64] | torch.Tensor"
+#: What they accept: anything NumPy reads as an array, or a torch tensor (kept as one).
+QuatLike: TypeAlias = "ArrayLike | torch.Tensor"
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -31,42 +40,48 @@ IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 _SINC_SERIES = 1e-3
 
 
-def _xp(*arrays: Any) -> Any:
-    """The array namespace of ``arrays``: NumPy itself for NumPy input (NumPy 2 implements the
-    array API in its main namespace, and array_api_compat's wrapper costs 0.17 s to import),
-    else array_api_compat's (torch)."""
+def is_tensor(x: object) -> bool:
+    """Whether ``x`` is a torch tensor (checked by its type's module: torch is not imported)."""
+    return type(x).__module__.startswith("torch")
+
+
+def namespace(*arrays: object) -> ModuleType:
+    """The array namespace of ``arrays``, the one backend switch of the array-API code.
+
+    NumPy itself for NumPy arrays and Python scalars (NumPy 2 implements the array API in its
+    main namespace, and array_api_compat's NumPy wrapper costs 0.17 s to import); otherwise
+    array_api_compat's namespace (torch), imported only then.
+    """
     if all(isinstance(a, (np.ndarray, np.generic, float, int)) for a in arrays):
         return np
+    from array_api_compat import array_namespace
+
     return array_namespace(*arrays)
 
 
-def asquat(q: ArrayLike) -> Any:
+def asarray(x: QuatLike) -> QuatArray:
+    """``x`` itself if it is already an array-API array or a tensor, else a float64 NumPy array."""
+    if hasattr(x, "__array_namespace__") or is_tensor(x):
+        return x
+    return np.asarray(x, dtype=np.float64)
+
+
+def asquat(q: QuatLike) -> QuatArray:
     """``q`` as a float64 array (NumPy unless already a tensor) with a last axis of 4."""
-    if not hasattr(q, "__array_namespace__") and not _is_tensor(q):
-        q = np.asarray(q, dtype=np.float64)
+    q = asarray(q)
     if tuple(q.shape[-1:]) != (4,):
         raise ValueError(f"quaternions need a last axis of length 4, got shape {tuple(q.shape)}")
     return q
 
 
-def _is_tensor(x: Any) -> bool:
-    return type(x).__module__.startswith("torch")
-
-
-def _vec(v: ArrayLike) -> Any:
-    if not hasattr(v, "__array_namespace__") and not _is_tensor(v):
-        v = np.asarray(v, dtype=np.float64)
-    return v
-
-
-def _norm(xp: Any, a: Any, keepdims: bool = False) -> Any:
+def _norm(xp: ModuleType, a: QuatArray, keepdims: bool = False) -> QuatArray:
     return xp.sqrt(xp.sum(a * a, axis=-1, keepdims=keepdims))
 
 
-def multiply(p: ArrayLike, q: ArrayLike) -> Any:
+def multiply(p: QuatLike, q: QuatLike) -> QuatArray:
     """Hamilton product ``p q`` (as rotations: apply ``q`` first, then ``p``)."""
     p, q = asquat(p), asquat(q)
-    xp = _xp(p, q)
+    xp = namespace(p, q)
     pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
     qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     return xp.stack(
@@ -80,33 +95,33 @@ def multiply(p: ArrayLike, q: ArrayLike) -> Any:
     )
 
 
-def conjugate(q: ArrayLike) -> Any:
+def conjugate(q: QuatLike) -> QuatArray:
     """``q* = (w, -x, -y, -z)``: the inverse of a unit quaternion."""
     q = asquat(q)
-    xp = _xp(q)
+    xp = namespace(q)
     return xp.concat([q[..., :1], -q[..., 1:]], axis=-1)
 
 
-def norm(q: ArrayLike) -> Any:
+def norm(q: QuatLike) -> QuatArray:
     """Euclidean norm over the last axis."""
     q = asquat(q)
-    return _norm(_xp(q), q)
+    return _norm(namespace(q), q)
 
 
-def inverse(q: ArrayLike) -> Any:
+def inverse(q: QuatLike) -> QuatArray:
     """``q^-1 = q* / |q|^2`` for any non-zero quaternion."""
     q = asquat(q)
-    xp = _xp(q)
+    xp = namespace(q)
     n2 = xp.sum(q * q, axis=-1, keepdims=True)
     if bool(xp.any(n2 == 0)):
         raise ValueError("the zero quaternion has no inverse")
     return conjugate(q) / n2
 
 
-def normalize(q: ArrayLike) -> Any:
+def normalize(q: QuatLike) -> QuatArray:
     """``q / |q|``; raises on a zero or non-finite quaternion."""
     q = asquat(q)
-    xp = _xp(q)
+    xp = namespace(q)
     if not bool(xp.all(xp.isfinite(q))):
         raise ValueError("quaternion has NaN or infinite components")
     n = _norm(xp, q, keepdims=True)
@@ -115,13 +130,13 @@ def normalize(q: ArrayLike) -> Any:
     return q / n
 
 
-def dot(p: ArrayLike, q: ArrayLike) -> Any:
+def dot(p: QuatLike, q: QuatLike) -> QuatArray:
     """4-D dot product ``p . q`` (the cosine of the arc between unit quaternions)."""
     p, q = asquat(p), asquat(q)
-    return _xp(p, q).sum(p * q, axis=-1)
+    return namespace(p, q).sum(p * q, axis=-1)
 
 
-def _cross(xp: Any, a: Any, b: Any) -> Any:
+def _cross(xp: ModuleType, a: QuatArray, b: QuatArray) -> QuatArray:
     return xp.stack(
         [
             a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
@@ -132,57 +147,57 @@ def _cross(xp: Any, a: Any, b: Any) -> Any:
     )
 
 
-def rotate(q: ArrayLike, v: ArrayLike) -> Any:
+def rotate(q: QuatLike, v: QuatLike) -> QuatArray:
     """Rotate 3-vectors ``v`` by unit quaternions ``q``: ``v' = q v q*``."""
-    q, v = asquat(q), _vec(v)
-    xp = _xp(q, v)
+    q, v = asquat(q), asarray(v)
+    xp = namespace(q, v)
     w, u = q[..., :1], q[..., 1:]
     # v' = v + 2w (u x v) + 2 u x (u x v): two cross products, no matrix.
     t = 2.0 * _cross(xp, u, v)
     return v + w * t + _cross(xp, u, t)
 
 
-def sinc(x: Any) -> Any:
+def sinc(x: QuatArray) -> QuatArray:
     """``sin(x)/x`` (unnormalised), with the series near 0; works on arrays and tensors."""
-    xp = _xp(x)
+    xp = namespace(x)
     small = xp.abs(x) < _SINC_SERIES
     xs = xp.where(small, xp.ones_like(x), x)
     x2 = x * x
     return xp.where(small, 1.0 - x2 / 6.0 + x2 * x2 / 120.0, xp.sin(xs) / xs)
 
 
-def exp(v: ArrayLike) -> Any:
+def exp(v: QuatLike) -> QuatArray:
     """Exponential of pure quaternions given as 3-vectors ``v`` (half-angle convention).
 
     ``exp(v) = (cos|v|, sin|v| v/|v|)``: a rotation by ``2|v|`` about ``v``.
     """
-    v = _vec(v)
-    xp = _xp(v)
+    v = asarray(v)
+    xp = namespace(v)
     a = _norm(xp, v, keepdims=True)
     return xp.concat([xp.cos(a), sinc(a) * v], axis=-1)
 
 
-def log(q: ArrayLike) -> Any:
+def log(q: QuatLike) -> QuatArray:
     """Logarithm of unit quaternions as 3-vectors: the inverse of :func:`exp`.
 
     Returns ``theta/2 * n`` with ``theta/2 = atan2(|xyz|, w)`` in ``[0, pi]``; the atan2 form
     keeps full accuracy near the identity, unlike ``arccos(w)``.
     """
     q = asquat(q)
-    xp = _xp(q)
+    xp = namespace(q)
     s = _norm(xp, q[..., 1:], keepdims=True)
     half = xp.atan2(s, q[..., :1])
     return q[..., 1:] / (sinc(half) * _norm(xp, q, keepdims=True))
 
 
-def power(q: ArrayLike, t: ArrayLike) -> Any:
+def power(q: QuatLike, t: QuatLike) -> QuatArray:
     """``q**t = exp(t log q)`` for unit ``q`` and real ``t`` (broadcast)."""
     lq = log(q)
-    t = _vec(t)
+    t = asarray(t)
     return exp(lq * t[..., None])
 
 
-def angle(p: ArrayLike, q: ArrayLike) -> Any:
+def angle(p: QuatLike, q: QuatLike) -> QuatArray:
     """Geodesic distance in SO(3) between the rotations ``p`` and ``q``, in radians.
 
     Sign-blind (``q`` and ``-q`` are the same rotation); in ``[0, pi]``. The arc between
@@ -191,12 +206,12 @@ def angle(p: ArrayLike, q: ArrayLike) -> Any:
     digits there).
     """
     p, q = asquat(p), asquat(q)
-    xp = _xp(p, q)
+    xp = namespace(p, q)
     q = xp.where(dot(p, q)[..., None] < 0, -q, q)
     return 4.0 * xp.atan2(_norm(xp, p - q), _norm(xp, p + q))
 
 
-def slerp(p: ArrayLike, q: ArrayLike, u: ArrayLike) -> Any:
+def slerp(p: QuatLike, q: QuatLike, u: QuatLike) -> QuatArray:
     """Spherical linear interpolation ``p (p^-1 q)^u`` along the great arc of S^3.
 
     Follows the arc from ``p`` to ``q`` as given (no sign flip: lift first to take the short
@@ -214,8 +229,8 @@ def slerp(p: ArrayLike, q: ArrayLike, u: ArrayLike) -> Any:
     orthogonal to ``p`` is taken (``p i``).
     """
     p, q = asquat(p), asquat(q)
-    u = _vec(u)
-    xp = _xp(p, q, u)
+    u = asarray(u)
+    xp = namespace(p, q, u)
     u = u[..., None]
     m = p + q
     d = q - p
@@ -232,10 +247,10 @@ def slerp(p: ArrayLike, q: ArrayLike, u: ArrayLike) -> Any:
     return out
 
 
-def canonical(q: ArrayLike) -> Any:
+def canonical(q: QuatLike) -> QuatArray:
     """The representative with ``w >= 0`` (ties broken by the first non-zero component)."""
     q = asquat(q)
-    xp = _xp(q)
+    xp = namespace(q)
     lead = q[..., 0]
     for k in (1, 2, 3):
         lead = xp.where(lead != 0, lead, q[..., k])

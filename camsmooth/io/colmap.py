@@ -33,8 +33,7 @@ from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.rotations import quat_from_xyzw, xyzw_from_quat
 from camsmooth.io.atomic import atomic_dir
 from camsmooth.io.colmap_files import MAX_CENTRE_DISTANCE, load_reconstruction, locate_model, read_points3d
-from camsmooth.io.points import PointCloud
-from camsmooth.trajectory import Camera, Trajectory
+from camsmooth.trajectory import Camera, PointCloud, Trajectory
 
 __all__ = [
     "read_colmap",
@@ -257,13 +256,11 @@ def write_colmap(
 
     The folder is written whole or not at all (it replaces an existing one); its parent
     must exist. See :func:`build_reconstruction` for ids, names and ``observations``.
-    ``points``/``colors`` default to the trajectory's own ``metadata["points"]`` when it
-    holds a :class:`camsmooth.io.points.PointCloud` and no observations are given.
+    ``points``/``colors`` default to the trajectory's own scene points (``traj.points``, a
+    :class:`~camsmooth.trajectory.PointCloud`) when it has some and no observations are given.
     """
-    if points is None and observations is None:
-        cloud = traj.metadata.get("points")
-        if cloud is not None and hasattr(cloud, "xyz") and len(cloud):
-            points, colors = cloud.xyz, cloud.rgb
+    if points is None and observations is None and traj.points is not None and len(traj.points):
+        points, colors = traj.points.xyz, traj.points.rgb
     for i, name in enumerate(traj.names or ()):
         if not name or "\0" in name or (text and any(c.isspace() for c in name)):
             why = ("is empty" if not name else "has a NUL" if "\0" in name
@@ -363,8 +360,9 @@ def read_colmap(
       (:func:`camsmooth.geometry.ordering.tour`, ``tour_angle_weight`` is its ``angle_weight``),
       beginning near the first image by name; times ``index / fps``.
     * Poses world_from_cam (see the module notes), names, one :class:`Camera` per pose,
-      and ``metadata``: source, layout, counts, ``image_ids``, ``camera_ids`` and, with
-      ``points=True``, ``"points"``: a :class:`camsmooth.io.points.PointCloud`.
+      ``metadata`` (JSON values): source, layout, counts, ``image_ids``, ``camera_ids``
+      and, with ``points=True``, ``num_points3D``; with ``points=True`` the model's 3D
+      points are the trajectory's ``points`` (a :class:`~camsmooth.trajectory.PointCloud`).
     """
     folder, ext = locate_model(path)
     _check_read_options(order, time_from_name, fps)
@@ -376,11 +374,11 @@ def read_colmap(
     )
     meta = dict(traj.metadata)
     meta.update(source=str(folder), layout="binary" if ext == ".bin" else "text")
+    cloud = None
     if points:
         cloud = read_points3d(folder, ext, hint)
-        meta["points"] = cloud
         meta["num_points3D"] = len(cloud)
-    return traj.replace(metadata=meta)
+    return traj.replace(metadata=meta, points=cloud)
 
 
 def _check_read_options(order: str, time_from_name: bool, fps: float) -> None:

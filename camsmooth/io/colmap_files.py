@@ -54,7 +54,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from camsmooth.errors import InputError
-from camsmooth.io.points import PointCloud
+from camsmooth.trajectory import PointCloud
 
 __all__ = ["MAX_CENTRE_DISTANCE", "locate_model", "check_binary_model", "check_values",
            "read_points3d", "load_reconstruction", "ImageTable", "RigTable", "FrameTable",

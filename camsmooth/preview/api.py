@@ -31,7 +31,7 @@ from camsmooth.preview.renderer import Points
 from camsmooth.preview.scene import SceneLayout, build_scene
 from camsmooth.preview.sources import as_points, load_points
 from camsmooth.preview.views import VIEWS, fit_camera, interpolate_poses, look_at, orbit_poses, top_pose
-from camsmooth.trajectory import Trajectory
+from camsmooth.trajectory import PointCloud, Trajectory
 
 __all__ = ["preview", "PreviewResult", "plan_view"]
 
@@ -154,7 +154,7 @@ def preview(
     reference: Trajectory | None = None,
     raw: Trajectory | None = None,
     keys: Trajectory | None = None,
-    points: Points | str | os.PathLike[str] | Any | None = None,
+    points: Points | PointCloud | str | os.PathLike[str] | None = None,
     view: str = "orbit",
     frames: int | None = None,
     fps: float = 30.0,
@@ -179,10 +179,11 @@ def preview(
     seconds after the path's start, default mid-path, or a ``sheet`` "COLSxROWS" contact
     sheet).
 
-    ``points``: a :class:`Points`, a :class:`camsmooth.io.points.PointCloud`, or a path to a PLY
-    file or COLMAP model folder. ``up``: the world up direction (default: guessed from the
-    cameras). ``workers``: render processes, or ``"auto"``. Sizes in pixels; ``fps`` frames
-    per second of video. ``title``: the top-right text (None: the view's name; "": none).
+    ``points``: a :class:`Points`, a :class:`~camsmooth.trajectory.PointCloud` (such as a COLMAP
+    trajectory's ``points``), or a path to a PLY file or COLMAP model folder. ``up``: the
+    world up direction (default: guessed from the cameras). ``workers``: render processes, or
+    ``"auto"``. Sizes in pixels; ``fps`` frames per second of video. ``title``: the top-right
+    text (None: the view's name; "": none).
     Raises :class:`CamsmoothError` on bad input, before writing anything.
     """
     started = time.perf_counter()
@@ -207,8 +208,11 @@ def preview(
         raise CamsmoothError("a contact sheet is a PNG: give an output ending in .png")
     if isinstance(points, (str, os.PathLike)):
         points = load_points(points)
+    elif isinstance(points, PointCloud):
+        points = as_points(points.xyz, points.rgb)
     elif points is not None and not isinstance(points, Points):
-        points = as_points(points.xyz, getattr(points, "rgb", None))
+        raise CamsmoothError(f"points must be Points, a PointCloud or a file path, "
+                             f"got {type(points).__name__}")
     follow = view == "follow"
     if follow and points is None:
         raise CamsmoothError("the follow view renders the scene points: give `points` (a PLY "
