@@ -8,7 +8,7 @@ VENV       ?= .venv
 TORCH_SPEC ?= torch==2.13.0
 DEMO_DIR   ?= demo-out
 BIN        := $(VENV)/bin
-# What open3d's offscreen renderer needs (DESIGN.md): import fails without libusb.
+# What open3d's offscreen renderer needs (measured: its import fails without libusb).
 APT_PACKAGES := libusb-1.0-0 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri
 
 .PHONY: all demo test lint bench system-deps venv clean

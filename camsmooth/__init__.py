@@ -3,7 +3,7 @@
 Shoemake's spherical Bezier orientation curves (SIGGRAPH 1985) with positions on the same
 knots, fitted to COLMAP or AprilTag poses and sampled into fly-throughs.
 
-Conventions (binding; DESIGN.md): quaternions ``(w, x, y, z)``, Hamilton product, unit norm;
+Conventions (binding; docs/conventions.md): quaternions ``(w, x, y, z)``, Hamilton product, unit norm;
 poses world_from_cam (rotation ``R_wc``, camera centre ``c``); camera axes x right, y down,
 z forward; time in seconds; radians in the API, degrees on the command line.
 """

@@ -1,6 +1,6 @@
 """Camera intrinsics and trajectories: the plain data every camsmooth stage passes on.
 
-Conventions (DESIGN.md, binding):
+Conventions (binding; docs/conventions.md):
 
 * poses are **world_from_cam**: ``quaternions`` (wxyz) rotate camera-frame vectors into the
   world, ``positions`` are the camera centres in world coordinates (metres, or the model's

@@ -1,6 +1,6 @@
 """Unit-quaternion algebra on arrays.
 
-Conventions (DESIGN.md, binding):
+Conventions (binding; docs/conventions.md):
 
 * quaternions are float64 arrays of shape ``(..., 4)``, scalar first: ``(w, x, y, z)``;
 * the product is Hamilton's, ``i**2 = j**2 = k**2 = ijk = -1``;

@@ -1,6 +1,6 @@
 """COLMAP models in and out, through pycolmap (binary ``.bin`` or text ``.txt`` layouts).
 
-Conventions at this boundary (DESIGN.md):
+Conventions at this boundary (docs/conventions.md):
 
 * COLMAP stores **cam_from_world** ``(R_cw, t)``; camsmooth stores world_from_cam, so
   ``q_wc = conj(q_cw)`` and the camera centre is ``c = -R_cw^T t``.

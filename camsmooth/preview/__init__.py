@@ -3,7 +3,7 @@
 The path is a thick tube with camera frustums, beside the reference (ground truth) and the
 raw input in their own colours, over the scene's points, with a legend; views orbit, top,
 follow (through the path's own cameras) and fixed. Rendering uses Open3D's legacy
-``Visualizer`` offscreen through EGL (Mesa llvmpipe on CPU; DESIGN.md); where it cannot
+``Visualizer`` offscreen through EGL (Mesa llvmpipe on CPU); where it cannot
 render, :class:`RenderError` names the Debian packages to install.
 
 Modules: :mod:`.geometry` (tube and frustum meshes, NumPy), :mod:`.views` (view cameras),

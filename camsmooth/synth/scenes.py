@@ -4,7 +4,7 @@ Every scene is a function of time in seconds (no per-frame state), so any rate a
 be sampled and the same ``seed`` gives the same scene. The registry :data:`SCENES` maps a name
 to a :data:`SceneFunction`; other modules add scenes with :func:`register_scene`.
 
-Conventions (DESIGN.md): world z is up (gravity along -z), metres; poses are world_from_cam
+Conventions (docs/conventions.md): world z is up (gravity along -z), metres; poses are world_from_cam
 with OpenCV camera axes (x right, y down, z forward); quaternions wxyz; time in seconds.
 
 Scenes
