@@ -23,12 +23,10 @@ seconds. Import the submodules directly (they load OpenCV). Rendered tag sequenc
 
 from __future__ import annotations
 
+from camsmooth.lazy import lazy_attributes
+
 __all__ = ["detect_trajectory"]
 
 
-def __getattr__(name: str):  # noqa: ANN202 - lazy: importing camsmooth must not load OpenCV
-    if name == "detect_trajectory":
-        from camsmooth.apriltag.pipeline import detect_trajectory
-
-        return detect_trajectory
-    raise AttributeError(name)
+# lazy: importing camsmooth must not load OpenCV
+__getattr__ = lazy_attributes(__name__, {"detect_trajectory": "pipeline"})

@@ -23,10 +23,10 @@ output appears whole or not at all.
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from camsmooth.io.formats import FORMATS, READ_FORMATS, WRITE_FORMATS
+from camsmooth.lazy import lazy_attributes
 
 if TYPE_CHECKING:
     from camsmooth.io.dispatch import (
@@ -64,9 +64,4 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(import_module(f"{__name__}.{_LAZY[name]}"), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY)
