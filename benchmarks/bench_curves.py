@@ -60,7 +60,7 @@ def main() -> None:
             "camsmooth fast (orientation + position)",
             best_rate(lambda: fast(t), len(t)),
             f"table {setup * 1e3:.0f} ms, {len(fast)} pieces, checked error "
-            f"{path.info['fast_table']['max_error_rad']:.1e} rad",
+            f"{path.fast_table_error:.1e} rad",
         )
     )
     sub = t[:: max(1, len(t) // 200_000)]

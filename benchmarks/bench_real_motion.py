@@ -79,7 +79,7 @@ def main() -> None:
                     path = cs.fit(est, smooth="auto")
                 smooth = path.sample(est.times)
                 spent += time.perf_counter() - t0
-                rejected += len(path.info["rejected_frames"])
+                rejected += len(path.report.smoothing.rejected_frames)
                 frames += len(est)
                 dev = max(dev, float(np.degrees(qt.angle(smooth.quaternions, est.quaternions).max())))
                 for i, traj in enumerate((est, smooth)):

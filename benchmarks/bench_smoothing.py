@@ -149,13 +149,13 @@ def evaluate(name, obs, inlier, gt):
     path = cs.fit(obs, smooth="auto")
     dt = time.perf_counter() - t0
     est = path.sample(obs.times)
-    sm = path.info["smooth"]
+    sm = path.report.smoothing
     add(
         "camsmooth --smooth auto",
         est.quaternions,
         est.positions,
-        f"{dt:.2f} s; levels {sm['rotation_level_s']:.2g} s / {sm['position_level_s']:.2g} s; "
-        f"{len(path.info['rejected_frames'])} rejected ({(~inlier).sum()} true outliers)",
+        f"{dt:.2f} s; levels {sm.rotation_level_s:.2g} s / {sm.position_level_s:.2g} s; "
+        f"{len(sm.rejected_frames)} rejected ({(~inlier).sum()} true outliers)",
     )
     orc, oinfo = oracle_fit(obs, inlier, gt)
     add(

@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from camsmooth.curves.path import PosePath
     from camsmooth.fitting.batch import fit_many
     from camsmooth.fitting.interpolate import fit
+    from camsmooth.fitting.reports import FitReport
     from camsmooth.geometry.lift import LiftReport, lift
     from camsmooth.io import read, write
     from camsmooth.timebase import TimeOrigin
@@ -29,6 +30,7 @@ if TYPE_CHECKING:
 __all__ = [
     "__version__",
     "Camera",
+    "FitReport",
     "CamsmoothError",
     "InputError",
     "PointCloud",
@@ -50,7 +52,7 @@ _LAZY = {
     "Camera": "trajectory", "PointCloud": "trajectory", "Trajectory": "trajectory",
     "PosePath": "curves.path", "TimeOrigin": "timebase",
     "LiftReport": "geometry.lift", "lift": "geometry.lift", "fit": "fitting.interpolate",
-    "fit_many": "fitting.batch", "read": "io", "write": "io",
+    "fit_many": "fitting.batch", "read": "io", "write": "io", "FitReport": "fitting.reports",
 }
 
 

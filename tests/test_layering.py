@@ -37,11 +37,26 @@ def _part(path: Path) -> str:
     return rel.parts[0].removesuffix(".py")
 
 
+def _runtime_nodes(tree: ast.AST):
+    """Every node except those under ``if TYPE_CHECKING:`` (an annotation may name the type
+    a higher layer hands down, such as the report a PosePath carries; nothing is imported)."""
+    todo = [tree]
+    while todo:
+        node = todo.pop()
+        yield node
+        for child in ast.iter_child_nodes(node):
+            test = child.test if isinstance(child, ast.If) else None
+            if isinstance(test, ast.Name) and test.id == "TYPE_CHECKING":
+                todo.extend(child.orelse)
+                continue
+            todo.append(child)
+
+
 def _imports(path: Path):
-    """``(line, top-level part of camsmooth imported)`` for every import of the package,
+    """``(line, top-level part of camsmooth imported)`` for every import of the package run
     at module level or inside functions (a lazy import is still a dependency)."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
-    for node in ast.walk(tree):
+    for node in _runtime_nodes(tree):
         if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             names = [node.module]
             if node.module == "camsmooth":

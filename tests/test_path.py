@@ -40,7 +40,7 @@ def test_fast_table_matches_exact_curve_within_1e_10_rad():
     # Unsorted times take the gather route: same values.
     perm = np.random.default_rng(1).permutation(len(t))[:5000]
     np.testing.assert_allclose(path.evaluate_fast(t[perm]), fast[perm], atol=1e-15)
-    assert path.info["fast_table"]["max_error_rad"] < 1e-10
+    assert path.fast_table_error is not None and path.fast_table_error < 1e-10
 
 
 def test_sample_modes():
@@ -118,7 +118,7 @@ def test_fit_keys_every_k_and_closed_loop():
     path = cs.fit(traj, keys="every:4")
     np.testing.assert_array_equal(path.knots, traj.times[[0, 4, 8, 12, 16, 20, 24]])
     loop = cs.fit(traj, end="closed")
-    assert loop.info.get("closed_by_appending_first_pose")
+    assert loop.report.closed_loop and not path.report.closed_loop
     w = loop.angular_velocity([loop.t_start, loop.t_end])
     np.testing.assert_allclose(w[0], w[1], atol=1e-10)
     np.testing.assert_allclose(loop.velocity([loop.t_start])[0], loop.velocity([loop.t_end])[0], atol=1e-10)
@@ -157,3 +157,33 @@ def test_cam_from_world_roundtrip():
     # c = -R_cw^T t
     R_cw = rt.matrix_from_quat(q_cw)
     np.testing.assert_allclose(-np.einsum("nji,nj->ni", R_cw, t_cw), traj.positions, atol=1e-12)
+
+
+def test_fit_report_of_an_interpolating_fit_is_frozen_and_kept_by_sampling():
+    import dataclasses
+    import json
+
+    from camsmooth.curves.hermite import TANGENTS
+    from camsmooth.curves.sbezier import END_CONDITIONS
+    from camsmooth.fitting.options import END_CHOICES, TANGENT_CHOICES
+
+    assert END_CHOICES == END_CONDITIONS and TANGENT_CHOICES == TANGENTS  # one vocabulary
+    traj = random_walk(60)
+    flips = int((np.einsum("ij,ij->i", traj.quaternions[1:], traj.quaternions[:-1]) < 0).sum())
+    path = cs.fit(traj, keys="every:3")
+    rep = path.report
+    assert rep.keys == len(path.knots) == 21 and rep.input_poses == 60 and rep.smoothing is None
+    assert rep.keyframes is None and not rep.closed_loop
+    assert rep.lift.flipped.size > 0 and flips > 0  # the walk has sign flips for the lift to undo
+    assert rep.summary().startswith(f"lift: {len(rep.lift.flipped)} quaternion signs corrected")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        rep.keys = 3
+    with pytest.raises(AttributeError):
+        path.report = None
+    before = json.dumps(rep.to_dict())
+    assert path.fast_table_error is None
+    path.sample(n=20_000)  # builds the fast table: the path's own state, not the report
+    assert path.fast_table_error is not None and json.dumps(path.report.to_dict()) == before
+    other = path.with_report(None)
+    assert other.report is None and path.report is rep
+    np.testing.assert_array_equal(other.sample(n=50).positions, path.sample(n=50).positions)

@@ -49,13 +49,13 @@ def test_auto_smoothing_halves_the_error_and_finds_the_outliers():
     assert rms(qt.angle(est.quaternions, gt.quaternions)) < 0.5 * raw_r
     assert rms(np.linalg.norm(est.positions - gt.positions, axis=1)) < 0.5 * raw_p
     rejected = np.zeros(len(obs), bool)
-    rejected[path.info["rejected_frames"]] = True
+    rejected[path.report.smoothing.rejected_frames] = True
     assert (rejected & out).sum() >= 0.9 * out.sum()  # found them
     assert (rejected & ~out).sum() <= 0.02 * len(obs)  # and little else
-    info = path.info["smooth"]
-    assert info["chosen_by"] == "cross-validation"
-    assert 0.7 < info["rotation_noise_deg"] < 1.4  # 1 degree per axis was added
-    assert 0.007 < info["position_noise_m"] < 0.014
+    sm = path.report.smoothing
+    assert sm.chosen_by == "cross-validation"
+    assert 0.7 < sm.rotation_noise_deg < 1.4  # 1 degree per axis was added
+    assert 0.007 < sm.position_noise_m < 0.014
 
 
 def test_sign_flips_do_not_change_the_result():
@@ -124,7 +124,7 @@ def test_gaps_are_bridged_and_reported():
     obs, _ = noisy(gt, outliers=0.0)
     keep = np.r_[0:100, 160:300]  # a 2 s hole
     path = cs.fit(obs.select(keep), smooth="auto")
-    assert path.info["gaps"] == [100]
+    assert path.report.smoothing.gaps.tolist() == [100]
     inside = np.linspace(obs.times[100], obs.times[159], 50)
     err = np.linalg.norm(path.position(inside) - gt.positions[np.searchsorted(gt.times, inside)], axis=1)
     assert err.max() < 0.2  # the smooth route is bridged, not invented wildly
@@ -152,6 +152,35 @@ def test_keys_every_k_and_auto_keyframes():
     t = np.linspace(obs.times[0], obs.times[-1], 3001)
     assert np.degrees(float(qt.angle(few.orientation(t), dense.orientation(t)).max())) <= 0.2 + 1e-9
     assert np.abs(few.position(t) - dense.position(t)).max() <= 0.005 + 1e-9
+    kf = few.report.keyframes
+    assert dense.report.keyframes is None and path.report.smoothing.knot_step_frames == 10
+    assert (kf.keys, kf.candidates, kf.tolerance_deg) == (len(few.knots), len(dense.knots), 0.2)
+    assert few.report.keys == len(few.knots) and dense.report.keys == len(dense.knots)
+    assert few.report.summary().splitlines()[-1] == (
+        f"keyframes: {len(few.knots)} of {len(dense.knots)} keys keep the path within 0.2 deg and 0.005 m"
+    )
+
+
+def test_smoothing_report_lists_the_rejected_frames_read_only_and_as_json():
+    import json
+
+    gt = truth()
+    obs, out = noisy(gt)
+    rep = cs.fit(obs, smooth="auto").report
+    sm = rep.smoothing
+    assert rep.input_poses == len(obs) and sm.knots == rep.keys
+    rejected = sm.rejected_frames
+    assert len(rejected) >= 0.9 * out.sum() and np.all(np.diff(rejected) > 0)
+    with pytest.raises(ValueError):
+        rejected[0] = 1  # the report's arrays cannot be changed
+    lines = rep.summary().splitlines()
+    assert lines[1].startswith("smoothing (cross-validation): rotation level ")
+    assert lines[2] == (f"outliers: {len(rejected)} frames rejected (indices "
+                        + ", ".join(str(i) for i in rejected[:10]) + ", ...)")
+    d = json.loads(json.dumps(rep.to_dict()))
+    assert d["smoothing"]["rejected_frames"] == rejected.tolist()
+    assert len(d["smoothing"]["rejected_residuals"]["rotation_deg"]) == len(rejected)
+    assert d["smoothing"]["chosen_by"] == "cross-validation" and d["keyframes"] is None
 
 
 def test_bad_input():
@@ -190,7 +219,7 @@ def test_planar_flip_alternatives_are_resolved():
     )
     path = cs.fit(primary, smooth="auto", alternatives=other)
     chosen = np.zeros(len(obs), bool)
-    chosen[path.info["alternatives_chosen"]] = True
+    chosen[path.report.smoothing.alternatives_chosen] = True
     assert (chosen == flip).mean() > 0.98
     clean = cs.fit(obs, smooth="auto").sample(obs.times)
     est = path.sample(obs.times)

@@ -59,7 +59,7 @@ def test_accurate_input_comes_back_as_it_was(scene, hz):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # nothing to warn about either
         path = cs.fit(traj, smooth="auto")
-    assert len(path.info["rejected_frames"]) <= 0.01 * len(traj)
+    assert len(path.report.smoothing.rejected_frames) <= 0.01 * len(traj)
     out = path.sample(traj.times)
     rot_scale, pos_scale = _motion_scale(traj)
     assert float(qt.angle(out.quaternions, traj.quaternions).max()) <= 1e-3 * rot_scale
@@ -138,8 +138,8 @@ def test_small_levels_never_leave_a_stretch_free(seed, level, kind, bursts):
     qi, _ = lift(est.quaternions)
     loc_r, loc_p = _local_motion(qi, est.positions)
     listed = np.zeros(len(est), bool)
-    listed[path.info["rejected_frames"]] = True
-    assert len(path.info["rejected_residuals"]["rotation_deg"]) == listed.sum()
+    listed[path.report.smoothing.rejected_frames] = True
+    assert len(path.report.smoothing.rejected_rotation_deg) == listed.sum()
     tol = 1e-9 * (1.0 + np.abs(est.positions).max())
     far = ((qt.angle(out.quaternions, qi) > 2.0 * loc_r + 1e-9)
            | (np.linalg.norm(out.positions - est.positions, axis=1) > 2.0 * loc_p + tol))
@@ -152,7 +152,7 @@ def test_level_zero_interpolates_the_kept_frames():
     q[50] = qt.multiply(q[50], qt.exp([0.0, 0.4, 0.0]))  # one 46 deg outlier
     est = cs.Trajectory(gt.times, q, p)
     path = cs.fit(est, smooth=0)
-    assert path.info["rejected_frames"] == [50]
+    assert path.report.smoothing.rejected_frames.tolist() == [50]
     keep = np.ones(len(est), bool)
     keep[50] = False
     out = path.sample(est.times)

@@ -263,7 +263,8 @@ def test_fit_does_not_depend_on_the_block_size(level, monkeypatch):
         blocked = cs.fit(traj, smooth=level)
     assert float(qt.angle(whole.orientation_curve.keys, blocked.orientation_curve.keys).max()) < TOL
     np.testing.assert_allclose(whole.position_curve.keys, blocked.position_curve.keys, rtol=0, atol=TOL)
-    assert whole.info["rejected_frames"] == blocked.info["rejected_frames"]
+    np.testing.assert_array_equal(whole.report.smoothing.rejected_frames,
+                                  blocked.report.smoothing.rejected_frames)
 
 
 def test_what_a_smoother_holds_is_linear_in_the_samples():

@@ -281,8 +281,8 @@ def _run_batch(args: argparse.Namespace, inputs: list, fit_options: dict) -> int
             out = _sample(path, traj, args)
             camsmooth.write(out, tmp / name, format=fmt)
             if not args.quiet:
-                level = path.info.get("smooth")
-                how = f", smoothing level {level['rotation_level_s']:.3g} s" if level else ""
+                sm = path.report.smoothing if path.report is not None else None
+                how = f", smoothing level {sm.rotation_level_s:.3g} s" if sm is not None else ""
                 print(f"{names[name]}: {len(traj)} poses -> {len(out)} frames{how}", file=sys.stderr)
     if not args.quiet:
         print(f"wrote {len(inputs)} trajectories into {args.output}", file=sys.stderr)
@@ -295,34 +295,10 @@ def _summary(
     """What was read, fitted and written, for the terminal."""
     from camsmooth.timebase import describe_span
 
-    info = path.info
     lines = [f"read {len(traj)} poses from {args.input} "
              f"({describe_span(traj.times[0], traj.times[-1], traj.time_origin)})"]
-    lift = info.get("lift")
-    if lift:
-        extra = ""
-        if lift["ambiguous"]:
-            extra += f", {len(lift['ambiguous'])} steps near 180 deg (ambiguous)"
-        if lift["gaps"]:
-            extra += f", {len(lift['gaps'])} large time gaps"
-        lines.append(f"lift: {lift['flipped']} quaternion signs corrected{extra}")
-    sm = info.get("smooth")
-    if sm is not None:
-        lines.append(
-            f"smoothing ({sm['chosen_by']}): rotation level {sm['rotation_level_s']:.3g} s, position level "
-            f"{sm['position_level_s']:.3g} s; residual noise about {sm['rotation_noise_deg']:.3g} deg and "
-            f"{sm['position_noise_m'] * 100:.3g} cm per axis; {sm['knots']} knots"
-        )
-        rejected = info.get("rejected_frames", [])
-        if rejected:
-            shown = ", ".join(str(i) for i in rejected[:10]) + (", ..." if len(rejected) > 10 else "")
-            lines.append(f"outliers: {len(rejected)} frames rejected (indices {shown})")
-        if info.get("gaps"):
-            lines.append(f"gaps: {len(info['gaps'])} bridged, before frames {info['gaps'][:10]}")
-    if "keyframes" in info:
-        kf = info["keyframes"]
-        lines.append(f"keyframes: {kf['keys']} of {kf['candidates']} keys keep the path within "
-                     f"{kf['tolerance_deg']} deg and {kf['tolerance_m']} m")
+    if path.report is not None:  # lift, smoothing, keyframes
+        lines += path.report.summary_lines()
     lines.append(
         f"path: {len(path.knots)} keys, end={args.end}, "
         f"{describe_span(path.t_start, path.t_end, path.time_origin)}"

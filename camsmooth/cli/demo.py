@@ -348,7 +348,7 @@ def _real_sample(
     cio.write(fly, out / "camera_path.json", format="nerfstudio")
     cio.write(fly, out / "flythrough.tum")
     cio.write(fly, out / "sparse", format="colmap")
-    cloud = traj.metadata.get("points")
+    cloud = traj.points
     pts = as_points(np.array(cloud.xyz), np.array(cloud.rgb)) if cloud is not None else None
     preview(
         fly,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import warnings
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -16,6 +16,9 @@ from camsmooth.errors import CamsmoothError
 from camsmooth.geometry.quaternion import angle, conjugate, multiply
 from camsmooth.timebase import TimeOrigin
 from camsmooth.trajectory import Camera, Trajectory, check_times
+
+if TYPE_CHECKING:  # the fitting package builds on this module: no import at run time
+    from camsmooth.fitting.reports import FitReport
 
 Array = NDArray[np.float64]
 
@@ -32,7 +35,8 @@ class PosePath:
 
     Evaluate it at any times inside ``[t_start, t_end]``; outside, a clear error unless
     ``clamp=True`` (which holds the end poses). :meth:`sample` returns a :class:`Trajectory`.
-    ``info`` records how the path was fitted (keys used, smoothing, outliers).
+    ``report`` (a frozen :class:`~camsmooth.fitting.reports.FitReport`, ``None`` for a path
+    made by hand) records how the path was fitted: keys used, lift, smoothing, outliers.
 
     Two clocks (see :mod:`camsmooth.timebase`): the path is evaluated at times on its
     trajectory's clock (seconds from ``time_origin``, which samples carry on to writers);
@@ -46,7 +50,7 @@ class PosePath:
         orientation: SphericalBezier,
         position: HermiteCurve,
         camera: Camera | None = None,
-        info: dict[str, Any] | None = None,
+        report: FitReport | None = None,
         *,
         time_origin: TimeOrigin | None = None,
         clock_offset: float = 0.0,
@@ -56,16 +60,29 @@ class PosePath:
         self.orientation_curve = orientation
         self.position_curve = position
         self.camera = camera
-        self.info = dict(info or {})
+        self._report = report
         self.time_origin = time_origin or TimeOrigin()
         self.clock_offset = float(clock_offset)
         self._table: PiecewisePolynomial | None = None
         self._table_failed = False
+        self._table_error: float | None = None  # the table's largest error (rad), once built
         self._dtable: PiecewisePolynomial | None = None
         self._finite: bool | None = None
         self._arc: dict[tuple[str, float], ArcLengthTable] = {}
 
     # -- basic facts --------------------------------------------------------------------
+
+    @property
+    def report(self) -> FitReport | None:
+        """How the path was fitted (read-only; :meth:`with_report` gives a copy with another)."""
+        return self._report
+
+    @property
+    def fast_table_error(self) -> float | None:
+        """The largest error of the fast-sampling table, in radians (positions count in units
+        of the largest key coordinate), measured when it was built; ``None`` before that or
+        when it could not meet its tolerance."""
+        return self._table_error
 
     @property
     def knots(self) -> Array:
@@ -93,10 +110,19 @@ class PosePath:
         )
 
     def with_curves(self, orientation: SphericalBezier, position: HermiteCurve,
-                    info: dict[str, Any] | None = None) -> PosePath:
-        """A path with other curves (on the same local clock), camera and clock kept."""
-        return PosePath(orientation, position, self.camera, self.info if info is None else info,
+                    report: FitReport | None = None) -> PosePath:
+        """A path with other curves (on the same local clock), camera and clock kept; the
+        report too, unless ``report`` is given."""
+        return PosePath(orientation, position, self.camera, self.report if report is None else report,
                         time_origin=self.time_origin, clock_offset=self.clock_offset)
+
+    def with_report(self, report: FitReport | None) -> PosePath:
+        """The same path (curves, camera, clock and what was cached from them) with ``report``."""
+        out = PosePath(self.orientation_curve, self.position_curve, self.camera, report,
+                       time_origin=self.time_origin, clock_offset=self.clock_offset)
+        out._table, out._table_failed, out._table_error = self._table, self._table_failed, self._table_error
+        out._dtable, out._finite, out._arc = self._dtable, self._finite, dict(self._arc)
+        return out
 
     def _local(self, t: ArrayLike) -> Array:
         """Times on the trajectory's clock -> the curves' local times."""
@@ -166,15 +192,10 @@ class PosePath:
                                                 tol=tol_rad, error=err, normalize=slice(0, 4))
             except ToleranceNotReached as exc:
                 self._table_failed = True
-                self.info["fast_table"] = {"failed": str(exc)}
                 warnings.warn(f"fast sampling: {exc}; evaluating the curve exactly instead (slower, "
                               "same poses)", stacklevel=3)
                 return None
-            self.info["fast_table"] = {
-                "pieces": len(self._table),
-                "degree": self._table.degree,
-                "max_error_rad": worst,
-            }
+            self._table_error = float(worst)
         return self._table
 
     def evaluate_fast(self, t: ArrayLike, clamp: bool = False) -> Array:

@@ -6,8 +6,21 @@
 ``keyframes``      the fewest keys within a tolerance of a smoothed path
 ``torch_backend``  the smoothing loop on torch tensors (optional extra)
 ``batch``          :func:`fit_many` over worker processes or a dask cluster
+``reports``        :class:`FitReport` and its parts: what a fit did (``path.report``)
+``options``        the option strings, as ``Literal`` types
 """
 
 from camsmooth.fitting.interpolate import clock_offset, close_loop, fit, select_keys
+from camsmooth.fitting.reports import FitReport, HarmCheck, KeyframeReport, RelaxReport, SmoothingReport
 
-__all__ = ["clock_offset", "close_loop", "fit", "select_keys"]
+__all__ = [
+    "FitReport",
+    "HarmCheck",
+    "KeyframeReport",
+    "RelaxReport",
+    "SmoothingReport",
+    "clock_offset",
+    "close_loop",
+    "fit",
+    "select_keys",
+]

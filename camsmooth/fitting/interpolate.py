@@ -7,10 +7,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from camsmooth.curves.hermite import TANGENTS, HermiteCurve
+from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.path import PosePath
-from camsmooth.curves.sbezier import END_CONDITIONS, SphericalBezier
+from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
+from camsmooth.fitting.options import END_CHOICES, TANGENT_CHOICES, EndCondition, PositionTangents
+from camsmooth.fitting.reports import FitReport
+from camsmooth.geometry.lift import lift
 from camsmooth.trajectory import Camera, Trajectory
 
 
@@ -56,8 +59,8 @@ def fit(
     traj: Trajectory,
     *,
     keys: str | ArrayLike = "all",
-    end: str = "natural",
-    position: str = "bessel",
+    end: EndCondition = "natural",
+    position: PositionTangents = "bessel",
     smooth: float | str | None = None,
     camera: Camera | None = None,
     **smooth_options: Any,
@@ -74,10 +77,12 @@ def fit(
     With ``smooth`` (a level >= 0 or ``"auto"``) the path approximates noisy poses instead
     (see :mod:`camsmooth.fitting.smoothing`); ``smooth_options`` go there.
     """
-    if end not in END_CONDITIONS:
-        raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CONDITIONS)}")
-    if position not in TANGENTS:
-        raise CamsmoothError(f"unknown position tangents {position!r}; choose one of {', '.join(TANGENTS)}")
+    if end not in END_CHOICES:
+        raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CHOICES)}")
+    if position not in TANGENT_CHOICES:
+        raise CamsmoothError(
+            f"unknown position tangents {position!r}; choose one of {', '.join(TANGENT_CHOICES)}"
+        )
     if len(traj) < 2:
         raise CamsmoothError(f"a path needs at least 2 poses, got {len(traj)}")
     camera = camera if camera is not None else traj.camera
@@ -112,8 +117,8 @@ def clock_offset(times: np.ndarray) -> float:
     return 0.0
 
 
-def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: str, position: str, camera: Camera | None,
-                 smooth_options: dict[str, Any]) -> PosePath:
+def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: EndCondition, position: PositionTangents,
+                 camera: Camera | None, smooth_options: dict[str, Any]) -> PosePath:
     if smooth_options:
         raise CamsmoothError(f"options {sorted(smooth_options)} only apply with smooth=...")
     if isinstance(keys, str) and keys == "auto":
@@ -122,25 +127,23 @@ def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: str, position: st
     if len(idx) < 2:
         raise CamsmoothError(f"a path needs at least 2 keys, got {len(idx)}")
     k = traj.select(idx)
-    info: dict[str, Any] = {"keys": len(idx), "input_poses": len(traj), "smooth": None}
+    closed_loop = False
     if end == "closed":
         if len(k) < 3 and not _is_closed(k):
             k = close_loop(k)
         elif not _is_closed(k):
             k = close_loop(k)
-            info["closed_by_appending_first_pose"] = True
+            closed_loop = True
         if len(k) < 3:
             raise CamsmoothError("a closed path needs at least 2 distinct poses")
     orientation = SphericalBezier(k.times, k.quaternions, end)
     pos = HermiteCurve(k.times, k.positions, end, position)
     _warn_close_keys(k.times, orientation.keys, k.positions)
-    if orientation.lift_report is not None:
-        info["lift"] = {
-            "flipped": len(orientation.lift_report.flipped),
-            "ambiguous": orientation.lift_report.ambiguous.tolist(),
-            "gaps": orientation.lift_report.gaps.tolist(),
-        }
-    return PosePath(orientation, pos, camera, info)
+    lifted = orientation.lift_report
+    if lifted is None:  # only curves on torch tensors lack one
+        lifted = lift(k.quaternions, k.times)[1]
+    report = FitReport(lift=lifted, input_poses=len(traj), keys=len(idx), closed_loop=closed_loop)
+    return PosePath(orientation, pos, camera, report)
 
 
 def _is_closed(k: Trajectory) -> bool:

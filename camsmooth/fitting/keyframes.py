@@ -16,13 +16,17 @@ from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.path import PosePath
 from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
+from camsmooth.fitting.reports import KeyframeReport
 from camsmooth.geometry import quaternion as qt
 
 CHECKS_PER_SPAN = 8
 
 
 def reduce_keys(path: PosePath, tol_deg: float, tol_m: float) -> PosePath:
-    """A path with few keys, within ``tol_deg`` degrees and ``tol_m`` metres of ``path``."""
+    """A path with few keys, within ``tol_deg`` degrees and ``tol_m`` metres of ``path``.
+
+    Its report is ``path``'s with a :class:`KeyframeReport` added (none when ``path`` has
+    no report)."""
     if not (tol_deg > 0 and tol_m > 0):
         raise CamsmoothError(f"tolerance must be positive, got {tol_deg} deg, {tol_m} m")
     cand = np.asarray(path.orientation_curve.times)  # the curves' local clock
@@ -65,8 +69,7 @@ def reduce_keys(path: PosePath, tol_deg: float, tol_m: float) -> PosePath:
             break
         chosen = np.unique(np.concatenate([chosen, new[ok]]))
     kt = cand[chosen]
-    info = dict(path.info)
-    info["keyframes"] = {"keys": len(chosen), "candidates": len(cand), "tolerance_deg": tol_deg,
-                         "tolerance_m": tol_m}
-    return path.with_curves(SphericalBezier(kt, cand_q[chosen], end), HermiteCurve(kt, cand_p[chosen], end),
-                            info)
+    found = KeyframeReport(keys=len(chosen), candidates=len(cand), tolerance_deg=tol_deg, tolerance_m=tol_m)
+    reduced = path.with_curves(SphericalBezier(kt, cand_q[chosen], end),
+                               HermiteCurve(kt, cand_p[chosen], end))
+    return reduced if path.report is None else reduced.with_report(path.report.with_keyframes(found))

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from math import comb
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -61,6 +61,14 @@ from camsmooth.curves.sbezier import (
     locate_segments,
 )
 from camsmooth.errors import CamsmoothError
+from camsmooth.fitting.options import (
+    FRAME_CHOICES,
+    EndCondition,
+    Part,
+    PositionTangents,
+    SmoothEnd,
+    SmoothFrame,
+)
 from camsmooth.fitting.outliers import (
     MAXWELL_MEDIAN,
     TUKEY_C,
@@ -70,6 +78,7 @@ from camsmooth.fitting.outliers import (
     test_positions,
     test_rotations,
 )
+from camsmooth.fitting.reports import FitReport, HarmCheck, RelaxReport, SmoothingReport, frozen_array
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
 from camsmooth.trajectory import Camera, Trajectory
@@ -92,7 +101,7 @@ class Basis:
     n_keys: int
 
 
-def hermite_basis(knots: Array, times: Array, end: str) -> Basis:
+def hermite_basis(knots: Array, times: Array, end: EndCondition) -> Basis:
     """The banded basis of :class:`HermiteCurve` (Bessel tangents) on ``knots`` at ``times``.
 
     The curve is linear in its keys and a sample only sees four of them, so five curves with
@@ -332,7 +341,7 @@ class FrameCurve:
     sample that does not grow with the number of samples.
     """
 
-    def __init__(self, knots: Array, times: Array, end: str) -> None:
+    def __init__(self, knots: Array, times: Array, end: EndCondition) -> None:
         self.knots = knots
         self.end = end
         self.seg, self.u, _ = locate_segments(knots, times, clamp=True)
@@ -412,11 +421,38 @@ class Fold:
         return self.w * np.sum(r * r, axis=1)
 
 
+@dataclass(frozen=True, eq=False)
+class CrossValidation:
+    """Held-out errors of one part's fit at any levels, the folds built once.
+
+    Calling it with levels ``taus`` (s) gives, per level, the weighted squared errors at
+    the held-out samples, one per held-out frame (folds in order). ``pen_rhs``: the
+    penalty's offset per unit of ``lam`` (a linearised rotation step), ``None`` for none.
+    """
+
+    system: PenalisedSystem
+    folds: list[Fold]
+    pen_rhs: Array | None
+    rate: float
+    order: int
+
+    def __call__(self, taus: Array) -> dict[float, Array]:
+        solve, predict, pen = self.system.solve, self.system.predict, self.pen_rhs
+        scores = {}
+        for tau in taus:
+            lam = level_to_lambda(tau, self.rate, self.order)
+            scores[float(tau)] = np.concatenate([
+                f.error(predict(solve(f.ab, f.rhs if pen is None else f.rhs - lam * pen, lam), f.held))
+                for f in self.folds
+            ])
+        return scores
+
+
 class Smoother:
     """Robust penalised fits of orientations and positions on one knot grid."""
 
     def __init__(
-        self, times: Array, quaternions: Array, positions: Array, knots: Array, end: str, order: int = 3
+        self, times: Array, quaternions: Array, positions: Array, knots: Array, end: SmoothEnd, order: int = 3
     ) -> None:
         self.t = times
         self.q = quaternions
@@ -452,17 +488,13 @@ class Smoother:
 
     def cv_positions(self, taus: Array, w: Array,
                      scored: NDArray[np.bool_] | None = None) -> dict[float, Array]:
-        """Held-out squared errors of each level, one per held-out frame (folds in order);
-        each fold's banded matrices are built once. ``scored``: the frames whose held-out
-        error counts (default: those with weight)."""
-        folds = self._folds(w, scored, self.p)
-        scores = {}
-        for tau in taus:
-            lam = level_to_lambda(tau, self.rate, self.order)
-            scores[float(tau)] = np.concatenate(
-                [f.error(self.system.predict(self.system.solve(f.ab, f.rhs, lam), f.held)) for f in folds]
-            )
-        return scores
+        """Held-out squared errors of each level, one per held-out frame (folds in order).
+        ``scored``: the frames whose held-out error counts (default: those with weight)."""
+        return self.position_cross_validation(w, scored)(taus)
+
+    def position_cross_validation(self, w: Array, scored: NDArray[np.bool_] | None = None) -> CrossValidation:
+        """The cross-validation of the position fit with weights ``w`` (see :meth:`cv_positions`)."""
+        return CrossValidation(self.system, self._folds(w, scored, self.p), None, self.rate, self.order)
 
     def _folds(self, w: Array, scored: NDArray[np.bool_] | None, y: Array) -> list[Fold]:
         """The ``FOLDS`` folds of fitting ``y`` (every fifth sample held out in turn)."""
@@ -541,19 +573,17 @@ class Smoother:
                      scored: NDArray[np.bool_] | None = None) -> dict[float, Array]:
         """Held-out squared errors of one linearised step from ``keys`` (the chart of a good
         fit), one per held-out frame, as :meth:`cv_positions`."""
+        return self.rotation_cross_validation(keys, w, scored)(taus)
+
+    def rotation_cross_validation(self, keys: Array, w: Array,
+                                  scored: NDArray[np.bool_] | None = None) -> CrossValidation:
+        """The cross-validation of one linearised rotation step from ``keys`` (see
+        :meth:`cv_rotations`): the residuals, the penalty's offset and the folds, once."""
         curve = self.frames.curve(keys)
         e, _ = self.rotation_residuals(curve)
         g = _key_roughness(curve.keys, self.knots, self.order) if len(keys) > self.order else np.zeros((0, 3))
         pen_rhs = self.system.penalty_rhs(g) if len(g) else np.zeros((len(keys), 3))
-        folds = self._folds(w, scored, e)
-        scores = {}
-        for tau in taus:
-            lam = level_to_lambda(tau, self.rate, self.order)
-            scores[float(tau)] = np.concatenate(
-                [f.error(self.system.predict(self.system.solve(f.ab, f.rhs - lam * pen_rhs, lam), f.held))
-                 for f in folds]
-            )
-        return scores
+        return CrossValidation(self.system, self._folds(w, scored, e), pen_rhs, self.rate, self.order)
 
     def _fold_weights(self, w: Array, fold: int) -> Array:
         wf = w.copy()
@@ -733,9 +763,9 @@ def _rows_of(knots: Array, t: Array, z: Array, order: int) -> Array:
     return out
 
 
-def _relaxed_fit(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: Array | None,
+def _relaxed_fit(sm: Smoother, part: Part, tau: float, data: BridgedData, keys0: Array | None,
                  sigma: float, relax: bool = True,
-                 uniform: FitResult | None = None) -> tuple[FitResult, dict[str, Any]]:
+                 uniform: FitResult | None = None) -> tuple[FitResult, RelaxReport]:
     """Fit one part at level ``tau``, then relax the penalty wherever the residuals look like
     motion rather than noise (their windowed mean is significant), and refit: a level that
     follows the local motion, so fast turns are kept and still stretches stay clean."""
@@ -787,9 +817,9 @@ def _relaxed_fit(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: 
     assert fit is not None
     fit.sigma = sigma
     relaxed = factor < 1.0
-    report = {"rounds": rounds, "fraction": float(relaxed.mean()) if rows else 0.0,
-              "min_factor": float(factor.min()) if rows else 1.0,
-              "max_significance": float(z[data.scored].max()) if data.scored.any() else 0.0}
+    report = RelaxReport(rounds=rounds, fraction=float(relaxed.mean()) if rows else 0.0,
+                         min_factor=float(factor.min()) if rows else 1.0,
+                         max_significance=float(z[data.scored].max()) if data.scored.any() else 0.0)
     return fit, report
 
 
@@ -809,19 +839,19 @@ def _clipped(e: Array, sigma: float) -> Array:
     return e * np.minimum(1.0, cap / np.maximum(r, 1e-300))
 
 
-def _part_residuals(sm: Smoother, part: str, fit: FitResult) -> Array:
+def _part_residuals(sm: Smoother, part: Part, fit: FitResult) -> Array:
     if part == "rotation":
         return sm.rotation_frames(fit)[0]
     return sm.system.predict(fit.keys) - sm.p
 
 
-def _fit_part(sm: Smoother, part: str, tau: float, w: Array, keys0: Array | None) -> FitResult:
+def _fit_part(sm: Smoother, part: Part, tau: float, w: Array, keys0: Array | None) -> FitResult:
     if part == "rotation":
         return sm.fit_rotations(max(tau, 1e-9), keys0, w, robust=False)
     return sm.fit_positions(max(tau, 1e-9), w, robust=False)
 
 
-def _level_by_discrepancy(sm: Smoother, part: str, tau: float, data: BridgedData, keys0: Array | None,
+def _level_by_discrepancy(sm: Smoother, part: Part, tau: float, data: BridgedData, keys0: Array | None,
                           sigma: float, dt: float) -> tuple[float, FitResult]:
     """The largest level, at most ``tau``, whose residuals are no larger than the noise
     (Morozov's discrepancy principle, with the noise from the neighbour test).
@@ -892,7 +922,7 @@ def _missed_outliers(sm: Smoother, rot: FitResult, pos: FitResult, data: Bridged
 
 
 def _choose_alternatives(traj: Trajectory, alternatives: Trajectory, t: Array, q: Array, p: Array,
-                         outlier: NDArray[np.bool_], knots: Array, end: str, in_camera: bool,
+                         outlier: NDArray[np.bool_], knots: Array, end: SmoothEnd, in_camera: bool,
                          tau_r: float, tau_p: float) -> tuple[Array, Array, NDArray[np.bool_]]:
     """Each frame's candidate (its pose or its alternative) that agrees with a smooth fit."""
     alt_q, alt_p = _check_alternatives(alternatives, traj)
@@ -933,24 +963,23 @@ def _bends_more(b_in: Array, b_fit: Array, s_in: Array, sigma: float) -> NDArray
 
 
 def _check_harm(t: Array, q_in: Array, p_in: Array, q_fit: Array, p_fit: Array, kept: NDArray[np.bool_],
-                noise: tuple[float, float], relax: tuple[dict[str, Any], dict[str, Any]],
-                levels: tuple[float, float]) -> dict[str, Any]:
+                noise: tuple[float, float], relax: tuple[RelaxReport, RelaxReport],
+                levels: tuple[float, float]) -> tuple[HarmCheck, HarmCheck]:
     """Do no harm, measured: compare the fit's frame-to-frame motion with the input's.
 
     Warns (once each) where the fit bends more than the input did (it adds jerk where the
     input was smooth) and where its residuals still look like motion rather than noise
-    (it smooths away real motion). Returns what it found, for ``info["checks"]``.
+    (it smooths away real motion). Returns what it found, rotation then position.
     """
     import warnings
 
-    out: dict[str, Any] = {}
+    out = []
     parts = (("rotation", rotation_steps(q_in), rotation_steps(q_fit), noise[0], "deg", np.degrees(1.0)),
              ("position", np.diff(p_in, axis=0), np.diff(p_fit, axis=0), noise[1], "m", 1.0))
     for (name, s_in, s_fit, sigma, unit, k), rep, tau in zip(parts, relax, levels):
         b_in, b_fit = bends(s_in, len(t)), bends(s_fit, len(t))
         added = kept & _bends_more(b_in, b_fit, s_in, sigma)
         frames = np.flatnonzero(added)
-        out[f"{name}_added_jerk_frames"] = frames[:50].tolist()
         if len(frames):
             warnings.warn(
                 f"smoothing adds {name} jerk where the input was smooth at {len(frames)} frames "
@@ -958,20 +987,19 @@ def _check_harm(t: Array, q_in: Array, p_in: Array, q_fit: Array, p_fit: Array, 
                 f"{b_fit[frames[0]] * k:.3g} {unit} per frame, the input {b_in[frames[0]] * k:.3g})",
                 stacklevel=4,
             )
-        motion = rep["max_significance"] > HARM_SIGNIFICANCE
-        out[f"{name}_residuals_look_like_motion"] = bool(motion)
+        motion = rep.max_significance > HARM_SIGNIFICANCE
+        out.append(HarmCheck(frozen_array(frames[:50], np.intp), bool(motion)))
         if motion and tau > 0:
             warnings.warn(
                 f"the {name} residuals look like motion, not noise (level {tau:.3g} s, "
-                f"{rep['max_significance']:.2g} times what noise gives): the fit may cut real "
+                f"{rep.max_significance:.2g} times what noise gives): the fit may cut real "
                 "motion there; a smaller `smooth` keeps it",
                 stacklevel=4,
             )
-    return out
+    return out[0], out[1]
 
 
-
-def _report_rejections(outlier: NDArray[np.bool_], t: Array, info: dict[str, Any]) -> None:
+def _report_rejections(outlier: NDArray[np.bool_], t: Array, kept_runs: list[tuple[int, int]]) -> None:
     import warnings
 
     from camsmooth.fitting.outliers import longest_run
@@ -986,7 +1014,7 @@ def _report_rejections(outlier: NDArray[np.bool_], t: Array, info: dict[str, Any
             "bridged by the curve through their neighbours",
             stacklevel=4,
         )
-    for a, b in info["kept_runs"][:1]:
+    for a, b in kept_runs[:1]:
         warnings.warn(
             f"frames {a}-{b} (t = {t[a]:.3f} .. {t[b]:.3f} s) disagree with their neighbours but form a run "
             f"of {b - a + 1}: kept as real motion, not rejected",
@@ -994,20 +1022,292 @@ def _report_rejections(outlier: NDArray[np.bool_], t: Array, info: dict[str, Any
         )
 
 
+# -- smooth_fit: options, screening, the robust start, levels, final fits, report ------------
+
+
+START_LEVEL = 0.5  # level (s) of the pilot fits when the level is to be chosen
+DEFAULT_TOLERANCE = (0.1, 0.005)  # keys="auto" without a tolerance: degrees, metres
+
+
+@dataclass(frozen=True)
+class SmoothOptions:
+    """The options of :func:`smooth_fit`, checked.
+
+    ``fixed``: the level (s) of both parts, ``None`` for ``"auto"``; ``rotation_level`` and
+    ``position_level`` override it per part. Knots every ``knot_step`` frames;
+    ``knot_step_fixed`` when the caller chose it (``knot_step`` or ``keys="every:K"``), else
+    small levels move the knots to every frame. ``tolerance`` (deg, m): thin the keys to
+    it (``keys="auto"``), else ``None``.
+    """
+
+    end: SmoothEnd
+    fixed: float | None
+    rotation_level: float | None
+    position_level: float | None
+    knot_step: int
+    knot_step_fixed: bool
+    tolerance: tuple[float, float] | None
+    position_frame: SmoothFrame
+
+    @classmethod
+    def parse(cls, *, level: float | str, keys: Any, end: str, position: str, knot_step: int | None,
+              rotation_level: float | None, position_level: float | None,
+              tolerance: tuple[float, float] | None, position_frame: str) -> SmoothOptions:
+        if end == "closed":
+            raise CamsmoothError("smoothing supports end='natural' or 'clamped', not 'closed'")
+        if position != "bessel":
+            raise CamsmoothError(
+                "smoothing fits Bessel-tangent positions; position='pchip' applies to interpolation"
+            )
+        step = 2 if knot_step is None else int(knot_step)
+        every = False
+        if isinstance(keys, str) and keys.startswith("every:"):
+            every = True
+            try:
+                step = int(keys.split(":", 1)[1])
+            except ValueError:
+                raise CamsmoothError(f"keys {keys!r}: expected every:K with an integer K") from None
+        elif isinstance(keys, str) and keys == "auto":
+            tolerance = DEFAULT_TOLERANCE if tolerance is None else tolerance
+        elif not (isinstance(keys, str) and keys == "all"):
+            raise CamsmoothError("with smoothing, keys must be 'all', 'every:K' or 'auto'")
+        if step < 1:
+            raise CamsmoothError("the knot step must be at least 1 frame")
+        if position_frame not in FRAME_CHOICES:
+            raise CamsmoothError(f"position_frame must be 'world' or 'camera', got {position_frame!r}")
+        return cls(
+            end=cast(SmoothEnd, end),
+            fixed=None if level == "auto" else _as_level(level),
+            rotation_level=rotation_level,
+            position_level=position_level,
+            knot_step=step,
+            knot_step_fixed=knot_step is not None or every,
+            tolerance=tolerance if isinstance(keys, str) and keys == "auto" else None,
+            position_frame=cast(SmoothFrame, position_frame),
+        )
+
+    def given(self, part: Part) -> float | None:
+        """The level (s) the caller gave ``part``; ``None``: chosen by cross-validation."""
+        own = self.rotation_level if part == "rotation" else self.position_level
+        return own if own is not None else self.fixed
+
+    def auto(self, part: Part) -> bool:
+        return self.given(part) is None
+
+    def start(self, part: Part) -> float:
+        """The level (s) of ``part``'s pilot fit: the given one, else ``START_LEVEL``."""
+        given = self.given(part)
+        return START_LEVEL if given is None else given
+
+    def alternatives_level(self, part: Part) -> float:
+        """The level (s) alternatives are chosen at (a given level of 0 counts as none)."""
+        own = self.rotation_level if part == "rotation" else self.position_level
+        return own or self.fixed or START_LEVEL
+
+
+@dataclass(frozen=True, eq=False)
+class Screening:
+    """The input frames as the fits see them, with the neighbour tests' verdicts: lifted
+    quaternions ``q``, positions ``p`` (in the smoothed frame), each frame's chosen candidate
+    (``swapped``: the alternative), ``outlier`` frames, and the tests themselves."""
+
+    t: Array
+    q: Array
+    p: Array
+    dt: float
+    rot_test: NeighbourTest
+    pos_test: NeighbourTest
+    outlier: NDArray[np.bool_]
+    swapped: NDArray[np.bool_]
+
+    @property
+    def tests(self) -> tuple[NeighbourTest, NeighbourTest]:
+        return self.rot_test, self.pos_test
+
+    @property
+    def frames(self) -> tuple[Array, Array, Array, float]:
+        return self.t, self.q, self.p, self.dt
+
+
+@dataclass(frozen=True, eq=False)
+class FitState:
+    """Where the robust loop stands: the outliers so far, the data they leave (bridged), the
+    smoother on those data, and its latest rotation and position fits."""
+
+    outlier: NDArray[np.bool_]
+    data: BridgedData
+    sm: Smoother
+    rot: FitResult
+    pos: FitResult
+
+
+@dataclass(frozen=True, eq=False)
+class FinalFit:
+    """The chosen levels (s) and the relaxed final fits, with how far they were relaxed."""
+
+    state: FitState
+    tau_r: float
+    tau_p: float
+    rot_relax: RelaxReport
+    pos_relax: RelaxReport
+
+
+def _screen(traj: Trajectory, alternatives: Trajectory | None, t: Array, q: Array, p: Array,
+            opts: SmoothOptions) -> Screening:
+    """Outliers: each frame against its neighbours alone (:mod:`camsmooth.fitting.outliers`),
+    before any fit, so that fast turns, stops and the ends are not mistaken for bad frames;
+    with ``alternatives``, each frame's candidate first."""
+    dt = float(np.median(np.diff(t)))
+    rot_test, pos_test = test_rotations(t, q), test_positions(t, p)
+    outlier = rot_test.outlier | pos_test.outlier
+    swapped = np.zeros(len(t), bool)
+    if alternatives is not None:
+        knots = make_knots(t, opts.knot_step)
+        q, p, swapped = _choose_alternatives(traj, alternatives, t, q, p, outlier, knots,
+                                             opts.end, opts.position_frame == "camera",
+                                             opts.alternatives_level("rotation"),
+                                             opts.alternatives_level("position"))
+        rot_test, pos_test = test_rotations(t, q), test_positions(t, p)
+        outlier = rot_test.outlier | pos_test.outlier
+    if (~outlier).sum() < 4:
+        raise CamsmoothError("almost every pose is an outlier: nothing consistent to smooth")
+    return Screening(t, q, p, dt, rot_test, pos_test, outlier, swapped)
+
+
+def _smoother(data: BridgedData, screen: Screening, step: int, end: SmoothEnd) -> Smoother:
+    """The smoother of ``data`` on knots every ``step`` frames of the input."""
+    knots = make_knots(screen.t, step)
+    if len(knots) < 2:
+        raise CamsmoothError("too few frames for the smoothing knots")
+    return Smoother(data.t, data.q, data.p, knots, end)
+
+
+def _robust_start(screen: Screening, opts: SmoothOptions) -> FitState:
+    """Bridge the rejected frames and time gaps (the curve through the kept frames, at a
+    small weight, so no stretch of the fit is ever free), fit pilots at the start levels,
+    and reject the outliers a cluster hid from the neighbour test before they can sway
+    the choice of level."""
+    data = _bridged_data(screen.t, screen.q, screen.p, screen.outlier, screen.dt)
+    sm = _smoother(data, screen, opts.knot_step, opts.end)
+    keys0 = sm.initial_keys(qt.normalize(_running_median(data.q, 5)))
+    tau_r0, tau_p0 = opts.start("rotation"), opts.start("position")
+    first = sm.fit_rotations(max(tau_r0, 1e-9), keys0, data.w, robust=False)
+    pilot_p = _fit_part(sm, "position", tau_p0, data.w, None)
+    state = FitState(*_reject_missed(sm, data, first, pilot_p, screen.tests, screen.outlier, screen.frames,
+                                     (tau_r0, tau_p0)))
+    if np.degrees(screen.rot_test.sigma) > INCONSISTENT_DEG:
+        raise CamsmoothError(
+            f"the poses do not form a consistent motion: even their neighbours leave rotation residuals "
+            f"of {np.degrees(screen.rot_test.sigma):.0f} deg per axis (median); is every pose an outlier?"
+        )
+    return state
+
+
+def _cross_validated_level(score: CrossValidation, taus: Array) -> float:
+    """The level :func:`_pick_tau` picks from ``taus`` and a finer grid around their best."""
+    scores = score(taus)
+    scores.update(score(_refine_grid(scores)))
+    return _pick_tau(scores)
+
+
+def _select_levels(state: FitState, screen: Screening,
+                   opts: SmoothOptions) -> tuple[FitState, float, float, int]:
+    """The levels (s) of rotation and position: cross-validated on the kept frames, then
+    lowered while the residuals exceed the noise (or as given). Small levels get a knot at
+    every frame, so that level 0 interpolates them and small levels approach that. Returns
+    the state with uniform fits at those levels, the levels and the knot step."""
+    sm, data, t, dt = state.sm, state.data, screen.t, screen.dt
+    sigma_r, sigma_p = screen.rot_test.sigma, screen.pos_test.sigma
+    taus = np.geomspace(2.0 * dt, max(min(float(t[-1] - t[0]), 20.0), 4.0 * dt), AUTO_GRID)
+    given_r, given_p = opts.given("rotation"), opts.given("position")
+    if given_r is None:
+        tau_r = _cross_validated_level(sm.rotation_cross_validation(state.rot.keys, data.w, data.scored),
+                                       taus)
+    else:
+        tau_r = float(given_r)
+    if given_p is None:
+        tau_p = _cross_validated_level(sm.position_cross_validation(data.w, data.scored), taus)
+    else:
+        tau_p = float(given_p)
+    rot0 = pos0 = None
+    if given_r is None:
+        tau_r, rot0 = _level_by_discrepancy(sm, "rotation", tau_r, data, state.rot.keys, sigma_r, dt)
+    if given_p is None:
+        tau_p, pos0 = _level_by_discrepancy(sm, "position", tau_p, data, None, sigma_p, dt)
+    step, first = opts.knot_step, state.rot
+    if step > 1 and not opts.knot_step_fixed and min(tau_r, tau_p) < SMALL_LEVEL * dt:
+        step = 1
+        sm = _smoother(data, screen, step, opts.end)
+        first = sm.fit_rotations(max(tau_r, 1e-9), sm.initial_keys(data.q), data.w, robust=False)
+        rot0 = pos0 = None
+    # the fits at the uniform level (those of the level choice where they exist)
+    rot0 = rot0 if rot0 is not None else _fit_part(sm, "rotation", tau_r, data.w, first.keys)
+    pos0 = pos0 if pos0 is not None else _fit_part(sm, "position", tau_p, data.w, None)
+    return FitState(state.outlier, data, sm, rot0, pos0), tau_r, tau_p, step
+
+
+def _final_fits(state: FitState, screen: Screening, opts: SmoothOptions, tau_r: float,
+                tau_p: float) -> FinalFit:
+    """Frames the uniform fits miss by far more than noise and more than the fit bends
+    there are outliers a cluster hid: rejected. Then the final fits, the penalty relaxed
+    where the residuals look like motion, not noise (a level the user gives is kept as
+    given: relaxing is part of choosing it)."""
+    before = state.sm
+    state = FitState(*_reject_missed(state.sm, state.data, state.rot, state.pos, screen.tests, state.outlier,
+                                     screen.frames, (tau_r, tau_p)))
+    same = state.sm is before  # the uniform fits are still fits of these data
+    sm, data = state.sm, state.data
+    rot, rot_relax = _relaxed_fit(sm, "rotation", tau_r, data, state.rot.keys, screen.rot_test.sigma,
+                                  opts.auto("rotation"), state.rot if same else None)
+    pos, pos_relax = _relaxed_fit(sm, "position", tau_p, data, None, screen.pos_test.sigma,
+                                  opts.auto("position"), state.pos if same else None)
+    if int(state.outlier.sum()) > len(screen.t) - 4:
+        raise CamsmoothError("almost every pose is an outlier: nothing consistent to smooth")
+    return FinalFit(FitState(state.outlier, data, sm, rot, pos), tau_r, tau_p, rot_relax, pos_relax)
+
+
+def _smoothing_report(final: FinalFit, screen: Screening, opts: SmoothOptions, step: int, gaps: Array,
+                      kept_runs: list[tuple[int, int]],
+                      checks: tuple[HarmCheck, HarmCheck]) -> SmoothingReport:
+    """The report of a finished smoothing fit (indices are input frames)."""
+    rejected = np.flatnonzero(final.state.outlier)
+    rot_test, pos_test = screen.tests
+    return SmoothingReport(
+        rotation_level_s=final.tau_r,
+        position_level_s=final.tau_p,
+        chosen_by="cross-validation" if (opts.auto("rotation") or opts.auto("position")) else "given",
+        rotation_noise_deg=float(np.degrees(rot_test.sigma)),
+        position_noise_m=pos_test.sigma,
+        position_frame=opts.position_frame,
+        knots=len(final.state.sm.knots),
+        knot_step_frames=step,
+        rejected_frames=frozen_array(rejected, np.intp),
+        rejected_rotation_deg=frozen_array(np.degrees(rot_test.residual[rejected]).round(4), np.float64),
+        rejected_position_m=frozen_array(pos_test.residual[rejected].round(6), np.float64),
+        kept_runs=tuple((int(a), int(b)) for a, b in kept_runs),
+        alternatives_chosen=frozen_array(np.flatnonzero(screen.swapped), np.intp),
+        gaps=frozen_array(gaps, np.intp),
+        rotation_relaxed=final.rot_relax,
+        position_relaxed=final.pos_relax,
+        rotation_check=checks[0],
+        position_check=checks[1],
+    )
+
+
 def smooth_fit(
     traj: Trajectory,
     *,
     level: float | str = "auto",
     keys: Any = "all",
-    end: str = "natural",
-    position: str = "bessel",
+    end: EndCondition = "natural",
+    position: PositionTangents = "bessel",
     camera: Camera | None = None,
     knot_step: int | None = None,
     rotation_level: float | None = None,
     position_level: float | None = None,
     tolerance: tuple[float, float] | None = None,
     alternatives: Trajectory | None = None,
-    position_frame: str = "world",
+    position_frame: SmoothFrame = "world",
 ) -> PosePath:
     """An approximating :class:`PosePath` through noisy poses (see the module docstring).
 
@@ -1019,7 +1319,7 @@ def smooth_fit(
 
     ``alternatives``: a second candidate pose per frame (same times), as a single AprilTag's
     two planar (IPPE) solutions give; each frame then uses whichever candidate agrees with
-    the smooth fit (listed in ``info["alternatives_chosen"]``).
+    the smooth fit (listed in ``path.report.smoothing.alternatives_chosen``).
 
     ``position_frame``: ``"world"`` smooths the camera centres; ``"camera"`` smooths the
     translation in the camera frame (``t = -R_cw c``, COLMAP's) and rebuilds the centres from
@@ -1027,171 +1327,39 @@ def smooth_fit(
     origin (a single AprilTag), the centre's error is mostly the rotation's error times the
     distance, while ``t`` is measured well: there "camera" removes the rotation noise from
     the centres too.
-    """
 
-    if end == "closed":
-        raise CamsmoothError("smoothing supports end='natural' or 'clamped', not 'closed'")
-    if position != "bessel":
-        raise CamsmoothError(
-            "smoothing fits Bessel-tangent positions; position='pchip' applies to interpolation"
-        )
+    The path's :class:`~camsmooth.fitting.reports.FitReport` says what was done.
+    """
+    opts = SmoothOptions.parse(level=level, keys=keys, end=end, position=position, knot_step=knot_step,
+                               rotation_level=rotation_level, position_level=position_level,
+                               tolerance=tolerance, position_frame=position_frame)
     n = len(traj)
     if n < 4:
         raise CamsmoothError(f"smoothing needs at least 4 poses, got {n}")
-    step = 2 if knot_step is None else int(knot_step)
-    reduce_to_tolerance = False
-    if isinstance(keys, str) and keys.startswith("every:"):
-        try:
-            step = int(keys.split(":", 1)[1])
-        except ValueError:
-            raise CamsmoothError(f"keys {keys!r}: expected every:K with an integer K") from None
-    elif isinstance(keys, str) and keys == "auto":
-        reduce_to_tolerance = True
-        if tolerance is None:
-            tolerance = (0.1, 0.005)
-    elif not (isinstance(keys, str) and keys == "all"):
-        raise CamsmoothError("with smoothing, keys must be 'all', 'every:K' or 'auto'")
-    if step < 1:
-        raise CamsmoothError("the knot step must be at least 1 frame")
-
     t = traj.times
-    q, report = lift(traj.quaternions, t)
-    if position_frame not in ("world", "camera"):
-        raise CamsmoothError(f"position_frame must be 'world' or 'camera', got {position_frame!r}")
-    in_camera = position_frame == "camera"
+    q, lifted = lift(traj.quaternions, t)
+    in_camera = opts.position_frame == "camera"
     p = -qt.rotate(qt.conjugate(q), traj.positions) if in_camera else traj.positions
-    duration = float(t[-1] - t[0])
-    dt = float(np.median(np.diff(t)))
-    fixed = None if level == "auto" else _as_level(level)
-    auto_rot = rotation_level is None and level == "auto"
-    auto_pos = position_level is None and level == "auto"
 
-    # 1. Outliers: each frame against its neighbours alone (camsmooth.fitting.outliers), before any
-    # fit, so that fast turns, stops and the ends are not mistaken for bad frames.
-    rot_test, pos_test = test_rotations(t, q), test_positions(t, p)
-    outlier = rot_test.outlier | pos_test.outlier
-    swapped = np.zeros(n, bool)
-    if alternatives is not None:
-        q, p, swapped = _choose_alternatives(traj, alternatives, t, q, p, outlier, make_knots(t, step), end,
-                                             in_camera, rotation_level or fixed or 0.5,
-                                             position_level or fixed or 0.5)
-        rot_test, pos_test = test_rotations(t, q), test_positions(t, p)
-        outlier = rot_test.outlier | pos_test.outlier
-    if (~outlier).sum() < 4:
-        raise CamsmoothError("almost every pose is an outlier: nothing consistent to smooth")
+    screen = _screen(traj, alternatives, t, q, p, opts)
+    state, tau_r, tau_p, step = _select_levels(_robust_start(screen, opts), screen, opts)
+    final = _final_fits(state, screen, opts, tau_r, tau_p)
 
-    # 2. Bridges: rejected frames and time gaps get the values of the curve through the kept
-    # frames, at a small weight, so no stretch of the fit is ever left free.
-    data = _bridged_data(t, q, p, outlier, dt)
-
-    # 3. Levels: cross-validated on the kept frames (or given); small levels get a knot at
-    # every frame, so that level 0 interpolates them and small levels approach that.
-    def smoother(knot_step: int) -> tuple[Smoother, Array]:
-        kn = make_knots(t, knot_step)
-        if len(kn) < 2:
-            raise CamsmoothError("too few frames for the smoothing knots")
-        return Smoother(data.t, data.q, data.p, kn, end), kn
-
-    sm, knots = smoother(step)
-    keys0 = sm.initial_keys(qt.normalize(_running_median(data.q, 5)))
-    taus = np.geomspace(2.0 * dt, max(min(duration, 20.0), 4.0 * dt), AUTO_GRID)
-    start_tau = 0.5
-    tau_r0 = rotation_level if rotation_level is not None else (fixed if fixed is not None else start_tau)
-    tau_p0 = position_level if position_level is not None else (fixed if fixed is not None else start_tau)
-    first = sm.fit_rotations(max(tau_r0, 1e-9), keys0, data.w, robust=False)
-    # Outliers that a cluster hid from the neighbour test, found against a pilot fit before
-    # they can sway the choice of level.
-    pilot_p = _fit_part(sm, "position", tau_p0, data.w, None)
-    outlier, data, sm, first, _ = _reject_missed(sm, data, first, pilot_p, (rot_test, pos_test), outlier,
-                                                 (t, q, p, dt), (tau_r0, tau_p0))
-    if np.degrees(rot_test.sigma) > INCONSISTENT_DEG:
-        raise CamsmoothError(
-            f"the poses do not form a consistent motion: even their neighbours leave rotation residuals "
-            f"of {np.degrees(rot_test.sigma):.0f} deg per axis (median); is every pose an outlier?"
-        )
-    rot_cv = pos_cv = None
-    if auto_rot:
-        rot_cv = sm.cv_rotations(taus, first.keys, data.w, data.scored)
-        rot_cv.update(sm.cv_rotations(_refine_grid(rot_cv), first.keys, data.w, data.scored))
-        tau_r = _pick_tau(rot_cv)
-    else:
-        tau_r = float(rotation_level if rotation_level is not None else fixed)
-    if auto_pos:
-        pos_cv = sm.cv_positions(taus, data.w, data.scored)
-        pos_cv.update(sm.cv_positions(_refine_grid(pos_cv), data.w, data.scored))
-        tau_p = _pick_tau(pos_cv)
-    else:
-        tau_p = float(position_level if position_level is not None else fixed)
-    rot0 = pos0 = None
-    if auto_rot:
-        tau_r, rot0 = _level_by_discrepancy(sm, "rotation", tau_r, data, first.keys, rot_test.sigma, dt)
-    if auto_pos:
-        tau_p, pos0 = _level_by_discrepancy(sm, "position", tau_p, data, None, pos_test.sigma, dt)
-    every = isinstance(keys, str) and keys.startswith("every:")
-    if step > 1 and knot_step is None and not every and min(tau_r, tau_p) < SMALL_LEVEL * dt:
-        step = 1
-        sm, knots = smoother(step)
-        first = sm.fit_rotations(max(tau_r, 1e-9), sm.initial_keys(data.q), data.w, robust=False)
-        rot0 = pos0 = None
-
-    # 4. Fits at the uniform level (those of the level choice where they exist); frames they
-    # miss by far more than noise and more than the fit bends there are outliers that a
-    # cluster hid from the neighbour test.
-    rot0 = rot0 or _fit_part(sm, "rotation", tau_r, data.w, first.keys)
-    pos0 = pos0 or _fit_part(sm, "position", tau_p, data.w, None)
-    smoother_used = sm
-    outlier, data, sm, rot0, pos0 = _reject_missed(sm, data, rot0, pos0, (rot_test, pos_test), outlier,
-                                                   (t, q, p, dt), (tau_r, tau_p))
-    same = sm is smoother_used  # the uniform fits are still fits of these data
-    # 5. The final fits, the penalty relaxed where the residuals look like motion, not noise
-    # (a level the user gives is kept as given: relaxing is part of choosing it).
-    rot, rot_relax = _relaxed_fit(sm, "rotation", tau_r, data, rot0.keys, rot_test.sigma, auto_rot,
-                                  rot0 if same else None)
-    pos, pos_relax = _relaxed_fit(sm, "position", tau_p, data, None, pos_test.sigma, auto_pos,
-                                  pos0 if same else None)
-
-    rejected = np.flatnonzero(outlier)
-    if len(rejected) > n - 4:
-        raise CamsmoothError("almost every pose is an outlier: nothing consistent to smooth")
-    info: dict[str, Any] = {
-        "smooth": {
-            "rotation_level_s": tau_r,
-            "position_level_s": tau_p,
-            "chosen_by": "cross-validation" if (auto_rot or auto_pos) else "given",
-            "rotation_noise_deg": float(np.degrees(rot_test.sigma)),
-            "position_noise_m": pos_test.sigma,
-            "position_frame": position_frame,
-            "knots": len(knots),
-            "knot_step_frames": step,
-            "relaxed": {"rotation": rot_relax, "position": pos_relax},
-        },
-        "rejected_frames": rejected.tolist(),
-        "rejected_residuals": {
-            "rotation_deg": np.degrees(rot_test.residual[rejected]).round(4).tolist(),
-            "position_m": pos_test.residual[rejected].round(6).tolist(),
-        },
-        "kept_runs": sorted(set(rot_test.kept_runs) | set(pos_test.kept_runs)),
-        "alternatives_chosen": np.flatnonzero(swapped).tolist(),
-        "gaps": report.gaps.tolist(),
-        "input_poses": n,
-        "lift": {
-            "flipped": len(report.flipped),
-            "ambiguous": report.ambiguous.tolist(),
-            "gaps": report.gaps.tolist(),
-        },
-    }
-    _report_rejections(outlier, t, info)
+    sm, data, rot, pos = final.state.sm, final.state.data, final.state.rot, final.state.pos
+    kept_runs = sorted(set(screen.rot_test.kept_runs) | set(screen.pos_test.kept_runs))
+    _report_rejections(final.state.outlier, t, kept_runs)
     # the data's samples at the input frames are the input times: the fit's curve is there
-    info["checks"] = _check_harm(t, q, p, sm.rotation_frames(rot)[1][data.real],
-                                 HermiteCurve(knots, pos.keys, end).evaluate(t, clamp=True), ~outlier,
-                                 (rot_test.sigma, pos_test.sigma), (rot_relax, pos_relax), (tau_r, tau_p))
-    orientation = SphericalBezier(knots, rot.keys, end)
+    fitted_p = HermiteCurve(sm.knots, pos.keys, opts.end).evaluate(t, clamp=True)
+    checks = _check_harm(t, screen.q, screen.p, sm.rotation_frames(rot)[1][data.real], fitted_p,
+                         ~final.state.outlier, (screen.rot_test.sigma, screen.pos_test.sigma),
+                         (final.rot_relax, final.pos_relax), (tau_r, tau_p))
+    orientation = SphericalBezier(sm.knots, rot.keys, opts.end)
     centres = -qt.rotate(orientation.keys, pos.keys) if in_camera else pos.keys
-    positions = HermiteCurve(knots, centres, end)
-    path = PosePath(orientation, positions, camera, info)
-    if reduce_to_tolerance:
+    report = FitReport(lift=lifted, input_poses=n, keys=len(sm.knots),
+                       smoothing=_smoothing_report(final, screen, opts, step, lifted.gaps, kept_runs, checks))
+    path = PosePath(orientation, HermiteCurve(sm.knots, centres, opts.end), camera, report)
+    if opts.tolerance is not None:
         from camsmooth.fitting.keyframes import reduce_keys
 
-        path = reduce_keys(path, tolerance[0], tolerance[1])
-    path.info["keys"] = len(path.knots)
+        path = reduce_keys(path, opts.tolerance[0], opts.tolerance[1])
     return path

@@ -23,6 +23,7 @@ from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.path import PosePath
 from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
+from camsmooth.fitting.options import SmoothEnd
 from camsmooth.fitting.smoothing import Smoother, _key_roughness, level_to_lambda, make_knots
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
@@ -47,7 +48,7 @@ class TorchPosePath:
     ``knots (K,)`` seconds, ``quaternions (K, 4)`` wxyz world_from_cam, ``positions (K, 3)``.
     """
 
-    def __init__(self, knots: Any, quaternions: Any, positions: Any, end: str = "natural") -> None:
+    def __init__(self, knots: Any, quaternions: Any, positions: Any, end: SmoothEnd = "natural") -> None:
         self.orientation_curve = SphericalBezier(knots, quaternions, end)
         self.position_curve = HermiteCurve(knots, positions, end)
         self.end = end
@@ -159,7 +160,7 @@ def fit_torch(
     weights: np.ndarray | None = None,
     device: str = "cpu",
     knot_step: int = 2,
-    end: str = "natural",
+    end: SmoothEnd = "natural",
     iterations: int = 12,
     observations: tuple[Any, Any] | None = None,
 ) -> TorchPosePath:

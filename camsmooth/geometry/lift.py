@@ -9,6 +9,7 @@ uncertain: a step near 180 degrees (the two signs are nearly equally near) or a 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -38,6 +39,25 @@ class LiftReport:
         if len(self.gaps):
             parts.append(f"{len(self.gaps)} large time gaps before frames {_few(self.gaps)}")
         return "; ".join(parts)
+
+    def counts(self) -> str:
+        """The counts alone, in one clause: ``"N quaternion signs corrected"``, then the
+        ambiguous steps and the large time gaps when there are any."""
+        text = f"{len(self.flipped)} quaternion signs corrected"
+        if len(self.ambiguous):
+            text += f", {len(self.ambiguous)} steps near 180 deg (ambiguous)"
+        if len(self.gaps):
+            text += f", {len(self.gaps)} large time gaps"
+        return text
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON types: the flipped, ambiguous and gap indices, and the largest step (deg)."""
+        return {
+            "flipped": [int(i) for i in self.flipped],
+            "ambiguous": [int(i) for i in self.ambiguous],
+            "gaps": [int(i) for i in self.gaps],
+            "max_step_deg": float(self.step_deg.max()) if len(self.step_deg) else 0.0,
+        }
 
 
 def _few(idx: NDArray[np.intp], n: int = 5) -> str:
