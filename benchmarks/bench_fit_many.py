@@ -14,6 +14,7 @@ import argparse
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,10 @@ def main() -> None:
     ap.add_argument("--trajectories", type=int, default=8)
     ap.add_argument("--poses", type=int, default=3000)
     args = ap.parse_args()
+    # the fits' own warnings (residuals that look like motion on the sharpest turns) are not
+    # what is measured here; PYTHONWARNINGS reaches the worker processes too
+    os.environ["PYTHONWARNINGS"] = "ignore"
+    warnings.simplefilter("ignore")
     trajectories = fleet(args.trajectories, args.poses)
     print(f"{args.trajectories} trajectories of {args.poses} poses, smooth='auto', "
           f"{len(os.sched_getaffinity(0))} cores")
