@@ -41,6 +41,13 @@ def test_keys_pass_through_the_model_poses(scene, tmp_path):
     np.testing.assert_allclose(dots, 1.0, atol=1e-12)
 
 
+def test_fit_says_what_it_imported_from_a_model(scene, tmp_path, capsys):
+    assert run("fit", scene / "sparse/0", "-o", tmp_path / "p.tum", "--input-fps", "10") == 0
+    n = len(camsmooth.read(scene / "noisy.tum"))
+    err = capsys.readouterr().err
+    assert f"imported {n} of {n} images from the binary COLMAP model" in err, err
+
+
 def test_tour_orders_shuffled_names(scene, tmp_path):
     rec = pycolmap.Reconstruction(str(scene / "sparse/0"))
     truth = [im.name for im in sorted(rec.images.values(), key=lambda im: im.name)]

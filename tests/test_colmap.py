@@ -591,3 +591,85 @@ def test_point_cloud_is_one_class_from_every_import():
     from camsmooth.trajectory import PointCloud as model_cloud
 
     assert io_points.PointCloud is model_cloud is camsmooth.PointCloud is PointCloud
+
+
+# -- the import report -------------------------------------------------------------------------
+
+
+def _peer_counts(rec: pycolmap.Reconstruction, camera_id: int) -> tuple[int, list[str], int]:
+    """``(images, unregistered names of camera_id, images of other cameras)``, by pycolmap."""
+    ims = list(rec.images.values())
+    unregistered = sorted(im.name for im in ims if im.camera_id == camera_id and not im.has_pose)
+    return len(ims), unregistered, sum(im.camera_id != camera_id for im in ims)
+
+
+def test_import_report_counts_unregistered_images_against_the_model(tmp_path):
+    from camsmooth.io.colmap import ImportReport, import_report
+
+    rec = peer_model(n_images=12, n_points=30, seed=5)
+    for frame_id in (2, 5, 9, 11, 12):  # (pycolmap does not write unregistered images)
+        rec.deregister_frame(frame_id)
+    total, unregistered, other = _peer_counts(rec, 1)
+    assert (total, len(unregistered), other) == (12, 5, 0)
+
+    traj = from_reconstruction(rec)
+    report = import_report(traj)
+    assert isinstance(report, ImportReport)
+    assert report.num_images == total and report.num_imported == len(traj) == rec.num_reg_images() == 7
+    assert list(report.skipped_unregistered_names) == unregistered
+    assert report.skipped_unregistered == 5 and report.skipped_other_sensors == 0
+    assert (report.order, report.fps, report.num_cameras) == ("name", 30.0, 1)
+    with pytest.raises(AttributeError):
+        report.num_imported = 0  # frozen
+    # the metadata keeps its keys, and the report is what they say
+    assert traj.metadata["skipped_unregistered"] == 5
+    assert traj.metadata["skipped_unregistered_names"] == unregistered
+    per_pose = ("image_ids", "camera_ids")
+    assert report.to_dict() == {k: v for k, v in traj.metadata.items() if k not in per_pose}
+    # one line for what was imported, one for what was skipped and why
+    first, second = report.summary().splitlines()
+    assert first.startswith("imported 7 of 12 images from the COLMAP reconstruction (ordered by name")
+    assert second == f"skipped 5 unregistered (no pose: {', '.join(unregistered[:3])} and 2 more)"
+    # it travels with the trajectory (select, camsmooth JSON) and counts the model as read
+    assert import_report(traj.select(slice(0, 3))) == report
+    camsmooth.write(traj, tmp_path / "t.json")
+    assert import_report(camsmooth.read(tmp_path / "t.json")) == report
+
+
+def test_import_report_of_a_model_on_disk_counts_other_rig_sensors(tmp_path):
+    from camsmooth.io.colmap import import_report
+
+    rec = _rig_model()
+    rec.write(str(tmp_path))
+    total, unregistered, other = _peer_counts(rec, 1)
+    traj = read_colmap(tmp_path)
+    report = import_report(traj)
+    assert (report.num_images, report.num_imported) == (total, total - other) == (8, 4)
+    assert report.skipped_other_sensors == other and report.skipped_unregistered_names == ()
+    assert (report.layout, report.source) == ("binary", str(tmp_path))
+    assert report.num_points3D == rec.num_points3D() == 0
+    assert list(traj.metadata) == [  # the keys, in the order they always had
+        "format", "order", "num_images", "num_imported", "skipped_unregistered",
+        "skipped_unregistered_names", "skipped_other_sensors", "image_ids", "camera_ids",
+        "num_cameras", "fps", "source", "layout", "num_points3D"]
+    lines = report.summary().splitlines()
+    assert lines[0] == ("imported 4 of 8 images from the binary COLMAP model "
+                        "(ordered by name, 1 camera, 0 3D points)")
+    assert lines[1] == "skipped 4 of other rig sensors (not the camera read)"
+    bare = import_report(read_colmap(tmp_path, points=False))
+    assert bare.num_points3D is None and "num_points3D" not in bare.to_dict()
+
+
+def test_import_report_of_a_reconstruction_in_memory_and_of_other_inputs():
+    from camsmooth.io.colmap import import_report
+
+    rec = peer_model(n_images=4, n_points=0)
+    rec.deregister_frame(3)
+    report = import_report(from_reconstruction(rec, time_from_name=True))
+    assert (report.num_images, report.num_imported) == (4, 3)
+    assert report.skipped_unregistered_names == ("img002.png",)
+    assert report.source is None and report.layout is None and report.fps is None
+    assert report.order == "time_from_name"
+    assert report.summary().startswith("imported 3 of 4 images from the COLMAP reconstruction")
+    other = Trajectory(np.arange(3.0), np.tile([1.0, 0, 0, 0], (3, 1)), np.zeros((3, 3)))
+    assert import_report(other) is None

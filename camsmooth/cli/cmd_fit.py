@@ -293,10 +293,16 @@ def _summary(
     traj: camsmooth.Trajectory, path: camsmooth.PosePath, out: camsmooth.Trajectory, args: argparse.Namespace
 ) -> str:
     """What was read, fitted and written, for the terminal."""
+    from camsmooth.io.reports import ImportReport
     from camsmooth.timebase import describe_span
 
     lines = [f"read {len(traj)} poses from {args.input} "
              f"({describe_span(traj.times[0], traj.times[-1], traj.time_origin)})"]
+    # COLMAP inputs: what was imported, what was skipped and why (a JSON file written from a
+    # COLMAP read carries the same report, but that is not what this run read)
+    imported = ImportReport.from_metadata(traj.metadata)
+    if imported is not None and input_format(args) == "colmap":
+        lines.append(imported.summary())
     if path.report is not None:  # lift, smoothing, keyframes
         lines += path.report.summary_lines()
     lines.append(

@@ -43,9 +43,10 @@ samples only. The sums run in the order of the straightforward assembly: same re
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from math import comb
-from typing import Any, cast
+from typing import Any, Protocol, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -368,7 +369,7 @@ def _interpolate_at(times: Array, quaternions: Array, at: Array) -> Array:
     return on.evaluate(on.curve(quaternions))
 
 
-def _key_roughness(keys: Array, knots: Array, order: int) -> Array:
+def key_roughness(keys: Any, knots: Array, order: int) -> Any:
     """The ``order``-th divided difference of the keys on the rotation group, from the
     angular-velocity samples ``w_k = 2 log(Q_k^-1 Q_{k+1}) / h`` (differenced ``order - 1``
     times). Increments are subtracted as vectors: exact for the neighbouring pair (a rotation
@@ -379,6 +380,100 @@ def _key_roughness(keys: Array, knots: Array, order: int) -> Array:
     for _ in range(order - 1):  # slicing, not np.diff: the same code serves torch tensors
         w = (w[1:] - w[:-1]) / h
     return w
+
+
+_key_roughness = key_roughness  # the former private name, still imported by tests
+
+
+class TangentSolver(Protocol):
+    """The linear algebra of one rotation fit, as :func:`gauss_newton_rotations` uses it.
+
+    Two implementations: :class:`BandedTangentSolver` (NumPy, banded normal equations) and
+    the dense torch one of :mod:`camsmooth.fitting.torch_backend`. Arrays are the backend's
+    (NumPy arrays or tensors); keys are wxyz world_from_cam quaternions, residuals and steps
+    rotation vectors in radians, ``knots`` a uniform grid in seconds."""
+
+    knots: Array  # (K,) s, NumPy on both backends
+    order: int  # the penalised difference's order
+
+    def curve(self, keys: Any) -> Any:
+        """The curve through ``keys (K, 4)``; its ``keys`` attribute holds them normalised and
+        hemisphere-lifted (the chart the step is taken in)."""
+        ...
+
+    def residuals(self, curve: Any) -> tuple[Any, Any]:
+        """``(e (N, 3), r (N, 4))``: ``2 log(R(t)^-1 y)`` at the samples, and ``R(t)``."""
+        ...
+
+    def set_weights(self, w: Any) -> None:
+        """Per-sample weights ``w (N,)`` for the following :meth:`solve` calls."""
+        ...
+
+    def solve(self, e: Any, g: Any | None, lam: float) -> Any:
+        """The step ``delta (K, 3)`` of ``(B^T W B + lam P) delta = B^T W e - lam D^T H g``
+        (no offset for ``g=None``)."""
+        ...
+
+
+Reweight = Callable[[Array, Array], tuple[Array, bool]]
+
+
+@dataclass(frozen=True, eq=False)
+class GaussNewtonResult:
+    """The last step's curve, its residuals ``e (N, 3)`` and orientations ``r (N, 4)`` at the
+    samples, and the weights ``w (N,)`` it was fitted with."""
+
+    curve: Any
+    e: Any
+    r: Any
+    w: Any
+
+
+def tukey_reweight(e: Array, w: Array) -> tuple[Array, bool]:
+    """Tukey weights of the residual norms at their robust scale, and whether they equal ``w``."""
+    r = np.linalg.norm(e, axis=1)
+    w_new = tukey_weights(r, robust_sigma(r))
+    return w_new, bool(np.allclose(w_new, w, atol=1e-6))
+
+
+def gauss_newton_rotations(
+    solver: TangentSolver,
+    keys0: Any,
+    w0: Any,
+    lam: float,
+    *,
+    iterations: int,
+    tol_rad: float,
+    reweight: Reweight | None = None,
+) -> GaussNewtonResult:
+    """Gauss-Newton in the key tangent spaces: each step fits the residual rotation vectors
+    with corrections ``delta_k`` (key body frames, rad) under the penalty on
+    :func:`key_roughness`, and moves the keys by ``exp(delta / 2)``.
+
+    Stops when the largest correction is below ``tol_rad`` (and, with ``reweight``, the
+    weights have settled) or after ``iterations`` steps. ``reweight(e, w) -> (w_new,
+    settled)`` runs from the second step on (the chart settles first); the weights are
+    handed to the solver again only when the loop goes on."""
+    penalised = len(solver.knots) > solver.order
+    curve = solver.curve(keys0)
+    e, r = solver.residuals(curve)
+    w = w0
+    solver.set_weights(w)
+    for it in range(iterations):
+        g = key_roughness(curve.keys, solver.knots, solver.order) if penalised else None
+        delta = solver.solve(e, g, lam)
+        curve = solver.curve(qt.multiply(curve.keys, qt.exp(0.5 * delta)))
+        e, r = solver.residuals(curve)
+        converged = float(abs(delta).max()) < tol_rad
+        if reweight is not None and it >= 1:
+            w_new, settled = reweight(e, w)
+            converged = converged and settled
+            w = w_new
+            if not converged:
+                solver.set_weights(w)
+        if converged:
+            break
+    return GaussNewtonResult(curve, e, r, w)
 
 
 @dataclass
@@ -543,30 +638,12 @@ class Smoother:
         right-hand side and one banded solve, all linear in the samples; the matrix is
         assembled again only when the weights change."""
         lam = level_to_lambda(tau, self.rate, self.order)
-        curve = self.frames.curve(keys0)
-        e, frames = self.rotation_residuals(curve)
-        w = w0.copy()
-        data_ab = self.system.data_matrix(w)
-        for it in range(iterations):
-            rhs = self.system.rhs(w, e)
-            if len(self.knots) > self.order:
-                rhs -= lam * self.system.penalty_rhs(_key_roughness(curve.keys, self.knots, self.order))
-            delta = self.system.solve(data_ab, rhs, lam)
-            curve = self.frames.curve(qt.multiply(curve.keys, qt.exp(0.5 * delta)))
-            e, frames = self.rotation_residuals(curve)
-            converged = float(np.abs(delta).max()) < tol_rad
-            if robust and it >= 1:  # let the chart settle before reweighting
-                r = np.linalg.norm(e, axis=1)
-                w_new = tukey_weights(r, robust_sigma(r))
-                converged = converged and np.allclose(w_new, w, atol=1e-6)
-                w = w_new
-                if not converged:
-                    data_ab = self.system.data_matrix(w)
-            if converged:
-                break
-        r = np.linalg.norm(e, axis=1)
-        fit = FitResult(curve.keys, w, robust_sigma(r), tau)
-        self._last = SampleFrames(fit, self.q, e, frames)
+        gn = gauss_newton_rotations(
+            BandedTangentSolver(self), keys0, w0.copy(), lam,
+            iterations=iterations, tol_rad=tol_rad, reweight=tukey_reweight if robust else None,
+        )
+        fit = FitResult(gn.curve.keys, gn.w, robust_sigma(np.linalg.norm(gn.e, axis=1)), tau)
+        self._last = SampleFrames(fit, self.q, gn.e, gn.r)
         return fit
 
     def cv_rotations(self, taus: Array, keys: Array, w: Array,
@@ -581,7 +658,7 @@ class Smoother:
         :meth:`cv_rotations`): the residuals, the penalty's offset and the folds, once."""
         curve = self.frames.curve(keys)
         e, _ = self.rotation_residuals(curve)
-        g = _key_roughness(curve.keys, self.knots, self.order) if len(keys) > self.order else np.zeros((0, 3))
+        g = key_roughness(curve.keys, self.knots, self.order) if len(keys) > self.order else np.zeros((0, 3))
         pen_rhs = self.system.penalty_rhs(g) if len(g) else np.zeros((len(keys), 3))
         return CrossValidation(self.system, self._folds(w, scored, e), pen_rhs, self.rate, self.order)
 
@@ -589,6 +666,38 @@ class Smoother:
         wf = w.copy()
         wf[fold::FOLDS] = 0.0
         return wf
+
+
+class BandedTangentSolver:
+    """:class:`TangentSolver` on a :class:`Smoother`'s banded normal equations: the matrix is
+    assembled when the weights are set, each step adds the penalty's offset to ``B^T W e``
+    and solves the band (linear in the samples)."""
+
+    def __init__(self, smoother: Smoother) -> None:
+        self.smoother = smoother
+        self.system = smoother.system
+        self.knots = smoother.knots
+        self.order = smoother.order
+        self._w: Array = np.ones(len(smoother.t))
+        self._data_ab: Array | None = None
+
+    def curve(self, keys: Array) -> KeyedCurve:
+        return self.smoother.frames.curve(keys)
+
+    def residuals(self, curve: KeyedCurve) -> tuple[Array, Array]:
+        return self.smoother.rotation_residuals(curve)
+
+    def set_weights(self, w: Array) -> None:
+        self._w = w
+        self._data_ab = self.system.data_matrix(w)
+
+    def solve(self, e: Array, g: Array | None, lam: float) -> Array:
+        if self._data_ab is None:
+            self.set_weights(self._w)
+        rhs = self.system.rhs(self._w, e)
+        if g is not None:
+            rhs -= lam * self.system.penalty_rhs(g)
+        return self.system.solve(cast(Array, self._data_ab), rhs, lam)
 
 
 # -- helpers for the initial robust estimate ----------------------------------------------------

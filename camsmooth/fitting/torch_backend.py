@@ -24,7 +24,7 @@ from camsmooth.curves.path import PosePath
 from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
 from camsmooth.fitting.options import SmoothEnd
-from camsmooth.fitting.smoothing import Smoother, _key_roughness, level_to_lambda, make_knots
+from camsmooth.fitting.smoothing import Smoother, gauss_newton_rotations, level_to_lambda, make_knots
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
 from camsmooth.trajectory import Trajectory
@@ -140,9 +140,18 @@ class TorchSystem:
     def penalty(self) -> Any:
         return self.D.T @ (self.h[:, None] * self.D)
 
+    def data_matrix(self, w: Any) -> Any:
+        """``B^T W B`` (dense ``(K, K)``); ``w``: per-sample weights."""
+        return self.B.T @ (w[:, None] * self.B)
+
     def solve(self, w: Any, y: Any, lam: float, g: Any | None = None) -> Any:
+        """Keys of ``(B^T W B + lam P) x = B^T W y - lam D^T H g``."""
+        return self.solve_with(self.data_matrix(w), w, y, lam, g)
+
+    def solve_with(self, data: Any, w: Any, y: Any, lam: float, g: Any | None = None) -> Any:
+        """:meth:`solve` with ``B^T W B`` given (``data``, for the same ``w``)."""
         torch = require_torch()
-        A = self.B.T @ (w[:, None] * self.B)
+        A = data
         rhs = self.B.T @ (w[:, None] * y)
         if self.D is not None:
             A = A + lam * self.penalty()
@@ -151,6 +160,43 @@ class TorchSystem:
         ridge = 1e-12 * torch.diagonal(A).max()
         A = A + ridge * torch.eye(A.shape[0], dtype=A.dtype, device=A.device)
         return torch.linalg.solve(A, rhs)
+
+
+class TorchTangentSolver:
+    """:class:`camsmooth.fitting.smoothing.TangentSolver` on a :class:`TorchSystem`: curves
+    are :class:`SphericalBezier` on tensors, steps dense solves, so the loop of
+    :func:`camsmooth.fitting.smoothing.gauss_newton_rotations` stays differentiable.
+    ``times (N,)`` s and ``observations (N, 4)`` wxyz, tensors; ``knots (K,)`` s, NumPy."""
+
+    def __init__(self, system: TorchSystem, knots: np.ndarray, order: int, times: Any, observations: Any,
+                 end: SmoothEnd) -> None:
+        torch = require_torch()
+        self.system = system
+        self.knots = knots
+        self.order = order
+        self._kt = torch.as_tensor(knots, dtype=torch.float64, device=times.device)
+        self._t = times
+        self._y = observations
+        self._end = end
+        self._w: Any = None
+        self._data: Any = None
+
+    def curve(self, keys: Any) -> SphericalBezier:
+        return SphericalBezier(self._kt, keys, self._end)
+
+    def residuals(self, curve: SphericalBezier) -> tuple[Any, Any]:
+        torch = require_torch()
+        r = curve.evaluate(self._t, clamp=True)
+        d = qt.multiply(qt.conjugate(r), self._y)
+        d = torch.where(d[:, :1] < 0, -d, d)
+        return 2.0 * qt.log(d), r
+
+    def set_weights(self, w: Any) -> None:
+        self._w = w
+        self._data = self.system.data_matrix(w)
+
+    def solve(self, e: Any, g: Any | None, lam: float) -> Any:
+        return self.system.solve_with(self._data, self._w, e, lam, g)
 
 
 def fit_torch(
@@ -196,22 +242,11 @@ def fit_torch(
 
     # Positions: one linear solve.
     keys_p = ts.solve(w, yp, lam)
-    # Orientations: Gauss-Newton from the same start as the NumPy fit.
+    # Orientations: the NumPy fit's Gauss-Newton loop, on tensors, from the same start.
     keys_q = torch.as_tensor(sm.initial_keys(qt.normalize(q_np)), device=device)
-    for _ in range(iterations):
-        curve = SphericalBezier(kt, keys_q, end)
-        r = curve.evaluate(t, clamp=True)
-        d = qt.multiply(qt.conjugate(r), yq)
-        d = torch.where(d[:, :1] < 0, -d, d)
-        e = 2.0 * qt.log(d)
-        g = None
-        if len(knots) > sm.order:
-            g = _key_roughness(curve.keys, knots, sm.order)
-        delta = ts.solve(w, e, lam, g)
-        keys_q = qt.multiply(curve.keys, qt.exp(0.5 * delta))
-        if float(delta.detach().abs().max()) < 1e-12:
-            break
-    return TorchPosePath(kt, keys_q, keys_p, end)
+    solver = TorchTangentSolver(ts, knots, sm.order, t, yq, end)
+    gn = gauss_newton_rotations(solver, keys_q, w, lam, iterations=iterations, tol_rad=1e-12)
+    return TorchPosePath(kt, gn.curve.keys, keys_p, end)
 
 
 __all__ = ["TorchPosePath", "fit_torch", "require_torch"]

@@ -19,6 +19,7 @@ Conventions at this boundary (docs/conventions.md):
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 from collections.abc import Sequence
@@ -33,10 +34,13 @@ from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.rotations import quat_from_xyzw, xyzw_from_quat
 from camsmooth.io.atomic import atomic_dir
 from camsmooth.io.colmap_files import MAX_CENTRE_DISTANCE, load_reconstruction, locate_model, read_points3d
+from camsmooth.io.reports import ImportReport
 from camsmooth.trajectory import Camera, PointCloud, Trajectory
 
 __all__ = [
     "read_colmap",
+    "import_report",
+    "ImportReport",
     "read_points",
     "from_reconstruction",
     "natural_key",
@@ -363,22 +367,32 @@ def read_colmap(
       ``metadata`` (JSON values): source, layout, counts, ``image_ids``, ``camera_ids``
       and, with ``points=True``, ``num_points3D``; with ``points=True`` the model's 3D
       points are the trajectory's ``points`` (a :class:`~camsmooth.trajectory.PointCloud`).
+    * What was imported and skipped, typed: :func:`import_report` of the result. The
+      metadata stays the record (JSON, it travels with the trajectory and into camsmooth
+      JSON files, and readers of its keys keep working); the report is written into it and
+      read back from it, so the two cannot disagree.
     """
     folder, ext = locate_model(path)
     _check_read_options(order, time_from_name, fps)
     rec, hint = load_reconstruction(folder, ext)
-    traj = from_reconstruction(
+    traj, report = _read_reconstruction(
         rec, order=order, time_from_name=time_from_name, fps=fps, camera=camera,
         tour_angle_weight=tour_angle_weight, cameras_file=folder / f"cameras{ext}",
         images_file=folder / f"images{ext}",
     )
-    meta = dict(traj.metadata)
-    meta.update(source=str(folder), layout="binary" if ext == ".bin" else "text")
-    cloud = None
-    if points:
-        cloud = read_points3d(folder, ext, hint)
-        meta["num_points3D"] = len(cloud)
-    return traj.replace(metadata=meta, points=cloud)
+    cloud = read_points3d(folder, ext, hint) if points else None
+    report = dataclasses.replace(
+        report, source=str(folder), layout="binary" if ext == ".bin" else "text",
+        num_points3D=None if cloud is None else len(cloud),
+    )
+    return traj.replace(metadata={**traj.metadata, **report.to_dict()}, points=cloud)
+
+
+def import_report(traj: Trajectory) -> ImportReport | None:
+    """What the COLMAP read of ``traj`` imported and skipped (:func:`read_colmap`,
+    :func:`from_reconstruction`), from its metadata; ``None`` for a trajectory that did not
+    come from one. The counts are those of the model as read, whatever was selected since."""
+    return ImportReport.from_metadata(traj.metadata)
 
 
 def _check_read_options(order: str, time_from_name: bool, fps: float) -> None:
@@ -430,7 +444,26 @@ def from_reconstruction(
     images_file: object = "images",
 ) -> Trajectory:
     """The trajectory of a ``pycolmap.Reconstruction`` in memory (see :func:`read_colmap`;
-    no points). ``cameras_file``/``images_file`` only name the source in error messages."""
+    no points; :func:`import_report` gives its counts). ``cameras_file``/``images_file``
+    only name the source in error messages."""
+    return _read_reconstruction(
+        rec, order=order, time_from_name=time_from_name, fps=fps, camera=camera,
+        tour_angle_weight=tour_angle_weight, cameras_file=cameras_file, images_file=images_file,
+    )[0]
+
+
+def _read_reconstruction(
+    rec: Any,
+    *,
+    order: str = "name",
+    time_from_name: bool = False,
+    fps: float = 30.0,
+    camera: int | None = None,
+    tour_angle_weight: float = 1.0,
+    cameras_file: object = "cameras",
+    images_file: object = "images",
+) -> tuple[Trajectory, ImportReport]:
+    """:func:`from_reconstruction`, and its report."""
     _check_read_options(order, time_from_name, fps)
     rig_refs = {int(r.ref_sensor_id.id) for r in rec.rigs.values() if r.num_sensors() > 0}
     if camera is not None:
@@ -512,23 +545,28 @@ def from_reconstruction(
             how = "tour"
         ts = np.arange(n) / fps
 
-    meta: dict[str, Any] = {
-        "format": "colmap",
-        "order": how,
-        "num_images": int(total),
-        "num_imported": int(n),
-        "skipped_unregistered": len(unregistered),
-        "skipped_unregistered_names": sorted(unregistered, key=natural_key),
-        "skipped_other_sensors": int(other_sensor),
-        "image_ids": [image_ids[i] for i in idx],
-        "camera_ids": [camera_ids[i] for i in idx],
-        "num_cameras": len(cam_cache),
-    }
-    if not time_from_name:
-        meta["fps"] = float(fps)
-    return Trajectory.from_cam_from_world(
+    report = ImportReport(
+        order=how,
+        num_images=int(total),
+        num_imported=int(n),
+        skipped_unregistered_names=tuple(sorted(unregistered, key=natural_key)),
+        skipped_other_sensors=int(other_sensor),
+        num_cameras=len(cam_cache),
+        fps=None if time_from_name else float(fps),
+    )
+    meta = _metadata(report, [image_ids[i] for i in idx], [camera_ids[i] for i in idx])
+    traj = Trajectory.from_cam_from_world(
         ts, q_cw[idx], t_cw[idx],
         names=[names[i] for i in idx],
         cameras=[cam_cache[camera_ids[i]] for i in idx],
         metadata=meta,
     )
+    return traj, report
+
+
+def _metadata(report: ImportReport, image_ids: list[int], camera_ids: list[int]) -> dict[str, Any]:
+    """The report's keys with the per-pose ids after the counts (the order the metadata has
+    always had, so camsmooth JSON files come out the same)."""
+    items = list(report.to_dict().items())
+    cut = next(i for i, (k, _) in enumerate(items) if k == "skipped_other_sensors") + 1
+    return {**dict(items[:cut]), "image_ids": image_ids, "camera_ids": camera_ids, **dict(items[cut:])}

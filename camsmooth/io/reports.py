@@ -1,0 +1,113 @@
+"""What an import read and what it left out, as a typed object.
+
+A reader keeps its counts in ``Trajectory.metadata`` as JSON values: they travel with the
+trajectory through ``select``/``replace`` and camsmooth JSON files, and code that reads
+those keys keeps working. :class:`ImportReport` is the typed view of them: a reader builds
+one, writes its :meth:`ImportReport.to_dict` into the metadata, and
+:meth:`ImportReport.from_metadata` gives it back, so no other code reads the keys by name.
+The counts describe the model as it was read; a later ``select`` does not change them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["ImportReport"]
+
+SHOWN_NAMES = 3  # skipped image names a summary lists before "and N more"
+
+
+@dataclass(frozen=True)
+class ImportReport:
+    """A COLMAP import: ``num_imported`` of the model's ``num_images`` images became poses.
+
+    The others were skipped as ``skipped_unregistered_names`` (images with no pose, natural
+    name order) or ``skipped_other_sensors`` (images of rig sensors other than the one read).
+    ``order``: how the poses were ordered and timed (``"name"``, ``"tour"`` or
+    ``"time_from_name"``); ``fps``: frames per second of the index times (``None`` for
+    times from names). ``source`` (the model folder), ``layout`` (``"binary"`` or
+    ``"text"``) and ``num_points3D`` are ``None`` where unknown: a reconstruction in memory
+    has no folder, and points are counted only when they are read.
+    """
+
+    order: str
+    num_images: int
+    num_imported: int
+    skipped_unregistered_names: tuple[str, ...]
+    skipped_other_sensors: int
+    num_cameras: int
+    fps: float | None = None
+    source: str | None = None
+    layout: str | None = None
+    num_points3D: int | None = None  # noqa: N815 (the metadata key's spelling)
+    format: str = "colmap"
+
+    @property
+    def skipped_unregistered(self) -> int:
+        """How many images were skipped for having no pose."""
+        return len(self.skipped_unregistered_names)
+
+    @property
+    def num_skipped(self) -> int:
+        return self.num_images - self.num_imported
+
+    def to_dict(self) -> dict[str, Any]:
+        """The metadata keys (JSON values), in the order the reader has always written them;
+        unknown fields (``None``) are left out."""
+        d: dict[str, Any] = {
+            "format": self.format,
+            "order": self.order,
+            "num_images": self.num_images,
+            "num_imported": self.num_imported,
+            "skipped_unregistered": self.skipped_unregistered,
+            "skipped_unregistered_names": list(self.skipped_unregistered_names),
+            "skipped_other_sensors": self.skipped_other_sensors,
+            "num_cameras": self.num_cameras,
+            "fps": self.fps,
+            "source": self.source,
+            "layout": self.layout,
+            "num_points3D": self.num_points3D,
+        }
+        return {k: v for k, v in d.items() if v is not None}
+
+    @classmethod
+    def from_metadata(cls, meta: dict[str, Any]) -> ImportReport | None:
+        """The report a COLMAP read left in ``meta``, or ``None`` if it holds none."""
+        if meta.get("format") != "colmap" or "num_imported" not in meta:
+            return None
+        return cls(
+            order=str(meta["order"]),
+            num_images=int(meta["num_images"]),
+            num_imported=int(meta["num_imported"]),
+            skipped_unregistered_names=tuple(meta.get("skipped_unregistered_names", ())),
+            skipped_other_sensors=int(meta.get("skipped_other_sensors", 0)),
+            num_cameras=int(meta.get("num_cameras", 0)),
+            fps=None if meta.get("fps") is None else float(meta["fps"]),
+            source=meta.get("source"),
+            layout=meta.get("layout"),
+            num_points3D=None if meta.get("num_points3D") is None else int(meta["num_points3D"]),
+        )
+
+    def summary(self) -> str:
+        """One line of what was imported, and a second of what was skipped and why (only if
+        anything was)."""
+        how = {"name": "ordered by name", "tour": "ordered by a tour over the views",
+               "time_from_name": "timed by their names"}.get(self.order, f"order {self.order}")
+        model = f"{self.layout} COLMAP model" if self.layout else "COLMAP reconstruction"
+        extra = [how, f"{self.num_cameras} camera{'s' if self.num_cameras != 1 else ''}"]
+        if self.num_points3D is not None:
+            extra.append(f"{self.num_points3D} 3D points")
+        lines = [f"imported {self.num_imported} of {self.num_images} images from the {model} "
+                 f"({', '.join(extra)})"]
+        skipped = []
+        if self.skipped_unregistered:
+            names = list(self.skipped_unregistered_names[:SHOWN_NAMES])
+            more = self.skipped_unregistered - len(names)
+            listed = ", ".join(names) + (f" and {more} more" if more else "")
+            skipped.append(f"{self.skipped_unregistered} unregistered (no pose: {listed})")
+        if self.skipped_other_sensors:
+            skipped.append(f"{self.skipped_other_sensors} of other rig sensors (not the camera read)")
+        if skipped:
+            lines.append("skipped " + "; ".join(skipped))
+        return "\n".join(lines)
