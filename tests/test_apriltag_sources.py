@@ -21,9 +21,23 @@ def _touch(folder, names):
     ("img_0003.jpg", 3.0),
     ("1403636579763555584.png", 1403636579.763555584),
     ("cam0_1.250000.png", 1.25),
+    ("rotation_-10.png", -10.0),  # a sign after a separator
+    ("sweep_-0.25.png", -0.25),
+    ("t=-3.png", -3.0),
+    ("-4.5.png", -4.5),
+    ("img-3.png", 3.0),  # a dash after a letter separates: image 3
+    ("run2-10.png", 10.0),
 ])
 def test_time_from_name(name, t):
     assert time_from_name(name) == pytest.approx(t, rel=1e-15)
+
+
+def test_signed_name_times_order_the_frames_by_time(tmp_path):
+    folder = tmp_path / "sweep"
+    _touch(folder, ["rotation_-10.png", "rotation_-5.png", "rotation_0.png", "rotation_5.png"])
+    src = ImageSource(folder, use_name_times=True)
+    assert list(src.times) == [-10.0, -5.0, 0.0, 5.0]
+    assert src.names == ["rotation_-10.png", "rotation_-5.png", "rotation_0.png", "rotation_5.png"]
 
 
 def test_time_from_name_needs_a_number():

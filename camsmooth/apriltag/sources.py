@@ -2,6 +2,7 @@
 
 Times are seconds. Images: ``index / fps`` by default, or parsed from the file names
 (``time_from_name``: the last number in the stem, e.g. ``frame_12.5.png`` -> 12.5 s,
+``rotation_-10.png`` -> -10 s (a minus sign after ``_``, ``=``, a space or at the start),
 ``1403636579763555584.png`` -> nanoseconds when it has 16 or more digits and no point).
 Images are ordered by name, numbers by value (``img2`` before ``img10``). Video: the frame
 times the container gives (``CAP_PROP_POS_MSEC``), else ``index / fps`` of the stream.
@@ -29,7 +30,9 @@ __all__ = ["Frame", "ImageSource", "VideoSource", "open_source", "IMAGE_EXTENSIO
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".webp")
 VIDEO_EXTENSIONS = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg")
 
-_NUM = re.compile(r"\d+(?:\.\d+)?")
+# A minus sign belongs to the number where it cannot be a separator: at the start of the
+# stem or after another separator (``rotation_-10`` is -10 s; ``img-3`` is image 3).
+_NUM = re.compile(r"(?:(?<![^\s_=,])-)?\d+(?:\.\d+)?")
 
 
 @dataclass
@@ -52,7 +55,7 @@ def time_from_name(name: str) -> float:
     if not nums:
         raise CamsmoothError(f"{name}: no number in the file name to take a time from")
     s = nums[-1]
-    return int(s) * 1e-9 if ("." not in s and len(s) >= 16) else float(s)
+    return int(s) * 1e-9 if ("." not in s and len(s.lstrip("-")) >= 16) else float(s)
 
 
 class ImageSource:
