@@ -100,6 +100,16 @@ def test_cli_single_tag_mode_and_diagnostics(sequence, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "12 of 12 frames posed" in err
     assert "--smooth-frame camera" in err  # the advice for single-tag poses
+    # ... a command that runs as printed
+    import shlex
+
+    from camsmooth.cli.main import main
+
+    advice = next(ln for ln in err.splitlines() if ln.startswith("to smooth: "))
+    argv = shlex.split(advice.removeprefix("to smooth: "))
+    assert argv[:2] == ["camsmooth", "fit"]
+    assert main(argv[1:] + ["-q"]) == 0
+    assert len(read_tum(tmp_path / "poses.smooth.tum")) == 12
 
 
 def test_workers_give_the_same_result(sequence):

@@ -178,6 +178,10 @@ def run(args: argparse.Namespace) -> int:
           file=sys.stderr)
     if args.tag_id is not None:
         # a single tag measures its position in the camera well, the camera centre less so
-        print(f"to smooth: camsmooth fit {args.output} --smooth auto --smooth-frame camera",
-              file=sys.stderr)
+        import shlex
+
+        out = Path(args.output)
+        smooth_out = out.with_name(f"{out.stem}.smooth{out.suffix or '.tum'}")
+        print(f"to smooth: camsmooth fit {shlex.quote(str(out))} -o {shlex.quote(str(smooth_out))} "
+              "--smooth auto --smooth-frame camera", file=sys.stderr)
     return 0
