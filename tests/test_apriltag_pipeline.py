@@ -390,3 +390,42 @@ def test_smoothing_halves_the_single_tag_errors():
         b = np.median(np.concatenate([e[k] for e in before]))
         a = np.median(np.concatenate([e[k] for e in after]))
         assert a <= 0.5 * b, (what, a / b)
+
+
+def test_cli_tag_id_auto_takes_the_tag_seen_most_and_a_missing_tag_lists_what_was_seen(
+        sequence, tmp_path, capsys):
+    out, _ = sequence
+    common = ["--intrinsics", str(out / "intrinsics.yaml"), "--tag-size", "0.1", "--fps", "4",
+              "--workers", "1", "--no-progress"]
+    assert _cli([str(out / "images"), "-o", str(tmp_path / "auto.tum"), "--tag-id", "auto", *common]) == 0
+    err = capsys.readouterr().err
+    assert "--tag-id auto: tag 0, the one seen in the most frames" in err  # the scene's one tag
+    assert _cli([str(out / "images"), "-o", str(tmp_path / "zero.tum"), "--tag-id", "0", *common]) == 0
+    capsys.readouterr()
+    auto, zero = read_tum(tmp_path / "auto.tum"), read_tum(tmp_path / "zero.tum")
+    np.testing.assert_array_equal(auto.quaternions, zero.quaternions)
+    np.testing.assert_array_equal(auto.positions, zero.positions)
+    with pytest.raises(CamsmoothError) as e:
+        _cli([str(out / "images"), "-o", str(tmp_path / "seven.tum"), "--tag-id", "7", *common])
+    assert "the layout has tag 7; tags seen: 0 in 12 frames" in str(e.value)
+    assert not (tmp_path / "seven.tum").exists()
+
+
+def test_the_tag_seen_in_the_most_frames_wins_and_ties_take_the_lower_id():
+    from types import SimpleNamespace
+
+    from camsmooth.apriltag.layouts import Layout
+    from camsmooth.apriltag.pipeline import _most_seen_tag, _seen_counts
+
+    def frames(*ids_per_frame):
+        return [SimpleNamespace(ids=np.array(ids, dtype=np.int64)) for ids in ids_per_frame]
+
+    placeholder = Layout.single(0, 0.16, "36h11")
+    # tag 5 is in three frames (twice in one: counted once), tag 2 in two, tag 9 in one
+    got, best = _most_seen_tag(frames([5, 5, 2], [5], [2, 9], [5], []), placeholder, 5)
+    assert best == 5 and list(got.ids) == [5] and got.sizes[0] == 0.16
+    _, tie = _most_seen_tag(frames([8], [3], [8, 3]), placeholder, 3)
+    assert tie == 3
+    assert _seen_counts(frames([5, 2], [5])) == "tags seen: 5 in 2 frames, 2 in 1 frame"
+    with pytest.raises(CamsmoothError, match="no tag was detected in any of the 2 frames"):
+        _most_seen_tag(frames([], []), placeholder, 2)

@@ -50,6 +50,31 @@ class FrameResult:
     corners: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 2)))  # detected, px
 
 
+def _frames_per_tag(results: list[FrameResult]) -> list[tuple[int, int]]:
+    """``[(tag id, frames it was seen in)]``, most seen first (lower id first on a tie)."""
+    ids, counts = np.unique(np.concatenate([np.unique(r.ids) for r in results] or [np.zeros(0)]),
+                            return_counts=True)
+    order = np.lexsort((ids, -counts))
+    return [(int(ids[i]), int(counts[i])) for i in order]
+
+
+def _seen_counts(results: list[FrameResult]) -> str:
+    seen = _frames_per_tag(results)
+    if not seen:
+        return "no tag was detected in any frame"
+    listed = ", ".join(f"{i} in {c} frame{'s' if c > 1 else ''}" for i, c in seen[:8])
+    return f"tags seen: {listed}{', ...' if len(seen) > 8 else ''}"
+
+
+def _most_seen_tag(results: list[FrameResult], placeholder: Layout, n: int) -> tuple[Layout, int]:
+    """The single-tag layout of the tag seen in the most frames, and its id."""
+    seen = _frames_per_tag(results)
+    if not seen:
+        raise CamsmoothError(f"no tag was detected in any of the {n} frames")
+    best = seen[0][0]
+    return Layout.single(best, float(placeholder.sizes[0]), placeholder.family), best
+
+
 def png_size(data: bytes | bytearray) -> tuple[int, int] | None:
     """``(width, height)`` from a PNG's IHDR chunk without decoding it; ``None`` otherwise."""
     if len(data) >= 24 and bytes(data[:8]) == b"\x89PNG\r\n\x1a\n" and bytes(data[12:16]) == b"IHDR":
@@ -99,8 +124,12 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
                       total: int | None = None, disambiguation: str = "path",
                       rotation_rate: float = 1.0, speed: float = 1.0,
                       sigma_px: float | None = None, reject_px: float = 4.0,
-                      refine_intrinsics: str = "none") -> DetectionResult:
+                      refine_intrinsics: str = "none", single_tag: bool = False) -> DetectionResult:
     """Camera trajectory from tag images.
+
+    ``single_tag``: ``layout`` is one tag whose id is only a placeholder: the tag seen in the
+    most frames (the lowest id on a tie) becomes the world, with ``layout``'s size, and the
+    summary's ``tag_id`` says which.
 
     ``disambiguation``: ``path`` (shortest path over time, :func:`.ambiguity.choose_path`,
     with ``rotation_rate`` rad/s and ``speed`` m/s as the expected motion per second) or
@@ -135,6 +164,12 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
     n = len(results)
     if n == 0:
         raise CamsmoothError("no frames to process")
+    chosen_tag = None
+    if single_tag:
+        layout, chosen_tag = _most_seen_tag(results, layout, n)
+        results = [replace(r, candidates=layout_candidates(r.ids, r.corners, layout, camera,
+                                                           reject_px=reject_px))
+                   if len(r.ids) else r for r in results]
     calibration = None
     if refine_intrinsics != "none" and any(len(r.candidates.rms) for r in results):
         calibration = _self_calibrate(results, camera, layout, refine_intrinsics)
@@ -145,9 +180,10 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
                        if len(r.ids) else r for r in results]
     posed = [r for r in results if len(r.candidates.rms)]
     if not posed:
-        seen = sorted({int(i) for r in results for i in r.ids})
-        hint = f" (tags seen: {', '.join(map(str, seen[:10]))}, none in the layout)" if seen else ""
-        raise CamsmoothError(f"no known tags found in any of the {n} frames{hint}")
+        wanted = ", ".join(map(str, layout.ids[:10])) + (", ..." if len(layout) > 10 else "")
+        raise CamsmoothError(f"no known tags found in any of the {n} frames (the layout has "
+                             f"{'tag' if len(layout) == 1 else 'tags'} {wanted}; "
+                             f"{_seen_counts(results)})")
     times = np.array([r.time for r in posed])
     Rs = [r.candidates.R_wc for r in posed]
     cs = [r.candidates.c for r in posed]
@@ -200,6 +236,8 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
     }
     if calibration is not None:
         summary["intrinsics"] = calibration.to_json()
+    if chosen_tag is not None:
+        summary["tag_id"] = chosen_tag
     return DetectionResult(traj, records, summary)
 
 

@@ -38,7 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="tag edge (the black square) in metres; needed for --tag-id and WPILib "
                    "layouts")
     mode = p.add_mutually_exclusive_group(required=True)
-    mode.add_argument("--tag-id", type=int, help="single-tag mode: poses relative to this tag")
+    mode.add_argument("--tag-id", type=_tag_id, metavar="ID|auto",
+                      help="single-tag mode: poses relative to this tag; auto: the tag seen in the "
+                      "most frames (said on stderr)")
     mode.add_argument("--layout", help="layout file: tag id -> pose (see docs/apriltag.md)")
     p.add_argument("--detector", choices=("opencv", "pupil"), default="opencv",
                    help="opencv aruco (default) or pupil-apriltags (optional extra)")
@@ -84,6 +86,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="per-frame diagnostics JSON (default: OUTPUT with .diagnostics.json)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
+
+
+def _tag_id(text: str) -> int | str:
+    """A tag id (an integer >= 0) or ``auto``, for argparse."""
+    if text == "auto":
+        return text
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a tag id or 'auto', got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"a tag id is 0 or more, got {text!r}")
+    return v
 
 
 def _size_of_first_image(source) -> tuple[int, int] | None:  # noqa: ANN001
@@ -138,7 +153,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         if args.tag_size is None:
             raise CamsmoothError("--tag-id needs --tag-size (the tag's edge in metres)")
-        layout = layouts.Layout.single(args.tag_id, args.tag_size, detector.family)
+        # with auto, the id is a placeholder: detection picks the tag seen most
+        layout = layouts.Layout.single(0 if args.tag_id == "auto" else args.tag_id, args.tag_size,
+                                       detector.family)
     source = open_source(args.input, fps=args.fps, time_from_name=args.time_from_name)
     try:
         camera = read_intrinsics(args.intrinsics)
@@ -156,8 +173,11 @@ def run(args: argparse.Namespace) -> int:
             total=len(source) or None, disambiguation=args.disambiguation,
             rotation_rate=math.radians(args.rotation_rate), speed=args.speed,
             sigma_px=args.sigma_px or None, reject_px=args.reject_px,
-            refine_intrinsics=args.refine_intrinsics)
+            refine_intrinsics=args.refine_intrinsics, single_tag=args.tag_id == "auto")
     s = result.summary
+    if "tag_id" in s:
+        layout = layouts.Layout.single(s["tag_id"], args.tag_size, detector.family)
+        print(f"--tag-id auto: tag {s['tag_id']}, the one seen in the most frames", file=sys.stderr)
     header = (f"camsmooth detect {args.input}: {s['posed']} of {s['frames']} frames posed, "
               f"{s['gaps']} gaps; layout {layout.name}; world_from_cam")
     if fmt == "tum":
