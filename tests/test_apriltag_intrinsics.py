@@ -77,7 +77,12 @@ def test_colmap_cameras_txt_from_pycolmap(tmp_path, model, params):
     cam = pycolmap.Camera(model=model, width=640, height=480, params=params, camera_id=1)
     rec.add_camera(cam)
     rec.write_text(str(tmp_path))
+    (tmp_path / "model" / "sparse" / "0").mkdir(parents=True)
+    rec.write(str(tmp_path / "model" / "sparse" / "0"))
     got = read_intrinsics(tmp_path / "cameras.txt")
+    # the binary file and a model folder (here in its sparse/0) give the same camera
+    assert read_intrinsics(tmp_path / "model" / "sparse" / "0" / "cameras.bin") == got
+    assert read_intrinsics(tmp_path / "model") == got
     assert (got.width, got.height) == (640, 480)
     np.testing.assert_allclose(got.K, cam.calibration_matrix(), rtol=1e-12)
     # the distortion means the same thing: undistorting a point agrees with COLMAP
@@ -86,6 +91,51 @@ def test_colmap_cameras_txt_from_pycolmap(tmp_path, model, params):
                                np.array(got.distortion or [0, 0, 0, 0], float)).reshape(-1, 2)
     theirs = np.array(cam.cam_from_img(px))[:, :2]
     np.testing.assert_allclose(ours, theirs, atol=1e-6)
+
+
+def _photonvision(intrinsics, dist, width, height, dist_key="distCoeffs"):
+    """A calibration as PhotonVision exports it: JsonMat objects (rows, cols, type 6 =
+    CV_64F, row-major data) and the resolution as floats."""
+    def mat(rows, cols, data):
+        return {"rows": rows, "cols": cols, "type": 6, "data": list(map(float, data))}
+
+    return {"resolution": {"width": float(width), "height": float(height)},
+            "cameraIntrinsics": mat(3, 3, intrinsics), dist_key: mat(1, len(dist), dist),
+            "calobjectWarp": [0.0, 0.0], "observations": []}
+
+
+def test_photonvision_calibration_json(tmp_path):
+    K = [699.37, 0.0, 345.6, 0.0, 677.71, 207.12, 0.0, 0.0, 1.0]
+    dist = [0.1438, -0.9851, -0.0181, 0.0110, 1.9833, 0.0, 0.0, 0.0]
+    p = tmp_path / "photon_calibration_Microsoft_LifeCam_HD-3000_640x480.json"
+    p.write_text(json.dumps(_photonvision(K, dist, 640, 480)))
+    cam = read_intrinsics(p)
+    assert (cam.width, cam.height) == (640, 480)
+    np.testing.assert_array_equal(cam.K, np.array(K).reshape(3, 3))
+    assert cam.distortion == tuple(dist)
+    # PhotonVision 2020 files kept the five distortion numbers under "cameraExtrinsics"
+    old = tmp_path / "lifecam640p.json"
+    old.write_text(json.dumps(_photonvision(K, dist[:5], 640, 480, dist_key="cameraExtrinsics")))
+    assert read_intrinsics(old).distortion == tuple(dist[:5])
+    half = tmp_path / "half-pixel.json"
+    half.write_text(json.dumps(_photonvision(K, dist, 640.5, 480)))
+    with pytest.raises(InputError, match="not whole pixels"):
+        read_intrinsics(half)
+
+
+def test_a_truncated_cameras_bin_or_an_empty_folder_is_one_line(tmp_path):
+    pycolmap = pytest.importorskip("pycolmap")
+    rec = pycolmap.Reconstruction()
+    rec.add_camera(pycolmap.Camera(model="PINHOLE", width=640, height=480,
+                                   params=[500.0, 500.0, 320.0, 240.0], camera_id=1))
+    rec.write(str(tmp_path))
+    data = (tmp_path / "cameras.bin").read_bytes()
+    (tmp_path / "cameras.bin").write_bytes(data[:-5])
+    with pytest.raises(InputError, match="cameras.bin"):
+        read_intrinsics(tmp_path / "cameras.bin")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="no COLMAP cameras.bin or cameras.txt"):
+        read_intrinsics(tmp_path / "empty")
 
 
 @pytest.mark.parametrize("name,text,match", [

@@ -255,6 +255,12 @@ def _check_cameras(path: Path) -> np.ndarray:
     return ids
 
 
+def check_cameras_file(path: Path) -> np.ndarray:
+    """Walk a ``cameras.bin`` (refusing a truncated, padded or unknown-model file by name);
+    the camera ids."""
+    return _check_cameras(path)
+
+
 def _check_rigs(path: Path) -> RigTable:
     r = _Reader(path)
     n = r.count(8, "rigs")
