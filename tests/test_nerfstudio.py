@@ -273,3 +273,29 @@ def test_bad_files(tmp_path):
         read_transforms(tmp_path / "t2.json")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.json", "dp.json", "t.json",
                                                           "t2.json"]
+
+
+def test_fit_duration_and_fps_give_exactly_that_many_frames_and_a_lap_is_a_cycle(tmp_path):
+    """ns-render plays len(camera_path) frames over ``seconds`` (its fps is frames / seconds):
+    --duration 10 --fps 30 must be 300 frames, fps 30, seconds 10; a closed path is one lap
+    without its first pose repeated, flagged ``is_cycle`` as the viewer writes loops."""
+    from camsmooth.cli.main import main
+
+    model = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
+    for end, name in (("natural", "camera_path.json"), ("closed", "camera_path_loop.json")):
+        out = tmp_path / name
+        assert main(["fit", str(model), "-o", str(out), "--duration", "10", "--fps", "30",
+                     "--end", end, "-q"]) == 0
+        d = json.loads(out.read_text())
+        frames = np.array([f["camera_to_world"] for f in d["camera_path"]]).reshape(-1, 4, 4)
+        assert (len(frames), d["fps"], d["seconds"]) == (300, 30.0, 10.0)
+        assert len(frames) / d["seconds"] == d["fps"]
+        assert d["is_cycle"] is (end == "closed")
+        centres = frames[:, :3, 3]
+        steps = np.linalg.norm(np.diff(centres, axis=0), axis=1)
+        wrap = np.linalg.norm(centres[0] - centres[-1])
+        if end == "closed":  # the lap closes with a step like its neighbours, not a repeat
+            beside = 0.5 * (steps[0] + steps[-1])
+            assert 0.3 * beside < wrap < 3 * beside, (wrap, steps[0], steps[-1])
+        else:
+            assert wrap > 10 * np.median(steps)

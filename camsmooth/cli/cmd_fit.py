@@ -202,7 +202,11 @@ def run(args: argparse.Namespace) -> int:
 
     traj = camsmooth.read(args.input, format=input_format(args), **_read_options(args))
     path, export_options = colmap_options.export_options(args, camsmooth.fit(traj, **fit_options), traj)
-    out = _sample(path, traj, args)
+    if (args.format or camsmooth.io.guess_write_format(args.output)) == "nerfstudio":
+        out, extra = _camera_path_frames(path, traj, args)
+        export_options.update(extra)
+    else:
+        out = _sample(path, traj, args)
     camsmooth.write(out, args.output, format=args.format, **export_options)
     if not args.quiet:
         print(_summary(traj, path, out, args), file=sys.stderr)
@@ -250,6 +254,31 @@ def _sample(path, traj: camsmooth.Trajectory, args: argparse.Namespace) -> camsm
         ease=args.ease,
         exact=args.exact,
     )
+
+
+def _camera_path_frames(path, traj: camsmooth.Trajectory, args: argparse.Namespace):  # noqa: ANN001, ANN202
+    """The frames of a nerfstudio camera path and the writer's ``fps`` / ``is_cycle``.
+
+    ns-render plays N frames at ``fps`` for ``seconds = N / fps``: ``--duration D --fps F``
+    gives exactly ``N = D F`` frames. An open path's frames run from its start to its end; a
+    closed one (``--end closed``) is one lap of N frames without the repeated first pose,
+    written with ``is_cycle`` true, as nerfstudio's viewer writes loops."""
+    closed = args.end == "closed"
+    if args.duration is not None and args.fps is not None:
+        n = max(int(round(args.duration * args.fps)), 1)
+    elif args.frames is not None:
+        n = args.frames
+    else:
+        return _sample(path, traj, args), {"fps": args.fps, "is_cycle": False}
+    rate = args.fps if args.fps is not None else (n / args.duration if args.duration else None)
+    # A lap of n frames: n + 1 sampled over the loop (the last is the first again), then dropped.
+    count = n + 1 if closed else n
+    clock = args.duration if not closed or args.duration is None else args.duration * count / n
+    frames = path.sample(None, n=count, duration=clock, constant_speed=args.constant_speed,
+                         length_scale=args.length_scale, ease=args.ease, exact=args.exact)
+    if closed:
+        frames = frames.select(list(range(n)))
+    return frames, {"fps": rate, "is_cycle": closed}
 
 
 def _run_batch(args: argparse.Namespace, inputs: list, fit_options: dict) -> int:

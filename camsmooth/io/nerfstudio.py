@@ -274,8 +274,13 @@ def camera_path_dict(
     resolution: tuple[int, int] | None = None,
     fps: float | None = None,
     camera_type: str = "perspective",
+    is_cycle: bool = False,
 ) -> dict[str, Any]:
     """The ``camera_path.json`` content for ``traj`` (see the module notes).
+
+    ``fps`` (default: from the frame times) and the frame count give ``seconds = frames /
+    fps``, as ns-render plays them. ``is_cycle``: the frames are one lap of a closed path,
+    the first not repeated at the end.
 
     ``fov``: vertical field of view in degrees for every frame (default: each pose's camera,
     from ``fy`` and its height). ``resolution``: ``(width, height)`` of the render (default:
@@ -307,7 +312,7 @@ def camera_path_dict(
         "render_width": w,
         "fps": rate,
         "seconds": len(traj) / rate,
-        "is_cycle": False,
+        "is_cycle": bool(is_cycle),
         "smoothness_value": 0.0,
         "keyframes": [],
         "camera_path": frames,
@@ -343,6 +348,7 @@ def write_nerfstudio(
     resolution: tuple[int, int] | None = None,
     fps: float | None = None,
     camera_type: str = "perspective",
+    is_cycle: bool = False,
 ) -> None:
     """Write ``traj`` (COLMAP world) as nerfstudio's ``camera_path.json``, atomically.
 
@@ -351,7 +357,7 @@ def write_nerfstudio(
     """
     W, info = nerfstudio_world(transforms, dataparser_transforms, legacy=legacy)
     d = camera_path_dict(traj, world=W, fov=fov, resolution=resolution, fps=fps,
-                         camera_type=camera_type)
+                         camera_type=camera_type, is_cycle=is_cycle)
     d["camsmooth"]["world"] = {k: v for k, v in info.items() if v is not None}
     d["camsmooth"]["world_from_colmap"] = W.tolist()
     text = json.dumps(d, indent=1)
