@@ -145,3 +145,14 @@ def test_camsmooth_camera_paths_keep_the_time_origin(tmp_path):
     back = cs.read(tmp_path / "camera_path.json")
     assert back.time_origin == traj.time_origin
     np.testing.assert_array_equal(back.times, traj.times)
+
+
+@pytest.mark.parametrize("name, fmt", [
+    ("path.tum", "tum"), ("path.txt", "tum"), ("data.csv", "euroc"), ("fly.json", "json"),
+    ("camera_path.json", "nerfstudio"), ("loop_camera_path.json", "nerfstudio"),
+    ("camera_path_orbit.json", "nerfstudio"), ("transforms.json", "transforms"), ("sparse", "colmap"),
+])
+def test_the_output_format_read_from_the_name(name, fmt):
+    from camsmooth.io import guess_write_format
+
+    assert guess_write_format(name) == fmt

@@ -19,9 +19,12 @@ Fit a smooth camera path to the poses in INPUT and write it, sampled, to OUTPUT.
 INPUT: a TUM file (timestamp tx ty tz qx qy qz qw), a EuRoC csv, KITTI poses, a ROS bag,
 camsmooth JSON, a nerfstudio camera_path.json or ns-export camera list, or a COLMAP model
 (its folder or a file in it); chosen by content, or by --input-format. Absolute stamps
-(Unix seconds, nanoseconds) are kept exactly and written back as they came. OUTPUT: the
-format comes from the extension (.tum/.txt, .csv for EuRoC, .json, a folder for COLMAP) or
-from --format.
+(Unix seconds, nanoseconds) are kept exactly and written back as they came.
+
+OUTPUT: --format tum|euroc|kitti|json|nerfstudio|transforms|colmap, or read from the name:
+.tum/.txt TUM; .csv EuRoC; a .json whose name holds camera_path: nerfstudio's camera path
+for ns-render; transforms.json: nerfstudio/instant-ngp transforms;
+any other .json: camsmooth JSON; no extension: a COLMAP model folder. KITTI needs --format.
 
 Many trajectories at once: INPUT a quoted glob ('runs/*.tum') or a folder of trajectory
 files (one that is not a COLMAP model); OUTPUT is then a folder with one file per input,

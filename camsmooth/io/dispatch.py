@@ -142,7 +142,11 @@ def batch_inputs(spec: str) -> list[Path] | None:
 
 
 def guess_write_format(path: str | os.PathLike[str]) -> str:
-    """The format an output path asks for by its extension (a path without one: COLMAP)."""
+    """The format an output path asks for by its name: ``.tum`` / ``.txt`` TUM, ``.csv``
+    EuRoC, a ``.json`` whose name holds ``camera_path`` nerfstudio's camera path,
+    ``transforms.json`` nerfstudio/instant-ngp transforms, any
+    other ``.json`` camsmooth JSON, no extension a COLMAP model folder. KITTI has no name of
+    its own: give the format."""
     p = Path(path)
     ext = p.suffix.lower()
     if ext in (".tum", ".txt"):
@@ -152,7 +156,7 @@ def guess_write_format(path: str | os.PathLike[str]) -> str:
     if ext == ".json":
         if p.name == "transforms.json":
             return "transforms"
-        return "nerfstudio" if p.name.startswith("camera_path") else "json"
+        return "nerfstudio" if "camera_path" in p.name else "json"
     if ext == "" or str(path).endswith(os.sep):
         return "colmap"
     raise CamsmoothError(
