@@ -299,3 +299,25 @@ def test_fit_duration_and_fps_give_exactly_that_many_frames_and_a_lap_is_a_cycle
             assert 0.3 * beside < wrap < 3 * beside, (wrap, steps[0], steps[-1])
         else:
             assert wrap > 10 * np.median(steps)
+
+
+def test_fit_to_transforms_json_keeps_the_input_images_names_and_ids(tmp_path):
+    """Sampled at the model's own image times, each frame is one of its images: the CLI's
+    transforms.json names them and gives their COLMAP image ids, as the API's writer does."""
+    import pycolmap
+
+    from camsmooth.cli.main import main
+
+    model = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
+    out = tmp_path / "transforms.json"
+    assert main(["fit", str(model), "-o", str(out), "--smooth", "auto", "-q"]) == 0
+    frames = json.loads(out.read_text())["frames"]
+    rec = pycolmap.Reconstruction(str(model))
+    by_name = {img.name: img_id for img_id, img in rec.images.items()}
+    assert len(frames) == len(by_name)
+    for f in frames:
+        name = Path(f["file_path"]).name
+        assert f["colmap_im_id"] == by_name[name]
+    # a resampled path is new frames: no image names or ids are claimed for it
+    assert main(["fit", str(model), "-o", str(out), "--frames", "20", "-q"]) == 0
+    assert all("colmap_im_id" not in f for f in json.loads(out.read_text())["frames"])

@@ -247,7 +247,7 @@ def _sample(path, traj: camsmooth.Trajectory, args: argparse.Namespace) -> camsm
     # Without --frames/--fps/--duration: the input's own times (not the path's keys, which
     # smoothing and keyframe reduction choose for themselves).
     own_times = args.frames is None and args.fps is None and args.duration is None
-    return path.sample(
+    out = path.sample(
         traj.times if own_times else None,
         n=args.frames,
         fps=args.fps,
@@ -257,6 +257,13 @@ def _sample(path, traj: camsmooth.Trajectory, args: argparse.Namespace) -> camsm
         ease=args.ease,
         exact=args.exact,
     )
+    if own_times and args.constant_speed is None and not args.ease and traj.names is not None:
+        # one frame per input image, at its time: keep what names it (transforms.json
+        # file paths, COLMAP image ids)
+        ids = traj.metadata.get("image_ids")
+        out = out.replace(names=traj.names,
+                          metadata={**out.metadata, **({"image_ids": ids} if ids is not None else {})})
+    return out
 
 
 def _camera_path_frames(path, traj: camsmooth.Trajectory, args: argparse.Namespace):  # noqa: ANN001, ANN202
