@@ -4,6 +4,7 @@ interpolation against evo and scipy, smoothness against closed forms, bad input.
 from __future__ import annotations
 
 import copy
+import json
 from pathlib import Path
 
 import numpy as np
@@ -357,3 +358,50 @@ def test_cli_numbers_match_the_evo_command_line(pair: tuple[Path, Path], tmp_pat
                 stats = json.loads(f.read("stats.json"))
             for k in ("rmse", "mean", "median", "std", "min", "max"):
                 assert ours[block][part][k] == pytest.approx(stats[k], abs=1e-6), (tool, rel, k)
+
+
+@pytest.mark.parametrize("evo_args, align", [
+    (["tum", "{gt}", "{est}", "-as"], "sim3"),
+    (["{gt}", "{est}", "-a", "--t_max_diff", "0.01", "--delta", "2", "--delta_unit", "f"], "se3"),
+    (["{est}", "-r", "{gt}"], "none"),
+])
+def test_evo_spellings_on_the_command_line_give_evo_numbers(pair, capsys, evo_args, align):
+    """`camsmooth eval` takes evo_ape's habits (reference first, -a / -as, --t_max_diff,
+    --delta_unit f) and its numbers are evo's own for the same options."""
+    pytest.importorskip("evo")
+    from evo import main_ape, main_rpe
+    from evo.core import metrics, sync
+    from evo.tools import file_interface
+
+    from camsmooth.cli.main import main
+
+    gt, est = pair
+    delta = 2 if "--delta" in evo_args else 1
+    argv = [a.format(gt=gt, est=est) for a in evo_args]
+    assert main(["eval", *argv, "--json"]) == 0
+    ours = json.loads(capsys.readouterr().out)
+    ref_e, est_e = sync.associate_trajectories(file_interface.read_tum_trajectory_file(str(gt)),
+                                               file_interface.read_tum_trajectory_file(str(est)),
+                                               max_diff=0.01)
+    kw = dict(align=align != "none", correct_scale=align == "sim3")
+    PR = metrics.PoseRelation
+    for part, rel in (("translation", PR.translation_part), ("rotation", PR.rotation_angle_deg)):
+        a = main_ape.ape(copy.deepcopy(ref_e), copy.deepcopy(est_e), rel, **kw).stats
+        r = main_rpe.rpe(copy.deepcopy(ref_e), copy.deepcopy(est_e), rel, delta=delta,
+                         delta_unit=metrics.Unit.frames, **kw).stats
+        assert ours["ape"][part]["rmse"] == pytest.approx(a["rmse"], abs=1e-6)
+        assert ours["rpe"][part]["rmse"] == pytest.approx(r["rmse"], abs=1e-6)
+
+
+def test_evo_pose_relation_orders_the_table_and_unknown_ones_are_one_line(pair, capsys):
+    from camsmooth.cli.main import main
+
+    gt, est = pair
+    assert main(["eval", str(gt), str(est), "-r", "angle_deg"]) == 0
+    out = capsys.readouterr().out
+    assert out.index("APE rotation") < out.index("APE translation")
+    assert main(["eval", str(gt), str(est), "-r", "full"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "-r full" in err and "\n" not in err
+    assert main(["eval", str(gt), str(est), "-s"]) == 1
+    assert "use -as" in capsys.readouterr().err

@@ -22,24 +22,36 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(Unix seconds, nanoseconds) are matched exactly across formats.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("estimate", metavar="ESTIMATE", help="the trajectory to evaluate")
-    p.add_argument("-r", "--reference", required=True, metavar="GT", help="ground truth")
+    p.add_argument("paths", nargs="+", metavar="PATH",
+                   help="ESTIMATE with --reference GT; or, as evo_ape/evo_rpe take them, "
+                   "[tum|euroc|kitti|bag] GT ESTIMATE (reference first)")
+    p.add_argument("--reference", metavar="GT", help="ground truth")
+    p.add_argument("-r", dest="r_value", metavar="GT|RELATION",
+                   help="ground truth (as --reference), or evo's pose relation: trans_part or "
+                   "angle_deg (angle_rad) picks the statistic printed first; camsmooth "
+                   "always reports both")
     p.add_argument("--associate", choices=("nearest", "interpolate", "path"), default="nearest",
                    help="nearest: nearest reference pose within --max-diff (as evo); "
                    "interpolate: slerp/linear between reference poses at the estimate's times; "
                    "path: the reference fitted as a camsmooth path")
-    p.add_argument("--max-diff", type=nonnegative_float, default=0.01,
+    p.add_argument("--max-diff", "--t_max_diff", type=nonnegative_float, default=0.01,
                    help="seconds: largest time difference for nearest association")
     p.add_argument("--max-gap", type=positive_float, default=None,
                    help="seconds: reference gaps longer than this are not interpolated; "
                    "None: 5x the median reference interval")
-    p.add_argument("--offset", type=float, default=0.0,
+    p.add_argument("--offset", "--t_offset", type=float, default=0.0,
                    help="seconds added to the estimate's timestamps before association")
     p.add_argument("--align", choices=("none", "se3", "sim3"), default="none",
                    help="Umeyama alignment of the estimate onto the reference")
+    p.add_argument("-a", "--align_origin_umeyama", dest="evo_align", action="store_true",
+                   help="as evo: align SE(3) (-as: Sim(3), with scale)")
+    p.add_argument("-s", "--correct_scale", dest="evo_scale", action="store_true",
+                   help="as evo, with -a: correct the scale too (Sim(3))")
     p.add_argument("--delta", type=positive_float, default=1.0,
                    help="RPE pose distance, in --delta-unit")
-    p.add_argument("--delta-unit", choices=("frames", "seconds"), default="frames")
+    p.add_argument("--delta-unit", "--delta_unit", choices=("frames", "seconds", "f", "s"),
+                   default="frames",
+                   help="unit of --delta (evo's f and s are frames and seconds)")
     p.add_argument("--all-pairs", action="store_true",
                    help="RPE over all pairs (i, i+delta) instead of consecutive ones")
     p.add_argument("--keys", metavar="KEYS",
@@ -64,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
     from camsmooth.evaluation.metrics import evaluate
     from camsmooth.io import guess_read_format, read
 
+    _evo_habits(args)
     if args.delta_unit == "frames" and args.delta != int(args.delta):
         raise CamsmoothError(f"--delta in frames must be a whole number, got {args.delta:g}")
     def load(path: str):
@@ -96,8 +109,51 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(d, indent=2))
     else:
-        _print_table(d)
+        _print_table(d, args.relation)
     return 0
+
+
+RELATIONS = ("trans_part", "angle_deg", "angle_rad")
+READ_FORMAT_WORDS = ("tum", "euroc", "kitti", "bag")
+
+
+def _evo_habits(args: argparse.Namespace) -> None:
+    """Read evo's spellings into camsmooth's options: the reference-first positional form,
+    ``-r`` as the pose relation, ``-a``/``-as``, ``f``/``s`` delta units."""
+    from camsmooth.errors import CamsmoothError
+
+    paths = list(args.paths)
+    if paths[0] in READ_FORMAT_WORDS and len(paths) == 3:
+        paths = paths[1:]  # the format word: camsmooth tells formats by content
+    args.relation = "trans_part"
+    reference = args.reference
+    if args.r_value is not None:
+        if args.r_value in RELATIONS:
+            args.relation = args.r_value
+        elif args.r_value in ("full", "rot_part", "point_distance"):
+            raise CamsmoothError(f"-r {args.r_value}: camsmooth reports translation (trans_part) and "
+                                 "rotation (angle_deg) errors; choose one of those")
+        elif reference is not None:
+            raise CamsmoothError("-r and --reference both name a reference: give one")
+        else:
+            reference = args.r_value
+    if reference is None:
+        if len(paths) != 2:
+            raise CamsmoothError("give the reference: ESTIMATE --reference GT, or GT ESTIMATE as evo "
+                                 "takes them")
+        reference, estimate = paths
+    elif len(paths) == 1:
+        estimate = paths[0]
+    else:
+        raise CamsmoothError(f"with --reference, give one ESTIMATE, got {len(paths)} paths")
+    args.reference, args.estimate = reference, estimate
+    if args.evo_scale and not args.evo_align:
+        raise CamsmoothError("-s alone (scale only) is not supported: use -as for Sim(3)")
+    if args.evo_align:
+        if args.align != "none":
+            raise CamsmoothError("--align and -a both align: give one")
+        args.align = "sim3" if args.evo_scale else "se3"
+    args.delta_unit = {"f": "frames", "s": "seconds"}.get(args.delta_unit, args.delta_unit)
 
 
 def _fmt(v: Any) -> str:
@@ -108,7 +164,7 @@ def _fmt(v: Any) -> str:
     return f"{v:.6g}"
 
 
-def _print_table(d: dict[str, Any]) -> None:
+def _print_table(d: dict[str, Any], relation: str = "trans_part") -> None:
     import sys
 
     from rich.console import Console
@@ -140,10 +196,16 @@ def _print_table(d: dict[str, Any]) -> None:
     t = Table()
     for col in ("error", "unit", *cols):
         t.add_column(col, justify="left" if col in ("error", "unit") else "right", no_wrap=True)
+    # evo's -r picks the relation: the rotation rows first for angle_deg / angle_rad
+    parts = ("rotation", "translation") if relation.startswith("angle") else ("translation", "rotation")
     for name, block in (("APE", d["ape"]), ("RPE", r)):
-        for part in ("translation", "rotation"):
+        for part in parts:
             s = block[part]
-            t.add_row(f"{name} {part}", s["unit"], *(_fmt(s[k]) for k in cols))
+            unit, scale = s["unit"], 1.0
+            if part == "rotation" and relation == "angle_rad":
+                unit, scale = "rad", math.pi / 180.0
+            t.add_row(f"{name} {part}", unit,
+                      *(_fmt(s[k] * scale if k != "count" else s[k]) for k in cols))
     console.print(t)
     if d.get("key_hit"):
         k = d["key_hit"]
