@@ -86,6 +86,18 @@ def test_level_horizon_fov_resolution_and_colmap_output(scene, tmp_path):
     assert pycolmap.Reconstruction(str(txt)).num_points3D() == 0
 
 
+def test_a_camera_path_in_the_colmap_world_is_warned_about(scene, tmp_path, capsys):
+    assert run("fit", scene / "sparse/0", "-o", tmp_path / "camera_path.json", "--input-fps", "10",
+               "-q") == 0
+    err = capsys.readouterr().err
+    assert "camsmooth: warning: camera_path.json in the COLMAP model's own world" in err
+    assert "--dataparser-transforms" in err and err.count("\n") == 1
+    # from a TUM file there is no COLMAP world to speak of: no warning
+    assert run("fit", scene / "noisy.tum", "-o", tmp_path / "camera_path_tum.json", "--fov", "60",
+               "--resolution", "640x480", "-q") == 0
+    assert "COLMAP model's own world" not in capsys.readouterr().err
+
+
 def test_camera_path_through_the_nerfstudio_chain(scene, tmp_path):
     model = camsmooth.read(scene / "sparse/0", fps=10)
     write_transforms(model, tmp_path / "transforms.json")

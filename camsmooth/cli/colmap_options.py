@@ -153,6 +153,13 @@ def export_options(
     if fmt == "nerfstudio":
         opts["transforms"] = args.transforms
         opts["dataparser_transforms"] = args.dataparser_transforms
+        if source.metadata.get("format") == "colmap" and not any(ns_files.values()):
+            import warnings
+
+            warnings.warn("camera_path.json in the COLMAP model's own world: a model trained through "
+                          "ns-process-data lives in another one, so give --dataparser-transforms "
+                          "(outputs/.../dataparser_transforms.json) and --transforms (its "
+                          "transforms.json) for ns-render to place the cameras right", stacklevel=2)
         if args.nerfstudio_chain != "auto":
             opts["legacy"] = args.nerfstudio_chain == "legacy"
     else:
