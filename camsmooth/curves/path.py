@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 from camsmooth.curves.arclength import MODES, ArcLengthTable, PathSpeed, ease_profile
 from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached, fit_pieces
-from camsmooth.curves.sbezier import SphericalBezier, check_range
+from camsmooth.curves.sbezier import SphericalBezier, check_range, evaluate_located
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry.quaternion import angle, conjugate, multiply
 from camsmooth.timebase import TimeOrigin
@@ -320,7 +320,11 @@ class PosePath:
         if key not in self._arc:
             ocurve, pcurve = self.orientation_curve, self.position_curve
             L = self.length_scale() if length_scale is None and mode == "both" else length_scale
-            speed = PathSpeed(mode, np.asarray(ocurve.times), lambda t: ocurve.evaluate(t, clamp=True),
+            def orientation(t: Array) -> Array:  # the exact curve, by the blocked evaluator
+                idx, u = ocurve.locate(t, True)
+                return evaluate_located(ocurve.keys, ocurve.a, ocurve.b, idx, u)
+
+            speed = PathSpeed(mode, np.asarray(ocurve.times), orientation,
                               lambda t: pcurve.velocity(t, clamp=True), 1.0 if L is None else L)
             self._arc[key] = ArcLengthTable(np.asarray(ocurve.times), speed)
         return self._arc[key]
