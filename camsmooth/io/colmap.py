@@ -373,16 +373,16 @@ def read_colmap(
       read back from it, so the two cannot disagree.
     """
     folder, ext = locate_model(path)
-    _check_read_options(order, time_from_name, fps)
+    _check_read_options(order, time_from_name, fps)  # before the model is loaded
     rec, hint = load_reconstruction(folder, ext)
-    traj, report = _read_reconstruction(
+    traj = from_reconstruction(
         rec, order=order, time_from_name=time_from_name, fps=fps, camera=camera,
         tour_angle_weight=tour_angle_weight, cameras_file=folder / f"cameras{ext}",
         images_file=folder / f"images{ext}",
     )
     cloud = read_points3d(folder, ext, hint) if points else None
     report = dataclasses.replace(
-        report, source=str(folder), layout="binary" if ext == ".bin" else "text",
+        import_report(traj), source=str(folder), layout="binary" if ext == ".bin" else "text",
         num_points3D=None if cloud is None else len(cloud),
     )
     return traj.replace(metadata={**traj.metadata, **report.to_dict()}, points=cloud)
@@ -446,24 +446,6 @@ def from_reconstruction(
     """The trajectory of a ``pycolmap.Reconstruction`` in memory (see :func:`read_colmap`;
     no points; :func:`import_report` gives its counts). ``cameras_file``/``images_file``
     only name the source in error messages."""
-    return _read_reconstruction(
-        rec, order=order, time_from_name=time_from_name, fps=fps, camera=camera,
-        tour_angle_weight=tour_angle_weight, cameras_file=cameras_file, images_file=images_file,
-    )[0]
-
-
-def _read_reconstruction(
-    rec: Any,
-    *,
-    order: str = "name",
-    time_from_name: bool = False,
-    fps: float = 30.0,
-    camera: int | None = None,
-    tour_angle_weight: float = 1.0,
-    cameras_file: object = "cameras",
-    images_file: object = "images",
-) -> tuple[Trajectory, ImportReport]:
-    """:func:`from_reconstruction`, and its report."""
     _check_read_options(order, time_from_name, fps)
     rig_refs = {int(r.ref_sensor_id.id) for r in rec.rigs.values() if r.num_sensors() > 0}
     if camera is not None:
@@ -555,13 +537,12 @@ def _read_reconstruction(
         fps=None if time_from_name else float(fps),
     )
     meta = _metadata(report, [image_ids[i] for i in idx], [camera_ids[i] for i in idx])
-    traj = Trajectory.from_cam_from_world(
+    return Trajectory.from_cam_from_world(
         ts, q_cw[idx], t_cw[idx],
         names=[names[i] for i in idx],
         cameras=[cam_cache[camera_ids[i]] for i in idx],
         metadata=meta,
     )
-    return traj, report
 
 
 def _metadata(report: ImportReport, image_ids: list[int], camera_ids: list[int]) -> dict[str, Any]:
