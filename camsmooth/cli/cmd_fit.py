@@ -199,18 +199,18 @@ def run(args: argparse.Namespace) -> int:
         return _run_batch(args, batch, fit_options)
     if args.workers != 1 or args.executor is not None:
         raise CamsmoothError("--workers and --executor are for many trajectories (INPUT a glob or a folder)")
-    folder_output = (args.format or camsmooth.io.guess_write_format(args.output)) == "colmap"
-    claim_outputs(args.force, ("-o",) if folder_output else (), **{"-o": args.output})  # before the work
+    fmt = args.format or camsmooth.io.guess_write_format(args.output)
+    claim_outputs(args.force, ("-o",) if fmt == "colmap" else (), **{"-o": args.output})  # before the work
     from camsmooth.cli import colmap_options
 
     traj = camsmooth.read(args.input, format=input_format(args), **_read_options(args))
     path, export_options = colmap_options.export_options(args, camsmooth.fit(traj, **fit_options), traj)
-    if (args.format or camsmooth.io.guess_write_format(args.output)) == "nerfstudio":
+    if fmt == "nerfstudio":
         out, extra = _camera_path_frames(path, traj, args)
         export_options.update(extra)
     else:
         out = _sample(path, traj, args)
-    camsmooth.write(out, args.output, format=args.format, **export_options)
+    camsmooth.write(out, args.output, format=fmt, **export_options)
     if not args.quiet:
         print(_summary(traj, path, out, args), file=sys.stderr)
     return 0
@@ -247,16 +247,8 @@ def _sample(path, traj: camsmooth.Trajectory, args: argparse.Namespace) -> camsm
     # Without --frames/--fps/--duration: the input's own times (not the path's keys, which
     # smoothing and keyframe reduction choose for themselves).
     own_times = args.frames is None and args.fps is None and args.duration is None
-    out = path.sample(
-        traj.times if own_times else None,
-        n=args.frames,
-        fps=args.fps,
-        duration=args.duration,
-        constant_speed=args.constant_speed,
-        length_scale=args.length_scale,
-        ease=args.ease,
-        exact=args.exact,
-    )
+    out = path.sample(traj.times if own_times else None, n=args.frames, fps=args.fps,
+                      duration=args.duration, **_retiming(args))
     if own_times and args.constant_speed is None and not args.ease and traj.names is not None:
         # one frame per input image, at its time: keep what names it (transforms.json
         # file paths, COLMAP image ids)
@@ -264,6 +256,12 @@ def _sample(path, traj: camsmooth.Trajectory, args: argparse.Namespace) -> camsm
         out = out.replace(names=traj.names,
                           metadata={**out.metadata, **({"image_ids": ids} if ids is not None else {})})
     return out
+
+
+def _retiming(args: argparse.Namespace) -> dict:
+    """``PosePath.sample``'s options for how the frames move along the path."""
+    return {"constant_speed": args.constant_speed, "length_scale": args.length_scale,
+            "ease": args.ease, "exact": args.exact}
 
 
 def _camera_path_frames(path, traj: camsmooth.Trajectory, args: argparse.Namespace):  # noqa: ANN001, ANN202
@@ -284,8 +282,7 @@ def _camera_path_frames(path, traj: camsmooth.Trajectory, args: argparse.Namespa
     # A lap of n frames: n + 1 sampled over the loop (the last is the first again), then dropped.
     count = n + 1 if closed else n
     clock = args.duration if not closed or args.duration is None else args.duration * count / n
-    frames = path.sample(None, n=count, duration=clock, constant_speed=args.constant_speed,
-                         length_scale=args.length_scale, ease=args.ease, exact=args.exact)
+    frames = path.sample(None, n=count, duration=clock, **_retiming(args))
     if closed:
         frames = frames.select(list(range(n)))
     return frames, {"fps": rate, "is_cycle": closed}
