@@ -88,12 +88,16 @@ def _folder_lock(folder: Path) -> Iterator[None]:
         os.close(fd)  # closing releases the lock
 
 
-def _check_parent(path: Path) -> None:
-    parent = path.parent if str(path.parent) else Path(".")
+def _writable_parent(path: Path) -> Path:
+    """The folder ``path`` is written in, checked writable and cleared of the temporaries a
+    killed run left for ``path``."""
+    parent = path.parent
     if not parent.exists():
         raise CamsmoothError(f"{path}: folder {parent} does not exist")
     if not os.access(parent, os.W_OK):
         raise CamsmoothError(f"{path}: folder {parent} is not writable")
+    _remove_stale(parent, path.name)
+    return parent
 
 
 @contextlib.contextmanager
@@ -108,9 +112,7 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
         path = path.resolve()
     if path.is_dir():
         raise CamsmoothError(f"{path} is a folder: give a file name to write")
-    _check_parent(path)
-    parent = path.parent if str(path.parent) else Path(".")
-    _remove_stale(parent, path.name)
+    parent = _writable_parent(path)
     mode = path.stat().st_mode & 0o7777 if path.exists() else 0o666 & ~_umask()
     fd, tmp = tempfile.mkstemp(
         prefix=_partial_prefix(path.name), suffix=suffix if suffix is not None else path.suffix, dir=parent
@@ -154,9 +156,7 @@ def atomic_dir(path: str | os.PathLike[str], *, force: bool = False) -> Iterator
     :data:`MARKER` file."""
     path = Path(path)
     check_dir_target(path, force)
-    _check_parent(path)
-    parent = path.parent if str(path.parent) else Path(".")
-    _remove_stale(parent, path.name)
+    parent = _writable_parent(path)
     tmp = Path(tempfile.mkdtemp(prefix=_partial_prefix(path.name), dir=parent))
     try:
         yield tmp
