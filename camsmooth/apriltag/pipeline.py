@@ -50,6 +50,14 @@ class FrameResult:
     corners: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 2)))  # detected, px
 
 
+def _posed_again(results: list[FrameResult], layout: Layout, camera: Camera,
+                 reject_px: float) -> list[FrameResult]:
+    """The frames' pose candidates solved again from their detected corners, for another
+    layout or camera (no image is detected twice)."""
+    return [replace(r, candidates=layout_candidates(r.ids, r.corners, layout, camera, reject_px=reject_px))
+            if len(r.ids) else r for r in results]
+
+
 def _frames_per_tag(results: list[FrameResult]) -> list[tuple[int, int]]:
     """``[(tag id, frames it was seen in)]``, most seen first (lower id first on a tie)."""
     ids, counts = np.unique(np.concatenate([np.unique(r.ids) for r in results] or [np.zeros(0)]),
@@ -167,17 +175,13 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
     chosen_tag = None
     if single_tag:
         layout, chosen_tag = _most_seen_tag(results, layout, n)
-        results = [replace(r, candidates=layout_candidates(r.ids, r.corners, layout, camera,
-                                                           reject_px=reject_px))
-                   if len(r.ids) else r for r in results]
+        results = _posed_again(results, layout, camera, reject_px)
     calibration = None
     if refine_intrinsics != "none" and any(len(r.candidates.rms) for r in results):
         calibration = _self_calibrate(results, camera, layout, refine_intrinsics)
         if calibration.accepted:
             camera = calibration.camera
-            results = [replace(r, candidates=layout_candidates(r.ids, r.corners, layout, camera,
-                                                               reject_px=reject_px))
-                       if len(r.ids) else r for r in results]
+            results = _posed_again(results, layout, camera, reject_px)
     posed = [r for r in results if len(r.candidates.rms)]
     if not posed:
         wanted = ", ".join(map(str, layout.ids[:10])) + (", ..." if len(layout) > 10 else "")
