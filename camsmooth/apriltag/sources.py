@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.errors import CamsmoothError
+from camsmooth.io.colmap import natural_key
 
 __all__ = ["Frame", "ImageSource", "VideoSource", "open_source", "IMAGE_EXTENSIONS"]
 
@@ -43,10 +44,6 @@ class Frame:
     name: str
     time: float
     data: bytes | NDArray[np.uint8] | None
-
-
-def _natural_key(p: Path) -> list[object]:
-    return [int(s) if s.isdigit() else s.lower() for s in re.split(r"(\d+)", p.name)]
 
 
 def time_from_name(name: str) -> float:
@@ -75,7 +72,7 @@ class ImageSource:
             raise CamsmoothError(f"no images ({', '.join(IMAGE_EXTENSIONS)}) in {where}")
         if not fps > 0:
             raise CamsmoothError(f"fps must be positive, got {fps}")
-        self.paths = sorted(paths, key=_natural_key)
+        self.paths = sorted(paths, key=lambda q: natural_key(q.name))
         self.names = [q.name for q in self.paths]
         if use_name_times:
             t = np.array([time_from_name(n) for n in self.names])
