@@ -159,8 +159,10 @@ def atomic_dir(path: str | os.PathLike[str], *, force: bool = False) -> Iterator
     parent = _writable_parent(path)
     tmp = Path(tempfile.mkdtemp(prefix=_partial_prefix(path.name), dir=parent))
     try:
-        yield tmp
+        # marked from the start: the files written into it are camsmooth's by their folder,
+        # so the ledger of single files is not written once per file of a folder output
         (tmp / MARKER).write_text("written by camsmooth; it may replace this folder\n", encoding="utf-8")
+        yield tmp
         os.chmod(tmp, 0o777 & ~_umask())
         with _folder_lock(parent):
             check_dir_target(path, force)  # again: another run may have swapped in meanwhile
