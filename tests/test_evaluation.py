@@ -400,8 +400,6 @@ def test_evo_pose_relation_orders_the_table_and_unknown_ones_are_one_line(pair, 
     assert main(["eval", str(gt), str(est), "-r", "angle_deg"]) == 0
     out = capsys.readouterr().out
     assert out.index("APE rotation") < out.index("APE translation")
-    assert main(["eval", str(gt), str(est), "-r", "full"]) == 1
+    assert main(["eval", str(gt), str(est), "-r", "rot_part"]) == 1
     err = capsys.readouterr().err.strip()
-    assert "-r full" in err and "\n" not in err
-    assert main(["eval", str(gt), str(est), "-s"]) == 1
-    assert "use -as" in capsys.readouterr().err
+    assert "-r rot_part" in err and "\n" not in err

@@ -15,8 +15,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "eval",
         help="errors of an estimate against a reference (APE, RPE, smoothness)",
         description="Associate ESTIMATE with the reference by time, optionally align it "
-        "(Umeyama SE(3)/Sim(3)), and report absolute and relative pose errors (translation in "
-        "metres, rotation in degrees; the same definitions as evo_ape/evo_rpe) and "
+        "(Umeyama SE(3)/Sim(3), or the scale only), and report absolute and relative pose "
+        "errors (translation in metres, rotation in degrees, and evo's full |E - I|; the same "
+        "definitions as evo_ape/evo_rpe) and "
         "smoothness (angular speed, acceleration, jerk). Inputs: TUM, EuRoC csv, KITTI poses, "
         "ROS bags, camsmooth JSON or a COLMAP model, told apart by content; absolute stamps "
         "(Unix seconds, nanoseconds) are matched exactly across formats.",
@@ -27,9 +28,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "[tum|euroc|kitti|bag] GT ESTIMATE (reference first)")
     p.add_argument("--reference", metavar="GT", help="ground truth")
     p.add_argument("-r", dest="r_value", metavar="GT|RELATION",
-                   help="ground truth (as --reference), or evo's pose relation: trans_part or "
-                   "angle_deg (angle_rad) picks the statistic printed first; camsmooth "
-                   "always reports both")
+                   help="ground truth (as --reference), or evo's pose relation: trans_part, "
+                   "angle_deg (angle_rad) or full (|E - I| of the SE(3) error, unit-less) picks "
+                   "the statistic printed first and the error the --plot map is coloured by; "
+                   "camsmooth always reports translation and rotation, and full in --json")
     p.add_argument("--associate", choices=("nearest", "interpolate", "path"), default="nearest",
                    help="nearest: nearest reference pose within --max-diff (as evo); "
                    "interpolate: slerp/linear between reference poses at the estimate's times; "
@@ -41,12 +43,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "None: 5x the median reference interval")
     p.add_argument("--offset", "--t_offset", type=float, default=0.0,
                    help="seconds added to the estimate's timestamps before association")
-    p.add_argument("--align", choices=("none", "se3", "sim3"), default="none",
-                   help="Umeyama alignment of the estimate onto the reference")
+    p.add_argument("--align", choices=("none", "se3", "sim3", "scale"), default="none",
+                   help="Umeyama alignment of the estimate onto the reference; scale: the "
+                   "Sim(3) scale only, p' = s p (evo's -s without -a)")
     p.add_argument("-a", "--align_origin_umeyama", dest="evo_align", action="store_true",
                    help="as evo: align SE(3) (-as: Sim(3), with scale)")
     p.add_argument("-s", "--correct_scale", dest="evo_scale", action="store_true",
-                   help="as evo, with -a: correct the scale too (Sim(3))")
+                   help="as evo: with -a correct the scale too (Sim(3)); alone, correct "
+                   "the scale only (--align scale)")
     p.add_argument("--delta", type=positive_float, default=1.0,
                    help="RPE pose distance, in --delta-unit")
     p.add_argument("--delta-unit", "--delta_unit", choices=("frames", "seconds", "f", "s"),
@@ -66,7 +70,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("-o", "--output", metavar="REPORT.json", help="also write the JSON report")
     p.add_argument("--plot", metavar="FILE.png",
-                   help="plot the errors and the angular speed over time")
+                   help="plot the errors and the angular speed over time (FILE.png), evo's "
+                   "trajectory map coloured by the APE (FILE.map.png) and the APE/RPE "
+                   "statistics (FILE.stats.png)")
+    p.add_argument("--plot-mode", "--plot_mode", choices=PLOT_MODES, default="xyz",
+                   help="the plane of the --plot map (first axis horizontal), or xyz in 3D "
+                   "(evo's default)")
     add_force(p)
     p.set_defaults(func=run)
 
@@ -83,11 +92,15 @@ def run(args: argparse.Namespace) -> int:
         timed = guess_read_format(path) in ("tum", "euroc", "kitti", "bag")
         return read(path, **({"strict": True} if args.strict and timed else {}))
 
+    plots: dict[str, Any] = {}
     if args.plot:
-        from camsmooth.evaluation.plots import check_plot_path
+        from camsmooth.evaluation.plots import check_plot_path, evaluation_plot_paths
 
         check_plot_path(args.plot)  # before any work
-    claim_outputs(args.force, **{"-o": args.output, "--plot": args.plot})
+        plots = evaluation_plot_paths(args.plot)
+    claim_outputs(args.force, **{"-o": args.output, "--plot": plots.get("errors"),
+                                 "--plot (map)": plots.get("map"),
+                                 "--plot (statistics)": plots.get("stats")})
     est = load(args.estimate)
     ref = load(args.reference)
     keys = load(args.keys) if args.keys else None
@@ -103,9 +116,11 @@ def run(args: argparse.Namespace) -> int:
 
         write_text(args.output, json.dumps(d, indent=2) + "\n")
     if args.plot:
-        from camsmooth.evaluation.plots import plot_evaluation
+        from camsmooth.evaluation.plots import plot_evaluation, plot_map, plot_stats
 
-        plot_evaluation(report, args.plot)
+        plot_evaluation(report, plots["errors"])
+        plot_map(report, plots["map"], plot_mode=args.plot_mode, relation=args.relation)
+        plot_stats(report, plots["stats"], relation=args.relation)
     if args.json:
         print(json.dumps(d, indent=2))
     else:
@@ -113,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-RELATIONS = ("trans_part", "angle_deg", "angle_rad")
+RELATIONS = ("trans_part", "angle_deg", "angle_rad", "full")  # evaluation.POSE_RELATIONS
+PLOT_MODES = ("xy", "xz", "yx", "yz", "zx", "zy", "xyz")  # evaluation.plots.PLOT_MODES
 READ_FORMAT_WORDS = ("tum", "euroc", "kitti", "bag")
 
 
@@ -130,9 +146,9 @@ def _evo_habits(args: argparse.Namespace) -> None:
     if args.r_value is not None:
         if args.r_value in RELATIONS:
             args.relation = args.r_value
-        elif args.r_value in ("full", "rot_part", "point_distance"):
-            raise CamsmoothError(f"-r {args.r_value}: camsmooth reports translation (trans_part) and "
-                                 "rotation (angle_deg) errors; choose one of those")
+        elif args.r_value in ("rot_part", "point_distance"):
+            raise CamsmoothError(f"-r {args.r_value}: camsmooth reports translation (trans_part), "
+                                 "rotation (angle_deg, angle_rad) and full errors; choose one of those")
         elif reference is not None:
             raise CamsmoothError("-r and --reference both name a reference: give one")
         else:
@@ -147,12 +163,12 @@ def _evo_habits(args: argparse.Namespace) -> None:
     else:
         raise CamsmoothError(f"with --reference, give one ESTIMATE, got {len(paths)} paths")
     args.reference, args.estimate = reference, estimate
-    if args.evo_scale and not args.evo_align:
-        raise CamsmoothError("-s alone (scale only) is not supported: use -as for Sim(3)")
-    if args.evo_align:
+    if args.evo_align or args.evo_scale:
         if args.align != "none":
-            raise CamsmoothError("--align and -a both align: give one")
-        args.align = "sim3" if args.evo_scale else "se3"
+            flag = "-a" if args.evo_align else "-s"
+            raise CamsmoothError(f"--align and {flag} both align: give one")
+        # as evo: -a SE(3), -as Sim(3), -s alone the Sim(3) scale only
+        args.align = ("sim3" if args.evo_scale else "se3") if args.evo_align else "scale"
     args.delta_unit = {"f": "frames", "s": "seconds"}.get(args.delta_unit, args.delta_unit)
 
 
@@ -184,6 +200,7 @@ def _print_table(d: dict[str, Any], relation: str = "trans_part") -> None:
            if "unmatched_reference" in a else ""),
         f"alignment: {al['kind']}"
         + ("" if al["kind"] == "none" else
+           f" (scale {al['scale']:.6g} only)" if al["kind"] == "scale" else
            f" (rotation {al['rotation_angle_deg']:.4g} deg, translation "
            f"[{', '.join(f'{v:.4g}' for v in al['translation_m'])}] m, scale {al['scale']:.6g})"),
     ]
@@ -196,12 +213,14 @@ def _print_table(d: dict[str, Any], relation: str = "trans_part") -> None:
     t = Table()
     for col in ("error", "unit", *cols):
         t.add_column(col, justify="left" if col in ("error", "unit") else "right", no_wrap=True)
-    # evo's -r picks the relation: the rotation rows first for angle_deg / angle_rad
-    parts = ("rotation", "translation") if relation.startswith("angle") else ("translation", "rotation")
+    # evo's -r picks the relation: the rotation rows first for angle_deg / angle_rad, and
+    # the full |E - I| rows (otherwise in --json only) first for full
+    parts = {"angle_deg": ("rotation", "translation"), "angle_rad": ("rotation", "translation"),
+             "full": ("full", "translation", "rotation")}.get(relation, ("translation", "rotation"))
     for name, block in (("APE", d["ape"]), ("RPE", r)):
         for part in parts:
             s = block[part]
-            unit, scale = s["unit"], 1.0
+            unit, scale = ("-" if s["unit"] == "none" else s["unit"]), 1.0
             if part == "rotation" and relation == "angle_rad":
                 unit, scale = "rad", math.pi / 180.0
             t.add_row(f"{name} {part}", unit,

@@ -5,6 +5,7 @@
 """
 
 from camsmooth.evaluation.metrics import (
+    POSE_RELATIONS,
     Alignment,
     Matched,
     MotionProfile,
@@ -14,6 +15,7 @@ from camsmooth.evaluation.metrics import (
     ape,
     associate,
     evaluate,
+    full_error,
     key_hit_error,
     key_hit_error_samples,
     motion_profile,
@@ -27,7 +29,7 @@ from camsmooth.evaluation.metrics import (
 )
 
 __all__ = [
-    "Alignment", "Matched", "MotionProfile", "Report", "Stats", "align", "ape", "associate", "evaluate",
-    "key_hit_error", "key_hit_error_samples", "motion_profile", "path_smoothness", "rotation_angle", "rpe",
-    "rpe_pairs", "smoothness", "stats", "umeyama",
+    "POSE_RELATIONS", "Alignment", "Matched", "MotionProfile", "Report", "Stats", "align", "ape",
+    "associate", "evaluate", "full_error", "key_hit_error", "key_hit_error_samples", "motion_profile",
+    "path_smoothness", "rotation_angle", "rpe", "rpe_pairs", "smoothness", "stats", "umeyama",
 ]

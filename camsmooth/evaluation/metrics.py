@@ -12,12 +12,17 @@ Definitions follow evo (Grupp, github.com/MichaelGrupp/evo) so the numbers can b
   the reference longer than ``max_gap`` seconds are left unmatched.
 * **alignment** (Umeyama 1991, on positions): ``none``, ``se3`` (rotation and translation)
   or ``sim3`` (with scale); the estimate is mapped as ``p' = s R p + t``, ``R' = R R_est``.
+  ``scale`` corrects the scale only, as evo's ``correct_scale`` without ``align``: ``s`` is
+  the Sim(3) Umeyama scale, applied as ``p' = s p`` (no rotation, no translation).
 * **APE**: translation ``|p_est - p_ref|`` (metres), rotation the angle of
-  ``R_est^T R_ref`` (degrees in reports).
+  ``R_est^T R_ref`` (degrees in reports), and evo's ``full_transformation``: the Frobenius
+  norm ``|E - I|`` of the SE(3) error ``E = P_est^-1 P_ref``, which is
+  ``sqrt(|t_E|^2 + 8 sin^2(theta / 2))`` with ``theta`` the rotation error (no unit: metres
+  and the rotation part mixed, as evo).
 * **RPE** over ``delta`` frames (evo: consecutive pairs ``(0, d), (d, 2d), ...`` or all pairs
   ``(i, i + d)``) or seconds (pairs whose time step is within ``rel_tol`` of ``delta``):
   ``E = (Q_i^-1 Q_j)^-1 (P_i^-1 P_j)`` with ``Q`` the reference and ``P`` the estimate;
-  translation ``|t_E|``, rotation the angle of ``R_E``.
+  translation ``|t_E|``, rotation the angle of ``R_E``, full ``|E - I|`` as for the APE.
 * **smoothness** of sampled poses, by divided differences in time: angular velocity (world
   frame) from consecutive relative rotations, then acceleration and jerk; the same for
   positions. For a fitted path, :func:`path_smoothness` uses its analytic derivatives.
@@ -54,6 +59,8 @@ __all__ = [
     "rpe_pairs",
     "stats",
     "rotation_angle",
+    "full_error",
+    "POSE_RELATIONS",
     "motion_profile",
     "MotionProfile",
     "smoothness",
@@ -65,7 +72,11 @@ __all__ = [
 
 Array = NDArray[np.float64]
 AssociationMethod = Literal["nearest", "interpolate", "path"]
-AlignKind = Literal["none", "se3", "sim3"]
+AlignKind = Literal["none", "se3", "sim3", "scale"]
+PoseRelation = Literal["trans_part", "angle_deg", "angle_rad", "full"]
+#: evo's names of the pose relations camsmooth reports (``trans_part`` metres, ``angle_deg``
+#: degrees, ``angle_rad`` radians, ``full`` the unit-less ``|E - I|``)
+POSE_RELATIONS: tuple[str, ...] = ("trans_part", "angle_deg", "angle_rad", "full")
 Duplicates = Literal["all", "first"]
 
 
@@ -286,7 +297,10 @@ class _Pairs:
 
 @dataclass(frozen=True)
 class Alignment:
-    """``p' = scale * rotation @ p + translation``; orientations ``R' = rotation @ R``."""
+    """``p' = scale * rotation @ p + translation``; orientations ``R' = rotation @ R``.
+
+    ``kind`` ``scale`` (scale correction only) has the identity rotation, zero translation
+    and the Sim(3) Umeyama scale."""
 
     kind: str
     rotation: Array
@@ -352,11 +366,13 @@ def align(matched: Matched, kind: AlignKind = "none") -> Alignment:
     """The transform that maps the matched estimate onto the reference (``kind``)."""
     if kind == "none":
         return Alignment.identity()
-    if kind not in ("se3", "sim3"):
-        raise CamsmoothError(f"unknown alignment {kind!r} (none, se3, sim3)")
-    r, t, s = umeyama(matched.est_positions, matched.ref_positions, with_scale=kind == "sim3")
+    if kind not in ("se3", "sim3", "scale"):
+        raise CamsmoothError(f"unknown alignment {kind!r} (none, se3, sim3, scale)")
+    r, t, s = umeyama(matched.est_positions, matched.ref_positions, with_scale=kind != "se3")
     if not s > 0:
         raise CamsmoothError("cannot align: the Sim(3) scale came out as zero")
+    if kind == "scale":  # as evo's correct_scale without align: p' = s p, nothing else
+        return Alignment(kind, np.eye(3), np.zeros(3), s)
     return Alignment(kind, r, t, s)
 
 
@@ -371,6 +387,15 @@ def rotation_angle(p: ArrayLike, q: ArrayLike) -> Array:
     """
     return qt.angle(np.asarray(p, float), np.asarray(q, float))
 
+
+def full_error(translation: ArrayLike, rotation: ArrayLike) -> Array:
+    """evo's ``full_transformation`` error ``|E - I|`` (Frobenius norm of the 4x4 SE(3) error
+    matrix) from its translation norm ``|t_E|`` (metres) and rotation angle (radians):
+    ``|R - I|^2 = 2 (3 - trace R) = 8 sin^2(theta / 2)``, so
+    ``|E - I| = sqrt(|t_E|^2 + 8 sin^2(theta / 2))``. Unit-less, as evo reports it."""
+    t = np.asarray(translation, float)
+    h = np.sin(0.5 * np.asarray(rotation, float))
+    return np.sqrt(t * t + 8.0 * h * h)
 
 
 @dataclass(frozen=True)
@@ -626,10 +651,38 @@ class Report:
     sources: dict[str, str] = field(default_factory=dict)
     key_hit: dict[str, float | int] | None = None
 
+    @property
+    def ape_full(self) -> Array:
+        """Per-pose APE ``|E - I|`` (evo's ``full_transformation``, unit-less)."""
+        return full_error(self.ape_translation, self.ape_rotation)
+
+    @property
+    def rpe_full(self) -> Array:
+        """Per-pair RPE ``|E - I|`` (evo's ``full_transformation``, unit-less)."""
+        return full_error(self.rpe_translation, self.rpe_rotation)
+
+    def errors(self, which: Literal["ape", "rpe"], relation: str = "trans_part") -> tuple[Array, str]:
+        """``(per-pose values, unit)`` of the APE or RPE for one of :data:`POSE_RELATIONS`:
+        ``trans_part`` (m), ``angle_deg`` (deg), ``angle_rad`` (rad), ``full`` (``none``)."""
+        if which not in ("ape", "rpe"):
+            raise CamsmoothError(f"errors: 'ape' or 'rpe', got {which!r}")
+        tr, rot = ((self.ape_translation, self.ape_rotation) if which == "ape"
+                   else (self.rpe_translation, self.rpe_rotation))
+        if relation == "trans_part":
+            return tr, "m"
+        if relation == "angle_deg":
+            return np.degrees(rot), "deg"
+        if relation == "angle_rad":
+            return rot, "rad"
+        if relation == "full":
+            return full_error(tr, rot), "none"
+        raise CamsmoothError(f"unknown pose relation {relation!r} ({', '.join(POSE_RELATIONS)})")
+
     def to_dict(self) -> dict[str, Any]:
         def pair(tr: Array, rot: Array) -> dict[str, Any]:
             return {"translation": {"unit": "m", **stats(tr).to_dict()},
-                    "rotation": {"unit": "deg", **stats(np.degrees(rot)).to_dict()}}
+                    "rotation": {"unit": "deg", **stats(np.degrees(rot)).to_dict()},
+                    "full": {"unit": "none", **stats(full_error(tr, rot)).to_dict()}}
 
         return {
             **({"sources": self.sources} if self.sources else {}),

@@ -12,25 +12,37 @@ Units on the axes: seconds, metres, degrees (the report convention).
                            several motions side by side (e.g. ``{"raw": noisy, "reference":
                            gt, "estimate": smoothed}``); each is a Trajectory (divided
                            differences) or a fitted path (analytic derivatives).
-* :func:`plot_evaluation`  what ``camsmooth eval --plot`` draws: the APE panels and the
-                           angular speed of estimate against reference.
+* :func:`plot_evaluation`  the first figure of ``camsmooth eval --plot``: the APE panels and
+                           the angular speed of estimate against reference.
+* :func:`plot_map`         evo's trajectory map: reference (grey dashes) and aligned estimate
+                           in one plane (``plot_mode`` xy, xz, yz, ... or xyz in 3D), the
+                           estimate coloured by its APE per pose (evo's ``traj_colormap``).
+* :func:`plot_stats`       evo's statistics bars: rmse, mean, median, std, min, max of the APE
+                           and the RPE, one panel per pose relation.
+
+``camsmooth eval --plot FILE.png`` writes the three: ``FILE.png``, ``FILE.map.png`` and
+``FILE.stats.png`` (:func:`evaluation_plot_paths`). :func:`map_figure` and
+:func:`stats_figure` return the figures without writing them.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.evaluation.metrics import Report, motion_profile
+from camsmooth.evaluation.metrics import POSE_RELATIONS, Report, motion_profile
 from camsmooth.io.atomic import atomic_path
+from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Trajectory
 
-__all__ = ["plot_errors", "plot_motion", "plot_evaluation", "motion_series", "QUANTITIES"]
+__all__ = ["plot_errors", "plot_motion", "plot_evaluation", "plot_map", "plot_stats", "map_figure",
+           "stats_figure", "evaluation_plot_paths", "motion_series", "QUANTITIES", "PLOT_MODES"]
 
 Array = NDArray[np.float64]
 
@@ -53,12 +65,18 @@ _STYLE = {
 }
 
 
-def _figure(rows: int, title: str | None) -> tuple[Any, Sequence[Any]]:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+def _blank(figsize: tuple[float, float]) -> Any:
+    """A constrained-layout Figure on its own Agg canvas (no pyplot state)."""
+    FigureCanvasAgg = optional_import("matplotlib.backends.backend_agg", "plots").FigureCanvasAgg
+    Figure = optional_import("matplotlib.figure", "plots").Figure
 
-    fig = Figure(figsize=(10, 2.6 * rows + 0.6), layout="constrained")
+    fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
+    return fig
+
+
+def _figure(rows: int, title: str | None) -> tuple[Any, Sequence[Any]]:
+    fig = _blank((10, 2.6 * rows + 0.6))
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     if title:
         fig.suptitle(title)
@@ -200,3 +218,147 @@ def _error_panels(axes: Sequence[Any], report: Report) -> None:
         ax.set_ylabel(label)
         ax.legend(loc="upper right", fontsize="small")
         ax.grid(alpha=0.3)
+
+
+# -- evo's trajectory map and statistics ---------------------------------------------------
+
+#: evo's plot modes: the two axes drawn (first horizontal), or ``xyz`` in 3D
+PLOT_MODES = ("xy", "xz", "yx", "yz", "zx", "zy", "xyz")
+#: the statistics evo draws (``plot_statistics``), in its order
+STATISTICS = ("rmse", "mean", "median", "std", "min", "max")
+_RELATION_LABEL = {"trans_part": "translation", "angle_deg": "rotation", "angle_rad": "rotation",
+                   "full": "full transformation |E - I|"}
+_REFERENCE_STYLE = dict(color="#444444", ls="--", lw=1.2, alpha=0.5)  # evo's reference style
+_CMAP = "jet"  # evo's plot_trajectory_cmap
+
+
+def evaluation_plot_paths(path: str | os.PathLike[str]) -> dict[str, Path]:
+    """The files of ``eval --plot FILE.png``: ``errors`` (FILE.png, :func:`plot_evaluation`),
+    ``map`` (FILE.map.png, :func:`plot_map`) and ``stats`` (FILE.stats.png,
+    :func:`plot_stats`); the suffix of ``path`` decides the format of all three."""
+    p = Path(path)
+    return {"errors": p, "map": p.with_name(f"{p.stem}.map{p.suffix}"),
+            "stats": p.with_name(f"{p.stem}.stats{p.suffix}")}
+
+
+def _check_relation(relation: str) -> None:
+    if relation not in POSE_RELATIONS:
+        raise CamsmoothError(f"unknown pose relation {relation!r} ({', '.join(POSE_RELATIONS)})")
+
+
+def _unit_label(unit: str) -> str:
+    return "" if unit == "none" else f" ({unit})"
+
+
+def map_figure(
+    report: Report,
+    *,
+    plot_mode: str = "xyz",
+    relation: str = "trans_part",
+    title: str | None = None,
+) -> Any:
+    """evo's APE map (``evo_ape --plot``, figure "map") as a matplotlib ``Figure``.
+
+    The reference at the matched poses (grey dashes) and the aligned estimate, whose segment
+    from pose ``k`` to ``k + 1`` and whose marker at pose ``k`` take the colour of the APE of
+    pose ``k`` for ``relation`` (one of :data:`camsmooth.evaluation.metrics.POSE_RELATIONS`),
+    on evo's ``jet`` map from the APE's min to its max. ``plot_mode``: one of
+    :data:`PLOT_MODES`; axes in metres, equal scale. The pose markers (a ``PathCollection``
+    labelled ``estimate``) hold the APE per pose as their colour data (``get_array()``).
+    """
+    LineCollection = optional_import("matplotlib.collections", "plots").LineCollection
+    Normalize = optional_import("matplotlib.colors", "plots").Normalize
+
+    if plot_mode not in PLOT_MODES:
+        raise CamsmoothError(f"unknown `plot_mode` {plot_mode!r} ({', '.join(PLOT_MODES)})")
+    _check_relation(relation)
+    err, unit = report.errors("ape", relation)
+    ref = report.matched.ref_positions
+    est = report.estimate_aligned[1]
+    fig = _blank((8.5, 7.0))
+    three_d = plot_mode == "xyz"
+    axes_idx = [0, 1, 2] if three_d else ["xyz".index(c) for c in plot_mode]
+    ax = fig.add_subplot(projection="3d") if three_d else fig.add_subplot()
+    lo, hi = float(np.min(err)), float(np.max(err))
+    norm = Normalize(vmin=lo, vmax=hi if hi > lo else lo + 1e-12, clip=True)
+    ax.plot(*(ref[:, i] for i in axes_idx), label="reference", **_REFERENCE_STYLE)
+    segments = np.stack([est[:-1][:, axes_idx], est[1:][:, axes_idx]], axis=1)
+    if three_d:
+        from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+        lines: Any = Line3DCollection(segments, cmap=_CMAP, norm=norm, lw=1.8)
+    else:
+        lines = LineCollection(segments, cmap=_CMAP, norm=norm, lw=1.8)
+    lines.set_array(err[:-1])
+    ax.add_collection(lines)
+    dots = ax.scatter(*(est[:, i] for i in axes_idx), c=err, cmap=_CMAP, norm=norm, s=7,
+                      label="estimate", zorder=3, **({"depthshade": False} if three_d else {}))
+    ax.plot(*(est[:1, i] for i in axes_idx), "o", mfc="none", mec="k", ms=9, label="start")
+    names = [("x", "y", "z")[i] for i in axes_idx]
+    ax.set_xlabel(f"${names[0]}$ (m)")
+    ax.set_ylabel(f"${names[1]}$ (m)")
+    both = np.vstack([ref[:, axes_idx], est[:, axes_idx]])
+    if three_d:
+        ax.set_zlabel("$z$ (m)")
+        lo_xyz, hi_xyz = both.min(axis=0), both.max(axis=0)
+        mid, half = 0.5 * (lo_xyz + hi_xyz), 0.5 * max(float((hi_xyz - lo_xyz).max()), 1e-9)
+        for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, strict=True):
+            setter(c - half, c + half)  # equal scale on the three axes, as evo's realistic xyz
+        ax.set_box_aspect((1, 1, 1))
+    else:
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.autoscale_view()
+        ax.grid(alpha=0.3)
+    cbar = fig.colorbar(dots, ax=ax, shrink=0.8, ticks=[lo, 0.5 * (lo + hi), hi])
+    cbar.set_label(f"APE {_RELATION_LABEL[relation]}{_unit_label(unit)}")
+    ax.legend(loc="upper left", fontsize="small")
+    ax.set_title(title or (f"APE w.r.t. {_RELATION_LABEL[relation]}{_unit_label(unit)}, "
+                           f"alignment {report.alignment.kind}, {len(err)} poses"))
+    return fig
+
+
+def plot_map(report: Report, path: str | os.PathLike[str], **kwargs: Any) -> Any:
+    """:func:`map_figure` written atomically to ``path``; returns the figure."""
+    fig = map_figure(report, **kwargs)
+    _save(fig, path)
+    return fig
+
+
+def stats_figure(report: Report, *, relation: str = "trans_part", title: str | None = None) -> Any:
+    """evo's statistics bars (rmse, mean, median, std, min, max): the APE in the top row, the
+    RPE below, one column per pose relation.
+
+    Columns: ``relation`` first, then translation (m) and rotation (deg, or rad when
+    ``relation`` is ``angle_rad``); ``full`` gets a column only when asked for. Each axis
+    holds one bar container, labelled ``APE`` or ``RPE``, with the values of
+    :data:`STATISTICS` in that order (:func:`camsmooth.evaluation.metrics.stats`).
+    """
+    from camsmooth.evaluation.metrics import stats
+
+    _check_relation(relation)
+    rotation = "angle_rad" if relation == "angle_rad" else "angle_deg"
+    panels = [relation] + [r for r in ("trans_part", rotation) if r != relation]
+    fig = _blank((4.4 * len(panels) + 0.8, 6.6))
+    axes = fig.subplots(2, len(panels), squeeze=False)
+    x = np.arange(len(STATISTICS))
+    for row, (which, color) in enumerate((("ape", "C0"), ("rpe", "C1"))):
+        for ax, rel in zip(axes[row], panels, strict=True):
+            err, unit = report.errors(which, rel)  # type: ignore[arg-type]
+            st = stats(err).to_dict()
+            bars = ax.bar(x, [st[s] for s in STATISTICS], 0.6, color=color, label=which.upper())
+            ax.bar_label(bars, fmt="%.4g", fontsize="small", padding=2)
+            ax.set_xticks(x, STATISTICS)
+            ax.margins(y=0.15)
+            ax.grid(axis="y", alpha=0.3)
+            ax.set_title(f"{which.upper()} {_RELATION_LABEL[rel]}{_unit_label(unit)}",
+                         fontsize="medium")
+    delta = f"{report.rpe_params.get('delta')} {report.rpe_params.get('delta_unit')}"
+    fig.suptitle(title or f"APE and RPE (delta {delta}) statistics, alignment {report.alignment.kind}")
+    return fig
+
+
+def plot_stats(report: Report, path: str | os.PathLike[str], **kwargs: Any) -> Any:
+    """:func:`stats_figure` written atomically to ``path``; returns the figure."""
+    fig = stats_figure(report, **kwargs)
+    _save(fig, path)
+    return fig
