@@ -84,6 +84,6 @@ def test_bad_input():
     with pytest.raises(CamsmoothError, match="at least 2"):
         HermiteCurve([0.0], [[0.0, 0, 0]])
     with pytest.raises(CamsmoothError, match="tangents"):
-        HermiteCurve([0.0, 1.0], np.zeros((2, 3)), tangents="spline")
+        HermiteCurve([0.0, 1.0], np.zeros((2, 3)), tangents="cubic")
     with pytest.raises(CamsmoothError, match="repeat the first"):
         HermiteCurve([0.0, 1.0, 2.0], [[0.0, 0, 0], [1, 0, 0], [2, 0, 0]], "closed")

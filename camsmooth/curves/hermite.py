@@ -13,6 +13,8 @@ Tangents ``m_n`` (metres per second):
 * ``pchip``: Fritsch-Carlson monotone tangents per coordinate (as scipy's
   ``PchipInterpolator``): no overshoot between close keys, at the price of depending on
   the axes and of zero velocity at every per-axis extremum.
+* ``spline``: the cubic spline's tangents (continuous acceleration, C2), as scipy's
+  ``CubicSpline`` solves them: the positions of the C2 curve (:mod:`camsmooth.curves.c2`).
 
 End conditions as for orientations: ``natural`` (zero acceleration at the ends),
 ``clamped`` (at rest), ``closed`` (periodic; the last key must repeat the first).
@@ -28,7 +30,7 @@ from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.quaternion import QuatArray, QuatLike
 
-TANGENTS = ("bessel", "pchip")
+TANGENTS = ("bessel", "pchip", "spline")
 
 
 def bessel_tangents(h: QuatArray, d: QuatArray, end: str) -> QuatArray:
@@ -80,6 +82,19 @@ def pchip_tangents(h: NDArray[np.float64], d: NDArray[np.float64], end: str) -> 
     return m
 
 
+def spline_tangents(t: NDArray[np.float64], p: NDArray[np.float64], end: str) -> NDArray[np.float64]:
+    """The C2 cubic spline's tangents ``(N, 3)`` at the keys (scipy's ``CubicSpline``:
+    ``natural`` zero acceleration at the ends, ``clamped`` at rest, ``closed`` periodic)."""
+    from scipy.interpolate import CubicSpline
+
+    if len(t) == 2 and end != "clamped":
+        return np.repeat((p[1:] - p[:1]) / (t[1] - t[0]), 2, axis=0)
+    bc = {"natural": "natural", "clamped": "clamped", "closed": "periodic"}[end]
+    if end == "closed":
+        p = np.concatenate([p[:-1], p[:1]])  # periodic wants the ends exactly equal
+    return CubicSpline(t, p, bc_type=bc, axis=0)(t, 1)
+
+
 def _pchip_edge(h0: float, h1: float, d0: NDArray, d1: NDArray) -> NDArray:
     """One-sided three-point end tangent, limited to keep monotonicity (scipy's rule)."""
     m = ((2 * h0 + h1) * d0 - h0 * d1) / (h0 + h1)
@@ -119,6 +134,14 @@ class HermiteCurve(KnotCurve):
         if tangents == "pchip":
             m = pchip_tangents(np.asarray(h), np.asarray(d), end)
             m = xp.asarray(m, dtype=p.dtype) if qt.is_tensor(p) else m
+        elif tangents == "spline":
+            if qt.is_tensor(p):
+                # the tangents are linear in the keys: m = S p, with S the spline's tangent
+                # operator (dense, N x N: meant for the torch backend's moderate key counts)
+                tn = t.detach().cpu().numpy()
+                m = xp.asarray(spline_tangents(tn, np.eye(n), end), dtype=p.dtype, device=p.device) @ p
+            else:
+                m = spline_tangents(np.asarray(t), np.asarray(p), end)
         else:
             m = bessel_tangents(h, d, end)
         self.times, self.keys, self.tangents, self.end, self.kind = t, p, m, end, tangents

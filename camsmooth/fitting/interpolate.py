@@ -8,10 +8,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from camsmooth.curves.hermite import HermiteCurve
+from camsmooth.curves.kinds import DEFAULT_TANGENTS, orientation_curve
 from camsmooth.curves.path import PosePath
-from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
-from camsmooth.fitting.options import END_CHOICES, TANGENT_CHOICES, EndCondition, PositionTangents
+from camsmooth.fitting.options import (
+    CURVE_CHOICES,
+    END_CHOICES,
+    TANGENT_CHOICES,
+    Curve,
+    EndCondition,
+    PositionTangents,
+)
 from camsmooth.fitting.reports import FitReport
 from camsmooth.geometry.lift import lift
 from camsmooth.trajectory import Camera, Trajectory
@@ -60,9 +67,10 @@ def fit(
     *,
     keys: str | ArrayLike = "all",
     end: EndCondition = "natural",
-    position: PositionTangents = "bessel",
+    position: PositionTangents | None = None,
     smooth: float | str | None = None,
     camera: Camera | None = None,
+    curve: Curve = "bezier",
     **smooth_options: Any,
 ) -> PosePath:
     """Fit a smooth :class:`PosePath` to ``traj``.
@@ -71,14 +79,22 @@ def fit(
     orientations, C1 Hermite cubics for positions, both time-aware). ``keys`` picks the keys
     (``"all"``, ``"every:K"``, indices). ``end``: ``natural``, ``clamped`` (at rest at both
     ends) or ``closed`` (a loop; the first pose is appended one median step after the last
-    when the input does not already end where it starts). ``position``: ``bessel`` or
-    ``pchip`` tangents (see :mod:`camsmooth.curves.hermite`).
+    when the input does not already end where it starts). ``position``: ``bessel``,
+    ``pchip`` or ``spline`` tangents (see :mod:`camsmooth.curves.hermite`); by default
+    ``bessel`` with the ``bezier`` curve, ``spline`` with ``c2``.
+
+    ``curve``: ``bezier`` (Shoemake's, C1: the angular acceleration jumps at the keys) or
+    ``c2`` (continuous angular acceleration, with C2 spline positions; see
+    :mod:`camsmooth.curves.c2`).
 
     With ``smooth`` (a level >= 0 or ``"auto"``) the path approximates noisy poses instead
     (see :mod:`camsmooth.fitting.smoothing`); ``smooth_options`` go there.
     """
     if end not in END_CHOICES:
         raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CHOICES)}")
+    if curve not in CURVE_CHOICES:
+        raise CamsmoothError(f"unknown curve {curve!r}; choose one of {', '.join(CURVE_CHOICES)}")
+    position = DEFAULT_TANGENTS[curve] if position is None else position
     if position not in TANGENT_CHOICES:
         raise CamsmoothError(
             f"unknown position tangents {position!r}; choose one of {', '.join(TANGENT_CHOICES)}"
@@ -93,11 +109,10 @@ def fit(
     if smooth is not None:
         from camsmooth.fitting.smoothing import smooth_fit
 
-        path = smooth_fit(
-            local, level=smooth, keys=keys, end=end, position=position, camera=camera, **smooth_options
-        )
+        path = smooth_fit(local, level=smooth, keys=keys, end=end, position=position, camera=camera,
+                          curve=curve, **smooth_options)
     else:
-        path = _interpolate(local, keys, end, position, camera, smooth_options)
+        path = _interpolate(local, keys, end, position, curve, camera, smooth_options)
     path.time_origin = traj.time_origin
     path.clock_offset = offset
     return path
@@ -118,7 +133,7 @@ def clock_offset(times: np.ndarray) -> float:
 
 
 def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: EndCondition, position: PositionTangents,
-                 camera: Camera | None, smooth_options: dict[str, Any]) -> PosePath:
+                 curve: Curve, camera: Camera | None, smooth_options: dict[str, Any]) -> PosePath:
     if smooth_options:
         raise CamsmoothError(f"options {sorted(smooth_options)} only apply with smooth=...")
     if isinstance(keys, str) and keys == "auto":
@@ -136,7 +151,7 @@ def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: EndCondition, pos
             closed_loop = True
         if len(k) < 3:
             raise CamsmoothError("a closed path needs at least 2 distinct poses")
-    orientation = SphericalBezier(k.times, k.quaternions, end)
+    orientation = orientation_curve(k.times, k.quaternions, end, curve)
     pos = HermiteCurve(k.times, k.positions, end, position)
     _warn_close_keys(k.times, orientation.keys, k.positions)
     lifted = orientation.lift_report

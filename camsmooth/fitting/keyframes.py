@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from camsmooth.curves.hermite import HermiteCurve
+from camsmooth.curves.kinds import curve_name, orientation_curve
 from camsmooth.curves.path import PosePath
-from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
 from camsmooth.fitting.reports import KeyframeReport
 from camsmooth.geometry import quaternion as qt
@@ -26,11 +26,13 @@ def reduce_keys(path: PosePath, tol_deg: float, tol_m: float) -> PosePath:
     """A path with few keys, within ``tol_deg`` degrees and ``tol_m`` metres of ``path``.
 
     Its report is ``path``'s with a :class:`KeyframeReport` added (none when ``path`` has
-    no report)."""
+    no report). The reduced path is built with ``path``'s own curve (``bezier`` or ``c2``) and
+    position tangents."""
     if not (tol_deg > 0 and tol_m > 0):
         raise CamsmoothError(f"tolerance must be positive, got {tol_deg} deg, {tol_m} m")
     cand = np.asarray(path.orientation_curve.times)  # the curves' local clock
     end = path.orientation_curve.end
+    curve, tangents = curve_name(path.orientation_curve), path.position_curve.kind
     grid = np.concatenate(
         [np.linspace(a, b, CHECKS_PER_SPAN, endpoint=False) for a, b in zip(cand[:-1], cand[1:])]
         + [cand[-1:]]
@@ -43,8 +45,8 @@ def reduce_keys(path: PosePath, tol_deg: float, tol_m: float) -> PosePath:
     chosen = np.array([0, len(cand) - 1])
     for _ in range(len(cand)):
         kt = cand[chosen]
-        rot = SphericalBezier(kt, cand_q[chosen], end)
-        pos = HermiteCurve(kt, cand_p[chosen], end)
+        rot = orientation_curve(kt, cand_q[chosen], end, curve)
+        pos = HermiteCurve(kt, cand_p[chosen], end, tangents)
         err = np.maximum(
             qt.angle(rot.evaluate(grid, clamp=True), ref_q) / tol_rad,
             np.linalg.norm(pos.evaluate(grid, clamp=True) - ref_p, axis=1) / tol_m,
@@ -70,6 +72,6 @@ def reduce_keys(path: PosePath, tol_deg: float, tol_m: float) -> PosePath:
         chosen = np.unique(np.concatenate([chosen, new[ok]]))
     kt = cand[chosen]
     found = KeyframeReport(keys=len(chosen), candidates=len(cand), tolerance_deg=tol_deg, tolerance_m=tol_m)
-    reduced = path.with_curves(SphericalBezier(kt, cand_q[chosen], end),
-                               HermiteCurve(kt, cand_p[chosen], end))
+    reduced = path.with_curves(orientation_curve(kt, cand_q[chosen], end, curve),
+                               HermiteCurve(kt, cand_p[chosen], end, tangents))
     return reduced if path.report is None else reduced.with_report(path.report.with_keyframes(found))

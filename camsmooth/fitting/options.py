@@ -13,8 +13,12 @@ EndCondition = Literal["natural", "clamped", "closed"]
 SmoothEnd = Literal["natural", "clamped"]
 """The end conditions smoothing supports (a smoothed loop is not supported)."""
 
-PositionTangents = Literal["bessel", "pchip"]
+PositionTangents = Literal["bessel", "pchip", "spline"]
 """Tangents of the position curve (see :mod:`camsmooth.curves.hermite`)."""
+
+Curve = Literal["bezier", "c2"]
+"""The orientation curve: Shoemake's C1 spherical Bezier (``bezier``), or the C2 one of
+:mod:`camsmooth.curves.c2` (``c2``, with C2 cubic-spline positions by default)."""
 
 SmoothFrame = Literal["world", "camera"]
 """What smoothing smooths for positions: camera centres in the world, or the translation in
@@ -29,13 +33,16 @@ LevelChoice = Literal["cross-validation", "given"]
 END_CHOICES: tuple[str, ...] = get_args(EndCondition)
 SMOOTH_END_CHOICES: tuple[str, ...] = get_args(SmoothEnd)
 TANGENT_CHOICES: tuple[str, ...] = get_args(PositionTangents)
+CURVE_CHOICES: tuple[str, ...] = get_args(Curve)
 FRAME_CHOICES: tuple[str, ...] = get_args(SmoothFrame)
 
 __all__ = [
+    "CURVE_CHOICES",
     "END_CHOICES",
     "FRAME_CHOICES",
     "SMOOTH_END_CHOICES",
     "TANGENT_CHOICES",
+    "Curve",
     "EndCondition",
     "LevelChoice",
     "Part",

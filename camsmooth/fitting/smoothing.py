@@ -53,10 +53,10 @@ from numpy.typing import NDArray
 from scipy.linalg import solveh_banded
 
 from camsmooth.curves.hermite import HermiteCurve
+from camsmooth.curves.kinds import DEFAULT_TANGENTS, orientation_curve
 from camsmooth.curves.path import PosePath
 from camsmooth.curves.sbezier import (
     BLOCK,
-    SphericalBezier,
     control_points_blocked,
     evaluate_located,
     locate_segments,
@@ -64,6 +64,7 @@ from camsmooth.curves.sbezier import (
 from camsmooth.errors import CamsmoothError
 from camsmooth.fitting.options import (
     FRAME_CHOICES,
+    Curve,
     EndCondition,
     Part,
     PositionTangents,
@@ -1164,9 +1165,9 @@ class SmoothOptions:
               tolerance: tuple[float, float] | None, position_frame: str) -> SmoothOptions:
         if end == "closed":
             raise CamsmoothError("smoothing supports end='natural' or 'clamped', not 'closed'")
-        if position != "bessel":
+        if position not in ("bessel", "spline"):
             raise CamsmoothError(
-                "smoothing fits Bessel-tangent positions; position='pchip' applies to interpolation"
+                f"smoothing fits Bessel-tangent positions; position={position!r} applies to interpolation"
             )
         step = 2 if knot_step is None else int(knot_step)
         every = False
@@ -1409,8 +1410,9 @@ def smooth_fit(
     level: float | str = "auto",
     keys: Any = "all",
     end: EndCondition = "natural",
-    position: PositionTangents = "bessel",
+    position: PositionTangents | None = None,
     camera: Camera | None = None,
+    curve: Curve = "bezier",
     knot_step: int | None = None,
     rotation_level: float | None = None,
     position_level: float | None = None,
@@ -1437,8 +1439,14 @@ def smooth_fit(
     distance, while ``t`` is measured well: there "camera" removes the rotation noise from
     the centres too.
 
+    ``curve``: the path through the smoothed keys, ``bezier`` (Shoemake's) or ``c2``; the keys
+    are fitted on Shoemake's basis either way (with knots every few frames the two curves
+    through the same smooth keys differ far below the noise), and ``c2`` gives spline
+    positions (``position`` ``spline``) unless ``position="bessel"``.
+
     The path's :class:`~camsmooth.fitting.reports.FitReport` says what was done.
     """
+    position = DEFAULT_TANGENTS[curve] if position is None else position
     opts = SmoothOptions.parse(level=level, keys=keys, end=end, position=position, knot_step=knot_step,
                                rotation_level=rotation_level, position_level=position_level,
                                tolerance=tolerance, position_frame=position_frame)
@@ -1462,11 +1470,14 @@ def smooth_fit(
     checks = _check_harm(t, screen.q, screen.p, sm.rotation_frames(rot)[1][data.real], fitted_p,
                          ~final.state.outlier, (screen.rot_test.sigma, screen.pos_test.sigma),
                          (final.rot_relax, final.pos_relax), (tau_r, tau_p))
-    orientation = SphericalBezier(sm.knots, rot.keys, opts.end)
+    # The keys are fitted on Shoemake's basis; with curve='c2' the path through them is the
+    # C2 curve (on keys this dense and smooth the two differ far below the noise).
+    orientation = orientation_curve(sm.knots, rot.keys, opts.end, curve)
     centres = -qt.rotate(orientation.keys, pos.keys) if in_camera else pos.keys
     report = FitReport(lift=lifted, input_poses=n, keys=len(sm.knots),
                        smoothing=_smoothing_report(final, screen, opts, step, lifted.gaps, kept_runs, checks))
-    path = PosePath(orientation, HermiteCurve(sm.knots, centres, opts.end), camera, report)
+    positions = HermiteCurve(sm.knots, centres, opts.end, position)
+    path = PosePath(orientation, positions, camera, report)
     if opts.tolerance is not None:
         from camsmooth.fitting.keyframes import reduce_keys
 

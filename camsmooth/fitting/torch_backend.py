@@ -19,7 +19,9 @@ from typing import Any
 
 import numpy as np
 
+from camsmooth.curves.c2 import controls_from_tangents, solve_tangents
 from camsmooth.curves.hermite import HermiteCurve
+from camsmooth.curves.kinds import DEFAULT_TANGENTS, curve_name, orientation_curve
 from camsmooth.curves.path import PosePath
 from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
@@ -27,18 +29,14 @@ from camsmooth.fitting.options import SmoothEnd
 from camsmooth.fitting.smoothing import Smoother, gauss_newton_rotations, level_to_lambda, make_knots
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
+from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Trajectory
 
 
 def require_torch() -> Any:
     """Import torch (and kornia), or explain which extra to install."""
-    try:
-        import kornia  # noqa: F401
-        import torch
-    except ImportError:
-        raise CamsmoothError(
-            "the torch backend needs torch and kornia: pip install torch==2.13.0 'camsmooth[torch]'"
-        ) from None
+    torch = optional_import("torch", "the torch backend")
+    optional_import("kornia", "the torch backend")
     return torch
 
 
@@ -46,12 +44,26 @@ class TorchPosePath:
     """A pose path whose keys are tensors: evaluation is differentiable and runs on ``device``.
 
     ``knots (K,)`` seconds, ``quaternions (K, 4)`` wxyz world_from_cam, ``positions (K, 3)``.
+    ``curve``: ``bezier`` (Shoemake's) or ``c2`` (:mod:`camsmooth.curves.c2`, with spline
+    positions). For ``c2`` the tangents that make the curve C2 are solved in NumPy and held
+    as constants: values are the NumPy path's, and gradients flow through the keys with the
+    tangents fixed (a first-order approximation of the exact derivative of the C2 solve).
     """
 
-    def __init__(self, knots: Any, quaternions: Any, positions: Any, end: SmoothEnd = "natural") -> None:
+    def __init__(self, knots: Any, quaternions: Any, positions: Any, end: SmoothEnd = "natural",
+                 curve: str = "bezier") -> None:
         self.orientation_curve = SphericalBezier(knots, quaternions, end)
-        self.position_curve = HermiteCurve(knots, positions, end)
+        if curve == "c2":
+            oc = self.orientation_curve
+            tangents, _ = solve_tangents(oc.times.detach().cpu().numpy(), oc.keys.detach().cpu().numpy(), end)
+            torch = require_torch()
+            oc.a, oc.b = controls_from_tangents(
+                oc.times, oc.keys, torch.as_tensor(tangents, dtype=oc.keys.dtype, device=oc.keys.device))
+        elif curve != "bezier":
+            raise CamsmoothError(f"unknown curve {curve!r}; choose bezier or c2")
+        self.position_curve = HermiteCurve(knots, positions, end, DEFAULT_TANGENTS[curve])
         self.end = end
+        self.curve = curve
 
     @classmethod
     def from_path(cls, path: PosePath, device: str = "cpu", requires_grad: bool = False) -> TorchPosePath:
@@ -67,6 +79,7 @@ class TorchPosePath:
             tensor(path.orientation_curve.keys),
             tensor(path.position_curve.keys),
             path.orientation_curve.end,
+            curve_name(path.orientation_curve),
         )
 
     @property
@@ -96,7 +109,8 @@ class TorchPosePath:
         k = self.knots.detach().cpu().numpy()
         q = self.orientation_curve.keys.detach().cpu().numpy()
         p = self.position_curve.keys.detach().cpu().numpy()
-        return PosePath(SphericalBezier(k, q, self.end), HermiteCurve(k, p, self.end))
+        return PosePath(orientation_curve(k, q, self.end, self.curve),
+                        HermiteCurve(k, p, self.end, DEFAULT_TANGENTS[self.curve]))
 
     def _times(self, t: Any) -> Any:
         torch = require_torch()
