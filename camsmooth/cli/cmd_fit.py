@@ -21,9 +21,10 @@ camsmooth JSON, a nerfstudio camera_path.json or ns-export camera list, or a COL
 (its folder or a file in it); chosen by content, or by --input-format. Absolute stamps
 (Unix seconds, nanoseconds) are kept exactly and written back as they came.
 
-OUTPUT: --format tum|euroc|kitti|json|nerfstudio|transforms|colmap, or read from the name:
-.tum/.txt TUM; .csv EuRoC; a .json whose name holds camera_path: nerfstudio's camera path
-for ns-render; transforms.json: nerfstudio/instant-ngp transforms;
+OUTPUT: --format tum|euroc|kitti|json|nerfstudio|transforms|colmap|blender, or read from the
+name: .tum/.txt TUM; .csv EuRoC; a .json whose name holds camera_path: nerfstudio's camera path
+for ns-render; transforms.json: nerfstudio/instant-ngp transforms; .py: a Blender script
+(blender --python it: a keyframed camera, and the scene points);
 any other .json: camsmooth JSON; no extension: a COLMAP model folder. KITTI needs --format.
 
 Many trajectories at once: INPUT a quoted glob ('runs/*.tum') or a folder of trajectory
@@ -106,6 +107,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     g = p.add_argument_group("the curve")
     g.add_argument(
+        "--curve",
+        choices=("bezier", "c2"),
+        default="bezier",
+        help="bezier: Shoemake's spherical Bezier (C1: angular acceleration jumps at the keys; default); "
+        "c2: continuous angular acceleration, with cubic-spline positions",
+    )
+    g.add_argument(
         "--end",
         choices=("natural", "clamped", "closed"),
         default="natural",
@@ -113,9 +121,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     g.add_argument(
         "--position-tangents",
-        choices=("bessel", "pchip"),
-        default="bessel",
-        help="bessel (smooth, default) or pchip (no overshoot between close keys, per axis)",
+        choices=("bessel", "pchip", "spline"),
+        help="bessel (smooth; the default with --curve bezier), pchip (no overshoot between close keys, "
+        "per axis) or spline (C2; the default with --curve c2)",
     )
     g.add_argument(
         "--keys",
@@ -231,7 +239,8 @@ def _fit_options(args: argparse.Namespace) -> dict:
     """The keyword arguments of ``camsmooth.fit`` that the options ask for."""
     smooth = _parse_smooth(args.smooth)
     tolerance = _parse_tolerance(args.tolerance)
-    options: dict = {"keys": args.keys, "end": args.end, "position": args.position_tangents, "smooth": smooth}
+    options: dict = {"keys": args.keys, "end": args.end, "position": args.position_tangents, "smooth": smooth,
+                     "curve": args.curve}
     if args.smooth_frame != "world":
         if smooth is None:
             raise CamsmoothError("--smooth-frame applies with --smooth")
@@ -270,14 +279,18 @@ def _camera_path_frames(path, traj: camsmooth.Trajectory, args: argparse.Namespa
     ns-render plays N frames at ``fps`` for ``seconds = N / fps``: ``--duration D --fps F``
     gives exactly ``N = D F`` frames. An open path's frames run from its start to its end; a
     closed one (``--end closed``) is one lap of N frames without the repeated first pose,
-    written with ``is_cycle`` true, as nerfstudio's viewer writes loops."""
+    written with ``is_cycle`` true, as nerfstudio's viewer writes loops. The path's keys go
+    with them, timed as the frames pass them, for the viewer's keyframes."""
+    from camsmooth.io.nerfstudio import viewer_keys
+
     closed = args.end == "closed"
     if args.duration is not None and args.fps is not None:
         n = max(int(round(args.duration * args.fps)), 1)
     elif args.frames is not None:
         n = args.frames
     else:
-        return _sample(path, traj, args), {"fps": args.fps, "is_cycle": False}
+        return _sample(path, traj, args), {"fps": args.fps, "is_cycle": False,
+                                           "keyframes": viewer_keys(path, **_retiming(args))}
     rate = args.fps if args.fps is not None else (n / args.duration if args.duration else None)
     # A lap of n frames: n + 1 sampled over the loop (the last is the first again), then dropped.
     count = n + 1 if closed else n
@@ -285,7 +298,8 @@ def _camera_path_frames(path, traj: camsmooth.Trajectory, args: argparse.Namespa
     frames = path.sample(None, n=count, duration=clock, **_retiming(args))
     if closed:
         frames = frames.select(list(range(n)))
-    return frames, {"fps": rate, "is_cycle": closed}
+    keys = viewer_keys(path, duration=clock, **_retiming(args))
+    return frames, {"fps": rate, "is_cycle": closed, "keyframes": keys}
 
 
 def _run_batch(args: argparse.Namespace, inputs: list, fit_options: dict) -> int:

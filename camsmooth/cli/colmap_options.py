@@ -124,6 +124,10 @@ def add_export_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--dataparser-transforms", default=None, metavar="FILE",
                    help="outputs/.../dataparser_transforms.json of the trained model (its "
                    "orientation, centring and scale)")
+    g.add_argument("--ns-config", default=None, metavar="CONFIG",
+                   help="outputs/.../config.yml of the trained model (as ns-render --load-config "
+                   "takes it): its dataparser_transforms.json and its data's transforms.json, "
+                   "instead of the two options above")
     g.add_argument("--nerfstudio-chain", choices=("auto", "modern", "legacy"), default="auto",
                    help="with both files: does the dataparser transform include the "
                    "applied_transform (modern: current nerfstudio) or not (legacy); default: "
@@ -149,17 +153,21 @@ def export_options(
         raise CamsmoothError("--up applies to --level-horizon")
     opts: dict[str, Any] = {}
     ns_files = {"--transforms": args.transforms,
-                "--dataparser-transforms": args.dataparser_transforms}
+                "--dataparser-transforms": args.dataparser_transforms, "--ns-config": args.ns_config}
     if fmt == "nerfstudio":
         opts["transforms"] = args.transforms
         opts["dataparser_transforms"] = args.dataparser_transforms
+        if args.ns_config is not None:
+            opts["ns_config"] = args.ns_config
         if source.metadata.get("format") == "colmap" and not any(ns_files.values()):
             import warnings
 
-            warnings.warn("camera_path.json in the COLMAP model's own world: a model trained through "
-                          "ns-process-data lives in another one, so give --dataparser-transforms "
-                          "(outputs/.../dataparser_transforms.json) and --transforms (its "
-                          "transforms.json) for ns-render to place the cameras right", stacklevel=2)
+            warnings.warn("camera_path.json in the COLMAP model's own world: a trained nerfstudio "
+                          "model lives in its dataparser's world, so give --ns-config "
+                          "outputs/.../config.yml, or --dataparser-transforms "
+                          "outputs/.../dataparser_transforms.json (with --transforms, its data's "
+                          "transforms.json, for a model from an older nerfstudio), for ns-render "
+                          "to place the cameras right", stacklevel=2)
         if args.nerfstudio_chain != "auto":
             opts["legacy"] = args.nerfstudio_chain == "legacy"
     else:
@@ -167,6 +175,8 @@ def export_options(
         if wrong:
             raise CamsmoothError(f"{', '.join(wrong)}: only for nerfstudio camera_path.json "
                                  "output")
+    if fmt == "blender" and source.points is not None:
+        opts["points"] = source.points  # the scene's points as a mesh beside the camera
     if fmt == "colmap":
         opts["text"] = bool(args.colmap_text)
         opts["force"] = bool(args.force)

@@ -10,6 +10,7 @@ format          read                                           write
 ``colmap``      a model folder, or a file in it                a model folder (``--format colmap``)
 ``nerfstudio``  ``camera_path.json`` (back to COLMAP world)    ``camera_path*.json`` for ns-render
 ``transforms``  ``transforms.json`` (instant-ngp/ns)           ``transforms.json``
+``blender``     -                                              ``*.py``: a Blender script
 ``ns-cameras``  ``ns-export cameras`` list (``transforms_*``)  -
 ``bag``         ROS 1 ``.bag``, ROS 2 ``.db3``/``.mcap``/folder  -
 ==============  =============================================  ===============================

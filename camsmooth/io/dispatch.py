@@ -145,14 +145,16 @@ def guess_write_format(path: str | os.PathLike[str]) -> str:
     """The format an output path asks for by its name: ``.tum`` / ``.txt`` TUM, ``.csv``
     EuRoC, a ``.json`` whose name holds ``camera_path`` nerfstudio's camera path,
     ``transforms.json`` nerfstudio/instant-ngp transforms, any
-    other ``.json`` camsmooth JSON, no extension a COLMAP model folder. KITTI has no name of
-    its own: give the format."""
+    other ``.json`` camsmooth JSON, ``.py`` a Blender script, no extension a COLMAP model
+    folder. KITTI has no name of its own: give the format."""
     p = Path(path)
     ext = p.suffix.lower()
     if ext in (".tum", ".txt"):
         return "tum"
     if ext == ".csv":
         return "euroc"
+    if ext == ".py":
+        return "blender"
     if ext == ".json":
         if p.name == "transforms.json":
             return "transforms"
@@ -160,7 +162,7 @@ def guess_write_format(path: str | os.PathLike[str]) -> str:
     if ext == "" or str(path).endswith(os.sep):
         return "colmap"
     raise CamsmoothError(
-        f"{p}: cannot tell the output format from {ext!r}; use .tum, .csv, .json, a folder, or "
+        f"{p}: cannot tell the output format from {ext!r}; use .tum, .csv, .json, .py, a folder, or "
         "`write(format)`"
     )
 
@@ -265,4 +267,8 @@ def write(traj: Trajectory, path: str | os.PathLike[str], format: str | None = N
         from camsmooth.io.kitti import write_kitti
 
         return write_kitti(traj, path, **options)
+    if fmt == "blender":
+        from camsmooth.io.blender import write_blender
+
+        return write_blender(traj, path, **options)
     raise CamsmoothError(f"{path}: unknown output format {fmt!r} (one of {', '.join(FORMATS)})")

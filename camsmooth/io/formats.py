@@ -5,5 +5,5 @@ importing numpy.
 """
 
 READ_FORMATS = ("tum", "euroc", "kitti", "json", "colmap", "nerfstudio", "transforms", "ns-cameras", "bag")
-WRITE_FORMATS = ("tum", "euroc", "kitti", "json", "colmap", "nerfstudio", "transforms")
+WRITE_FORMATS = ("tum", "euroc", "kitti", "json", "colmap", "nerfstudio", "transforms", "blender")
 FORMATS = WRITE_FORMATS  # the output formats (the CLI's --format)

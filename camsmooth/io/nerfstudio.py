@@ -34,8 +34,10 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import warnings
-from pathlib import PurePosixPath
+from dataclasses import dataclass
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 import numpy as np
@@ -52,6 +54,9 @@ __all__ = [
     "GL_FROM_CV",
     "NS_PROCESS_DATA_TRANSFORM",
     "nerfstudio_world",
+    "NerfstudioRun",
+    "read_ns_config",
+    "viewer_keys",
     "load_applied_transform",
     "load_dataparser_transform",
     "gl_camera_to_world",
@@ -239,6 +244,350 @@ def _from_gl(times: ArrayLike, c2w: NDArray[np.float64], world: NDArray[np.float
     return Trajectory(times, rt.quat_from_matrix(R_cv), c, **kwargs)
 
 
+# -- a trained model's outputs folder: config.yml ----------------------------------------------
+
+VIEWER_DEFAULT_FOV_DEG = 75.0
+"""The viewer's "Default FOV" slider at start (nerfstudio/viewer/render_panel.py)."""
+
+# Where config.yml names the data, in the order the datamanager reads them: ns-train copies
+# its top-level `--data` into the datamanager's, which overrides the dataparser's.
+_DATA_KEYS = ("pipeline.datamanager.data", "data", "pipeline.datamanager.dataparser.data")
+_YAML_KEY = re.compile(r"( *)([A-Za-z_][A-Za-z0-9_]*):(?: +(.*))?$")
+_YAML_ITEM = re.compile(r"( *)-(?: +(.*))?$")
+_YAML_PATH_TAG = re.compile(r"!!python/object/apply:pathlib\.(?:Pure)?(Posix|Windows)?Path(?: +(.*))?$")
+_YAML_ESCAPES = {"0": "\0", "a": "\a", "b": "\b", "t": "\t", "n": "\n", "v": "\v", "f": "\f",
+                 "r": "\r", "e": "\x1b", " ": " ", '"': '"', "/": "/", "\\": "\\", "N": "\x85",
+                 "_": "\xa0", "L": "\u2028", "P": "\u2029"}
+
+
+class _YamlPath(tuple):
+    """A ``pathlib`` path as PyYAML dumps it: the tuple of its parts."""
+
+
+class _YamlTag(str):
+    """A tagged node other than a path (``!!python/object:CLASS`` gives ``CLASS``): its tag,
+    as text; the object itself is never built."""
+
+
+def _yaml_scalar(text: str, path: object, line: int) -> str:
+    """A plain, 'single' or "double" quoted YAML scalar."""
+    s = text.strip()
+    if len(s) >= 2 and s[0] == s[-1] == "'":
+        return s[1:-1].replace("''", "'")
+    if len(s) >= 2 and s[0] == s[-1] == '"':
+        out, i, body = [], 0, s[1:-1]
+        while i < len(body):
+            c = body[i]
+            if c != "\\":
+                out.append(c)
+                i += 1
+                continue
+            e = body[i + 1 : i + 2]
+            width = {"x": 2, "u": 4, "U": 8}.get(e)
+            if width:
+                try:
+                    out.append(chr(int(body[i + 2 : i + 2 + width], 16)))
+                except ValueError:
+                    raise InputError(f"bad escape in {s}", path, line) from None
+                i += 2 + width
+            elif e in _YAML_ESCAPES:
+                out.append(_YAML_ESCAPES[e])
+                i += 2
+            else:
+                raise InputError(f"bad escape in {s}", path, line)
+        return "".join(out)
+    return s
+
+
+def _yaml_flow_list(text: str, path: object, line: int) -> list[str]:
+    """``[a, 'b', "c"]`` (one line) as its scalars."""
+    s = text.strip()
+    if not (s.startswith("[") and s.endswith("]")):
+        raise InputError(f"expected a list of path parts, got {s!r}", path, line)
+    items, cur, quote = [], "", ""
+    for c in s[1:-1]:
+        if quote:
+            cur += c
+            quote = "" if c == quote else quote
+        elif c in "'\"":
+            cur += c
+            quote = c
+        elif c == ",":
+            items.append(cur)
+            cur = ""
+        else:
+            cur += c
+    if cur.strip() or items:
+        items.append(cur)
+    return [_yaml_scalar(v, path, line) for v in items]
+
+
+def _config_values(text: str, path: object) -> dict[str, tuple[Any, int]]:
+    """The keys of a config.yml (PyYAML's dump of nerfstudio's config objects), by dotted
+    name, with their values and line numbers: ``None`` for null, a :class:`_YamlPath` for a
+    ``pathlib`` path, a :class:`_YamlTag` for any other tagged node (an object: the class
+    after ``!!python/object:``), ``str`` for a scalar. Nothing is constructed or executed:
+    the tags are only read, and anchors (``&id001``) and aliases (``*id001``) are followed
+    for paths and scalars."""
+    lines = text.splitlines()
+    out: dict[str, tuple[Any, int]] = {}
+    anchors: dict[str, Any] = {}
+    stack: list[tuple[int, str]] = []
+    i = 0
+    while i < len(lines):
+        raw = lines[i]
+        i += 1
+        if not raw.strip() or raw.lstrip().startswith("#"):
+            continue
+        m = _YAML_KEY.fullmatch(raw)
+        if m is None:
+            continue  # the root tag, list items, the document markers
+        indent, key, rest = len(m[1]), m[2], (m[3] or "").strip()
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        name = ".".join([k for _, k in stack] + [key])
+        stack.append((indent, key))
+        anchor = None
+        if rest.startswith("&"):
+            anchor, _, rest = rest.partition(" ")
+            anchor, rest = anchor[1:], rest.strip()
+        value: Any
+        if rest.startswith("*"):
+            value = anchors.get(rest[1:])
+        elif rest in ("", "null", "~", "Null", "NULL"):
+            value = None
+        elif (tag := _YAML_PATH_TAG.fullmatch(rest)) is not None:
+            if tag[2] is not None:
+                parts = _yaml_flow_list(tag[2], path, i)
+            else:  # block items, at the key's indent (PyYAML) or deeper
+                parts = []
+                while i < len(lines):
+                    item = _YAML_ITEM.fullmatch(lines[i])
+                    if item is None or len(item[1]) < indent:
+                        break
+                    i += 1
+                    word = item[2] or ""
+                    while i < len(lines) and lines[i].strip() and (
+                            len(lines[i]) - len(lines[i].lstrip(" ")) > len(item[1])
+                            and _YAML_ITEM.fullmatch(lines[i]) is None):
+                        word += " " + lines[i].strip()  # a long scalar folded onto more lines
+                        i += 1
+                    parts.append(_yaml_scalar(word, path, i))
+            value = _YamlPath(parts)
+        elif rest.startswith("!!python/object:"):
+            value = _YamlTag(rest[len("!!python/object:"):].strip())
+        elif rest.startswith("!"):
+            value = _YamlTag(rest)  # another tag: kept as text, never constructed
+        else:
+            value = _yaml_scalar(rest, path, i)
+        if anchor is not None:
+            anchors[anchor] = value
+        out[name] = (value, i)
+    return out
+
+
+@dataclass(frozen=True)
+class NerfstudioRun:
+    """What a trained model's ``outputs/.../config.yml`` says about the world it renders in.
+
+    ``config``: the config.yml; ``dataparser_transforms``: the ``dataparser_transforms.json``
+    ns-train wrote beside it; ``data``: the dataset the dataparser read (a folder or a
+    ``.json``), resolved to an existing path; ``transforms``: its ``transforms.json`` when it
+    has one (the nerfstudio dataparser's; a COLMAP dataparser reads the model itself);
+    ``data_key``: the config key ``data`` came from; ``dataparser``: the dataparser's config
+    class (e.g. ``nerfstudio.data.dataparsers.colmap_dataparser.ColmapDataParserConfig``).
+    """
+
+    config: Path
+    dataparser_transforms: Path
+    data: Path
+    transforms: Path | None
+    data_key: str
+    dataparser: str | None
+
+    def to_dict(self) -> dict[str, Any]:
+        tj = None if self.transforms is None else str(self.transforms)
+        return {"config": str(self.config), "dataparser_transforms": str(self.dataparser_transforms),
+                "data": str(self.data), "transforms": tj, "data_key": self.data_key,
+                "dataparser": self.dataparser}
+
+
+def read_ns_config(config: str | os.PathLike[str], *, cwd: str | os.PathLike[str] | None = None
+                   ) -> NerfstudioRun:
+    """The files of a trained nerfstudio model, from its ``config.yml`` (what
+    ``ns-render --load-config`` takes), read without running any of it.
+
+    ns-train writes ``config.yml`` and ``dataparser_transforms.json`` into one folder,
+    ``{output_dir}/{experiment_name}/{method_name}/{timestamp}``. The dataset is the
+    ``data`` path of ``pipeline.datamanager`` (else the top-level ``data``, else the
+    dataparser's), relative to the folder ns-train ran in: that folder is found from the
+    config's own place (the config's folder less those four parts), else ``cwd`` (default:
+    the current folder). A missing or unreadable file, a missing key or a dataset that is
+    not there is one :class:`InputError` naming the file and key.
+    """
+    from camsmooth.io.text import read_text
+
+    cfg = Path(config)
+    if cfg.is_dir():
+        cfg = cfg / "config.yml"
+    try:
+        text = read_text(cfg, "config.yml", "no such file (give the config.yml of a trained model)")
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror or exc}", cfg) from None
+    values = _config_values(text, cfg)
+    if not values:
+        raise InputError("not a nerfstudio config.yml: no 'key: value' lines", cfg)
+    dp_file = cfg.parent / "dataparser_transforms.json"
+    if not dp_file.is_file():
+        raise InputError(f"no dataparser_transforms.json beside it (ns-train writes {dp_file} when "
+                         "training starts)", cfg)
+    found = [(k, *values[k]) for k in _DATA_KEYS if k in values]
+    if not found:
+        raise InputError("no 'data' key (pipeline.datamanager.dataparser.data): not a nerfstudio "
+                         "config.yml", cfg)
+    named = [(k, v, line) for k, v, line in found if v is not None]
+    if not named:
+        raise InputError(f"'{found[0][0]}' is null: the config does not say which data it was "
+                         "trained on", cfg, found[0][2])
+    key, value, line = named[0]
+    if isinstance(value, _YamlPath):
+        data = Path(*value) if len(value) else Path(".")
+    elif isinstance(value, str) and not isinstance(value, _YamlTag) and value:
+        data = Path(value)
+    else:
+        raise InputError(f"'{key}' is not a path: {value!r}", cfg, line)
+    candidates = [data] if data.is_absolute() else []
+    if not data.is_absolute():
+        root = _training_folder(cfg, values)
+        candidates += ([root / data] if root is not None else []) + [Path(cwd or ".") / data]
+    where = next((p for p in candidates if p.exists()), None)
+    if where is None:
+        tried = " nor ".join(str(p) for p in dict.fromkeys(candidates))
+        raise InputError(f"'{key}' is {data}, which is not at {tried}: run from the folder ns-train "
+                         "ran in, or give `dataparser_transforms` instead", cfg, line)
+    tj = where if where.is_file() else where / "transforms.json"
+    dataparser = values.get("pipeline.datamanager.dataparser", (None, 0))[0]
+    return NerfstudioRun(cfg, dp_file, where, tj if tj.is_file() else None, key,
+                         str(dataparser) if isinstance(dataparser, _YamlTag) else None)
+
+
+def _training_folder(cfg: Path, values: dict[str, tuple[Any, int]]) -> Path | None:
+    """The folder ns-train ran in: ``cfg``'s folder less ``output_dir / experiment_name /
+    method_name / timestamp`` when it ends with them (``None`` otherwise)."""
+    parts: list[str] = []
+    for k in ("output_dir", "experiment_name", "method_name", "timestamp"):
+        v = values.get(k, (None, 0))[0]
+        if isinstance(v, _YamlPath):
+            parts += list(v)
+        elif isinstance(v, str) and not isinstance(v, _YamlTag):
+            parts.append(v)
+        else:
+            return None
+    rel = Path(*parts)
+    if rel.is_absolute() or not rel.parts:
+        return None
+    here = cfg.parent.resolve()
+    if here.parts[-len(rel.parts):] != rel.parts:
+        return None
+    return Path(*here.parts[: -len(rel.parts)])
+
+
+# -- the viewer's keyframes ------------------------------------------------------------------
+
+
+def viewer_keys(
+    path: Any,
+    *,
+    duration: float | None = None,
+    constant_speed: str | None = None,
+    length_scale: float | None = None,
+    ease: float = 0.0,
+    exact: bool = False,
+) -> Trajectory:
+    """The key poses of a fitted ``path`` (a :class:`~camsmooth.curves.path.PosePath`, or a
+    fly-through wrapping one), at the times the samples of ``path.sample(...)`` with the same
+    ``duration`` / ``constant_speed`` / ``length_scale`` / ``ease`` pass them (seconds, on
+    that output clock): what :func:`camera_path_dict` writes as the viewer's keyframes.
+
+    A key the re-timed clock passes at the same instant as the one before (a rest under
+    constant speed) is left out. ``exact`` is accepted for the same options and unused (the
+    keys are evaluated exactly).
+    """
+    del exact
+    keys = path.sample(np.asarray(path.knots, dtype=np.float64))
+    if constant_speed is None and not ease > 0 and duration is None:
+        return keys
+    from camsmooth.curves.arclength import ease_profile
+
+    local = np.asarray(path.orientation_curve.times, dtype=np.float64)
+    if constant_speed is not None:
+        table = path.arc_length(constant_speed, length_scale)
+        if table.length <= 0:
+            raise CamsmoothError(f"the path does not move in {constant_speed}: constant speed is undefined")
+        done = np.interp(local, table.t, table.s) / table.length  # knots are cell boundaries
+    else:
+        done = (local - local[0]) / (local[-1] - local[0])
+    # the time fraction whose eased progress is `done` (ease_profile is increasing)
+    grid = np.linspace(0.0, 1.0, 20001)
+    frac = np.interp(done, ease_profile(grid, ease), grid) if ease > 0 else done
+    t = frac * float(duration) if duration is not None else path.t_start + frac * path.duration
+    keep = np.flatnonzero(np.diff(t, prepend=-np.inf) > 0)
+    return keys.select(keep).replace(times=t[keep])
+
+
+def _viewer_keyframes(
+    keys: Trajectory,
+    frames_t: NDArray[np.float64],
+    world: ArrayLike | None,
+    fov: float | None,
+    aspect: float,
+    seconds: float,
+    is_cycle: bool,
+) -> list[dict[str, Any]]:
+    """The ``keyframes`` list of nerfstudio's viewer (render_panel.py) for ``keys``.
+
+    Each key is placed in the video where the frames pass it (``frames_t``: the frames'
+    times, on the keys' clock; ns-render plays frame ``i`` of ``N`` at ``i seconds / N``):
+    at fraction ``j / (N - 1)`` of ``seconds`` for an open path (the keys span the video),
+    ``j / N`` for a lap. Key ``i > 0`` carries the transition from key ``i - 1`` as an
+    override; in a lap key 0 carries the one from the last key back to it.
+    """
+    n = len(frames_t)
+    if n < 2 or len(keys) < 2:
+        return []
+    grid_t, grid_j = frames_t, np.arange(n, dtype=np.float64)
+    if is_cycle:  # the lap ends one frame step after the last frame, at the first pose again
+        grid_t = np.append(frames_t, 2 * frames_t[-1] - frames_t[-2])
+        grid_j = np.arange(n + 1, dtype=np.float64)
+    j = np.interp(keys.times, grid_t, grid_j)
+    frac = j / (n if is_cycle else n - 1)
+    keep = np.flatnonzero(np.diff(frac, prepend=-np.inf) > 1e-9)
+    if is_cycle:
+        keep = keep[frac[keep] < 1.0 - 1e-9]
+    if len(keep) < 2:
+        return []
+    frac = frac[keep]
+    c2w = gl_camera_to_world(keys.select(keep), world)
+    if fov is not None:
+        fovs = np.full(len(keep), float(fov))
+    elif keys.cameras is not None:
+        fovs = np.array([keys.cameras[i].vertical_fov_deg for i in keep])
+    else:
+        raise CamsmoothError("viewer keyframes need a field of view: give `fov`")
+    out = []
+    for k in range(len(keep)):
+        if k > 0:
+            sec: float | None = float(seconds * (frac[k] - frac[k - 1]))
+        elif is_cycle:
+            sec = float(seconds * (1.0 - frac[-1] + frac[0]))
+        else:
+            sec = None  # the viewer ignores the first key's transition on an open path
+        out.append({"matrix": [float(v) for v in c2w[k].reshape(-1)], "fov": float(fovs[k]),
+                    "aspect": float(aspect), "override_transition_enabled": sec is not None,
+                    "override_transition_sec": sec})
+    return out
+
+
 # -- camera_path.json ------------------------------------------------------------------------
 
 
@@ -275,6 +624,7 @@ def camera_path_dict(
     fps: float | None = None,
     camera_type: str = "perspective",
     is_cycle: bool = False,
+    keyframes: Trajectory | None = None,
 ) -> dict[str, Any]:
     """The ``camera_path.json`` content for ``traj`` (see the module notes).
 
@@ -286,6 +636,17 @@ def camera_path_dict(
     from ``fy`` and its height). ``resolution``: ``(width, height)`` of the render (default:
     the first camera's). ``fps`` (default: from the median time step); ``seconds`` is
     ``frames / fps``, which is how ns-render times the video.
+
+    ``keyframes``: key poses (COLMAP world, OpenCV cameras, times on ``traj``'s clock, as
+    :func:`viewer_keys` gives them) for nerfstudio's viewer, whose "Load Path" rebuilds a
+    path from ``keyframes`` alone (ns-render reads only ``camera_path``). Each is written as
+    the viewer writes one (nerfstudio/viewer/render_panel.py): ``matrix``, the row-major
+    OpenGL camera_to_world in the same world and scale as ``camera_to_world`` (the viewer
+    multiplies the translation by its scene scale, 10, on loading and divides on saving);
+    ``fov`` in degrees; ``aspect``; and the time from the key before as an overridden
+    transition, so that the viewer's spline passes the keys when this video does.
+    ``default_fov`` is the viewer's starting 75 degrees: the viewer overrides a key's field of
+    view with its own only where the two differ, as it writes keys whose FOV was overridden.
     """
     if len(traj) == 0:
         raise CamsmoothError("refusing to write an empty camera path")
@@ -306,15 +667,23 @@ def camera_path_dict(
          "aspect": w / h}
         for i in range(len(traj))
     ]
+    seconds = len(traj) / rate
+    keys: list[dict[str, Any]] = []
+    if keyframes is not None:  # the keys' own cameras' fields of view, else the frames'
+        key_fov = fov if fov is not None or keyframes.cameras is not None else float(fovs[0])
+        keys = _viewer_keyframes(keyframes, traj.times, world, key_fov, w / h, seconds, is_cycle)
+    transitions = [k["override_transition_sec"] for k in keys if k["override_transition_sec"] is not None]
     return {
         "camera_type": camera_type,
         "render_height": h,
         "render_width": w,
         "fps": rate,
-        "seconds": len(traj) / rate,
+        "seconds": seconds,
         "is_cycle": bool(is_cycle),
         "smoothness_value": 0.0,
-        "keyframes": [],
+        "default_fov": VIEWER_DEFAULT_FOV_DEG,
+        "default_transition_sec": max(float(np.mean(transitions)), 0.001) if transitions else 2.0,
+        "keyframes": keys,
         "camera_path": frames,
         "camsmooth": {
             "times": [float(t) for t in traj.times],
@@ -349,16 +718,30 @@ def write_nerfstudio(
     fps: float | None = None,
     camera_type: str = "perspective",
     is_cycle: bool = False,
+    ns_config: str | os.PathLike[str] | None = None,
+    keyframes: Trajectory | None = None,
 ) -> None:
     """Write ``traj`` (COLMAP world) as nerfstudio's ``camera_path.json``, atomically.
 
     ``transforms`` / ``dataparser_transforms``: the files whose world chain to apply (see
-    :func:`nerfstudio_world`); the rest as in :func:`camera_path_dict`.
+    :func:`nerfstudio_world`). ``ns_config``: instead of them, the trained model's
+    ``outputs/.../config.yml`` (what ``ns-render --load-config`` takes); its
+    ``dataparser_transforms.json`` and its dataset's ``transforms.json`` are found from it
+    (:func:`read_ns_config`). The rest as in :func:`camera_path_dict`.
     """
+    run = None
+    if ns_config is not None:
+        if transforms is not None or dataparser_transforms is not None:
+            raise CamsmoothError("give `ns_config` or the files it names (`transforms`, "
+                                 "`dataparser_transforms`), not both")
+        run = read_ns_config(ns_config)
+        transforms, dataparser_transforms = run.transforms, run.dataparser_transforms
     W, info = nerfstudio_world(transforms, dataparser_transforms, legacy=legacy)
     d = camera_path_dict(traj, world=W, fov=fov, resolution=resolution, fps=fps,
-                         camera_type=camera_type, is_cycle=is_cycle)
+                         camera_type=camera_type, is_cycle=is_cycle, keyframes=keyframes)
     d["camsmooth"]["world"] = {k: v for k, v in info.items() if v is not None}
+    if run is not None:
+        d["camsmooth"]["world"]["config"] = str(run.config)
     d["camsmooth"]["world_from_colmap"] = W.tolist()
     text = json.dumps(d, indent=1)
     with atomic_path(path) as tmp:
