@@ -106,3 +106,25 @@ def test_fit_smooth_auto_reports_levels_outliers_and_keyframes(tmp_path, capsys)
     assert run("fit", SAMPLE, "-o", c2, "--smooth", "0.5", "--smooth-frame", "camera", "-q") == 0
     assert run("fit", SAMPLE, "-o", tmp_path / "c3.tum", "--smooth-frame", "camera") == 1
     assert "--smooth-frame applies with --smooth" in capsys.readouterr().err
+
+
+def test_fit_curve_c2_writes_the_c2_path(tmp_path):
+    """--curve c2 samples the C2 curve (continuous angular acceleration at the keys), not
+    Shoemake's; the default stays Shoemake's."""
+    from camsmooth.curves.c2 import C2SphericalBezier
+
+    out, out_c1 = tmp_path / "c2.tum", tmp_path / "c1.tum"
+    assert run("fit", SAMPLE, "-o", out, "--fps", 50, "--curve", "c2", "-q") == 0
+    assert run("fit", SAMPLE, "-o", out_c1, "--fps", 50, "-q") == 0
+    got, c1 = cs.read(out), cs.read(out_c1)
+    src = cs.read(SAMPLE)
+    path = cs.fit(src, curve="c2")
+    assert isinstance(path.orientation_curve, C2SphericalBezier)
+    want = path.sample(got.times, exact=True)
+    assert float(qt.angle(got.quaternions, want.quaternions).max()) < 1e-8  # TUM keeps ~9 digits
+    np.testing.assert_allclose(got.positions, want.positions, atol=1e-6)
+    assert float(qt.angle(got.quaternions, c1.quaternions).max()) > 1e-6  # a different curve
+    # the exact angular acceleration is continuous through interior keys
+    k = path.orientation_curve.times[2:-2]
+    jump = path.orientation_curve.angular_acceleration(k - 1e-9) - path.orientation_curve.angular_acceleration(k)
+    assert np.abs(jump).max() < 1e-5 * np.abs(path.orientation_curve.angular_acceleration(k)).max()

@@ -103,3 +103,29 @@ def test_demo_folder_can_be_written_again(tmp_path):
     res = run_demo(out, **kw)
     assert res.index_html.exists() and not (out / "stale.txt").exists()
     assert Path(res.out_dir) == out
+
+
+def test_page_opens_with_the_close_up_and_explains_the_acceleration_plot(demo_dir):
+    """The first picture is the close-up of raw against smoothed, and it shows both: the raw
+    input's blue and the path's orange (hues measured in the image, legend blanked)."""
+    import cv2
+
+    from camsmooth.preview.overlay import LegendEntry, Overlay, legend_box
+    from camsmooth.preview.scene import COLORS
+
+    page = (demo_dir / "index.html").read_text()
+    assert re.findall(r'<img src="([^"]+)"', page)[0] == "closeup.png"
+    caption = page[page.index('src="motion.png"'):].split("</p>", 2)[1]
+    assert "C1" in caption and "jumps" in caption and "natural" in caption
+    img = iio.imread(demo_dir / "closeup.png")
+    h = img.shape[0]
+    entries = tuple(LegendEntry(k, COLORS[k]) for k in ("estimate", "reference", "raw"))
+    x0, y0, x1, y1 = legend_box(h, Overlay(entries))
+    img[y0:y1 + 1, :x1 + 1] = 255
+    hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV_FULL).astype(float)
+    for name in ("estimate", "raw"):
+        want = cv2.cvtColor((np.array(COLORS[name]).reshape(1, 1, 3) * 255).astype(np.uint8),
+                            cv2.COLOR_RGB2HSV_FULL).astype(float)[0, 0]
+        dh = np.abs(hsv[..., 0] - want[0])
+        dh = np.minimum(dh, 256 - dh)
+        assert ((dh < 8) & (hsv[..., 1] > 100)).sum() > 50, name

@@ -23,11 +23,11 @@ from camsmooth.io import write_tum
 from camsmooth.preview import DEBIAN_PACKAGES, Points, Renderer, RenderError, Scene, preview
 from camsmooth.preview import renderer as renderer_mod
 from camsmooth.preview.frames import FramePlan, render_frames
-from camsmooth.preview.geometry import frustum_segments, polyline_tube, tube_segments
+from camsmooth.preview.geometry import dashed_tube, frustum_segments, polyline_tube, tube_segments
 from camsmooth.preview.output import contact_sheet
-from camsmooth.preview.overlay import LegendEntry, Overlay, legend_box
+from camsmooth.preview.overlay import LegendEntry, Overlay, draw_overlay, legend_box
 from camsmooth.preview.scene import COLORS
-from camsmooth.preview.views import fit_camera, interpolate_poses, look_at, orbit_poses
+from camsmooth.preview.views import fit_camera, interpolate_poses, look_at, orbit_poses, side_view
 
 W, H = 320, 240
 
@@ -308,6 +308,66 @@ def test_a_point_cloud_renders_as_its_points_in_their_colours(tmp_path):
         preview(tr, tmp_path / "x.png", points=xyz, view="follow", progress=False)
 
 
+@pytest.mark.parametrize("size", [(160, 90), (320, 180), (480, 270), (960, 540), (1280, 720),
+                                  (3840, 2160), (720, 1280)])
+def test_caption_and_title_stay_inside_the_frame_with_a_margin(size):
+    """The ink of the bottom-left caption (with "g"/"y" tails and the outline) and of the
+    top-right title keeps a margin from every edge, at any resolution."""
+    w, h = size
+    margin = max(2, round(10 * h / 720))
+    for text in ("t = 3.98 s", "jgpqy 0.00 s"):
+        img = draw_overlay(np.zeros((h, w, 3), np.uint8), Overlay(captions=(text,)), 0)
+        ys, xs = np.nonzero(img.max(axis=2))
+        assert len(ys) and ys.max() <= h - 1 - margin and xs.min() >= margin, (size, text)
+        img = draw_overlay(np.zeros((h, w, 3), np.uint8), Overlay(title=text))
+        ys, xs = np.nonzero(img.max(axis=2))
+        assert len(ys) and ys.min() >= margin and xs.max() <= w - 1 - margin, (size, text)
+
+
+def test_dashed_tube_covers_half_the_line():
+    line = np.stack([np.linspace(0, 10, 7), np.zeros(7), np.zeros(7)], axis=1)
+    m = dashed_tube(line, 0.01, (1, 0, 0), dash=1.0, sides=4)
+    # each kept piece is one segment of 2*sides vertices: its two rings at x_start, x_end
+    x = m.vertices[:, 0].reshape(-1, 2, 4)[:, :, 0]
+    assert np.isclose((x[:, 1] - x[:, 0]).sum(), 5.0)
+    assert np.all(np.floor((x[:, 0] + 1e-9) / 1.0) % 2 == 0)  # only the even dashes
+
+
+def test_side_view_sees_every_position_inside_the_margin():
+    rng = np.random.default_rng(3)
+    pos = rng.normal(size=(200, 3)) * [5.0, 1.0, 0.3] + [10.0, -4.0, 2.0]
+    cam = Camera.from_fov(960, 270, 50.0)
+    up = np.array([0.0, 0.0, 1.0])
+    eye, target = side_view(pos, [0.0, 1.0, 0.0], up, cam, elevation_deg=25.0, margin=1.15)
+    m = look_at(eye, target, up)
+    # projected with scipy's rotation, not the module's own helpers
+    xc = Rotation.from_matrix(m[:3, :3]).inv().apply(pos - eye)
+    uv = (xc @ cam.K.T)[:, :2] / xc[:, 2:3]
+    assert np.all(xc[:, 2] > 0)
+    half = np.array([cam.width, cam.height]) / 2.0
+    assert np.all(np.abs(uv - half) <= half / 1.15 + 1e-6)
+    assert (np.abs(uv - half) / (half / 1.15)).max() > 0.99  # as close as fits
+    assert xc[:, 2].mean() > 0 and np.dot(eye - target, [0.0, 1.0, 0.0]) < 0  # behind the cameras
+
+
+def test_scene_points_are_grey_where_paths_are_drawn(tmp_path):
+    """Points of the reference's own colour: in a still with paths they are drawn grey, so
+    the reference's hue shows only where the reference is; the follow view keeps colours."""
+    est = circle_path(60)
+    rng = np.random.default_rng(0)
+    xyz = rng.uniform(-2, 2, size=(4000, 3)) * [1, 1, 0.1]
+    pts = Points(xyz, np.tile(COLORS["reference"], (4000, 1)))
+    out = tmp_path / "p.png"
+    preview(est, out, points=pts, width=W, height=H, progress=False)
+    img = iio.imread(out)
+    x0, y0, x1, y1 = legend_box(H, Overlay((LegendEntry("estimate", COLORS["estimate"]),)))
+    img[y0:y1 + 1, x0:x1 + 1] = 255
+    assert _hue_mask(img, COLORS["reference"]).sum() < 5
+    assert _hue_mask(img, COLORS["estimate"]).sum() > 50
+    preview(est, out, points=pts, view="follow", progress=False)
+    assert _hue_mask(iio.imread(out), COLORS["reference"]).sum() > 100
+
+
 def test_contact_sheet_tiles():
     ims = [np.full((10, 20, 3), k, np.uint8) for k in range(5)]
     sheet = contact_sheet(ims, 3, gap=2)
@@ -328,7 +388,13 @@ def test_no_egl_names_the_debian_packages(monkeypatch):
 
 
 def test_open3d_import_failure_names_the_debian_packages(monkeypatch):
-    monkeypatch.setitem(sys.modules, "open3d", None)  # import open3d -> ImportError
+    class Broken:  # open3d installed, a system library missing: its import raises OSError
+        def find_spec(self, name, path=None, target=None):
+            if name == "open3d":
+                raise OSError("libusb-1.0.so.0: cannot open shared object file")
+
+    monkeypatch.delitem(sys.modules, "open3d", raising=False)
+    monkeypatch.setattr(sys, "meta_path", [Broken(), *sys.meta_path])
     want = "libusb-1.0-0 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri"
     with pytest.raises(RenderError, match=want):
         renderer_mod.import_open3d()

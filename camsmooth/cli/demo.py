@@ -185,10 +185,12 @@ def run_demo(
         step("evaluate", t0)
         # 5. plots
         t0 = time.perf_counter()
+        # the C2 curve through the same smoothed keys, to show what continuous acceleration looks like
+        c2 = fit(path.keys, curve="c2")
         plot_motion(
-            {"reference": gt, "estimate": path},
+            {"reference": gt, "estimate": path, "C2 curve, same keys": c2},
             tmp / "motion.png",
-            title=f"{scene}: motion of the camsmooth path and the ground truth",
+            title=f"{scene}: motion of the camsmooth path (C1 and C2) and the ground truth",
         )
         plot_motion(
             {"raw": noisy, "reference": gt, "estimate": path},
@@ -210,10 +212,11 @@ def run_demo(
         t0 = time.perf_counter()
         pts = as_points(sc.points, sc.colors)
         common = dict(points=pts, width=w, height=h, workers=workers, progress=progress)
-        ren = dict(
+        ren = dict(  # no frustums but the moving one: at scene scale they hide the paths
             reference=gt,
             raw=noisy,
-            keys=path.keys,
+            frustum_every=0,
+            frame="paths",
             labels={"estimate": "camsmooth path", "reference": "ground truth"},
         )
         preview(
@@ -247,6 +250,7 @@ def run_demo(
             title="",
         )
         preview(fly, tmp / "follow.png", **common, view="follow", title="follow")
+        closeup = _closeup(path, noisy, gt, tmp / "closeup.png", w, h, workers, progress, preview)
         step("stills", t0)
         # 7. the main job on the embedded real sample: a COLMAP model to a nerfstudio path
         t0 = time.perf_counter()
@@ -259,6 +263,7 @@ def run_demo(
             "orbit_video": "orbit.mp4",
             "follow_video": "follow.mp4",
             "orbit_still": "orbit.png",
+            "closeup": "closeup.png",
             "follow_still": "follow.png",
             "contact_sheet": "sheet.png",
             "motion_plot": "motion.png",
@@ -285,6 +290,7 @@ def run_demo(
             "noise": model.to_dict(),
             "counts": noisy_obs.summary(),
             "rows": rows,
+            "closeup_s": closeup,
         }
         report = {
             "metrics": metrics,
@@ -298,13 +304,58 @@ def run_demo(
     return DemoResult(out, out / "index.html", files, metrics, timings, tuple(notes))
 
 
+CLOSEUP_S = 0.6  # seconds of path in the close-up
+UP = np.array([0.0, 0.0, 1.0])  # the synthetic scenes' up
+
+
+def _beside(positions: np.ndarray, cams: Any, w: int, h: int, up: np.ndarray = UP) -> tuple[Any, Any]:
+    """Eye and target of a still that fits ``positions`` side on, behind ``cams``' views."""
+    from camsmooth.preview.views import fit_camera, side_view
+
+    forward = cams.matrices()[:, :3, 2].mean(axis=0)
+    return side_view(positions, forward, up, fit_camera(None, w, h), elevation_deg=25.0)
+
+
+def _closeup(
+    path: Any, noisy: Any, gt: Any, out: Path, w: int, h: int, workers: Any, progress: bool,
+    preview: Any,
+) -> tuple[float, float]:
+    """A still of :data:`CLOSEUP_S` seconds of path around the raw pose farthest from the
+    smoothed path (away from the ends): raw poses as blue frustums joined by a line, the
+    camsmooth path at the same times in orange, the ground truth dashed green, seen from
+    beside the stretch and above, framed to it. Returns the stretch's start and end times
+    (seconds from the start of the path)."""
+    t0, t1 = float(path.t_start), float(path.t_end)
+    inside = (noisy.times >= t0) & (noisy.times <= t1)
+    raw = noisy.select(inside)
+    dev = np.linalg.norm(raw.positions - path.sample(raw.times).positions, axis=1)
+    half = 0.5 * min(CLOSEUP_S, 0.5 * (t1 - t0))
+    away = (raw.times >= t0 + 1.5 * half) & (raw.times <= t1 - 1.5 * half)
+    tc = float(raw.times[np.argmax(np.where(away, dev, -1.0))]) if away.any() else 0.5 * (t0 + t1)
+    a, b = tc - half, tc + half
+    near = raw.select((raw.times >= a) & (raw.times <= b))
+    est = path.sample(near.times)
+    ref = gt.select((gt.times >= a) & (gt.times <= b))
+    h = 2 * (h // 4)  # a wide strip: the stretch is long and low
+    eye, centre = _beside(np.concatenate([est.positions, near.positions]), est, w, h)
+    preview(
+        est, out, reference=ref, raw=near, view="fixed", eye=eye, target=centre, up=UP,
+        frustum_every=2, raw_frustum_every=2, frame="paths", width=w, height=h,
+        workers=workers, progress=progress,
+        labels={"estimate": "camsmooth path", "reference": "ground truth",
+                "raw": "raw input (noisy)"},
+        title=f"close-up: {a - t0:.2f} to {b - t0:.2f} s", at_time=0.0,
+    )
+    return round(a - t0, 3), round(b - t0, 3)
+
+
 def _real_html() -> str:
     return """<h2>The main job on real data: a COLMAP model to a nerfstudio camera path</h2>
 <p>The embedded SplaTAM model (50 views of a real video; <code>samples/colmap-splatam</code>),
 fitted with <code>camsmooth fit samples/colmap-splatam/sparse/0 --time-from-name --level-horizon
 --constant-speed --ease 0.1 --end clamped --duration 10 --frames 300 --resolution 1280x720
 -o camera_path.json</code>:
-blue the COLMAP views, orange the fly-through.</p>
+blue the COLMAP views (a frustum each), orange the fly-through; the model's points in grey.</p>
 <p><img src="splatam/path.png" alt="fly-through over the real reconstruction"></p>
 <p>Files: <a href="splatam/camera_path.json">camera_path.json</a> (for <code>ns-render
 camera-path</code>), <a href="splatam/sparse/">sparse/</a> (COLMAP cameras of the path),
@@ -320,7 +371,7 @@ def _fmt(v: Any, digits: int = 4) -> str:
     return html.escape(str(v))
 
 
-SAMPLE_MODEL = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
+SAMPLE_MODEL = Path(__file__).resolve().parents[2] / "samples" / "colmap-splatam" / "sparse" / "0"
 
 
 def _real_sample(
@@ -334,6 +385,7 @@ def _real_sample(
     from camsmooth import io as cio
     from camsmooth.flythrough.horizon import estimate_up, level_horizon
     from camsmooth.flythrough.shaping import override_intrinsics
+    from camsmooth.preview.views import guess_up
 
     if not SAMPLE_MODEL.is_dir():
         notes.append("the embedded COLMAP sample (samples/colmap-splatam) is not here; skipped")
@@ -350,18 +402,27 @@ def _real_sample(
     cio.write(fly, out / "sparse", format="colmap")
     cloud = traj.points
     pts = as_points(np.array(cloud.xyz), np.array(cloud.rgb)) if cloud is not None else None
+    # framed to the fly-through and the views (not the whole cloud), seen side on
+    up = guess_up(traj.matrices())
+    eye, centre = _beside(np.concatenate([fly.positions, traj.positions]), fly, w, h, up)
     preview(
         fly,
         out / "path.png",
         raw=traj,
-        keys=path.keys,
         points=pts,
+        view="fixed",
+        eye=eye,
+        target=centre,
+        up=up,
+        frame="paths",
+        raw_frustum_every=1,
         width=w,
         height=h,
         workers=workers,
         progress=progress,
         labels={"estimate": "fly-through", "raw": "COLMAP views"},
         title="real COLMAP sample: 10 s constant-speed fly-through",
+        at_time=5.0,
     )
     notes.append(
         f"real sample: {len(traj)} COLMAP views of samples/colmap-splatam -> "
@@ -394,6 +455,8 @@ def _html(metrics: dict[str, Any], timings: dict[str, float], notes: list[str], 
     noise = metrics["noise"]
     note_html = "".join(f'<p class="note">{html.escape(n)}</p>' for n in notes)
     steps = ", ".join(f"{k} {v:.1f} s" for k, v in timings.items())
+    a, b = metrics["closeup_s"]
+    closeup = f"{b - a:.1f} s of path, from {a:.2f} to {b:.2f} s"
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
 <title>camsmooth demo: {html.escape(metrics["scene"])}</title>
@@ -405,6 +468,8 @@ table {{ border-collapse: collapse; margin: 1em 0; }}
 td, th {{ border: 1px solid #ccc; padding: 4px 8px; text-align: right; }}
 td:first-child, th:first-child {{ text-align: left; }}
 .note {{ background: #fff3cd; padding: .5em; }}
+.caption {{ color: #444; font-size: 95%; }}
+table {{ display: block; max-width: 100%; overflow-x: auto; }}
 code {{ background: #f3f3f3; padding: 0 .2em; }}
 </style></head><body>
 <h1>camsmooth demo</h1>
@@ -415,20 +480,38 @@ quaternion sign flips, {noise["drop_fraction"]:.0%} dropped frames ({counts}).
 Path: <code>{html.escape(metrics["fit"])}</code>, {metrics["keys"]} keys from
 {metrics["noisy_poses"]} noisy poses.</p>
 {note_html}
+<h2>Raw input against the camsmooth path</h2>
+<p><img src="closeup.png" alt="close-up of the raw input's poses against the smoothed path"></p>
+<p class="caption">A close-up of {closeup}: the raw input (blue, a frustum at every
+second pose) jitters by centimetres and a degree or two, and one pose is an outlier; the
+camsmooth path (orange, frustums at the same times) runs smoothly through them, on the
+ground truth (dashed green). At the scale of the whole scene (below) the three lie within
+a few centimetres of each other.</p>
 <h2>Errors against the ground truth</h2>
 <table><tr>{head}</tr>{body}</table>
 <p>Smoothness columns: RMS over the matched poses, by divided differences (computed alike
 for every row; the ground-truth row is the truth's own motion, for scale). Full numbers
 in <a href="report.json">report.json</a>.</p>
 <h2>Orbit preview</h2>
-<p>Orange: the camsmooth path with frustums at its keys; green: ground truth; blue: the raw
-noisy input; the magenta frustum rides the path.</p>
+<p>Orange: the camsmooth path; dashed green: ground truth; blue: the raw noisy input (seen
+where it strays, at its outliers); the magenta frustum rides the path. The scene's points
+are drawn in grey, so that none of its objects takes a path's colour.</p>
 <video src="orbit.mp4" poster="orbit.png" controls autoplay muted loop playsinline></video>
 <p><img src="sheet.png" alt="contact sheet of the orbit preview"></p>
 <h2>Fly-through (through the path's own cameras)</h2>
 <video src="follow.mp4" poster="follow.png" controls muted loop playsinline></video>
 <h2>Motion over time</h2>
 <p><img src="motion.png" alt="angular speed, angular acceleration and speed over time"></p>
+<p class="caption">The angular acceleration of the camsmooth path (middle panel) is a
+sawtooth, with a small jump at every key, and it spikes and drops to zero at the two ends.
+Both are expected of Shoemake's curve, which is C1: its angular velocity is continuous (the
+top panel has no jumps), its angular acceleration is not, and jumps where one key's segment
+meets the next. The ends are "natural": the curve's second derivative is zero at the first
+and last key, so the acceleration is zero there and changes quickly within the end
+segments. The ground truth (dashed) is a smooth synthetic motion. The third line is the C2
+curve through the same keys (<code>fit(..., curve="c2")</code>, <code>--curve c2</code>): its
+angular acceleration is continuous at every key, at the price of more ringing where the
+motion changes abruptly.</p>
 <p>With the raw input (its noise needs a log scale):</p>
 <p><img src="motion_raw.png" alt="the same with the raw input, log scale"></p>
 <h2>Error over time</h2>

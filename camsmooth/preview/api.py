@@ -173,6 +173,8 @@ def preview(
     title: str | None = None,
     labels: dict[str, str] | None = None,
     progress: bool = True,
+    frame: str = "scene",
+    raw_frustum_every: int = 0,
 ) -> PreviewResult:
     """Render ``path`` (with optional reference, raw input, keys and scene points) to
     ``output``: ``.mp4`` (H.264, ``frames`` at ``fps``) or ``.png`` (one still ``at_time``
@@ -183,7 +185,9 @@ def preview(
     trajectory's ``points``), or a path to a PLY file or COLMAP model folder. ``up``: the
     world up direction (default: guessed from the cameras). ``workers``: render processes, or
     ``"auto"``. Sizes in pixels; ``fps`` frames per second of video. ``title``: the top-right
-    text (None: the view's name; "": none).
+    text (None: the view's name; "": none). ``frame``: ``"scene"`` or ``"paths"`` (fit the
+    paths' and cameras' box, not the cloud); ``raw_frustum_every``: a frustum at every k-th raw
+    pose (0: none; see :func:`~camsmooth.preview.scene.build_scene`).
     Raises :class:`CamsmoothError` on bad input, before writing anything.
     """
     started = time.perf_counter()
@@ -222,7 +226,7 @@ def preview(
         keys=None if follow else keys, points=points, color_by=None if follow else color_by,
         frustum_every=frustum_every, show_path=view != "follow",
         marker=view != "follow" and (kind == ".mp4" or grid is not None),
-        up=up, point_size=point_size, labels=labels,
+        up=up, point_size=point_size, labels=labels, frame=frame, raw_frustum_every=raw_frustum_every,
     )
     single = None
     n = frames
@@ -238,7 +242,9 @@ def preview(
                             height=height or (None if follow else h_out),
                             eye=eye, target=target, elevation_deg=elevation_deg, single_time=single)
     cam = plan.camera
-    captions = tuple(f"t = {t - path.times[0]:.2f} s" for t in times)
+    # the time, where the frame shows one (a still without the marker shows the whole path)
+    timed = follow or plan.markers is not None
+    captions = tuple(f"t = {t - path.times[0]:.2f} s" for t in times) if timed else ()
     overlay = Overlay(layout.entries, layout.colorbar,
                       f"camsmooth preview: {view}" if title is None else title, captions)
     nw = auto_workers(len(plan)) if workers == "auto" else max(1, int(workers))

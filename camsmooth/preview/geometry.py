@@ -15,11 +15,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from camsmooth.lazy import optional_import
+
 __all__ = [
     "MeshData",
     "merge",
     "tube_segments",
     "polyline_tube",
+    "dashed_tube",
     "frustum_segments",
     "frustums",
     "speed_colors",
@@ -137,6 +140,26 @@ def polyline_tube(
     return tube_segments(p[:-1], p[1:], radius, c, sides)
 
 
+def dashed_tube(
+    points: ArrayLike, radius: float, color: ArrayLike, dash: float, sides: int = 8
+) -> MeshData:
+    """A tube along the polyline ``points`` (N, 3) drawn in dashes: ``dash`` long (scene
+    units, along the line), then a gap as long. A dashed tube thicker than a solid one on the
+    same line leaves both visible, alternately."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(p) < 2 or dash <= 0:
+        return _empty()
+    # split every segment at the dash boundaries it crosses, then keep the even dashes
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    cuts = np.arange(0.0, s[-1], dash)
+    at = np.union1d(s, cuts)
+    q = np.stack([np.interp(at, s, p[:, k]) for k in range(3)], axis=1)
+    mid = 0.5 * (at[:-1] + at[1:])
+    on = (np.floor(mid / dash).astype(np.int64) % 2) == 0
+    return tube_segments(q[:-1][on], q[1:][on], radius, color, sides)
+
+
 def frustum_segments(
     world_from_cam: ArrayLike,
     size: float,
@@ -200,7 +223,7 @@ def speed_colors(
     Returns ``(colors (N, 3), speeds (N,), (vmin, vmax))``; the range is what the legend's
     colour bar shows.
     """
-    import matplotlib
+    matplotlib = optional_import("matplotlib", "colouring by speed", "preview")
 
     t = np.asarray(times, dtype=np.float64)
     p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)

@@ -11,7 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["LegendEntry", "Overlay", "draw_overlay", "draw_segments", "LEGEND_MARGIN"]
+from camsmooth.lazy import optional_import
+
+__all__ = ["LegendEntry", "Overlay", "draw_overlay", "draw_segments", "text_origin", "LEGEND_MARGIN"]
 
 LEGEND_MARGIN = 10  # pixels at 720 lines between the image edge and the legend box
 
@@ -46,16 +48,36 @@ def _rgb255(c: tuple[float, float, float]) -> tuple[int, int, int]:
 
 def _text(img: NDArray[np.uint8], text: str, org: tuple[int, int], scale: float,
           color: tuple[int, int, int], outline: tuple[int, int, int]) -> None:
-    import cv2
+    cv2 = optional_import("cv2", "rendering previews", "preview")
 
     th = max(1, int(round(scale * 1.6)))
     cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, outline, th + 2, cv2.LINE_AA)
     cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, color, th, cv2.LINE_AA)
 
 
+def text_origin(shape: tuple[int, ...], text: str, corner: str) -> tuple[int, int]:
+    """Where :func:`draw_overlay` puts ``text`` (its OpenCV origin, the left end of the
+    baseline) in an image of ``shape`` ``(H, W, ...)``: in the ``corner`` ``"top-right"`` or
+    ``"bottom-left"``, the whole text with its outline, ascent and descent (the tails of
+    "g", "y") inside the image by the legend's margin, at any resolution."""
+    cv2 = optional_import("cv2", "rendering previews", "preview")
+
+    h, w = shape[0], shape[1]
+    k = h / 720.0
+    scale = 0.6 * k
+    th = max(1, int(round(scale * 1.6)))
+    (tw, asc), desc = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, th + 2)
+    m = max(2, int(round(LEGEND_MARGIN * k))) + (th + 2) // 2 + 1  # outline half-width
+    if corner == "top-right":
+        return max(m, w - tw - m), m + asc
+    if corner == "bottom-left":
+        return m, max(m + asc, h - m - desc)
+    raise ValueError(f"unknown corner {corner!r}")
+
+
 def legend_box(height: int, overlay: Overlay) -> tuple[int, int, int, int]:
     """``(x0, y0, x1, y1)`` of the legend box in an image ``height`` lines tall (may be empty)."""
-    import cv2
+    cv2 = optional_import("cv2", "rendering previews", "preview")
 
     k = height / 720.0
     scale = 0.6 * k
@@ -75,7 +97,7 @@ def draw_overlay(
     img: NDArray[np.uint8], overlay: Overlay, index: int | None = None
 ) -> NDArray[np.uint8]:
     """Draw ``overlay`` (and frame ``index``'s caption) onto a copy of ``img``."""
-    import cv2
+    cv2 = optional_import("cv2", "rendering previews", "preview")
 
     out = np.ascontiguousarray(img).copy()
     h = out.shape[0]
@@ -100,7 +122,7 @@ def draw_overlay(
             y += row
         if overlay.colorbar:
             label, lo, hi, cmap = overlay.colorbar
-            import matplotlib
+            matplotlib = optional_import("matplotlib", "rendering previews", "preview")
 
             bw = x1 - x0 - 2 * pad
             ramp = matplotlib.colormaps[cmap](np.linspace(0.0, 1.0, bw))[:, :3]
@@ -110,10 +132,11 @@ def draw_overlay(
             org = (x0 + pad, yb + int(12 * k) + row - int(6 * k))
             _text(out, f"{label}: {lo:.3g} .. {hi:.3g}", org, 0.5 * k, ink, halo)
     if overlay.title:
-        (tw, _), _ = cv2.getTextSize(overlay.title, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
-        _text(out, overlay.title, (out.shape[1] - tw - int(14 * k), int(30 * k)), scale, ink, halo)
+        _text(out, overlay.title, text_origin(out.shape, overlay.title, "top-right"), scale, ink,
+              halo)
     if index is not None and index < len(overlay.captions) and overlay.captions[index]:
-        _text(out, overlay.captions[index], (int(12 * k), h - int(14 * k)), scale, ink, halo)
+        cap = overlay.captions[index]
+        _text(out, cap, text_origin(out.shape, cap, "bottom-left"), scale, ink, halo)
     return out
 
 
@@ -130,7 +153,7 @@ def draw_segments(
     """Draw world segments projected through the pinhole camera (``K`` as in
     :class:`camsmooth.Camera`: pixel centres at +0.5), in place; segments reaching behind
     ``near`` are clipped to it. No occlusion: the lines are drawn over the image."""
-    import cv2
+    cv2 = optional_import("cv2", "rendering previews", "preview")
 
     R, c = world_from_cam[:3, :3], world_from_cam[:3, 3]
     a = (starts - c) @ R  # camera coordinates (R^T (X - c), row-wise)

@@ -1,9 +1,12 @@
 """From trajectories and points to a drawable :class:`~camsmooth.preview.renderer.Scene`.
 
-The estimate (the path being previewed) is a thick orange tube with frustums at its keys and
-at every k-th pose; the reference (ground truth) is green, the raw input blue; a legend names
-them. Sizes are fractions of the scene's diameter so that any unit (metres, COLMAP units)
-looks the same. Poses are world_from_cam with OpenCV camera axes.
+The estimate (the path being previewed) is an orange tube with frustums at its keys and at
+every k-th pose; the reference (ground truth) is green, the raw input blue; a legend names
+them. Where paths are drawn, the scene points are drawn in greys (their luminance): a scene
+has objects of every hue (a synthetic scene's objects take random hues, a real capture
+whatever it holds), and a green box or a blue sphere must not read as a path of the legend.
+Sizes are fractions of the scene's diameter so that any unit (metres, COLMAP units) looks the
+same. Poses are world_from_cam with OpenCV camera axes.
 """
 
 from __future__ import annotations
@@ -14,13 +17,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.preview.geometry import MeshData, frustums, merge, polyline_tube, speed_colors
+from camsmooth.preview.geometry import (
+    MeshData,
+    dashed_tube,
+    frustums,
+    merge,
+    polyline_tube,
+    speed_colors,
+)
 from camsmooth.preview.overlay import LegendEntry
 from camsmooth.preview.renderer import Marker, Points, Scene
 from camsmooth.preview.views import guess_up, scene_bounds
 from camsmooth.trajectory import Trajectory
 
-__all__ = ["COLORS", "SceneLayout", "build_scene", "marker_for"]
+__all__ = ["COLORS", "FRAMINGS", "SceneLayout", "build_scene", "marker_for", "muted_colors"]
 
 COLORS: dict[str, tuple[float, float, float]] = {
     "estimate": (0.95, 0.45, 0.0),
@@ -32,6 +42,16 @@ COLORS: dict[str, tuple[float, float, float]] = {
 
 
 MAX_KEY_FRUSTUMS = 30
+MAX_RAW_FRUSTUMS = 200  # raw frustums beyond this are thinned evenly
+FRAMINGS = ("scene", "paths")
+
+
+def muted_colors(rgb: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Greys for point colours ``rgb`` (N, 3) in [0, 1]: their luminance (Rec. 601 weights)
+    mapped to 0.4..0.85, dark enough to see on the white background and without a hue
+    that could be taken for a path colour."""
+    luma = np.asarray(rgb, dtype=np.float64) @ np.array([0.299, 0.587, 0.114])
+    return np.repeat((0.4 + 0.45 * luma)[:, None], 3, axis=1)
 
 
 @dataclass(frozen=True)
@@ -73,6 +93,8 @@ def build_scene(
     up: NDArray[np.float64] | None = None,
     point_size: float = 2.0,
     labels: dict[str, str] | None = None,
+    frame: str = "scene",
+    raw_frustum_every: int = 0,
 ) -> SceneLayout:
     """Meshes for ``path`` (and optional reference, raw input, keys) and the point cloud.
 
@@ -81,6 +103,11 @@ def build_scene(
     :data:`MAX_KEY_FRUSTUMS`, spread evenly). ``color_by="speed"`` colours
     the path tube by speed (scene units per second) with a colour bar. ``show_path=False`` leaves the path out
     (the follow view flies along it). ``marker`` adds a moving current-pose frustum.
+    ``frame``: what the views fit, ``"scene"`` (the paths and the central part of the point
+    cloud) or ``"paths"`` (the bounding box of the paths and cameras only; the cloud is
+    context around them). ``raw_frustum_every``: a frustum at every k-th raw pose (0: none;
+    at most :data:`MAX_RAW_FRUSTUMS`), in the raw colour, to show its orientations.
+    Scene points are drawn in greys (:func:`muted_colors`) when any path is drawn.
     """
     if len(path) == 0:
         raise CamsmoothError("the path to preview has no poses")
@@ -88,6 +115,8 @@ def build_scene(
         raise CamsmoothError("the path to preview has only one pose; a path needs at least two")
     if color_by not in (None, "speed"):
         raise CamsmoothError(f"unknown colouring {color_by!r}; use 'speed'")
+    if frame not in FRAMINGS:
+        raise CamsmoothError(f"unknown framing {frame!r}; use one of {', '.join(FRAMINGS)}")
     names = {"estimate": "estimate", "keys": "keys", "reference": "reference", "raw": "raw input"}
     names.update(labels or {})
     # frame the paths and the core of the point cloud (its 20-80 % box), with a margin: the
@@ -100,7 +129,12 @@ def build_scene(
         *(t.positions for t in (reference, keys) if t is not None and len(t)),
         robust=raw.positions if raw is not None and len(raw) else None,
     )
-    if core is not None:
+    if frame == "paths":  # the paths' and cameras' box, every camera kept
+        centre, radius = scene_bounds(path.positions, *(
+            t.positions for t in (reference, keys, raw) if t is not None and len(t)))
+        path_radius = radius
+        radius *= 1.15
+    elif core is not None:
         centre, radius = scene_bounds(path.positions, core, *(
             t.positions for t in (reference, keys) if t is not None and len(t)))
         radius *= 1.2
@@ -120,7 +154,7 @@ def build_scene(
             colorbar = ("speed (units/s)", lo, hi, "viridis")
         else:
             cols = np.asarray(COLORS["estimate"])
-        meshes.append(polyline_tube(path.positions, 0.0022 * diameter, cols))
+        meshes.append(polyline_tube(path.positions, 0.002 * diameter, cols))
         per = 12 if keys is not None and len(keys) else 24  # fewer beside the key frustums
         k = frustum_every if frustum_every is not None else max(1, len(path) // per)
         if k > 0:
@@ -134,17 +168,30 @@ def build_scene(
                                    aspect=aspect, vertical_fov_deg=fov))
             shown = f", 1 in {step} shown" if step > 1 else ""
             entries.append(LegendEntry(f"{names['keys']} ({len(keys)}{shown})", COLORS["keys"]))
+    # Where the paths agree (a good fit) they lie within a tube's width of each other: the
+    # reference is dashed and a little thicker than the estimate, so that both show in turn,
+    # and the raw input is the thinnest, seen wherever it strays from them.
     if reference is not None and len(reference) >= 2:
-        meshes.append(polyline_tube(reference.positions, 0.0016 * diameter, COLORS["reference"]))
+        ref = reference.positions
+        if show_path:
+            meshes.append(dashed_tube(ref, 0.003 * diameter, COLORS["reference"], 0.012 * diameter))
+        else:
+            meshes.append(polyline_tube(ref, 0.0016 * diameter, COLORS["reference"]))
         entries.append(LegendEntry(names["reference"], COLORS["reference"]))
     if raw is not None and len(raw) >= 2:
         meshes.append(polyline_tube(raw.positions, 0.0009 * diameter, COLORS["raw"], sides=6))
+        if raw_frustum_every > 0:
+            step = max(int(raw_frustum_every), -(-len(raw) // MAX_RAW_FRUSTUMS))
+            meshes.append(frustums(raw.matrices()[::step], 0.7 * fsize, frad, COLORS["raw"],
+                                   aspect=aspect, vertical_fov_deg=fov))
         entries.append(LegendEntry(names["raw"], COLORS["raw"]))
     mk = None
     if marker:
         mk = marker_for(path, 1.6 * fsize)
         entries.append(LegendEntry("current pose", COLORS["marker"]))
-    pts = (points,) if points is not None and len(points.xyz) else ()
+    pts: tuple[Points, ...] = ()
+    if points is not None and len(points.xyz):
+        pts = (Points(points.xyz, muted_colors(points.rgb)) if meshes else points,)
     if not meshes and not pts:
         raise CamsmoothError("nothing to draw: give scene points (`points`) or other paths")
     scene = Scene(meshes=(merge(meshes),) if meshes else (), points=pts, marker=mk,

@@ -20,6 +20,7 @@ __all__ = [
     "scene_bounds",
     "orbit_poses",
     "top_pose",
+    "side_view",
     "fit_camera",
     "interpolate_poses",
 ]
@@ -144,6 +145,47 @@ def top_pose(
     dist = _distance(radius, camera, margin)
     # look_at with a fake up (the horizontal e1) so the view is not parallel to it
     return look_at(c + dist * up, c, e1)
+
+
+def side_view(
+    positions: ArrayLike,
+    forward: ArrayLike,
+    up: ArrayLike,
+    camera: Camera,
+    *,
+    elevation_deg: float = 35.0,
+    margin: float = 1.15,
+) -> tuple[Array, Array]:
+    """``(eye, target)`` of a camera that sees ``positions`` (N, 3) side on: from across the
+    stretch's main horizontal direction, on the side the cameras look away from (``forward``,
+    their mean viewing direction, so that they are seen from behind), ``elevation_deg`` above
+    the horizon, as close as fits every position inside ``camera``'s view with ``margin``
+    (1.15: 15 % to spare on each side). Scene units; ``up`` the world up."""
+    p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    if len(p) == 0:
+        raise CamsmoothError("nothing to frame: no positions")
+    up = _unit(up)
+    centre = 0.5 * (p.min(axis=0) + p.max(axis=0))
+    flat = (p - centre) - np.outer((p - centre) @ up, up)
+    e1, e2 = _horizontal_basis(up)
+    if len(p) > 1 and np.abs(flat).max() > 0:
+        _, _, vt = np.linalg.svd(flat, full_matrices=False)
+        along = vt[0] - up * (vt[0] @ up)
+        along = along / np.linalg.norm(along) if np.linalg.norm(along) > 1e-12 else e1
+    else:
+        along = e1
+    side = np.cross(up, along)
+    if np.dot(np.asarray(forward, dtype=np.float64), side) > 0:
+        side = -side  # stand behind the cameras
+    el = np.radians(elevation_deg)
+    view_dir = -(np.cos(el) * side + np.sin(el) * up)  # from the eye to the centre
+    cam = look_at(centre - view_dir, centre, up)[:3, :3]
+    local = (p - centre) @ cam  # x right, y down, z forward of a camera at distance 1
+    tan_h = camera.width / (2.0 * camera.fx) / margin
+    tan_v = camera.height / (2.0 * camera.fy) / margin
+    need = np.maximum(np.abs(local[:, 0]) / tan_h, np.abs(local[:, 1]) / tan_v) - local[:, 2]
+    dist = max(float(need.max()), 1e-3 * max(float(np.ptp(p, axis=0).max()), 1e-3))
+    return centre - dist * view_dir, centre
 
 
 def fit_camera(camera: Camera | None, width: int | None, height: int | None,
