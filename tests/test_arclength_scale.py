@@ -127,6 +127,22 @@ def test_path_speed_agrees_with_the_exact_jets(mode):
         path_speed(path, "yaw")
 
 
+def test_path_speed_per_cell_agrees_with_the_exact_jets():
+    # Cells as the arc-length table asks for them: whole pieces, halves and quarters of
+    # pieces, and cells over several pieces (the helix's pieces split its segments).
+    path = cs.fit(helix())
+    speed = path_speed(path, "both")
+    b = speed.breaks
+    x = np.linspace(-1.0, 1.0, 7)
+    quarters = b[:-1, None] + np.diff(b)[:, None] * np.array([0.25, 0.5])[None, :]
+    for lo, hi in ((b[:-1], b[1:]), (0.5 * (b[:-1] + b[1:]), b[1:]), (quarters[:, 0], quarters[:, 1]),
+                   (b[:-3:3], b[3::3])):
+        got = speed.at_nodes(lo, hi, x, b[0], b[-1])
+        t = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * x[None, :]
+        exact = path.speed(t.reshape(-1) + path.clock_offset, "both", exact=True).reshape(t.shape)
+        np.testing.assert_allclose(got, exact, rtol=1e-6, atol=1e-9 * exact.max())
+
+
 def test_path_speed_splits_pieces_where_the_squared_speed_is_not_a_polynomial():
     # |v|^2 = exp(8 t) on segments a second long: 17 nodes per segment are not enough.
     knots = np.arange(4.0)

@@ -10,18 +10,19 @@ Two stages, each O(keys) in time and memory:
 
 * :class:`PathSpeed` makes ``sigma`` cheap to evaluate: ``sigma^2`` (no square-root dips,
   unlike ``sigma``; nearly a polynomial on a knot segment) is interpolated per segment from
-  an interpolant of the orientation (8 exact orientations per segment) and exact velocities.
+  an interpolant of the orientation (6 exact orientations per segment) and exact velocities.
 * :class:`ArcLengthTable` replaces ``sigma`` on cells of the knot segments by Chebyshev
   interpolants ``p`` (degree 16, at Chebyshev-Lobatto points) and integrates them exactly,
   so the arc length ``S(t)`` is a polynomial on each cell and re-timing solves ``S(t) = s``
   there (safeguarded Newton). The re-timed speed is then ``sigma / p``: a relative error of
   the interpolant is that relative error of the re-timed speed, and nothing else is. So
-  that is what is refined for: the degree-8 interpolant on every other node is compared
-  with the speed at the nodes between (measured, not assumed), and a cell is halved while
-  it misses by more than ``rtol`` (1e-4, ten times inside the promised 0.1 percent; the
-  degree-16 interpolant kept is closer still). Only failing cells are evaluated again,
-  speeds are computed over sorted times in chunks of 32768, and a cell keeps 18 numbers.
-  A knot segment of a noisy 300 Hz path needs one to four cells.
+  that is what is refined for: the speed is computed at the 33 Lobatto points of degree 32,
+  the degree-16 interpolant on the even ones (the one kept) is compared with the speed at
+  the odd ones between (measured, not assumed), and a cell is halved while it misses by
+  more than ``rtol`` (1e-4, ten times inside the promised 0.1 percent). Only failing cells
+  are evaluated again, speeds are computed over sorted times in chunks of 32768 (a
+  :class:`PathSpeed` per cell, without a search per time), and a cell keeps 18 numbers.
+  A knot segment of a noisy 300 Hz path needs one to two cells.
 
 An optional ease (a fraction of the duration at each end) turns the constant speed into a
 smooth trapezoid: speed ramps up with a smoothstep, holds, and ramps down to rest.
@@ -84,23 +85,25 @@ def _nested_check(n: int) -> Array:
     return check
 
 
-def _operators(n: int) -> tuple[Array, Array, Array, Array]:
-    """Linear maps used on every cell, for degree ``n``:
+def _operators(m: int, n: int) -> tuple[Array, Array, Array, Array]:
+    """Linear maps used on every cell, for the kept degree ``n``:
 
-    * ``check (n/2, n + 1)``: values at the nodes -> the miss of the degree-``n/2``
-      interpolant on the even nodes at each odd node;
+    * ``check (m/2, m + 1)``: values at the degree-``m`` nodes -> the miss of the
+      degree-``m/2`` interpolant on the even nodes at each odd node;
     * ``integral (n + 2, n + 1)``: values -> Chebyshev coefficients of ``Q(x) = int_-1^x p``;
     * ``derivative (n + 1, n + 2)``: coefficients of ``Q`` -> those of ``p = Q'``;
     * ``weights (n + 1,)``: values -> ``Q(1)`` (Clenshaw-Curtis weights).
     """
-    check = _nested_check(n)
+    check = _nested_check(m)
     integral = cheb.chebint(_values_to_coefficients(n), lbnd=-1.0, axis=0)
     derivative = cheb.chebder(np.eye(n + 2), axis=0)
     return check, integral, derivative, integral.sum(axis=0)
 
 
-_CHECK, _INTEGRAL, _DERIVATIVE, _WEIGHTS = _operators(_DEGREE)
-_X = _lobatto(_DEGREE)
+# The speed is computed at the Lobatto points of degree 2 * _DEGREE: the even ones are the
+# kept interpolant's nodes, the odd ones (between them) check it.
+_CHECK, _INTEGRAL, _DERIVATIVE, _WEIGHTS = _operators(2 * _DEGREE, _DEGREE)
+_X = _lobatto(2 * _DEGREE)
 
 
 class ArcLengthTable:
@@ -142,13 +145,14 @@ class ArcLengthTable:
         def fit(lo: Array, hi: Array, ends: tuple[Array, Array], round_: int) -> tuple[Array, Array, Array]:
             f = _node_speeds(speed, lo, hi, *ends, knots[0], knots[-1])
             h = hi - lo
+            kept = f[:, ::2]
             if round_ == 0:  # a tiny fraction of the whole length, from the first pass
-                floor[0] = rtol * _FLOOR * float(np.sum(0.5 * h * (f @ _WEIGHTS)))
+                floor[0] = rtol * _FLOOR * float(np.sum(0.5 * h * (kept @ _WEIGHTS)))
             miss = np.abs(f @ _CHECK.T)
             ok = np.all(miss <= rtol * f[:, 1::2], axis=1) | (miss.max(axis=1) * h <= floor[0])
             # and no halving where the halves would not be representable (a few ulps wide)
             ok |= h <= 64 * np.finfo(np.float64).eps * np.maximum(np.abs(lo), np.abs(hi))
-            return ok, f @ _INTEGRAL.T, f
+            return ok, kept @ _INTEGRAL.T, f
 
         c_lo, c_hi, self.coefficients, self.unresolved = _refine(
             lo, hi, (bounds[:-1], bounds[1:]), fit, max_rounds, cap
@@ -195,8 +199,11 @@ class ArcLengthTable:
 
     def _solve(self, s: Array) -> Array:
         """``t`` with ``S(t) = s`` for one chunk: the cell by binary search, then Newton on
-        that cell's polynomial ``Q``, kept inside a bracket by bisection."""
-        i = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, self.cells - 1)
+        that cell's polynomial ``Q``, kept inside a bracket by bisection. An arc length within
+        rounding (8 ulps of the length) below a cell's start counts as that cell's: the arc
+        of a rest then maps to the rest's end, whichever way the sums rounded."""
+        near = 8.0 * np.finfo(np.float64).eps * self.length
+        i = np.clip(np.searchsorted(self.s, s + near, side="right") - 1, 0, self.cells - 1)
         lo, hi = self.t[i], self.t[i + 1]
         half = 0.5 * (hi - lo)
         qc = self.coefficients[i]
@@ -273,22 +280,27 @@ def _speeds(speed: Callable[[Array], Array], t: Array) -> Array:
 def _node_speeds(
     speed: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Array, f_hi: Array, t0: float, t1: float
 ) -> Array:
-    """Speeds ``(C, DEGREE + 1)`` at every cell's Lobatto nodes: the ends given, the inner
-    nodes computed over sorted times in chunks (cells are sorted and disjoint)."""
-    out = np.empty((len(lo), _DEGREE + 1))
+    """Speeds ``(C, 2 DEGREE + 1)`` at every cell's Lobatto nodes ``_X``: the ends given, the
+    inner nodes computed over sorted times in chunks (cells are sorted and disjoint). A
+    :class:`PathSpeed` computes them per cell (:meth:`PathSpeed.at_nodes`)."""
+    n = len(_X) - 1
+    out = np.empty((len(lo), n + 1))
     out[:, 0], out[:, -1] = f_lo, f_hi
-    step = max(1, _CHUNK // (_DEGREE - 1))
+    step = max(1, _CHUNK // (n - 1))
     inner = _X[1:-1]
     for a in range(0, len(lo), step):
-        cl, ch = lo[a : a + step, None], hi[a : a + step, None]
-        t = np.clip(0.5 * (cl + ch) + 0.5 * (ch - cl) * inner[None, :], t0, t1)
+        cl, ch = lo[a : a + step], hi[a : a + step]
+        if isinstance(speed, PathSpeed):
+            out[a : a + step, 1:-1] = speed.at_nodes(cl, ch, inner, t0, t1)
+            continue
+        t = np.clip(0.5 * (cl + ch)[:, None] + 0.5 * (ch - cl)[:, None] * inner[None, :], t0, t1)
         out[a : a + step, 1:-1] = np.asarray(speed(t.reshape(-1)), dtype=np.float64).reshape(t.shape)
     np.maximum(out, 0.0, out=out)
     return out
 
 
-_Q_DEGREE = 8  # Chebyshev-Lobatto degree of the orientation on a piece
-_G_DEGREE = 16  # of the squared speed: |P'|^2 has degree 14 and |v|^2 degree 4 on a piece
+_Q_DEGREE = 6  # Chebyshev-Lobatto degree of the orientation on a piece
+_G_DEGREE = 16  # of the squared speed: |P'|^2 has degree 10, over |P|^4, and |v|^2 degree 4
 
 
 class PathSpeed:
@@ -298,9 +310,9 @@ class PathSpeed:
     The speed itself has square-root dips wherever the motion nearly reverses, which take
     many cells to integrate; its square does not, and on each piece of the orientation's
     interpolant ``P`` (see :class:`_OrientationInterpolant`) it is a polynomial of degree
-    14 (``4 |P'|^2``, up to ``P``'s normalisation) plus the quartic ``|v|^2`` of a cubic
+    10 (``4 |P'|^2``, up to ``P``'s normalisation) plus the quartic ``|v|^2`` of a cubic
     position segment. So ``g`` is interpolated at 17 Chebyshev-Lobatto points per piece,
-    which costs no exact evaluation beyond the orientation's 8 per segment and the
+    which costs no exact evaluation beyond the orientation's 6 per segment and the
     velocities at the nodes, and a speed is then a polynomial and a square root. The
     interpolant's top two coefficients measure what is not polynomial; a piece where they
     exceed ``rtol`` of its largest ``g`` is halved (at most ``max_splits`` times).
@@ -352,6 +364,34 @@ class PathSpeed:
             out[a : a + _CHUNK] = _clenshaw(np.take(self._by_degree, i, axis=1), x)
         return np.sqrt(np.maximum(out, 0.0, out=out), out=out)
 
+    def at_nodes(self, lo: Array, hi: Array, x: Array, t0: float, t1: float) -> Array:
+        """``sigma`` at the points ``x`` (in ``[-1, 1]``) of each interval ``[lo, hi]``,
+        ``(C, len(x))``: the same values as calling this speed at those times (clipped to
+        ``[t0, t1]``), but an interval inside one piece finds its piece once, and one that
+        is a whole piece takes its values as one matrix product."""
+        mid = 0.5 * (lo + hi)
+        i = np.clip(np.searchsorted(self.breaks, mid, side="right") - 1, 0, len(self) - 1)
+        b_lo, b_hi = self.breaks[i], self.breaks[i + 1]
+        out = np.empty((len(lo), len(x)))
+        whole = (lo == b_lo) & (hi == b_hi)
+        if whole.any():
+            T = np.cos(np.outer(np.arccos(np.clip(x, -1.0, 1.0)), np.arange(_G_DEGREE + 1)))
+            out[whole] = self.coefficients[i[whole]] @ T.T
+        part = ~whole & (lo >= b_lo) & (hi <= b_hi)
+        if part.any():
+            j = i[part]
+            scale = self.scale[j]
+            xs = (mid[part] - self.breaks[j]) * scale - 1.0
+            xs = np.clip(xs[:, None] + (0.5 * (hi[part] - lo[part]) * scale)[:, None] * x[None, :], -1.0, 1.0)
+            out[part] = _clenshaw(self._by_degree[:, j, None], xs)
+        across = ~(whole | part)  # an interval over several pieces: time by time
+        if across.any():
+            c_lo, c_hi = lo[across, None], hi[across, None]
+            t = np.clip(0.5 * (c_lo + c_hi) + 0.5 * (c_hi - c_lo) * x[None, :], t0, t1)
+            sq = self(t.reshape(-1)).reshape(t.shape)
+            out[across] = sq * sq
+        return np.sqrt(np.maximum(out, 0.0, out=out), out=out)
+
     def _squared_at_nodes(self, lo: Array, hi: Array, on_pieces: bool) -> Array:
         """``g`` at the 17 Lobatto nodes of each ``[lo, hi]``, ``(C, 17)``. ``on_pieces``:
         the intervals are the orientation's pieces, whose nodes are fixed linear maps of
@@ -376,17 +416,18 @@ class PathSpeed:
 class _OrientationInterpolant:
     """Piecewise Chebyshev interpolant ``P`` of the orientation, for its angular speed.
 
-    Degree 8 at Chebyshev-Lobatto points of each knot segment (8 exact orientations per
+    Degree 6 at Chebyshev-Lobatto points of each knot segment (6 exact orientations per
     segment: the pose sampler's polynomial table takes some 40 with its checks), a piece
-    halved while the degree-4 interpolant on every other node misses the orientation at the
+    halved while the degree-3 interpolant on every other node misses the orientation at the
     nodes between by more than ``rtol`` of the piece's rotation (plus rounding). Kept at
-    degree 8 the interpolant is far closer, and ``|omega| = 2 |vec(P' P*)| / |P|^2`` agrees
-    with the exact jets to about 1e-8 (tested). At most ``max_splits`` halvings and 16
-    pieces per segment plus 4096.
+    degree 6 the interpolant is far closer, and ``|omega| = 2 |vec(P' P*)| / |P|^2`` agrees
+    with the exact jets to about 5e-7 relative (tested at 1e-6; degree 8 gives 1e-8 for a
+    third more exact evaluations, which the 1e-4 of the arc-length cells does not need).
+    At most ``max_splits`` halvings and 16 pieces per segment plus 4096.
     """
 
     def __init__(
-        self, knots: Array, orientation: Callable[[Array], Array], rtol: float = 1e-5, max_splits: int = 12
+        self, knots: Array, orientation: Callable[[Array], Array], rtol: float = 1e-4, max_splits: int = 12
     ) -> None:
         ends = _curve_values(orientation, knots)
         inner = _lobatto(_Q_DEGREE)[1:-1]
@@ -408,16 +449,16 @@ class _OrientationInterpolant:
         c_lo, _, self.coefficients, _ = _refine(
             knots[:-1], knots[1:], (ends[:-1], ends[1:]), fit, max_splits, 16 * (len(knots) - 1) + 4096
         )
-        self.breaks = np.append(c_lo, knots[-1])  # coefficients (P, 9, 4)
+        self.breaks = np.append(c_lo, knots[-1])  # coefficients (P, _Q_DEGREE + 1, 4)
         self.scale = 2.0 / np.diff(self.breaks)  # dx/dt
 
     def omega_squared_on_pieces(self, pieces: slice) -> Array:
         """``|omega|^2`` at the 17 ``_G_DEGREE`` Lobatto nodes of the pieces, ``(P, 17)``."""
         T, dT = _chebyshev_basis(_lobatto(_G_DEGREE), _Q_DEGREE)
-        c = self.coefficients[pieces]
-        P = _along_nodes(T, c)
-        D = _along_nodes(dT, c) * self.scale[pieces, None, None]
-        return _omega_squared(P.reshape(-1, 4), D.reshape(-1, 4)).reshape(len(c), -1)
+        c = self.coefficients[pieces].transpose(2, 0, 1)  # (4, P, _Q_DEGREE + 1): components first
+        P = c @ T.T  # (4, P, 17)
+        D = (c @ dT.T) * self.scale[pieces, None]
+        return _omega_squared(P.reshape(4, -1).T, D.reshape(4, -1).T).reshape(P.shape[1:])
 
     def omega_squared(self, t: Array) -> Array:
         """``|omega|^2`` (rad^2/s^2) at times ``t`` (any shape, inside the knots)."""
@@ -425,7 +466,7 @@ class _OrientationInterpolant:
         i = np.clip(np.searchsorted(self.breaks, flat, side="right") - 1, 0, len(self.scale) - 1)
         x = np.clip((flat - self.breaks[i]) * self.scale[i] - 1.0, -1.0, 1.0)
         T, dT = _chebyshev_basis(x, _Q_DEGREE)
-        c = np.take(self.coefficients, i, axis=0)  # (M, 9, 4): one gather serves P and P'
+        c = np.take(self.coefficients, i, axis=0)  # (M, _Q_DEGREE + 1, 4): one gather serves P and P'
         P = np.einsum("mk,mkc->mc", T, c)
         D = np.einsum("mk,mkc->mc", dT, c) * self.scale[i][:, None]
         return _omega_squared(P, D).reshape(t.shape)
@@ -439,11 +480,14 @@ def _along_nodes(M: Array, f: Array) -> Array:
 
 def _omega_squared(P: Array, D: Array) -> Array:
     """``|omega|^2 = 4 |vec(D conj(P))|^2 / |P|^4`` for quaternions ``P`` (not unit) and
-    their time derivatives ``D``, both ``(M, 4)``."""
-    w, v, dw, dv = P[:, :1], P[:, 1:], D[:, :1], D[:, 1:]
-    vec = w * dv - dw * v + np.cross(v, dv)
-    n2 = np.einsum("ij,ij->i", P, P)
-    return 4.0 * np.einsum("ij,ij->i", vec, vec) / (n2 * n2)
+    their time derivatives ``D``, both ``(M, 4)`` (component-first layouts are fastest)."""
+    w, x, y, z = P.T
+    dw, dx, dy, dz = D.T
+    n2 = w * w + x * x + y * y + z * z
+    vx = w * dx - dw * x + (y * dz - z * dy)
+    vy = w * dy - dw * y + (z * dx - x * dz)
+    vz = w * dz - dw * z + (x * dy - y * dx)
+    return 4.0 * (vx * vx + vy * vy + vz * vz) / (n2 * n2)
 
 
 def _chebyshev_basis(x: Array, n: int) -> tuple[Array, Array]:
