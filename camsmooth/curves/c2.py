@@ -269,10 +269,13 @@ def solve_tangents(times: Array, keys: Array, end: str = "natural") -> tuple[Arr
     # the curve's scale of acceleration: its largest W, or a velocity change over a typical step
     scale = max(float(np.abs(w).max()), float(np.abs(v).max() / np.median(np.diff(times))), 1e-300)
     err = float(np.abs(r).max())
+    # Rounding floor of a residual: W is 6 log(a* b) / h^2 with log(a* b) known to about an ulp,
+    # so iterating below a few times 6 eps / h^2 only chases rounding.
+    floor = 48.0 * np.finfo(float).eps / float(np.diff(times).min()) ** 2
     lu = splu(_jacobian(times, keys, end))
     fresh = False  # whether ``lu`` is the finite-difference Jacobian at the current tangents
     iterations = 0
-    while err > RELATIVE_TOL * scale and iterations < MAX_ITERATIONS:
+    while err > max(RELATIVE_TOL * scale, floor) and iterations < MAX_ITERATIONS:
         step = lu.solve(r[:m].reshape(-1)).reshape(m, 3)
         damping = 1.0
         while True:
@@ -291,7 +294,7 @@ def solve_tangents(times: Array, keys: Array, end: str = "natural") -> tuple[Arr
             v, r, w, err = trial, r_new, w_new, err_new
             scale = max(scale, float(np.abs(w).max()))
             fresh = False
-            if contraction > 0.05 and err > RELATIVE_TOL * scale:
+            if contraction > 0.05 and err > max(RELATIVE_TOL * scale, floor):
                 lu, fresh = splu(_fd_jacobian(times, keys, v, end, r)), True  # slow: a real Newton step
         elif fresh:
             break  # not even a fresh Newton step improves: rounding reached
