@@ -1,5 +1,7 @@
 """Package attributes loaded on first use (PEP 562), so that importing a package front door
-costs nothing until a name in it is asked for (the command line's ``--help`` needs no numpy)."""
+costs nothing until a name in it is asked for (the command line's ``--help`` needs no numpy);
+and the optional packages, imported where they are used, with one message naming the extra
+that installs a missing one."""
 
 from __future__ import annotations
 
@@ -7,6 +9,8 @@ import sys
 from collections.abc import Callable
 from importlib import import_module
 from typing import Any
+
+from camsmooth.errors import CamsmoothError
 
 
 def lazy_attributes(package: str, table: dict[str, str]) -> Callable[[str], Any]:
@@ -22,3 +26,54 @@ def lazy_attributes(package: str, table: dict[str, str]) -> Callable[[str], Any]
         return value
 
     return __getattr__
+
+
+# The optional packages by import name: the extra that installs each, and its name on PyPI.
+OPTIONAL: dict[str, tuple[str, str]] = {
+    "open3d": ("preview", "open3d"),
+    "imageio": ("preview", "imageio"),
+    "imageio_ffmpeg": ("preview", "imageio-ffmpeg"),
+    "matplotlib": ("plot", "matplotlib"),
+    "cv2": ("apriltag", "OpenCV (opencv-contrib-python-headless)"),
+    "torch": ("torch", "torch"),
+    "kornia": ("torch", "kornia"),
+    "rosbags": ("ros", "rosbags"),
+    "dask": ("dask", "dask[distributed]"),
+    "distributed": ("dask", "dask[distributed]"),
+    "pupil_apriltags": ("pupil", "pupil-apriltags"),
+    "rerun": ("rerun", "rerun-sdk"),
+}
+
+
+class MissingExtra(CamsmoothError, ImportError):
+    """An optional package is not installed. The message is one line: what needs it, what is
+    missing and the ``pip install 'camsmooth[EXTRA]'`` that installs it. Also an
+    :class:`ImportError`, so that code falling back on another package still catches it."""
+
+
+def missing_extra(package: str, needed_for: str, extra: str | None = None) -> MissingExtra:
+    """The :class:`MissingExtra` for ``package`` (an import name in :data:`OPTIONAL`), missing
+    for ``needed_for`` (what the user asked for, e.g. "rendering previews"); ``extra``
+    overrides the package's own extra where another one installs it too."""
+    own, pypi = OPTIONAL[package]
+    extra = extra or own
+    return MissingExtra(f"{needed_for} needs {pypi}, which is not installed: "
+                        f"pip install 'camsmooth[{extra}]'", name=package)
+
+
+def is_missing(exc: ImportError, package: str) -> bool:
+    """Whether ``exc`` says that ``package`` itself (not something it imports) is absent."""
+    name = getattr(exc, "name", None) or ""
+    return isinstance(exc, ModuleNotFoundError) and name.split(".")[0] == package.split(".")[0]
+
+
+def optional_import(module: str, needed_for: str, extra: str | None = None) -> Any:
+    """``import module`` for an optional package, or raise :func:`missing_extra`'s one-line
+    error naming the extra to install. A package that is there but fails to load (a missing
+    system library) raises as it did."""
+    try:
+        return import_module(module)
+    except ModuleNotFoundError as exc:
+        if not is_missing(exc, module):
+            raise
+        raise missing_extra(module.split(".")[0], needed_for, extra) from None

@@ -366,7 +366,8 @@ def test_missing_rosbags_names_the_extra(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)  # import now raises ImportError
     with pytest.raises(CamsmoothError) as e:
         read_bag(tmp_path / "run.bag")
-    assert str(e.value) == "reading ROS bags needs the 'ros' extra: pip install 'camsmooth[ros]'"
+    assert str(e.value) == ("reading ROS bags needs rosbags, which is not installed: "
+                            "pip install 'camsmooth[ros]'")
 
 
 def test_cli_fit_a_bag_by_topic_and_by_tf(tmp_path, stores, capsys):

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.errors import CamsmoothError
+from camsmooth.lazy import optional_import
 
 __all__ = ["FAMILIES", "TagDetector", "opencv_corner_shift", "opencv_dictionary", "to_gray"]
 
@@ -54,7 +55,7 @@ def opencv_corner_shift() -> int:
     """How many places OpenCV's corner list is rolled against the official corner order: 2
     in OpenCV 5.1.0 (its AprilTag codes are the official ones rotated 180 degrees), measured
     for 16h5, 25h9 and 36h11 against pupil-apriltags (36h10 assumed to match: pupil lacks it)."""
-    import cv2
+    cv2 = optional_import("cv2", "AprilTag detection")
 
     return 2 if cv2.__version__.startswith("5.1.") else 0
 
@@ -77,7 +78,7 @@ BACKENDS = ("opencv", "pupil")
 def single_threaded_opencv() -> None:
     """Keep OpenCV to one thread in this process: detection runs one process per core, and
     OpenCV's own threads would oversubscribe them (a worker-process initializer)."""
-    import cv2
+    cv2 = optional_import("cv2", "AprilTag detection")
 
     cv2.setNumThreads(1)
 
@@ -92,7 +93,7 @@ def family_name(family: str) -> str:
 
 def opencv_dictionary(family: str) -> Any:
     """OpenCV's predefined dictionary (``cv2.aruco.Dictionary``) of an AprilTag family."""
-    import cv2
+    cv2 = optional_import("cv2", "AprilTag detection")
 
     return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, FAMILIES[family_name(family)]))
 
@@ -102,7 +103,7 @@ def to_gray(image: NDArray[Any]) -> NDArray[np.uint8]:
     a = np.asarray(image)
     if a.ndim == 2 and a.dtype == np.uint8:
         return np.ascontiguousarray(a)
-    import cv2
+    cv2 = optional_import("cv2", "AprilTag detection")
 
     if a.ndim == 3:
         a = cv2.cvtColor(a, cv2.COLOR_BGRA2GRAY if a.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
@@ -143,19 +144,14 @@ class TagDetector:
 
     def _build(self) -> Any:
         if self.backend == "pupil":
-            try:
-                import pupil_apriltags
-            except ImportError:
-                raise CamsmoothError(
-                    "the pupil detector needs pupil-apriltags: pip install 'camsmooth[pupil]'"
-                ) from None
+            pupil_apriltags = optional_import("pupil_apriltags", "the pupil detector")
             if self.family == "36h10":
                 raise CamsmoothError("pupil-apriltags has no 36h10 family; use `TagDetector(backend)` opencv")
             return pupil_apriltags.Detector(
                 families="tag" + self.family, nthreads=self.threads,
                 quad_decimate=float(self.decimate), refine_edges=True,
             )
-        import cv2
+        cv2 = optional_import("cv2", "AprilTag detection")
 
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = {

@@ -16,9 +16,12 @@ from __future__ import annotations
 import functools
 import math
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
+
+from camsmooth.lazy import optional_import
+
+cv2 = optional_import("cv2", "AprilTag detection")
 
 __all__ = ["refine_edges"]
 

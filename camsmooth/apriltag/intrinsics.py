@@ -27,6 +27,7 @@ import numpy as np
 
 from camsmooth.errors import CamsmoothError, InputError
 from camsmooth.io.text import read_json_object
+from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Camera
 
 __all__ = ["read_intrinsics", "write_intrinsics", "camera_to_opencv"]
@@ -164,7 +165,7 @@ def _opencv_message(exc: BaseException) -> str:
 
 
 def _opencv_yaml(path: Path, image_size: tuple[int, int] | None) -> Camera:
-    import cv2
+    cv2 = optional_import("cv2", "reading OpenCV calibration files")
 
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)

@@ -46,6 +46,7 @@ from camsmooth.errors import CamsmoothError, InputError
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
 from camsmooth.io.text import read_json_object
+from camsmooth.lazy import optional_import
 
 __all__ = ["Layout", "TAG_CORNERS", "tag_corners", "read_layout", "write_layout", "grid_board"]
 
@@ -205,7 +206,7 @@ def grid_board(markers_x: int, markers_y: int, marker_length: float, marker_sepa
     The marker corners come from OpenCV's own board (``getObjPoints``); ids run row by row
     from ``first_id``. See the module docstring for ``tags_rotated_180``.
     """
-    import cv2
+    cv2 = optional_import("cv2", "OpenCV grid boards")
 
     from camsmooth.apriltag.detect import OPENCV_CORNER_SHIFT, opencv_dictionary
 

@@ -19,7 +19,6 @@ from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-import cv2
 import numpy as np
 
 from camsmooth.apriltag.ambiguity import choose_path, choose_per_frame
@@ -31,7 +30,10 @@ from camsmooth.apriltag.selfcalib import refine_intrinsics as refine_intrinsics_
 from camsmooth.apriltag.sources import Frame
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import rotations as rt
+from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Camera, Trajectory
+
+cv2 = optional_import("cv2", "AprilTag detection")
 
 __all__ = ["FrameResult", "DetectionResult", "process_frame", "detect_trajectory"]
 
@@ -161,7 +163,7 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
                            reject_px=reject_px)
     results: list[FrameResult] = []
     for r in ordered_map(fn, frames, executor=executor, workers=workers, total=total,
-                         progress=progress, description="detecting tags",
+                         progress=progress, description="detecting tags", unit="frames",
                          initializer=single_threaded_opencv):
         if not r.readable:
             warnings.warn(f"{r.name}: unreadable image, skipped", stacklevel=2)

@@ -15,13 +15,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.apriltag.layouts import TAG_CORNERS, Layout
 from camsmooth.errors import CamsmoothError
+from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Camera
+
+cv2 = optional_import("cv2", "AprilTag detection")
 
 #: IPPE solutions that polish to within this (matrix entries; relative translation) are one
 MERGE_TOL = 0.01

@@ -28,12 +28,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.errors import CamsmoothError
+from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Camera
+
+cv2 = optional_import("cv2", "AprilTag detection")
 
 __all__ = ["REFINE_INTRINSICS", "IntrinsicsRefinement", "refine_intrinsics"]
 

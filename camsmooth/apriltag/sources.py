@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from camsmooth.errors import CamsmoothError
 from camsmooth.io.colmap import natural_key
+from camsmooth.lazy import optional_import
 
 __all__ = ["Frame", "ImageSource", "VideoSource", "open_source", "IMAGE_EXTENSIONS"]
 
@@ -105,7 +106,7 @@ class VideoSource:
     """Frames of a video file, decoded to grey in this process (OpenCV's FFmpeg backend)."""
 
     def __init__(self, path: str | os.PathLike[str], *, fps: float | None = None) -> None:
-        import cv2
+        cv2 = optional_import("cv2", "reading images and videos")
 
         self.path = Path(path)
         cap = cv2.VideoCapture(str(self.path))
@@ -122,7 +123,7 @@ class VideoSource:
         return self._len
 
     def __iter__(self) -> Iterator[Frame]:
-        import cv2
+        cv2 = optional_import("cv2", "reading images and videos")
 
         cap = cv2.VideoCapture(str(self.path))
         last = -np.inf

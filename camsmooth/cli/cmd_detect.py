@@ -14,6 +14,7 @@ from pathlib import Path
 
 from camsmooth.cli.common import add_force, claim_outputs, nonnegative_float, positive_float, positive_int
 from camsmooth.errors import CamsmoothError
+from camsmooth.lazy import optional_import
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -102,7 +103,7 @@ def _tag_id(text: str) -> int | str:
 
 
 def _size_of_first_image(source) -> tuple[int, int] | None:  # noqa: ANN001
-    import cv2
+    cv2 = optional_import("cv2", "AprilTag detection")
     import numpy as np
 
     for frame in source:

@@ -1,4 +1,5 @@
-"""`camsmooth preview PATH -o preview.mp4|preview.png`: an open3d render of a camera path."""
+"""`camsmooth preview PATH -o preview.mp4|preview.png|scene.rrd`: an open3d render of a camera
+path, or a rerun recording of it."""
 
 from __future__ import annotations
 
@@ -46,7 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("path", metavar="PATH",
                    help="the camera path: TUM file, camsmooth JSON or COLMAP model folder")
     p.add_argument("-o", "--output", required=True, metavar="OUT",
-                   help="preview.mp4 (video) or preview.png (still / contact sheet)")
+                   help="preview.mp4 (video), preview.png (still / contact sheet) or scene.rrd "
+                   "(a rerun recording to scrub through in rerun's viewer; the 'rerun' extra)")
     p.add_argument("--reference", metavar="GT", help="reference (ground-truth) trajectory, green")
     p.add_argument("--raw", metavar="RAW", help="raw input poses, blue")
     p.add_argument("--keys", metavar="KEYS", help="key poses: drawn as darker frustums")
@@ -106,6 +108,13 @@ def run(args: argparse.Namespace) -> int:
     points = args.points
     if points is None and Path(args.path).is_dir():
         points = traj.points if traj.points is not None else args.path
+    if args.output.lower().endswith(".rrd"):  # a rerun recording instead of a render
+        from camsmooth.preview import record
+
+        print(record(traj, args.output, reference=_read(args.reference), raw=_read(args.raw),
+                     keys=_read(args.keys), points=points, up=args.up, frustum_every=args.frustum_every,
+                     point_size=args.point_size).summary())
+        return 0
     w, h = args.size if args.size else (None, None)
     result = preview(
         traj,

@@ -33,7 +33,21 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in SUBCOMMANDS:
         module.register(sub)
+    completion = sub.add_parser(
+        "completion", help="print the shell completion script",
+        description="Print camsmooth's tab completion for SHELL. bash: "
+        "camsmooth completion bash > ~/.local/share/bash-completion/completions/camsmooth; "
+        "zsh: camsmooth completion zsh > ~/.zfunc/_camsmooth (with ~/.zfunc on $fpath).")
+    completion.add_argument("shell", choices=("bash", "zsh", "tcsh"))
+    completion.set_defaults(func=lambda args: _print_completion(parser, args.shell))
     return parser
+
+
+def _print_completion(parser: argparse.ArgumentParser, shell: str) -> int:
+    import shtab
+
+    print(shtab.complete(parser, shell=shell), end="")
+    return 0
 
 
 # The library names its parameters in backquotes (`tag_size`, or `read(format)` where one
@@ -104,6 +118,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = args.func(args)
     except CamsmoothError as exc:
         print(f"camsmooth {args.command}: error: {as_flags(str(exc))}", file=sys.stderr)
+        return 1
+    except ImportError as exc:  # an optional package imported without camsmooth.lazy's check
+        from camsmooth.lazy import OPTIONAL, is_missing, missing_extra
+
+        package = next((name for name in OPTIONAL if is_missing(exc, name)), None)
+        if package is None:
+            raise
+        message = str(missing_extra(package, "this command"))
+        print(f"camsmooth {args.command}: error: {message}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"camsmooth {args.command}: interrupted", file=sys.stderr)

@@ -67,8 +67,8 @@ _STYLE = {
 
 def _blank(figsize: tuple[float, float]) -> Any:
     """A constrained-layout Figure on its own Agg canvas (no pyplot state)."""
-    FigureCanvasAgg = optional_import("matplotlib.backends.backend_agg", "plots").FigureCanvasAgg
-    Figure = optional_import("matplotlib.figure", "plots").Figure
+    FigureCanvasAgg = optional_import("matplotlib.backends.backend_agg", "plotting").FigureCanvasAgg
+    Figure = optional_import("matplotlib.figure", "plotting").Figure
 
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
@@ -266,8 +266,8 @@ def map_figure(
     :data:`PLOT_MODES`; axes in metres, equal scale. The pose markers (a ``PathCollection``
     labelled ``estimate``) hold the APE per pose as their colour data (``get_array()``).
     """
-    LineCollection = optional_import("matplotlib.collections", "plots").LineCollection
-    Normalize = optional_import("matplotlib.colors", "plots").Normalize
+    LineCollection = optional_import("matplotlib.collections", "plotting").LineCollection
+    Normalize = optional_import("matplotlib.colors", "plotting").Normalize
 
     if plot_mode not in PLOT_MODES:
         raise CamsmoothError(f"unknown `plot_mode` {plot_mode!r} ({', '.join(PLOT_MODES)})")

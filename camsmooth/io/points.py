@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.lazy import optional_import
 from camsmooth.trajectory import PointCloud
 
 __all__ = ["PointCloud", "read_ply", "write_ply"]
@@ -26,7 +27,7 @@ def read_ply(path: str | os.PathLike[str]) -> PointCloud:
     path = Path(path)
     if not path.is_file():
         raise InputError("no such file", path)
-    import open3d as o3d
+    o3d = optional_import("open3d", "reading PLY point clouds", "preview")
 
     pcd = o3d.io.read_point_cloud(str(path), format="ply")
     xyz = np.asarray(pcd.points)
@@ -38,9 +39,9 @@ def read_ply(path: str | os.PathLike[str]) -> PointCloud:
 
 def write_ply(cloud: PointCloud, path: str | os.PathLike[str]) -> None:
     """Write ``cloud`` as a binary PLY with open3d, atomically."""
-    import open3d as o3d
-
     from camsmooth.io.atomic import atomic_path
+
+    o3d = optional_import("open3d", "writing PLY point clouds", "preview")
 
     pcd = o3d.geometry.PointCloud()
     pcd.points = o3d.utility.Vector3dVector(np.array(cloud.xyz))  # open3d needs writeable arrays

@@ -43,6 +43,7 @@ from camsmooth.errors import CamsmoothError, InputError
 from camsmooth.geometry import quaternion as qt
 from camsmooth.io.stamps import order_stamps
 from camsmooth.io.tum import check_unit_norm
+from camsmooth.lazy import optional_import
 from camsmooth.timebase import rebase_nanoseconds
 from camsmooth.trajectory import REPEATED_ROWS_KEY, Trajectory
 
@@ -56,9 +57,6 @@ POSE_TYPES: dict[str, tuple[str, ...]] = {
 }
 # tf trees; ``tf/msg/tfMessage`` is the pre-tf2 ROS 1 type, with the same fields.
 TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
-
-_MISSING_ROSBAGS = "reading ROS bags needs the 'ros' extra: pip install 'camsmooth[ros]'"
-
 
 # -- public API ----------------------------------------------------------------------------------
 
@@ -142,11 +140,8 @@ class _open:
         self.reader: Any = None
 
     def __enter__(self) -> Any:
-        try:
-            from rosbags.highlevel import AnyReader
-            from rosbags.typesys import Stores, get_typestore
-        except ImportError:
-            raise CamsmoothError(_MISSING_ROSBAGS) from None
+        AnyReader = optional_import("rosbags.highlevel", "reading ROS bags").AnyReader
+        from rosbags.typesys import Stores, get_typestore
         source = _bag_source(self.path)
         errors = _bag_errors()
         try:

@@ -9,22 +9,26 @@ render, :class:`RenderError` names the Debian packages to install.
 Modules: :mod:`.geometry` (tube and frustum meshes, NumPy), :mod:`.views` (view cameras),
 :mod:`.renderer` (the only Open3D renderer code), :mod:`.scene` (trajectories to meshes),
 :mod:`.overlay` (legend), :mod:`.frames` (serial or multi-process frame loop),
-:mod:`.output` (MP4/PNG writers), :mod:`.api` (:func:`preview`).
+:mod:`.output` (MP4/PNG writers), :mod:`.api` (:func:`preview`); :mod:`.rerun_log`
+(:func:`record`: a rerun ``.rrd`` recording, with the optional ``rerun`` extra).
 """
 
 from __future__ import annotations
 
 from camsmooth.preview.api import PreviewResult, preview
 from camsmooth.preview.renderer import DEBIAN_PACKAGES, Points, Renderer, RenderError, Scene
+from camsmooth.preview.rerun_log import RecordResult, record
 from camsmooth.preview.sources import load_points
 
 __all__ = [
     "DEBIAN_PACKAGES",
     "Points",
     "PreviewResult",
+    "RecordResult",
     "RenderError",
     "Renderer",
     "Scene",
     "load_points",
     "preview",
+    "record",
 ]

@@ -137,16 +137,6 @@ def plan_view(
                      far=4.0 * (dist + diam)), times
 
 
-def _progress(enabled: bool, total: int, label: str) -> Any:
-    if not enabled:
-        return None
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
-
-    return Progress(f"[bold]{label}", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                    console=Console(stderr=True), transient=True)
-
-
 def preview(
     path: Trajectory,
     output: str | os.PathLike[str],
@@ -248,18 +238,14 @@ def preview(
     overlay = Overlay(layout.entries, layout.colorbar,
                       f"camsmooth preview: {view}" if title is None else title, captions)
     nw = auto_workers(len(plan)) if workers == "auto" else max(1, int(workers))
-    bar = _progress(progress and len(plan) > 1, len(plan), f"rendering {out.name}")
-    task = None
+    from camsmooth.parallel import ProgressReport
 
-    def advance(k: int) -> None:
-        bar.update(task, advance=k)
-
-    if bar is not None:
-        bar.start()
-        task = bar.add_task("render", total=len(plan))
+    bar = ProgressReport(f"rendering {out.name}", len(plan), unit="frames",
+                         enabled=progress and len(plan) > 1)
     try:
+        bar.__enter__()
         stream = render_frames(layout.scene, plan, overlay, workers=nw,
-                               progress=advance if bar is not None else None)
+                               progress=bar.advance if bar.enabled else None)
         if kind == ".mp4":
             count = write_mp4(stream, out, fps=fps, size=(cam.width, cam.height))
         else:
@@ -270,6 +256,5 @@ def preview(
     except OSError as exc:  # disk full, folder removed meanwhile: one line, nothing written
         raise CamsmoothError(f"{out}: cannot write: {exc.strerror or exc}") from None
     finally:
-        if bar is not None:
-            bar.stop()
+        bar.__exit__(None, None, None)
     return PreviewResult(out, count, cam.width, cam.height, time.perf_counter() - started, nw)

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from camsmooth.errors import CamsmoothError
 from camsmooth.io.atomic import atomic_path
+from camsmooth.lazy import optional_import
 
 __all__ = ["write_mp4", "write_png", "contact_sheet", "check_output"]
 
@@ -61,7 +62,7 @@ def write_mp4(
 
     ``crf`` is x264's constant rate factor (0 lossless .. 51 worst; 23 is its default) and
     ``preset`` its speed/size trade-off: ``veryfast`` leaves the CPU to the renderer."""
-    import imageio_ffmpeg
+    imageio_ffmpeg = optional_import("imageio_ffmpeg", "writing MP4 videos", "preview")
 
     w, h = size
     count = 0
@@ -88,7 +89,7 @@ def write_mp4(
 
 def write_png(image: NDArray[np.uint8], path: str | os.PathLike[str]) -> None:
     """Write one RGB image as PNG, atomically."""
-    import imageio.v3 as iio
+    iio = optional_import("imageio.v3", "writing PNG images", "preview")
 
     with atomic_path(path, suffix=".png") as tmp:
         iio.imwrite(tmp, np.ascontiguousarray(image), extension=".png")

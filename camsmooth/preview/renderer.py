@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.errors import CamsmoothError
+from camsmooth.lazy import MissingExtra, optional_import
 from camsmooth.preview._capture import captured_output
 from camsmooth.preview.geometry import MeshData
 
@@ -53,12 +54,15 @@ def _help(detail: str) -> str:
 
 
 def import_open3d() -> Any:
-    """Import open3d quietly, or raise :class:`RenderError` naming the packages to install."""
+    """Import open3d quietly, or raise :class:`~camsmooth.lazy.MissingExtra` (not installed)
+    or :class:`RenderError` (installed, but the system packages it loads are missing)."""
     # Mesa's EGL probes Wayland and complains on stderr when XDG_RUNTIME_DIR is unset.
     if not os.environ.get("XDG_RUNTIME_DIR"):
         os.environ["XDG_RUNTIME_DIR"] = tempfile.mkdtemp(prefix="camsmooth-xdg-")
     try:
-        import open3d as o3d
+        o3d = optional_import("open3d", "rendering previews")
+    except MissingExtra:
+        raise
     except (ImportError, OSError) as exc:  # libusb / libGL missing: import itself fails
         raise RenderError(_help(f"import failed: {str(exc).splitlines()[0]}")) from None
     o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
@@ -150,7 +154,7 @@ class _Plan:
     def finish(self, img: NDArray[np.uint8]) -> NDArray[np.uint8]:
         if self.warp is None:
             return img
-        import cv2
+        cv2 = optional_import("cv2", "rendering previews", "preview")
 
         return cv2.warpAffine(
             img, self.warp, (self.width, self.height), flags=cv2.INTER_LINEAR,

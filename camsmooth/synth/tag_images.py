@@ -19,14 +19,16 @@ import os
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.apriltag.detect import CELLS, OPENCV_CORNER_SHIFT, family_name, opencv_dictionary
 from camsmooth.apriltag.layouts import Layout, read_layout, write_layout
 from camsmooth.errors import CamsmoothError
+from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Camera, Trajectory
+
+cv2 = optional_import("cv2", "rendering tag images")
 
 __all__ = ["tag_texture", "render_frame", "write_tag_sequence", "DEFAULT_CAMERA", "default_layout"]
 
