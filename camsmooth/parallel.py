@@ -7,8 +7,15 @@ itself beside a pool of ``workers - 1`` processes: the calling process takes a b
 the pool already has enough queued, so work starts at once instead of after the workers'
 start-up (about 0.3 s each to start Python and import numpy or OpenCV), which is most of a
 short run. ``workers=1`` runs in this process. Items are sent in batches (fewer, larger messages)
-with a bounded number in flight, so a long video is never held in memory whole. A rich
-progress bar on stderr shows the items done.
+with a bounded number in flight, so a long video is never held in memory whole. The items
+done show on stderr (:class:`ProgressReport`).
+
+:class:`ProgressReport` is the one progress display of every long piece of work (tag
+detection, fleets of fits, scene observations, tag images, preview renders): a rich bar on a
+terminal; elsewhere (a pipe, a CI log, a file) one plain line every few seconds, such as
+``observations: 1200/3000 frames (40%), 5 s, about 8 s left``. Work that ends within the
+first interval prints nothing. The environment variable ``CAMSMOOTH_PROGRESS_INTERVAL`` sets
+the seconds between lines (default 5; 0 prints none).
 
 :func:`executor_from_spec` turns ``--executor`` values into executors: ``process`` (default:
 ``None``, the pool :func:`ordered_map` runs beside the caller) or ``dask://HOST:PORT`` (a
@@ -18,8 +25,11 @@ running dask.distributed scheduler; dask is an optional extra).
 from __future__ import annotations
 
 import contextlib
+import math
 import multiprocessing
 import os
+import sys
+import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
@@ -27,7 +37,8 @@ from typing import Any, TypeVar
 
 from camsmooth.errors import CamsmoothError
 
-__all__ = ["ordered_map", "executor_from_spec", "default_workers"]
+__all__ = ["ordered_map", "executor_from_spec", "default_workers", "ProgressReport",
+           "progress_interval"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -65,11 +76,9 @@ def executor_from_spec(spec: str | None, workers: int | None = None) -> Iterator
         yield None
         return
     if spec.startswith("dask://"):
-        try:
-            from distributed import Client
-        except ImportError:
-            raise CamsmoothError("`executor` dask:// needs dask: pip install 'camsmooth[dask]'"
-                                 ) from None
+        from camsmooth.lazy import optional_import
+
+        Client = optional_import("distributed", "`executor` dask://").Client
         address = "tcp://" + spec[len("dask://"):]
         try:
             client = Client(address, timeout=10)
@@ -85,7 +94,7 @@ def executor_from_spec(spec: str | None, workers: int | None = None) -> Iterator
 
 def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, executor: Executor | None = None,
                 workers: int | None = None, batch_size: int = 4, total: int | None = None,
-                progress: bool = True, description: str = "items",
+                progress: bool = True, description: str = "items", unit: str = "items",
                 initializer: Callable[[], None] | None = None) -> Iterator[R]:
     """``fn`` over ``items``, yielding results in the order of ``items``.
 
@@ -93,26 +102,16 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, executor: Executor 
     when it runs in other processes. Without ``executor``, ``workers`` (default: all cores)
     processes do the work: this one and ``workers - 1`` started for the call, each running
     ``initializer`` first (for example to keep a library's own threads to one per process).
+    ``progress``: show the ``total`` items done as ``description`` (counted in ``unit``) on
+    stderr, see :class:`ProgressReport`.
     """
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeRemainingColumn,
-    )
-
-    bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                   TimeRemainingColumn(), console=Console(stderr=True), transient=True,
-                   disable=not progress)
+    bar = ProgressReport(description, total, unit=unit, enabled=progress)
     with bar, contextlib.ExitStack() as stack:
-        task = bar.add_task(description, total=total)
         n = workers or default_workers()
         if executor is None and n <= 1:
             for x in items:
                 yield fn(x)
-                bar.advance(task)
+                bar.advance()
             return
         caller_works = executor is None
         if caller_works:
@@ -138,9 +137,150 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, executor: Executor 
                 head, in_pool = pending.popleft()
                 queued -= in_pool
                 done = head.result()
-                bar.advance(task, len(done))
+                bar.advance(len(done))
                 yield from done
         while pending:
             done = pending.popleft()[0].result()
-            bar.advance(task, len(done))
+            bar.advance(len(done))
             yield from done
+
+
+PROGRESS_INTERVAL_ENV = "CAMSMOOTH_PROGRESS_INTERVAL"
+DEFAULT_PROGRESS_INTERVAL_S = 5.0
+BAR_DELAY_S = 1.0  # a terminal's bar appears only for work that lasts longer than this
+
+
+def progress_interval() -> float | None:
+    """Seconds between progress lines where stderr is no terminal: the environment variable
+    ``CAMSMOOTH_PROGRESS_INTERVAL`` (a number > 0), or 5; ``0`` turns the lines off (``None``).
+    A value that is not a number is ignored."""
+    text = os.environ.get(PROGRESS_INTERVAL_ENV, "").strip()
+    try:
+        value = float(text) if text else DEFAULT_PROGRESS_INTERVAL_S
+    except ValueError:
+        return DEFAULT_PROGRESS_INTERVAL_S
+    if not math.isfinite(value) or value < 0:
+        return DEFAULT_PROGRESS_INTERVAL_S
+    return value if value > 0 else None
+
+
+def _seconds(s: float) -> str:
+    """A duration for people: ``0.4 s``, ``42 s``, ``3 min 5 s``, ``2 h 10 min``."""
+    if s < 9.95:
+        return f"{max(s, 0.0):.1f} s"
+    s = int(round(s))
+    if s < 60:
+        return f"{s} s"
+    if s < 3600:
+        return f"{s // 60} min {s % 60} s"
+    return f"{s // 3600} h {s % 3600 // 60} min"
+
+
+class ProgressReport:
+    """Progress of ``total`` pieces of work (``unit``: ``frames``, ``images``), on ``stream``
+    (default ``sys.stderr``), used as ``with ProgressReport("rendering", n, unit="frames") as
+    p: ... p.advance()``.
+
+    On a terminal (or in Jupyter): a transient rich bar, shown once the work has lasted
+    :data:`BAR_DELAY_S` seconds. Elsewhere: one line every ``interval`` seconds (default
+    :func:`progress_interval`), ``description: done/total unit (percent), elapsed, about
+    remaining left``, and a last line when the work ends if any line was printed, so work
+    shorter than one interval prints nothing. Lines are written only from :meth:`advance`
+    (no thread): a single piece that takes longer than the interval delays the next line.
+    ``enabled=False`` shows nothing.
+    """
+
+    def __init__(self, description: str, total: int | None = None, *, unit: str = "items",
+                 enabled: bool = True, interval: float | None = None, stream: Any = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.description = description
+        self.total = total
+        self.unit = unit
+        self.enabled = enabled
+        self.done = 0
+        self._interval = interval
+        self._stream = stream
+        self._clock = clock
+        self._bar: Any = None
+        self._task: Any = None
+        self._bar_started = False
+        self._lines = 0
+        self._start = 0.0
+        self._next = math.inf
+
+    def __enter__(self) -> ProgressReport:
+        self.done = 0
+        self._lines = 0
+        self._start = self._clock()
+        if not self.enabled:
+            return self
+        stream = self._stream if self._stream is not None else sys.stderr
+        self._stream = stream
+        if _is_terminal(stream):
+            from rich.console import Console
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+            self._bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                 TimeRemainingColumn(), console=Console(file=stream), transient=True)
+            self._task = self._bar.add_task(self.description, total=self.total)
+        else:
+            every = progress_interval() if self._interval is None else self._interval
+            self._interval = every
+            self._next = self._start + every if every else math.inf
+        return self
+
+    def advance(self, n: int = 1) -> None:
+        """``n`` more pieces done."""
+        self.done += n
+        if not self.enabled:
+            return
+        now = self._clock()
+        if self._bar is not None:
+            self._bar.advance(self._task, n)
+            if not self._bar_started and now - self._start >= BAR_DELAY_S:
+                self._bar.start()
+                self._bar_started = True
+        elif now >= self._next:
+            self._write(now)
+            self._next = now + (self._interval or math.inf)
+
+    def line(self, now: float | None = None) -> str:
+        """The progress as one line of text."""
+        elapsed = (self._clock() if now is None else now) - self._start
+        if self.total:
+            text = (f"{self.description}: {self.done}/{self.total} {self.unit} "
+                    f"({100 * self.done // self.total}%), {_seconds(elapsed)}")
+            if 0 < self.done < self.total:
+                text += f", about {_seconds(elapsed * (self.total - self.done) / self.done)} left"
+            return text
+        return f"{self.description}: {self.done} {self.unit}, {_seconds(elapsed)}"
+
+    def _write(self, now: float) -> None:
+        try:
+            print(self.line(now), file=self._stream, flush=True)
+        except (OSError, ValueError):  # a closed pipe or file: progress is not worth failing for
+            self.enabled = False
+            return
+        self._lines += 1
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            if self._bar_started:
+                self._bar.stop()
+            self._bar = None
+        elif self.enabled and self._lines and exc[0] is None:
+            self._write(self._clock())
+
+
+def _is_terminal(stream: Any) -> bool:
+    """Whether a live bar can be drawn on ``stream``: a terminal, or a Jupyter notebook."""
+    try:
+        if stream.isatty():
+            return True
+    except (AttributeError, ValueError):
+        return False
+    if "ipykernel" not in sys.modules:
+        return False
+    from rich.console import Console
+
+    return Console(file=stream).is_jupyter

@@ -3,37 +3,38 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from camsmooth.cli.cmd_preview import size
-from camsmooth.cli.common import positive_float, positive_int
+from camsmooth.cli.common import NO_PROGRESS_HELP, add_help, add_parser, positive_float, positive_int
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "demo",
+    p = add_parser(
+        sub, "demo",
         help="synthesise, smooth, evaluate, render and plot a scene; writes DIR/index.html",
         description="The whole product in one command: synthesise a scene with ground truth "
         "and noisy observations, fit and smooth it, evaluate it, render an orbit preview and a "
         "follow-cam fly-through, plot motion and errors, and write DIR/index.html showing it "
         "all. An existing DIR is replaced only if an earlier demo wrote it.",
     )
+    add_help(p)
     p.add_argument("-o", "--output", default="demo-out", metavar="DIR",
                    help="output folder (default demo-out)")
-    p.add_argument("--scene", default="orbit",
+    p.add_argument("--scene", default="orbit", metavar="SCENE",
                    help="synthetic scene: orbit, flythrough, handheld, turntable, gimbal "
                    "(default orbit)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("--duration", type=positive_float, default=8.0, metavar="SEC",
                    help="length of the motion in seconds (default 8)")
-    p.add_argument("--fps", type=positive_float, default=30.0, help="frame rate (default 30)")
+    p.add_argument("--fps", type=positive_float, default=30.0, metavar="F",
+                   help="frames per second of the scene and the videos (default 30)")
     p.add_argument("--size", type=size, default=(960, 540), metavar="WxH",
-                   help="video size (default 960x540)")
+                   help="video size in pixels (default 960x540)")
     p.add_argument("--orbit-frames", type=positive_int, default=150, metavar="N",
                    help="frames of the orbit video (default 150)")
     p.add_argument("--scene-points", type=positive_int, default=30000, metavar="N",
                    help="points in the synthetic scene (default 30000)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--no-progress", action="store_true", help=NO_PROGRESS_HELP)
     p.set_defaults(func=run)
 
 
@@ -43,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     res = run_demo(
         args.output, scene=args.scene, seed=args.seed, duration_s=args.duration, fps=args.fps,
         size=args.size, orbit_frames=args.orbit_frames, n_points=args.scene_points,
-        progress=not args.no_progress and sys.stderr.isatty(),
+        progress=not args.no_progress,
     )
     rows = res.metrics["rows"]
     print()

@@ -12,14 +12,23 @@ import math
 import sys
 from pathlib import Path
 
-from camsmooth.cli.common import add_force, claim_outputs, nonnegative_float, positive_float, positive_int
+from camsmooth.cli.common import (
+    NO_PROGRESS_HELP,
+    add_force,
+    add_help,
+    add_parser,
+    claim_outputs,
+    nonnegative_float,
+    positive_float,
+    positive_int,
+)
 from camsmooth.errors import CamsmoothError
 from camsmooth.lazy import optional_import
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "detect",
+    p = add_parser(
+        sub, "detect",
         help="camera poses from AprilTag images or video",
         description="Detect AprilTags in images (a folder or glob) or a video and write the "
         "camera trajectory (world_from_cam). One tag (--tag-id: the world is that tag's frame: "
@@ -27,65 +36,79 @@ def register(sub: argparse._SubParsersAction) -> None:
         "layout JSON or an OpenCV grid board JSON). Single-tag flips are settled by a shortest "
         "path over time. Frames without a pose are gaps, listed in the diagnostics file.",
     )
-    p.add_argument("input", help="image folder, glob pattern (quoted) or video file")
-    p.add_argument("-o", "--output", required=True, help="poses file (.tum, .json, ...)")
-    p.add_argument("--format", default=None, help="output format (default: from the extension)")
-    add_force(p)
-    p.add_argument("--intrinsics", required=True,
+    g = p.add_argument_group("main options")
+    add_help(g)
+    g.add_argument("input", metavar="INPUT", help="image folder, glob pattern (quoted) or video file")
+    g.add_argument("-o", "--output", required=True, metavar="OUTPUT",
+                   help="poses file (.tum, .json, ...; world_from_cam)")
+    g.add_argument("--intrinsics", required=True, metavar="FILE",
                    help="OpenCV YAML/JSON (camera_matrix, distortion_coefficients) or COLMAP "
                    "cameras.txt")
-    p.add_argument("--family", default="36h11", help="16h5, 25h9, 36h10 or 36h11 (default)")
-    p.add_argument("--tag-size", type=float, default=None,
-                   help="tag edge (the black square) in metres; needed for --tag-id and WPILib "
-                   "layouts")
-    mode = p.add_mutually_exclusive_group(required=True)
+    mode = g.add_mutually_exclusive_group(required=True)
     mode.add_argument("--tag-id", type=_tag_id, metavar="ID|auto",
                       help="single-tag mode: poses relative to this tag; auto: the tag seen in the "
                       "most frames (said on stderr)")
-    mode.add_argument("--layout", help="layout file: tag id -> pose (see docs/apriltag.md)")
-    p.add_argument("--detector", choices=("opencv", "pupil"), default="opencv",
-                   help="opencv aruco (default) or pupil-apriltags (optional extra)")
-    p.add_argument("--refine", choices=("edges", "subpix", "apriltag", "none"), default="edges",
-                   help="corner refinement: edges (default: lines fitted to the tag edges after "
-                        "OpenCV's subpix; the most accurate), subpix (OpenCV's alone; corners sit "
-                        "slightly inside the tag), apriltag (OpenCV's AprilTag refinement; slower), none")
-    p.add_argument("--decimate", type=positive_float, default=1.0,
-                   help="quad detection decimation (>= 1; 2 is faster on large frames)")
-    p.add_argument("--fps", type=positive_float, default=None,
-                   help="frame rate for image times index/fps (default 30) or to override a "
-                   "video's timestamps")
-    p.add_argument("--time-from-name", action="store_true",
+    mode.add_argument("--layout", metavar="FILE",
+                      help="layout file: tag id -> pose (see docs/apriltag.md)")
+    g.add_argument("--tag-size", type=float, default=None, metavar="M",
+                   help="tag edge (the black square) in metres; needed for --tag-id and WPILib "
+                   "layouts (other layouts carry their sizes)")
+    g.add_argument("--family", default="36h11",
+                   help="tag family: 16h5, 25h9, 36h10 or 36h11 (default; a layout's own family "
+                   "wins over it)")
+    g.add_argument("--format", default=None,
+                   help="output format: tum, euroc, kitti, json, ... (default: from OUTPUT's extension)")
+    g.add_argument("--fps", type=positive_float, default=None, metavar="F",
+                   help="frames per second: image times are index / F (default 30); for a video, "
+                   "times index / F instead of its own timestamps")
+    g.add_argument("--time-from-name", action="store_true",
                    help="image times from the last number in each file name (seconds; "
                    ">= 16 digits: nanoseconds)")
-    p.add_argument("--workers", type=positive_int, default=None,
-                   help="worker processes (default: all cores)")
-    p.add_argument("--executor", default=None,
-                   help="'process' (default) or dask://HOST:PORT (a dask.distributed scheduler)")
-    p.add_argument("--disambiguation", choices=("path", "frame"), default="path",
+    add_force(g)
+    g = p.add_argument_group("detection")
+    g.add_argument("--detector", choices=("opencv", "pupil"), default="opencv",
+                   help="opencv aruco (default) or pupil-apriltags (optional extra)")
+    g.add_argument("--refine", choices=("edges", "subpix", "apriltag", "none"), default="edges",
+                   help="corner refinement: edges (default: lines fitted to the tag edges after "
+                   "OpenCV's subpix; the most accurate), subpix (OpenCV's alone; corners sit "
+                   "slightly inside the tag), apriltag (OpenCV's AprilTag refinement; slower), none")
+    g.add_argument("--decimate", type=positive_float, default=1.0, metavar="K",
+                   help="quad detection decimation (>= 1; 2 is faster on large frames; default 1: none)")
+    g.add_argument("--reject-px", type=positive_float, default=4.0, metavar="PX",
+                   help="layout mode: a tag whose RMS reprojection error under the joint pose "
+                   "exceeds this many pixels is rejected (default 4)")
+    g = p.add_argument_group("single-tag flips")
+    g.add_argument("--disambiguation", choices=("path", "frame"), default="path",
                    help="single-tag flips: shortest path over time (default) or per-frame "
                    "lowest reprojection error")
-    p.add_argument("--rotation-rate", type=positive_float, default=60.0,
-                   help="expected camera rotation rate for the path cost, deg/s (default 60)")
-    p.add_argument("--speed", type=positive_float, default=1.0,
-                   help="expected camera speed for the path cost, m/s (default 1)")
-    p.add_argument("--reject-px", type=positive_float, default=4.0,
-                   help="layout mode: a tag whose RMS reprojection error under the joint pose "
-                   "exceeds this is rejected (default 4 px)")
-    p.add_argument("--sigma-px", type=nonnegative_float, default=None,
-                   help="corner noise for the path cost, px (default: estimated)")
-    p.add_argument("--refine-intrinsics", choices=("none", "focal", "pinhole", "radial"),
+    g.add_argument("--rotation-rate", type=positive_float, default=60.0, metavar="DEG/S",
+                   help="expected camera rotation rate for the path cost, degrees per second "
+                   "(default 60)")
+    g.add_argument("--speed", type=positive_float, default=1.0, metavar="M/S",
+                   help="expected camera speed for the path cost, metres per second (default 1)")
+    g.add_argument("--sigma-px", type=nonnegative_float, default=None, metavar="PX",
+                   help="corner noise for the path cost, pixels (default: estimated from the "
+                   "reprojection errors)")
+    g = p.add_argument_group("intrinsics")
+    g.add_argument("--refine-intrinsics", choices=("none", "focal", "pinhole", "radial"),
                    default="none",
                    help="refine the intrinsics from the sequence itself before solving the poses "
                    "(a planar tag seen from several orientations determines them): focal (fx, "
                    "fy), pinhole (fx, fy, cx, cy) or radial (pinhole plus k1, k2). Used only "
                    "when the views constrain them to 1 percent; the summary says which "
                    "(default: none, the given intrinsics)")
-    p.add_argument("--intrinsics-out", default=None,
+    g.add_argument("--intrinsics-out", default=None, metavar="FILE",
                    help="write the intrinsics the poses were solved with (refined or given) "
                    "as OpenCV YAML")
-    p.add_argument("--diagnostics", default=None,
+    g = p.add_argument_group("output details and performance")
+    g.add_argument("--diagnostics", default=None, metavar="FILE",
                    help="per-frame diagnostics JSON (default: OUTPUT with .diagnostics.json)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                   help="worker processes (default: all cores)")
+    g.add_argument("--executor", default=None, metavar="SPEC",
+                   help="where detection runs: process (default: local processes) or "
+                   "dask://HOST:PORT (a dask.distributed scheduler)")
+    g.add_argument("--no-progress", action="store_true", help=NO_PROGRESS_HELP)
     p.set_defaults(func=run)
 
 

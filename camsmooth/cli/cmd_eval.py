@@ -7,12 +7,19 @@ import json
 import math
 from typing import Any
 
-from camsmooth.cli.common import add_force, claim_outputs, nonnegative_float, positive_float
+from camsmooth.cli.common import (
+    add_force,
+    add_help,
+    add_parser,
+    claim_outputs,
+    nonnegative_float,
+    positive_float,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "eval",
+    p = add_parser(
+        sub, "eval",
         help="errors of an estimate against a reference (APE, RPE, smoothness)",
         description="Associate ESTIMATE with the reference by time, optionally align it "
         "(Umeyama SE(3)/Sim(3), or the scale only), and report absolute and relative pose "
@@ -21,62 +28,69 @@ def register(sub: argparse._SubParsersAction) -> None:
         "smoothness (angular speed, acceleration, jerk). Inputs: TUM, EuRoC csv, KITTI poses, "
         "ROS bags, camsmooth JSON or a COLMAP model, told apart by content; absolute stamps "
         "(Unix seconds, nanoseconds) are matched exactly across formats.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("paths", nargs="+", metavar="PATH",
+    g = p.add_argument_group("main options")
+    add_help(g)
+    g.add_argument("paths", nargs="+", metavar="PATH",
                    help="ESTIMATE with --reference GT; or, as evo_ape/evo_rpe take them, "
                    "[tum|euroc|kitti|bag] GT ESTIMATE (reference first)")
-    p.add_argument("--reference", metavar="GT", help="ground truth")
-    p.add_argument("-r", dest="r_value", metavar="GT|RELATION",
-                   help="ground truth (as --reference), or evo's pose relation: trans_part, "
-                   "angle_deg (angle_rad) or full (|E - I| of the SE(3) error, unit-less) picks "
-                   "the statistic printed first and the error the --plot map is coloured by; "
-                   "camsmooth always reports translation and rotation, and full in --json")
-    p.add_argument("--associate", choices=("nearest", "interpolate", "path"), default="nearest",
+    g.add_argument("--reference", metavar="GT",
+                   help="the ground truth (a pose file or COLMAP model; or give it with -r, or as "
+                   "the first of two PATHs)")
+    g.add_argument("-r", dest="r_value", metavar="GT|RELATION",
+                   help="ground truth (as --reference), or evo's pose relation: trans_part (the "
+                   "default relation), angle_deg (angle_rad) or full (|E - I| of the SE(3) error, "
+                   "unit-less) picks the statistic printed first and the error the --plot map is "
+                   "coloured by; camsmooth always reports translation and rotation, and full in --json")
+    g.add_argument("--align", choices=("none", "se3", "sim3", "scale"), default="none",
+                   help="Umeyama alignment of the estimate onto the reference; scale: the "
+                   "Sim(3) scale only, p' = s p (evo's -s without -a)")
+    g.add_argument("--associate", choices=("nearest", "interpolate", "path"), default="nearest",
                    help="nearest: nearest reference pose within --max-diff (as evo); "
                    "interpolate: slerp/linear between reference poses at the estimate's times; "
                    "path: the reference fitted as a camsmooth path")
-    p.add_argument("--max-diff", "--t_max_diff", type=nonnegative_float, default=0.01,
-                   help="seconds: largest time difference for nearest association")
-    p.add_argument("--max-gap", type=positive_float, default=None,
-                   help="seconds: reference gaps longer than this are not interpolated; "
-                   "None: 5x the median reference interval")
-    p.add_argument("--offset", "--t_offset", type=float, default=0.0,
-                   help="seconds added to the estimate's timestamps before association")
-    p.add_argument("--align", choices=("none", "se3", "sim3", "scale"), default="none",
-                   help="Umeyama alignment of the estimate onto the reference; scale: the "
-                   "Sim(3) scale only, p' = s p (evo's -s without -a)")
-    p.add_argument("-a", "--align_origin_umeyama", dest="evo_align", action="store_true",
-                   help="as evo: align SE(3) (-as: Sim(3), with scale)")
-    p.add_argument("-s", "--correct_scale", dest="evo_scale", action="store_true",
-                   help="as evo: with -a correct the scale too (Sim(3)); alone, correct "
-                   "the scale only (--align scale)")
-    p.add_argument("--delta", type=positive_float, default=1.0,
-                   help="RPE pose distance, in --delta-unit")
-    p.add_argument("--delta-unit", "--delta_unit", choices=("frames", "seconds", "f", "s"),
-                   default="frames",
-                   help="unit of --delta (evo's f and s are frames and seconds)")
-    p.add_argument("--all-pairs", action="store_true",
-                   help="RPE over all pairs (i, i+delta) instead of consecutive ones")
-    p.add_argument("--keys", metavar="KEYS",
-                   help="the keys ESTIMATE was interpolated through: report how far it misses "
-                   "them (key-hit error; ESTIMATE interpolated at the key times)")
-    p.add_argument("--strict", action="store_true",
-                   help="refuse duplicate or unordered timestamps (default: keep the first of a "
-                   "repeated stamp and sort, with a warning, as evo reads such files)")
-    p.add_argument("--duplicates", choices=("all", "first"), default="all",
-                   help="rows that repeat a stamp exactly: all counts every row of the files, as "
-                   "evo does (nearest association); first uses the first row of each stamp only")
-    p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.add_argument("-o", "--output", metavar="REPORT.json", help="also write the JSON report")
-    p.add_argument("--plot", metavar="FILE.png",
+    g.add_argument("--json", action="store_true", help="print the report as JSON (instead of tables)")
+    g.add_argument("-o", "--output", metavar="REPORT.json", help="also write the JSON report")
+    g.add_argument("--plot", metavar="FILE.png",
                    help="plot the errors and the angular speed over time (FILE.png), evo's "
                    "trajectory map coloured by the APE (FILE.map.png) and the APE/RPE "
                    "statistics (FILE.stats.png)")
-    p.add_argument("--plot-mode", "--plot_mode", choices=PLOT_MODES, default="xyz",
+    add_force(g)
+    g = p.add_argument_group("association")
+    g.add_argument("--max-diff", "--t_max_diff", type=nonnegative_float, default=0.01, metavar="S",
+                   help="seconds: largest time difference for nearest association")
+    g.add_argument("--max-gap", type=positive_float, default=None, metavar="S",
+                   help="seconds: reference gaps longer than this are not interpolated (default: 5 "
+                   "times the median reference interval)")
+    g.add_argument("--offset", "--t_offset", type=float, default=0.0, metavar="S",
+                   help="seconds added to the estimate's timestamps before association")
+    g.add_argument("--duplicates", choices=("all", "first"), default="all",
+                   help="rows that repeat a stamp exactly: all counts every row of the files, as "
+                   "evo does (nearest association); first uses the first row of each stamp only")
+    g.add_argument("--strict", action="store_true",
+                   help="refuse duplicate or unordered timestamps (default: keep the first of a "
+                   "repeated stamp and sort, with a warning, as evo reads such files)")
+    g = p.add_argument_group("relative pose error (RPE)")
+    g.add_argument("--delta", type=positive_float, default=1.0, metavar="D",
+                   help="RPE pose distance, in --delta-unit")
+    g.add_argument("--delta-unit", "--delta_unit", choices=("frames", "seconds", "f", "s"),
+                   default="frames",
+                   help="unit of --delta: frames or seconds (evo's f and s)")
+    g.add_argument("--all-pairs", action="store_true",
+                   help="RPE over all pairs (i, i+delta) instead of consecutive ones")
+    g = p.add_argument_group("evo's spellings")
+    g.add_argument("-a", "--align_origin_umeyama", dest="evo_align", action="store_true",
+                   help="as evo: align SE(3) (-as: Sim(3), with scale); --align se3")
+    g.add_argument("-s", "--correct_scale", dest="evo_scale", action="store_true",
+                   help="as evo: with -a correct the scale too (Sim(3)); alone, correct "
+                   "the scale only (--align scale)")
+    g = p.add_argument_group("more")
+    g.add_argument("--keys", metavar="KEYS",
+                   help="the keys ESTIMATE was interpolated through: report how far it misses "
+                   "them (key-hit error; ESTIMATE interpolated at the key times)")
+    g.add_argument("--plot-mode", "--plot_mode", choices=PLOT_MODES, default="xyz",
                    help="the plane of the --plot map (first axis horizontal), or xyz in 3D "
                    "(evo's default)")
-    add_force(p)
     p.set_defaults(func=run)
 
 

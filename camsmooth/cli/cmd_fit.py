@@ -6,7 +6,15 @@ import argparse
 import sys
 
 import camsmooth
-from camsmooth.cli.common import add_force, claim_outputs, nonnegative_float, positive_float, positive_int
+from camsmooth.cli.common import (
+    add_force,
+    add_help,
+    add_parser,
+    claim_outputs,
+    nonnegative_float,
+    positive_float,
+    positive_int,
+)
 from camsmooth.cli.input_options import add_input_arguments, input_format, input_options
 from camsmooth.errors import CamsmoothError
 from camsmooth.io import FORMATS
@@ -49,115 +57,76 @@ BATCH_SUFFIXES = {"tum": ".tum", "euroc": ".csv", "kitti": ".txt", "json": ".jso
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "fit",
-        help="fit a smooth path to poses and sample it",
-        description=DESCRIPTION,
-        epilog=EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("input", metavar="INPUT",
-                   help="poses: TUM, EuRoC csv, KITTI, ROS bag, JSON, or a COLMAP model")
-    p.add_argument("-o", "--output", required=True, metavar="OUTPUT", help="where to write the sampled path")
-    p.add_argument("--format", choices=FORMATS, help="output format (default: from OUTPUT's extension)")
-    add_force(p)
+    p = add_parser(sub, "fit", help="fit a smooth path to poses and sample it",
+                   description=DESCRIPTION, epilog=EXAMPLES)
+    g = p.add_argument_group("main options")
+    add_help(g)
+    g.add_argument("input", metavar="INPUT",
+                   help="poses: TUM, EuRoC csv, KITTI, ROS bag, JSON, nerfstudio, or a COLMAP model "
+                   "(its folder or a file in it); a quoted glob or a folder of files for many at once")
+    g.add_argument("-o", "--output", required=True, metavar="OUTPUT",
+                   help="where to write the sampled path (a folder for many inputs)")
+    g.add_argument("--format", choices=FORMATS,
+                   help="output format (default: from OUTPUT's extension, see above; many inputs: tum)")
+    when = g.add_mutually_exclusive_group()
+    when.add_argument("--frames", type=positive_int, metavar="N",
+                      help="N frames evenly from the first to the last key time, both included "
+                      "(default: one frame per input pose, at its time)")
+    when.add_argument("--fps", type=positive_float, metavar="F",
+                      help="F frames per second: one every 1/F seconds (default: the input's own times)")
+    g.add_argument("--duration", type=positive_float, metavar="S",
+                   help="seconds: the output clock runs from 0 to S over the whole path, with --fps "
+                   "or --frames (default: the input's own clock)")
+    g.add_argument("--smooth", metavar="LEVEL|auto",
+                   help="approximate noisy poses instead of interpolating them: LEVEL is a time scale "
+                   "in seconds (the path ignores wiggles shorter than it; 0 to 1e6), auto picks it "
+                   "from the data's noise (default: no smoothing, the path passes through every key)")
+    g.add_argument("--end", choices=("natural", "clamped", "closed"), default="natural",
+                   help="end condition: natural (zero acceleration; default), clamped (at rest), "
+                   "closed (a loop back to the first pose)")
+    g.add_argument("--constant-speed", nargs="?", const="both", choices=("rotation", "position", "both"),
+                   help="re-time the frames to constant speed along the path: of the rotation, the "
+                   "position, or both weighed by --length-scale (default: off; given alone: both)")
+    add_force(g)
+    g.add_argument("-q", "--quiet", action="store_true",
+                   help="print nothing but errors (no summary, no progress)")
 
     g = p.add_argument_group("sampling")
-    when = g.add_mutually_exclusive_group()
-    when.add_argument(
-        "--frames",
-        type=positive_int,
-        metavar="N",
-        help="N frames evenly from the first to the last key time, both included",
-    )
-    when.add_argument("--fps", type=positive_float, metavar="F", help="one frame every 1/F seconds")
-    g.add_argument(
-        "--duration",
-        type=positive_float,
-        metavar="S",
-        help="output clock runs from 0 to S seconds over the whole path (with --fps or --frames)",
-    )
-    g.add_argument(
-        "--constant-speed",
-        nargs="?",
-        const="both",
-        choices=("rotation", "position", "both"),
-        help="re-time to constant speed along the path (default when given: both)",
-    )
-    g.add_argument(
-        "--length-scale",
-        type=positive_float,
-        metavar="M",
-        help="metres per radian weighing rotation against translation for --constant-speed both "
-        "(default: the path's translation length over its rotation length)",
-    )
-    g.add_argument(
-        "--ease",
-        type=nonnegative_float,
-        default=0.0,
-        metavar="FRAC",
-        help="ease in and out: fraction of the duration spent speeding up / slowing down at each end "
-        "(0 to 0.5; default 0)",
-    )
-    g.add_argument(
-        "--exact",
-        action="store_true",
-        help="evaluate De Casteljau exactly instead of the 1e-10 rad polynomial table",
-    )
+    g.add_argument("--length-scale", type=positive_float, metavar="M",
+                   help="metres per radian weighing rotation against translation for --constant-speed "
+                   "both (default: the path's translation length over its rotation length)")
+    g.add_argument("--ease", type=nonnegative_float, default=0.0, metavar="FRAC",
+                   help="ease in and out: fraction of the duration spent speeding up / slowing down "
+                   "at each end (0 to 0.5; default 0: none)")
+    g.add_argument("--exact", action="store_true",
+                   help="evaluate De Casteljau exactly instead of the fast table (default: the "
+                   "table, within 1e-10 rad)")
 
     g = p.add_argument_group("the curve")
-    g.add_argument(
-        "--curve",
-        choices=("bezier", "c2"),
-        default="bezier",
-        help="bezier: Shoemake's spherical Bezier (C1: angular acceleration jumps at the keys; default); "
-        "c2: continuous angular acceleration, with cubic-spline positions",
-    )
-    g.add_argument(
-        "--end",
-        choices=("natural", "clamped", "closed"),
-        default="natural",
-        help="end condition: natural (zero acceleration), clamped (at rest), closed (loop)",
-    )
-    g.add_argument(
-        "--position-tangents",
-        choices=("bessel", "pchip", "spline"),
-        help="bessel (smooth; the default with --curve bezier), pchip (no overshoot between close keys, "
-        "per axis) or spline (C2; the default with --curve c2)",
-    )
-    g.add_argument(
-        "--keys",
-        default="all",
-        metavar="all|every:K|auto",
-        help="which poses are keys: all (default), every K-th, or auto (with --smooth: "
-        "the fewest keys within --tolerance)",
-    )
-    g.add_argument(
-        "--smooth",
-        metavar="LEVEL|auto",
-        help="approximate noisy poses instead of interpolating: a level >= 0 or auto",
-    )
-    g.add_argument(
-        "--smooth-frame",
-        choices=("world", "camera"),
-        default="world",
-        help="with --smooth: smooth the camera centres (world, default) or the translation in the camera "
-        "frame, t = -R c (camera: best for poses relative to one tag at the origin, such as single-tag "
-        "'camsmooth detect' output)",
-    )
-    g.add_argument(
-        "--tolerance",
-        metavar="DEG,M",
-        help="with --keys auto: how far (degrees, metres) the curve may stray from the smoothed data",
-    )
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
-    g = p.add_argument_group("many trajectories (INPUT a glob or a folder)")
-    g.add_argument("--workers", type=positive_int, default=1,
-                   help="processes fitting at once (default 1: all in this one)")
-    g.add_argument("--executor", default=None,
-                   help="'process' (default) or dask://HOST:PORT (a dask.distributed scheduler)")
+    g.add_argument("--curve", choices=("bezier", "c2"), default="bezier",
+                   help="bezier: Shoemake's spherical Bezier (C1: angular acceleration jumps at the "
+                   "keys; default); c2: continuous angular acceleration, with cubic-spline positions")
+    g.add_argument("--position-tangents", choices=("bessel", "pchip", "spline"),
+                   help="bessel (smooth; the default with --curve bezier), pchip (no overshoot between "
+                   "close keys, per axis) or spline (C2; the default with --curve c2)")
+    g.add_argument("--keys", default="all", metavar="all|every:K|auto",
+                   help="which poses are keys: all (default), every K-th, or auto (with --smooth: "
+                   "the fewest keys within --tolerance)")
+    g.add_argument("--smooth-frame", choices=("world", "camera"), default="world",
+                   help="with --smooth: smooth the camera centres (world, default) or the translation "
+                   "in the camera frame, t = -R c (camera: best for poses relative to one tag at the "
+                   "origin, such as single-tag 'camsmooth detect' output)")
+    g.add_argument("--tolerance", metavar="DEG,M",
+                   help="with --keys auto: how far the curve may stray from the smoothed data, in "
+                   "degrees and metres (default: 0.1,0.005)")
     add_input_arguments(p)
     _add_extension_options(p)
+    g = p.add_argument_group("many trajectories (INPUT a glob or a folder)")
+    g.add_argument("--workers", type=positive_int, default=1, metavar="N",
+                   help="processes fitting at once (default 1: all in this one)")
+    g.add_argument("--executor", default=None, metavar="SPEC",
+                   help="where the fits run: process (default: local processes) or dask://HOST:PORT "
+                   "(a dask.distributed scheduler)")
     p.set_defaults(func=run)
 
 
@@ -325,7 +294,7 @@ def _run_batch(args: argparse.Namespace, inputs: list, fit_options: dict) -> int
     trajectories = [camsmooth.read(f, format=args.input_format, **_read_options(args, f)) for f in inputs]
     with executor_from_spec(args.executor, args.workers) as executor:
         paths = camsmooth.fit_many(trajectories, executor=executor, workers=args.workers,
-                                   progress=not args.quiet and sys.stderr.isatty(), **fit_options)
+                                   progress=not args.quiet, **fit_options)
     with atomic_dir(args.output, force=args.force) as tmp:
         for name, traj, path in zip(names, trajectories, paths):
             out = _sample(path, traj, args)

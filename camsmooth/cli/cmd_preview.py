@@ -4,10 +4,19 @@ path, or a rerun recording of it."""
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-from camsmooth.cli.common import add_force, bounded_int, claim_outputs, positive_float, positive_int, vec3
+from camsmooth.cli.common import (
+    NO_PROGRESS_HELP,
+    add_force,
+    add_help,
+    add_parser,
+    bounded_int,
+    claim_outputs,
+    positive_float,
+    positive_int,
+    vec3,
+)
 from camsmooth.errors import CamsmoothError
 
 VIEW_HELP = (
@@ -37,54 +46,63 @@ def workers(text: str) -> int | str:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "preview",
+    p = add_parser(
+        sub, "preview",
         help="render a camera path with open3d (MP4 video or PNG)",
         description="Render a camera path offscreen with open3d: the path as a thick tube with "
         "camera frustums, the reference and raw input in their own colours, the scene points, "
         "a legend. MP4 (H.264, plays in browsers) or PNG (one still, or a contact sheet).",
     )
-    p.add_argument("path", metavar="PATH",
+    g = p.add_argument_group("main options")
+    add_help(g)
+    g.add_argument("path", metavar="PATH",
                    help="the camera path: TUM file, camsmooth JSON or COLMAP model folder")
-    p.add_argument("-o", "--output", required=True, metavar="OUT",
+    g.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="preview.mp4 (video), preview.png (still / contact sheet) or scene.rrd "
                    "(a rerun recording to scrub through in rerun's viewer; the 'rerun' extra)")
-    p.add_argument("--reference", metavar="GT", help="reference (ground-truth) trajectory, green")
-    p.add_argument("--raw", metavar="RAW", help="raw input poses, blue")
-    p.add_argument("--keys", metavar="KEYS", help="key poses: drawn as darker frustums")
-    p.add_argument("--points", metavar="POINTS",
+    g.add_argument("--view", choices=("orbit", "top", "follow", "fixed"), default="orbit",
+                   help=VIEW_HELP)
+    g.add_argument("--reference", metavar="GT", help="reference (ground-truth) trajectory, drawn green")
+    g.add_argument("--raw", metavar="RAW", help="raw input poses, drawn blue")
+    g.add_argument("--points", metavar="POINTS",
                    help="scene points: a .ply file or a COLMAP model folder (default: PATH's "
                    "own points when PATH is a COLMAP model)")
-    p.add_argument("--view", choices=("orbit", "top", "follow", "fixed"), default="orbit",
-                   help=VIEW_HELP)
-    p.add_argument("--eye", type=vec3, metavar="X,Y,Z", help="camera position for --view fixed")
-    p.add_argument("--target", type=vec3, metavar="X,Y,Z",
-                   help="point looked at for --view fixed (default: the scene centre)")
-    p.add_argument("--up", type=vec3, metavar="X,Y,Z",
-                   help="world up direction (default: guessed from the cameras' image-up)")
-    p.add_argument("--elevation", type=float, default=30.0, metavar="DEG",
-                   help="orbit height above the horizon in degrees (default 30)")
-    p.add_argument("--size", type=size, metavar="WxH",
+    g.add_argument("--size", type=size, metavar="WxH",
                    help="output size in pixels (default 1280x720; follow: the path's camera)")
-    p.add_argument("--frames", type=bounded_int(100_000, "frames"), metavar="N",
+    g.add_argument("--frames", type=bounded_int(100_000, "frames"), metavar="N",
                    help="frames to render (default: orbit/top/fixed 120, follow every pose)")
-    p.add_argument("--fps", type=positive_float, default=30.0, help="video frame rate (default 30)")
-    p.add_argument("--time", type=float, metavar="SEC",
+    g.add_argument("--fps", type=positive_float, default=30.0, metavar="F",
+                   help="video frames per second (default 30)")
+    g.add_argument("--time", type=float, metavar="SEC",
                    help="for a PNG still: seconds after the path's start (default: the middle)")
-    p.add_argument("--sheet", metavar="COLSxROWS",
-                   help="PNG contact sheet of COLS x ROWS frames spread over the path")
-    p.add_argument("--color-by", choices=("speed",), help="colour the path tube by speed")
-    p.add_argument("--frustum-every", type=int, metavar="K",
+    add_force(g)
+    g = p.add_argument_group("the view")
+    g.add_argument("--eye", type=vec3, metavar="X,Y,Z",
+                   help="camera position for --view fixed, world metres (needed there)")
+    g.add_argument("--target", type=vec3, metavar="X,Y,Z",
+                   help="point looked at for --view fixed, world metres (default: the scene centre)")
+    g.add_argument("--up", type=vec3, metavar="X,Y,Z",
+                   help="world up direction (default: guessed from the cameras' image-up)")
+    g.add_argument("--elevation", type=float, default=30.0, metavar="DEG",
+                   help="orbit height above the horizon in degrees (default 30)")
+    g = p.add_argument_group("what is drawn")
+    g.add_argument("--keys", metavar="KEYS", help="key poses: drawn as darker frustums")
+    g.add_argument("--sheet", metavar="COLSxROWS",
+                   help="PNG contact sheet of COLS x ROWS frames spread over the path (default: one "
+                   "still)")
+    g.add_argument("--color-by", choices=("speed",),
+                   help="colour the path tube by speed (default: one colour)")
+    g.add_argument("--frustum-every", type=int, metavar="K",
                    help="a frustum every K-th pose (default: about 24 in all; 0: none)")
-    p.add_argument("--point-size", type=positive_float, default=2.0, metavar="PX",
+    g.add_argument("--point-size", type=positive_float, default=2.0, metavar="PX",
                    help="point size in pixels (default 2)")
-    p.add_argument("--workers", type=workers, default="auto", metavar="N|auto",
+    g.add_argument("--title", help="text at the top right of every frame (default: the view; "
+                   "'' for none)")
+    g = p.add_argument_group("performance")
+    g.add_argument("--workers", type=workers, default="auto", metavar="N|auto",
                    help="render processes (default auto: 1 below 4 cores, where a second "
                    "process was measured not to help; else one per two cores, at most 4)")
-    p.add_argument("--title", help="text at the top right of every frame (default: the view; "
-                   "'' for none)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_force(p)
+    g.add_argument("--no-progress", action="store_true", help=NO_PROGRESS_HELP)
     p.set_defaults(func=run)
 
 
@@ -139,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         point_size=args.point_size,
         title=args.title,
-        progress=not args.no_progress and sys.stderr.isatty(),
+        progress=not args.no_progress,
     )
     print(
         f"wrote {result.path} ({result.frames} frame{'s' if result.frames != 1 else ''}, "

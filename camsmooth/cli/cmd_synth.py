@@ -4,9 +4,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
-from camsmooth.cli.common import bounded_int, nonnegative_float, positive_float, positive_int
+from camsmooth.cli.common import (
+    NO_PROGRESS_HELP,
+    add_help,
+    add_parser,
+    bounded_int,
+    nonnegative_float,
+    positive_float,
+    positive_int,
+)
 from camsmooth.errors import CamsmoothError
 
 NOISE_FLAGS = (
@@ -45,57 +52,78 @@ def fraction(text: str) -> float:
 SCENE_NAMES = ("flythrough", "gimbal", "handheld", "orbit", "tags", "turntable")
 
 
+# the noise flags shown among the main options; the others go to the noise group
+MAIN_NOISE = ("--rot-noise", "--pos-noise")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "synth",
+    p = add_parser(
+        sub, "synth",
         help="synthetic scene: ground truth, noisy poses, points, COLMAP model",
         description="Write a synthetic scene into DIR: gt.tum (ground truth), noisy.tum "
         "(observations after the noise flags), points.ply (coloured geometry), scene.json "
         "(every parameter) and a COLMAP model sparse/0 (noisy poses, tracks of the points "
         "each camera sees). Deterministic in --seed.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("scene", metavar="SCENE",
-                   help=f"one of: {', '.join(SCENE_NAMES)}")
-    p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
-    g = p.add_argument_group("rate and length")
-    g.add_argument("--fps", type=positive_float, default=30.0, help="frames per second")
+    g = p.add_argument_group("main options")
+    add_help(g)
+    g.add_argument("scene", metavar="SCENE", help=f"one of: {', '.join(SCENE_NAMES)}")
+    g.add_argument("-o", "--output", required=True, metavar="DIR",
+                   help="output folder (replaced if an earlier synth wrote it)")
     length = g.add_mutually_exclusive_group()
-    length.add_argument("--frames", type=bounded_int(10_000_000, "frames"), help="number of frames")
-    length.add_argument("--duration", type=positive_float,
-                        help="seconds (default 10 when --frames is not given)")
-    g.add_argument("--seed", type=int, default=0, help="random seed (scene and noise)")
+    length.add_argument("--frames", type=bounded_int(10_000_000, "frames"), metavar="N",
+                        help="number of frames (default: --duration times --fps)")
+    length.add_argument("--duration", type=positive_float, metavar="S",
+                        help="length in seconds (default 10 when --frames is not given)")
+    g.add_argument("--fps", type=positive_float, default=30.0, metavar="F", help="frames per second")
+    g.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (scene and noise)")
+    noise = {flag: (field, default, text) for flag, field, default, text in NOISE_FLAGS}
+    for flag in MAIN_NOISE:
+        _noise_flag(g, flag, *noise[flag])
+    g.add_argument("--images", action="store_true",
+                   help="also render AprilTag images of the ground truth into DIR/images")
+    g.add_argument("--no-colmap", action="store_true", help="skip the COLMAP model sparse/0")
+    g.add_argument("--force", action="store_true",
+                   help="replace DIR even when it is a non-empty folder without scene.json")
     c = p.add_argument_group("camera")
-    c.add_argument("--width", type=positive_int, default=1280, help="image width, pixels")
-    c.add_argument("--height", type=positive_int, default=720, help="image height, pixels")
-    c.add_argument("--fov", type=positive_float, default=60.0,
-                   help="vertical field of view, degrees")
-    c.add_argument("--points", type=bounded_int(10_000_000, "points"), default=20000,
+    c.add_argument("--width", type=positive_int, default=1280, metavar="PX", help="image width in pixels")
+    c.add_argument("--height", type=positive_int, default=720, metavar="PX", help="image height in pixels")
+    c.add_argument("--fov", type=positive_float, default=60.0, metavar="DEG",
+                   help="vertical field of view in degrees (below 180)")
+    c.add_argument("--points", type=bounded_int(10_000_000, "points"), default=20000, metavar="N",
                    help="number of scene points")
     n = p.add_argument_group("noise (applied to noisy.tum and the COLMAP poses)")
-    for flag, field, default, text in NOISE_FLAGS:
-        kind = fraction if field.endswith("fraction") else nonnegative_float
-        n.add_argument(flag, type=kind, default=default, help=text)
-    n.add_argument("--gaps", type=int, default=0, help="number of gaps (dropped runs)")
-    n.add_argument("--noise-seed", type=int, default=None,
+    for flag, (field, default, text) in noise.items():
+        if flag not in MAIN_NOISE:
+            _noise_flag(n, flag, field, default, text)
+    n.add_argument("--gaps", type=int, default=0, metavar="N", help="number of gaps (dropped runs)")
+    n.add_argument("--noise-seed", type=int, default=None, metavar="N",
                    help="seed of the noise (default: --seed)")
-    o = p.add_argument_group("outputs")
-    o.add_argument("--no-colmap", action="store_true", help="skip the COLMAP model")
-    o.add_argument("--max-observations", type=positive_int, default=800,
+    o = p.add_argument_group("the COLMAP model")
+    o.add_argument("--max-observations", type=positive_int, default=800, metavar="N",
                    help="at most this many observed points per COLMAP image")
-    o.add_argument("--pixel-noise", type=nonnegative_float, default=0.0,
+    o.add_argument("--pixel-noise", type=nonnegative_float, default=0.0, metavar="PX",
                    help="pixels: noise of the COLMAP observations, standard deviation per axis")
-    o.add_argument("--images", action="store_true",
-                   help="also render AprilTag images of the ground truth into DIR/images")
-    o.add_argument("--layout", metavar="FILE", help="tag layout for --images")
-    o.add_argument("--blur", type=nonnegative_float, default=0.5,
-                   help="pixels: Gaussian blur of the --images renders")
-    o.add_argument("--image-noise", type=nonnegative_float, default=2.0,
-                   help="grey levels (0-255): noise of the --images renders, std")
-    o.add_argument("--force", action="store_true",
-                   help="replace DIR even when it is a non-empty folder without scene.json")
-    o.add_argument("--json", action="store_true", help="print scene.json to stdout")
+    o = p.add_argument_group("tag images (with --images)")
+    o.add_argument("--layout", metavar="FILE",
+                   help="tag layout file (default: one 10 cm tag36h11, id 0, at the origin)")
+    o.add_argument("--blur", type=nonnegative_float, default=0.5, metavar="PX",
+                   help="pixels: Gaussian blur of the renders")
+    o.add_argument("--image-noise", type=nonnegative_float, default=2.0, metavar="GREY",
+                   help="grey levels (0-255): noise of the renders, standard deviation")
+    o = p.add_argument_group("output details")
+    o.add_argument("--json", action="store_true",
+                   help="print scene.json to stdout (instead of the one-line summary)")
+    o.add_argument("--no-progress", action="store_true", help=NO_PROGRESS_HELP)
     p.set_defaults(func=run)
+
+
+def _noise_flag(group: argparse._ArgumentGroup, flag: str, field: str, default: float, text: str) -> None:
+    """One of :data:`NOISE_FLAGS` in ``group``."""
+    kind = fraction if field.endswith("fraction") else nonnegative_float
+    unit = "fraction" if field.endswith("fraction") else field.rsplit("_", 1)[1]
+    metavar = {"fraction": "FRAC", "deg": "DEG", "m": "M", "s": "S"}[unit]
+    group.add_argument(flag, type=kind, default=default, metavar=metavar, help=text)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -119,11 +147,12 @@ def run(args: argparse.Namespace) -> int:
     noisy = apply_noise(scene.trajectory, model, seed=noise_seed, pivots=scene.targets)
     images = None
     if args.images:
-        images = {"layout_path": args.layout, "blur_px": args.blur, "noise_std": args.image_noise}
+        images = {"layout_path": args.layout, "blur_px": args.blur, "noise_std": args.image_noise,
+                  "progress": not args.no_progress}
     info = write_scene_dir(args.output, scene, noisy, colmap=not args.no_colmap,
                            max_observations=args.max_observations,
                            pixel_noise_px=args.pixel_noise, images=images, force=args.force,
-                           progress=sys.stderr.isatty() and len(scene.trajectory) > 2000)
+                           progress=not args.no_progress)
     if args.json:
         print(json.dumps(info, indent=2))
     else:

@@ -55,7 +55,7 @@ def add_import_arguments(parser: argparse.ArgumentParser) -> None:
                    help="times in seconds from the last number in each image name "
                    "(e.g. 5.106.png)")
     g.add_argument("--input-fps", type=positive_float, default=None, metavar="F",
-                   help="key times index / F seconds when the input has no times (default 30)")
+                   help="key times index / F seconds when the input has no times (default 30; KITTI: 10)")
     g.add_argument("--camera", type=positive_int, default=None, metavar="ID",
                    help="import the images of this COLMAP camera id (default: each rig's "
                    "first sensor)")

@@ -7,6 +7,53 @@ import math
 from typing import Any
 
 
+class HelpFormatter(argparse.HelpFormatter):
+    """The ``--help`` of every command.
+
+    An option's help ends with ``(default: X)`` where the option has a real default (not
+    ``None``, ``False`` or empty) and its help does not already say what the default is; a
+    flag (``--force``) never shows one. A description or epilog with line breaks is printed as
+    written (paragraphs, examples); one without is wrapped to the terminal."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (action.nargs == 0 or default is None or default is False or default is argparse.SUPPRESS
+                or (isinstance(default, (str, list, tuple)) and not default)
+                or "default" in text.lower()
+                or not (action.option_strings or action.nargs in (argparse.OPTIONAL, argparse.ZERO_OR_MORE))):
+            return text
+        return text + f" (default: {_shown(default)})".replace("%", "%%")
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if "\n" in text:
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
+
+
+def _shown(value: object) -> str:
+    """A default as the command line spells it: ``30`` for 30.0, ``960x540`` for a size."""
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, tuple) and len(value) == 2 and all(isinstance(v, int) for v in value):
+        return f"{value[0]}x{value[1]}"
+    if isinstance(value, (list, tuple)):
+        return ",".join(_shown(v) for v in value)
+    return str(value)
+
+
+def add_parser(sub: argparse._SubParsersAction, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+    """A subcommand's parser with :class:`HelpFormatter` and without argparse's own ``-h``
+    (the command puts :func:`add_help` first in its first group of options)."""
+    return sub.add_parser(name, formatter_class=HelpFormatter, add_help=False, **kwargs)
+
+
+def add_help(group: argparse._ActionsContainer) -> None:
+    """``-h, --help`` in ``group`` (the first one, with the options that matter most)."""
+    group.add_argument("-h", "--help", action="help", default=argparse.SUPPRESS,
+                       help="show this help and exit")
+
+
 def vec3(text: str) -> Any:
     """``'x,y,z'`` -> array of 3 floats, for argparse ``type=``."""
     try:
@@ -70,6 +117,10 @@ def distinct_outputs(**paths: object) -> None:
 
 FORCE_HELP = ("replace OUTPUT even when camsmooth did not write it (by default only its own "
               "outputs are replaced: folders with its .camsmooth marker, files it noted writing)")
+
+
+NO_PROGRESS_HELP = ("show no progress (default: a bar on a terminal; in a pipe or a log, a line "
+                    "every CAMSMOOTH_PROGRESS_INTERVAL seconds, 5 unless set, 0 for none)")
 
 
 def add_force(parser: argparse.ArgumentParser) -> None:

@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print camsmooth's tab completion for SHELL. bash: "
         "camsmooth completion bash > ~/.local/share/bash-completion/completions/camsmooth; "
         "zsh: camsmooth completion zsh > ~/.zfunc/_camsmooth (with ~/.zfunc on $fpath).")
-    completion.add_argument("shell", choices=("bash", "zsh", "tcsh"))
+    completion.add_argument("shell", choices=("bash", "zsh", "tcsh"), help="the shell to complete in")
     completion.set_defaults(func=lambda args: _print_completion(parser, args.shell))
     return parser
 

@@ -32,5 +32,7 @@ def fit_many(trajectories: Iterable[Trajectory], *, executor: Executor | None = 
     so a generator that reads files keeps only the ones in flight in memory.
     """
     fitter = functools.partial(fit, **options)
+    total = len(trajectories) if hasattr(trajectories, "__len__") else None
     return list(ordered_map(fitter, trajectories, executor=executor, workers=workers, batch_size=1,
-                            progress=progress, description="fitting trajectories"))
+                            total=total, progress=progress, description="fitting",
+                            unit="trajectories"))

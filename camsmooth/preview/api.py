@@ -18,12 +18,12 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from camsmooth.errors import CamsmoothError
+from camsmooth.parallel import ProgressReport
 from camsmooth.preview.frames import FramePlan, auto_workers, render_frames
 from camsmooth.preview.output import check_output, contact_sheet, write_mp4, write_png
 from camsmooth.preview.overlay import Overlay
@@ -238,23 +238,18 @@ def preview(
     overlay = Overlay(layout.entries, layout.colorbar,
                       f"camsmooth preview: {view}" if title is None else title, captions)
     nw = auto_workers(len(plan)) if workers == "auto" else max(1, int(workers))
-    from camsmooth.parallel import ProgressReport
-
-    bar = ProgressReport(f"rendering {out.name}", len(plan), unit="frames",
-                         enabled=progress and len(plan) > 1)
-    try:
-        bar.__enter__()
-        stream = render_frames(layout.scene, plan, overlay, workers=nw,
-                               progress=bar.advance if bar.enabled else None)
-        if kind == ".mp4":
-            count = write_mp4(stream, out, fps=fps, size=(cam.width, cam.height))
-        else:
-            images = list(stream)
-            count = len(images)
-            img = images[0] if grid is None else contact_sheet(images, grid[0])
-            write_png(img, out)
-    except OSError as exc:  # disk full, folder removed meanwhile: one line, nothing written
-        raise CamsmoothError(f"{out}: cannot write: {exc.strerror or exc}") from None
-    finally:
-        bar.__exit__(None, None, None)
+    with ProgressReport(f"rendering {out.name}", len(plan), unit="frames",
+                        enabled=progress and len(plan) > 1) as bar:
+        try:
+            stream = render_frames(layout.scene, plan, overlay, workers=nw,
+                                   progress=bar.advance if bar.enabled else None)
+            if kind == ".mp4":
+                count = write_mp4(stream, out, fps=fps, size=(cam.width, cam.height))
+            else:
+                images = list(stream)
+                count = len(images)
+                img = images[0] if grid is None else contact_sheet(images, grid[0])
+                write_png(img, out)
+        except OSError as exc:  # disk full, folder removed meanwhile: one line, nothing written
+            raise CamsmoothError(f"{out}: cannot write: {exc.strerror or exc}") from None
     return PreviewResult(out, count, cam.width, cam.height, time.perf_counter() - started, nw)

@@ -177,10 +177,10 @@ def write_tag_sequence(trajectory: Trajectory, out_dir: str | os.PathLike[str], 
     traj = trajectory.replace(cameras=[cam] * len(trajectory))
     names = []
     visible = 0
-    from rich.progress import Progress
+    from camsmooth.parallel import ProgressReport
 
-    with atomic_dir(out / "images", force=True) as tmp, Progress(disable=not progress, transient=True) as bar:
-        task = bar.add_task("rendering tags", total=len(traj))
+    with atomic_dir(out / "images", force=True) as tmp, \
+            ProgressReport("rendering tags", len(traj), unit="images", enabled=progress) as bar:
         frames = render_sequence(traj, cam, layout, seed=seed, blur_px=blur_px,
                                  noise_std=noise_std)
         for i, (img, drawn) in enumerate(frames):
@@ -189,7 +189,7 @@ def write_tag_sequence(trajectory: Trajectory, out_dir: str | os.PathLike[str], 
                 raise CamsmoothError(f"{out / 'images' / name}: could not write the image")
             visible += bool(drawn)
             names.append(name)
-            bar.advance(task)
+            bar.advance()
     write_intrinsics(cam, out / "intrinsics.yaml")
     write_layout(layout, out / "layout.json")
     write_tum(traj.replace(names=names), out / "gt.tum",
