@@ -64,7 +64,9 @@ def test_power_is_repeated_slerp(q, t):
     q = qt.canonical(q)
     p = qt.power(q, np.full(len(q), t))
     ref = scipy_rot(q).as_rotvec() * t
-    np.testing.assert_allclose(rt.rotvec_from_quat(p), Rotation.from_rotvec(ref).as_rotvec(), atol=1e-12)
+    # compared as rotations: a half-turn's rotation vector is +-pi about its axis, either way
+    want = rt.quat_from_xyzw(Rotation.from_rotvec(ref).as_quat())
+    np.testing.assert_allclose(qt.angle(p, want), 0.0, atol=1e-12)
 
 
 @given(unit_quaternions(6), unit_quaternions(6))

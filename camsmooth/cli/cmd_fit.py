@@ -40,7 +40,8 @@ files (one that is not a COLMAP model); OUTPUT is then a folder with one file pe
 named after it, in --format (default tum); --workers / --executor spread the fits.
 
 Without --smooth the path passes through every key (Shoemake's spherical Bezier for the
-orientation, C1 cubics for the positions, both aware of uneven key times). Without --frames,
+orientation, C1 cubics for the positions, both aware of uneven key times; --curve c2 makes
+both C2, with continuous angular acceleration). Without --frames,
 --fps or --duration the path is sampled at the input's own times."""
 
 EXAMPLES = """\
