@@ -11,6 +11,8 @@ from strategies import car_drive, slam_errors
 
 import camsmooth as cs
 from camsmooth.curves.arclength import _CHUNK, ArcLengthTable, PathSpeed
+from camsmooth.curves.path import _segment_orientations, _velocity_polynomials
+from camsmooth.curves.sbezier import de_casteljau_jet
 from camsmooth.geometry import rotations as rt
 
 MODES = ["rotation", "position", "both"]
@@ -77,11 +79,14 @@ def noisy_drive(keys: int, hz: float = 300.0, seed: int = 0) -> cs.Trajectory:
     return cs.Trajectory(t, q, p)
 
 
-def path_speed(path: cs.PosePath, mode: str) -> PathSpeed:
-    """The arc-length table's speed of ``path``, on its local clock."""
+def path_speed(path: cs.PosePath, mode: str, wired: bool = False) -> PathSpeed:
+    """The arc-length table's speed of ``path``, on its local clock: from the exact curves
+    alone, or ``wired`` as ``PosePath.arc_length`` builds it (with what the curves give per
+    segment without evaluating them)."""
     oc, pc = path.orientation_curve, path.position_curve
+    extra = {"segments": _segment_orientations(oc), "velocity_polynomials": _velocity_polynomials(pc)}
     return PathSpeed(mode, np.asarray(oc.times), lambda u: oc.evaluate(u, True),
-                     lambda u: pc.velocity(u, True), path.length_scale())
+                     lambda u: pc.velocity(u, True), path.length_scale(), **(extra if wired else {}))
 
 
 def worst_frame_error(path: cs.PosePath, mode: str, frames: int) -> float:
@@ -114,14 +119,16 @@ def test_speed_is_constant_within_0_1_percent_on_a_noisy_300_hz_path(mode):
     assert worst_frame_error(path, mode, 1800) < 1e-3
 
 
+@pytest.mark.parametrize("wired", [True, False])
 @pytest.mark.parametrize("mode", MODES)
-def test_path_speed_agrees_with_the_exact_jets(mode):
+def test_path_speed_agrees_with_the_exact_jets(mode, wired):
     rng = np.random.default_rng(5)
-    for traj in (noisy_drive(300), dips_and_stops(seconds=6.0), helix()):
-        path = cs.fit(traj)
+    for traj, end in ((noisy_drive(300), "natural"), (dips_and_stops(seconds=6.0), "clamped"),
+                      (helix(), "natural")):
+        path = cs.fit(traj, end=end)
         t = np.sort(rng.uniform(path.t_start, path.t_end, 4000))
         exact = path.speed(t, mode, exact=True)
-        np.testing.assert_allclose(path_speed(path, mode)(t - path.clock_offset), exact, rtol=1e-6,
+        np.testing.assert_allclose(path_speed(path, mode, wired)(t - path.clock_offset), exact, rtol=1e-6,
                                    atol=1e-9 * exact.max())
     with pytest.raises(cs.CamsmoothError, match="unknown speed mode"):
         path_speed(path, "yaw")
@@ -141,6 +148,46 @@ def test_path_speed_per_cell_agrees_with_the_exact_jets():
         t = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * x[None, :]
         exact = path.speed(t.reshape(-1) + path.clock_offset, "both", exact=True).reshape(t.shape)
         np.testing.assert_allclose(got, exact, rtol=1e-6, atol=1e-9 * exact.max())
+
+
+@pytest.mark.parametrize("curve", ["bezier", "c2"])
+@pytest.mark.parametrize("end", ["natural", "clamped"])
+def test_what_the_curves_give_per_segment_is_the_exact_curve(curve, end):
+    # Against De Casteljau by slerp and the exact jets: the geodesic midpoints at a quarter,
+    # half and three quarters of each segment, and dq/dt where each segment leaves its
+    # first key and reaches its second (the segment's Taylor jet at u = 0 and 1).
+    path = cs.fit(helix(), end=end, curve=curve)
+    oc, pc = path.orientation_curve, path.position_curve
+    t = np.asarray(oc.times)
+    seg = _segment_orientations(oc)
+    inner = np.stack([oc.evaluate(t[:-1] + f * np.diff(t)) for f in (0.25, 0.5, 0.75)], axis=1)
+    np.testing.assert_allclose(seg.inner, inner, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(seg.keys, oc.evaluate(t), rtol=0, atol=1e-14)
+    h = np.diff(t)[:, None]
+    for got, u in ((seg.leave, 0.0), (seg.arrive, 1.0)):
+        jet = de_casteljau_jet(oc.keys[:-1], oc.a, oc.b, oc.keys[1:], np.full(len(h), u), 1)
+        np.testing.assert_allclose(got, jet[1] / h, rtol=0, atol=1e-12 * np.abs(jet[1] / h).max())
+    u = np.linspace(0.0, 1.0, 7)
+    v = _velocity_polynomials(pc)
+    exact = pc.velocity((t[:-1, None] + np.diff(t)[:, None] * u[None, :]).reshape(-1), True)
+    ours = v[:, None, 0] + u[None, :, None] * (v[:, None, 1] + u[None, :, None] * v[:, None, 2])
+    np.testing.assert_allclose(ours.reshape(-1, 3), exact, rtol=1e-12, atol=1e-12 * np.abs(exact).max())
+
+
+@pytest.mark.parametrize("per_segment", [1, 2])
+@pytest.mark.parametrize("mode", MODES)
+def test_table_on_the_speed_series_matches_the_table_on_its_values(mode, per_segment):
+    # A PathSpeed's table takes its cells' speeds from the squared speed's series rebased
+    # onto each cell; the same speed as a plain function is evaluated time by time.
+    path = cs.fit(dips_and_stops(seconds=6.0))
+    speed = path_speed(path, mode, wired=True)
+    knots = np.asarray(path.orientation_curve.times)
+    series = ArcLengthTable(knots, speed, per_segment=per_segment)
+    values = ArcLengthTable(knots, lambda t: speed(t), per_segment=per_segment)
+    assert series.cells == pytest.approx(values.cells, rel=0.02)
+    assert series.length == pytest.approx(values.length, rel=1e-9)
+    s = np.linspace(0.0, series.length, 5001)
+    np.testing.assert_allclose(series.time_at(s), values.time_at(s), rtol=0, atol=1e-6)
 
 
 def test_path_speed_splits_pieces_where_the_squared_speed_is_not_a_polynomial():

@@ -125,6 +125,7 @@ def test_fit_curve_c2_writes_the_c2_path(tmp_path):
     np.testing.assert_allclose(got.positions, want.positions, atol=1e-6)
     assert float(qt.angle(got.quaternions, c1.quaternions).max()) > 1e-6  # a different curve
     # the exact angular acceleration is continuous through interior keys
-    k = path.orientation_curve.times[2:-2]
-    jump = path.orientation_curve.angular_acceleration(k - 1e-9) - path.orientation_curve.angular_acceleration(k)
-    assert np.abs(jump).max() < 1e-5 * np.abs(path.orientation_curve.angular_acceleration(k)).max()
+    curve = path.orientation_curve
+    k = curve.times[2:-2]
+    jump = curve.angular_acceleration(k - 1e-9) - curve.angular_acceleration(k)
+    assert np.abs(jump).max() < 1e-5 * np.abs(curve.angular_acceleration(k)).max()

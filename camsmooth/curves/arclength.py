@@ -10,7 +10,9 @@ Two stages, each O(keys) in time and memory:
 
 * :class:`PathSpeed` makes ``sigma`` cheap to evaluate: ``sigma^2`` (no square-root dips,
   unlike ``sigma``; nearly a polynomial on a knot segment) is interpolated per segment from
-  an interpolant of the orientation (6 exact orientations per segment) and exact velocities.
+  an interpolant of the orientation (the Hermite interpolant of what a spherical Bezier
+  segment gives without trigonometry: keys, end derivatives and geodesic midpoints; else 5
+  exact orientations per segment) and exact velocities.
 * :class:`ArcLengthTable` replaces ``sigma`` on cells of the knot segments by Chebyshev
   interpolants ``p`` (degree 16, at Chebyshev-Lobatto points) and integrates them exactly,
   so the arc length ``S(t)`` is a polynomial on each cell and re-timing solves ``S(t) = s``
@@ -20,9 +22,10 @@ Two stages, each O(keys) in time and memory:
   the degree-16 interpolant on the even ones (the one kept) is compared with the speed at
   the odd ones between (measured, not assumed), and a cell is halved while it misses by
   more than ``rtol`` (1e-4, ten times inside the promised 0.1 percent). Only failing cells
-  are evaluated again, speeds are computed over sorted times in chunks of 32768 (a
-  :class:`PathSpeed` per cell, without a search per time), and a cell keeps 18 numbers.
-  A knot segment of a noisy 300 Hz path needs one to two cells.
+  are evaluated again, speeds are computed over sorted times in chunks of 32768 (on a
+  :class:`PathSpeed`'s pieces, from its squared speed's series rebased onto each cell: a
+  matrix product and a square root), and a cell keeps 18 numbers. A knot segment of a
+  noisy 300 Hz path needs one to two cells.
 
 An optional ease (a fraction of the duration at each end) turns the constant speed into a
 smooth trapezoid: speed ramps up with a smoothstep, holds, and ramps down to rest.
@@ -32,6 +35,8 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
@@ -111,7 +116,8 @@ class ArcLengthTable:
 
     ``speed(t) -> (M,)`` must be exact and non-negative (it is called with sorted times, a
     chunk at a time); ``knots`` are the curve's key times (the speed is smooth between
-    them). Cells start as ``per_segment`` equal parts of each knot segment and are halved,
+    them). Cells start as ``per_segment`` equal parts of each knot segment (of each of the
+    speed's pieces, for a :class:`PathSpeed` on these knots) and are halved,
     at most ``max_rounds`` times, while the interpolated speed misses the exact one by more
     than ``rtol`` relative (see the module docstring), unless the miss is worth less than
     ``rtol * 1e-9`` of the whole arc length over the cell (speeds at rest, rounding noise).
@@ -135,15 +141,11 @@ class ArcLengthTable:
         max_cells: int | None = None,
     ) -> None:
         knots = np.asarray(knots, dtype=np.float64)
-        frac = np.arange(per_segment) / per_segment
-        lo = (knots[:-1, None] + np.diff(knots)[:, None] * frac[None, :]).reshape(-1)
-        hi = np.append(lo[1:], knots[-1])
-        cap = 16 * len(lo) + 4096 if max_cells is None else max(int(max_cells), len(lo))
-        bounds = _speeds(speed, np.append(lo, knots[-1]))
+        cap = 16 * per_segment * (len(knots) - 1) + 4096 if max_cells is None else int(max_cells)
         floor = [0.0]
 
-        def fit(lo: Array, hi: Array, ends: tuple[Array, Array], round_: int) -> tuple[Array, Array, Array]:
-            f = _node_speeds(speed, lo, hi, *ends, knots[0], knots[-1])
+        def judge(f: Array, lo: Array, hi: Array, round_: int) -> tuple[Array, Array]:
+            """Accept cells by their speeds ``f`` at the nodes ``_X``; the kept ``Q``."""
             h = hi - lo
             kept = f[:, ::2]
             if round_ == 0:  # a tiny fraction of the whole length, from the first pass
@@ -152,11 +154,41 @@ class ArcLengthTable:
             ok = np.all(miss <= rtol * f[:, 1::2], axis=1) | (miss.max(axis=1) * h <= floor[0])
             # and no halving where the halves would not be representable (a few ulps wide)
             ok |= h <= 64 * np.finfo(np.float64).eps * np.maximum(np.abs(lo), np.abs(hi))
-            return ok, kept @ _INTEGRAL.T, f
+            return ok, kept @ _INTEGRAL.T
 
-        c_lo, c_hi, self.coefficients, self.unresolved = _refine(
-            lo, hi, (bounds[:-1], bounds[1:]), fit, max_rounds, cap
-        )
+        if isinstance(speed, PathSpeed) and np.isin(knots, speed.breaks).all() and (
+            speed.breaks[0] == knots[0] and speed.breaks[-1] == knots[-1]
+        ):
+            # Cells are parts of the speed's pieces, each with the Chebyshev series of the
+            # squared speed rebased onto it: the speeds at the nodes are one matrix product
+            # and a square root, and a halved cell's halves get theirs by two more.
+            coef = speed.coefficients
+            if per_segment > 1:
+                parts = [coef @ _rebase(k / per_segment, (k + 1) / per_segment).T for k in range(per_segment)]
+                coef = np.stack(parts, axis=1).reshape(-1, _G_DEGREE + 1)
+            lo, hi = _parts(speed.breaks, per_segment)
+            cap = max(cap, len(lo))
+
+            def fit(lo: Array, hi: Array, coef: Array, round_: int) -> tuple[Array, Array, Array]:
+                f = coef @ _G_AT_X.T
+                np.sqrt(np.maximum(f, 0.0, out=f), out=f)
+                return (*judge(f, lo, hi, round_), coef)
+
+            c_lo, c_hi, self.coefficients, self.unresolved = _refine(
+                lo, hi, coef, fit, max_rounds, cap, split=_split_series
+            )
+        else:
+            lo, hi = _parts(knots, per_segment)
+            cap = max(cap, len(lo))
+            bounds = _speeds(speed, np.append(lo, knots[-1]))
+
+            def fit(lo: Array, hi: Array, ends: tuple[Array, Array], round_: int) -> tuple[Array, ...]:
+                f = _node_speeds(speed, lo, hi, *ends, knots[0], knots[-1])
+                return (*judge(f, lo, hi, round_), f)
+
+            c_lo, c_hi, self.coefficients, self.unresolved = _refine(
+                lo, hi, (bounds[:-1], bounds[1:]), fit, max_rounds, cap
+            )
         if self.unresolved:
             warnings.warn(
                 f"constant speed: {self.unresolved} of {len(c_lo)} arc-length cells are coarser than "
@@ -227,15 +259,18 @@ def _refine(
     fit: Callable[..., tuple[Array, Array, Array | None]],
     max_rounds: int,
     cap: int,
+    split: Callable[[Array], Any] | None = None,
 ) -> tuple[Array, Array, Array, int]:
     """Halve the sorted, adjacent intervals ``[lo, hi]`` until ``fit`` accepts them all.
 
     ``fit(lo, hi, ends, round) -> (ok, kept, nodes)`` judges intervals of one round: ``ok``
     which to accept, ``kept (C, ...)`` what to keep of each, and ``nodes (C, n + 1, ...)``
     its values at the Lobatto nodes, whose ends and middle are the halves' ends (``ends``
-    of the next round; ``None`` where ``fit`` takes no ends). Halving stops after
-    ``max_rounds`` and before the intervals would number more than ``cap``; what is then
-    still rejected is accepted too, and counted. Returns the accepted intervals sorted,
+    of the next round; ``None`` where ``fit`` takes no ends), or, with ``split``, what
+    ``split(nodes[rejected])`` makes of them for the halves (interleaved as :func:`_halves`).
+    Halving stops after ``max_rounds`` and before the intervals would number more than
+    ``cap``; what is then still rejected is accepted too, and counted. Returns the accepted
+    intervals sorted,
     ``lo``, ``hi`` and ``kept``, and that count.
     """
     parts: list[tuple[Array, Array, Array]] = []
@@ -252,7 +287,9 @@ def _refine(
         if not bad.any():
             break
         lo, hi = _halves(lo[bad], hi[bad])
-        if nodes is not None:
+        if split is not None:
+            ends = split(nodes[bad])
+        elif nodes is not None:
             n = nodes.shape[1] - 1
             ends = _halves(nodes[bad, 0], nodes[bad, n], nodes[bad, n // 2])
     c_lo, c_hi, c_keep = (np.concatenate(p) for p in zip(*parts))
@@ -269,6 +306,27 @@ def _halves(lo: Array, hi: Array, mid: Array | None = None) -> tuple[Array, Arra
     return np.stack([lo, mid], axis=1).reshape(shape), np.stack([mid, hi], axis=1).reshape(shape)
 
 
+def _parts(knots: Array, per_segment: int) -> tuple[Array, Array]:
+    """Starts and ends of ``per_segment`` equal parts of each knot segment, in order."""
+    frac = np.arange(per_segment) / per_segment
+    lo = (knots[:-1, None] + np.diff(knots)[:, None] * frac[None, :]).reshape(-1)
+    return lo, np.append(lo[1:], knots[-1])
+
+
+def _rebase(a: float, b: float) -> Array:
+    """``(G + 1, G + 1)``: Chebyshev coefficients (degree ``_G_DEGREE``) on ``[-1, 1]`` -> those
+    of the same polynomial on the part from fraction ``a`` to ``b`` of it, as the new
+    ``[-1, 1]`` (exact: the polynomial is interpolated at as many points as it has terms)."""
+    x = -1.0 + 2.0 * (a + (b - a) * 0.5 * (_lobatto(_G_DEGREE) + 1.0))
+    T, _ = _chebyshev_basis(x, _G_DEGREE)
+    return _values_to_coefficients(_G_DEGREE) @ T
+
+
+def _split_series(coef: Array) -> Array:
+    """The squared speed's series on the halves of cells, ``(2 C, G + 1)``, interleaved."""
+    return np.stack([coef @ _G_HALVES[0].T, coef @ _G_HALVES[1].T], axis=1).reshape(-1, coef.shape[1])
+
+
 def _speeds(speed: Callable[[Array], Array], t: Array) -> Array:
     """``speed`` at sorted times ``t``, a chunk at a time, clipped at zero."""
     out = np.empty(len(t))
@@ -281,8 +339,7 @@ def _node_speeds(
     speed: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Array, f_hi: Array, t0: float, t1: float
 ) -> Array:
     """Speeds ``(C, 2 DEGREE + 1)`` at every cell's Lobatto nodes ``_X``: the ends given, the
-    inner nodes computed over sorted times in chunks (cells are sorted and disjoint). A
-    :class:`PathSpeed` computes them per cell (:meth:`PathSpeed.at_nodes`)."""
+    inner nodes computed over sorted times in chunks (cells are sorted and disjoint)."""
     n = len(_X) - 1
     out = np.empty((len(lo), n + 1))
     out[:, 0], out[:, -1] = f_lo, f_hi
@@ -290,9 +347,6 @@ def _node_speeds(
     inner = _X[1:-1]
     for a in range(0, len(lo), step):
         cl, ch = lo[a : a + step], hi[a : a + step]
-        if isinstance(speed, PathSpeed):
-            out[a : a + step, 1:-1] = speed.at_nodes(cl, ch, inner, t0, t1)
-            continue
         t = np.clip(0.5 * (cl + ch)[:, None] + 0.5 * (ch - cl)[:, None] * inner[None, :], t0, t1)
         out[a : a + step, 1:-1] = np.asarray(speed(t.reshape(-1)), dtype=np.float64).reshape(t.shape)
     np.maximum(out, 0.0, out=out)
@@ -301,6 +355,24 @@ def _node_speeds(
 
 _Q_DEGREE = 6  # Chebyshev-Lobatto degree of the orientation on a piece
 _G_DEGREE = 16  # of the squared speed: |P'|^2 has degree 10, over |P|^4, and |v|^2 degree 4
+
+
+@dataclass(frozen=True)
+class SegmentOrientations:
+    """What a curve knows of its orientation on each knot segment without a general
+    evaluation (a spherical Bezier: its keys, the first and last control arcs, and
+    geodesic midpoints), for :class:`PathSpeed`'s orientation interpolant.
+
+    ``keys (N, 4)``: the orientation at the knots; ``leave``, ``arrive (N - 1, 4)``: ``dq/dt``
+    (1/s) where each segment leaves its first knot and reaches its second; ``inner
+    (N - 1, 3, 4)``: the orientation a quarter, half and three quarters of the way through
+    each segment (in time). All exact, up to rounding.
+    """
+
+    keys: Array
+    leave: Array
+    arrive: Array
+    inner: Array
 
 
 class PathSpeed:
@@ -312,10 +384,17 @@ class PathSpeed:
     interpolant ``P`` (see :class:`_OrientationInterpolant`) it is a polynomial of degree
     10 (``4 |P'|^2``, up to ``P``'s normalisation) plus the quartic ``|v|^2`` of a cubic
     position segment. So ``g`` is interpolated at 17 Chebyshev-Lobatto points per piece,
-    which costs no exact evaluation beyond the orientation's 6 per segment and the
+    which costs no exact evaluation beyond the orientation interpolant's and the
     velocities at the nodes, and a speed is then a polynomial and a square root. The
     interpolant's top two coefficients measure what is not polynomial; a piece where they
     exceed ``rtol`` of its largest ``g`` is halved (at most ``max_splits`` times).
+
+    ``orientation(t) -> (M, 4)`` and ``velocity(t) -> (M, 3)`` are the exact curves at
+    times inside the knots. What the curves know per knot segment saves evaluating them:
+    ``segments`` (:class:`SegmentOrientations`) gives the orientation interpolant its data
+    on the knot segments, and ``velocity_polynomials (N - 1, 3, 3)`` the velocity (m/s) on
+    each as monomial coefficients in the segment's parameter ``u`` in [0, 1] (constant,
+    linear, quadratic term of each coordinate), used on pieces inside one segment.
     """
 
     def __init__(
@@ -327,13 +406,18 @@ class PathSpeed:
         length_scale: float = 1.0,
         rtol: float = 1e-9,
         max_splits: int = 12,
+        segments: SegmentOrientations | None = None,
+        velocity_polynomials: Array | None = None,
     ) -> None:
         if mode not in MODES:
             raise CamsmoothError(f"unknown speed mode {mode!r}; choose one of {', '.join(MODES)}")
         knots = np.asarray(knots, dtype=np.float64)
         self._velocity = None if mode == "rotation" else velocity
+        self._knots = knots
+        self._velocity_polynomials = None if mode == "rotation" else velocity_polynomials
         self._weight = float(length_scale) ** 2 if mode == "both" else 1.0
-        self._rotation = None if mode == "position" else _OrientationInterpolant(knots, orientation)
+        self._rotation = (None if mode == "position"
+                          else _OrientationInterpolant(knots, orientation, segments=segments))
         breaks = knots if self._rotation is None else self._rotation.breaks
         lo, hi = breaks[:-1], breaks[1:]
         to_coef = _values_to_coefficients(_G_DEGREE)
@@ -403,7 +487,9 @@ class PathSpeed:
             cl, ch = lo[a : a + step, None], hi[a : a + step, None]
             t = 0.5 * (cl + ch) + 0.5 * (ch - cl) * x[None, :]
             t[:, 0], t[:, -1] = cl[:, 0], ch[:, 0]
-            if self._velocity is not None:
+            if self._velocity is not None and on_pieces and self._velocity_polynomials is not None:
+                g[a : a + step] = self._speed_squared_on_pieces(t)
+            elif self._velocity is not None:
                 v = np.asarray(self._velocity(t.reshape(-1)), dtype=np.float64)
                 g[a : a + step] = np.einsum("ij,ij->i", v, v).reshape(t.shape)
             if self._rotation is not None:
@@ -412,39 +498,79 @@ class PathSpeed:
                 g[a : a + step] += self._weight * w2
         return g
 
+    def _speed_squared_on_pieces(self, t: Array) -> Array:
+        """``|v|^2`` at the times ``t (P, K)`` of pieces (each inside one knot segment), from
+        the velocity's polynomial on the segment: one segment search per piece, not per time."""
+        knots = self._knots
+        seg = np.clip(np.searchsorted(knots, 0.5 * (t[:, 0] + t[:, -1]), side="right") - 1, 0, len(knots) - 2)
+        u = np.clip((t - knots[seg, None]) / (knots[seg + 1] - knots[seg])[:, None], 0.0, 1.0)
+        c = self._velocity_polynomials[seg]  # (P, 3, 3): constant, linear, quadratic term of v
+        out = np.zeros(t.shape)
+        for k in range(3):
+            vk = c[:, 2, None, k] * u
+            vk += c[:, 1, None, k]
+            vk *= u
+            vk += c[:, 0, None, k]
+            out += vk * vk
+        return out
+
 
 class _OrientationInterpolant:
     """Piecewise Chebyshev interpolant ``P`` of the orientation, for its angular speed.
 
-    Degree 6 at Chebyshev-Lobatto points of each knot segment (6 exact orientations per
-    segment: the pose sampler's polynomial table takes some 40 with its checks), a piece
-    halved while the degree-3 interpolant on every other node misses the orientation at the
-    nodes between by more than ``rtol`` of the piece's rotation (plus rounding). Kept at
-    degree 6 the interpolant is far closer, and ``|omega| = 2 |vec(P' P*)| / |P|^2`` agrees
-    with the exact jets to about 5e-7 relative (tested at 1e-6; degree 8 gives 1e-8 for a
-    third more exact evaluations, which the 1e-4 of the arc-length cells does not need).
-    At most ``max_splits`` halvings and 16 pieces per segment plus 4096.
+    Degree 6 on each knot segment. Given ``segments`` (:class:`SegmentOrientations`: the
+    orientations at the knots and at a quarter, half and three quarters of each segment,
+    and ``dq/dt`` at its ends, all known without a general evaluation), ``P`` is the
+    Hermite interpolant of those 5 values and 2 derivatives (inner nodes
+    ``_HERMITE_INNER``); without them, the Chebyshev-Lobatto interpolant of 7 values (5
+    exact orientations inside; the pose sampler's polynomial table takes some 40 per
+    segment with its checks). A segment passes when a cubic misses the orientations by at
+    most ``rtol`` of its rotation (plus rounding): the Lobatto cubic on every other node, at
+    the nodes between, or the Hermite cubic of the end data alone, at the inner nodes, with
+    ``rtol`` times the ratio of the two checks' node polynomials (``_HERMITE_SLACK``, 4: the
+    same bound on the fourth derivative). One that fails is halved, and its halves take the
+    Lobatto form (their middles' derivatives are not known). Kept at degree 6 the
+    interpolant is far closer, and ``|omega| = 2 |vec(P' P*)| / |P|^2`` agrees with the
+    exact jets to about 5e-7 relative (tested at 1e-6; the 1e-4 of the arc-length cells
+    needs far less). At most ``max_splits`` halvings and 16 pieces per segment plus 4096.
     """
 
     def __init__(
-        self, knots: Array, orientation: Callable[[Array], Array], rtol: float = 1e-4, max_splits: int = 12
+        self,
+        knots: Array,
+        orientation: Callable[[Array], Array],
+        rtol: float = 1e-4,
+        max_splits: int = 12,
+        segments: SegmentOrientations | None = None,
     ) -> None:
-        ends = _curve_values(orientation, knots)
+        ends = _curve_values(orientation, knots) if segments is None else segments.keys
         inner = _lobatto(_Q_DEGREE)[1:-1]
         check = _nested_check(_Q_DEGREE)
         to_coef = _values_to_coefficients(_Q_DEGREE)
+        tiny = 64 * np.finfo(np.float64).eps
 
-        def fit(lo: Array, hi: Array, ends: tuple[Array, Array], round_: int) -> tuple[Array, Array, Array]:
+        def lobatto(lo: Array, hi: Array, ends: tuple[Array, Array]) -> tuple[Array, Array, Array]:
             f = np.empty((len(lo), _Q_DEGREE + 1, 4))
             f[:, 0], f[:, -1] = ends
-            step = max(1, _CHUNK // (_Q_DEGREE - 1))
-            for a in range(0, len(lo), step):
-                cl, ch = lo[a : a + step, None], hi[a : a + step, None]
-                t = 0.5 * (cl + ch) + 0.5 * (ch - cl) * inner[None, :]
-                f[a : a + step, 1:-1] = _curve_values(orientation, t.reshape(-1)).reshape(*t.shape, 4)
+            f[:, 1:-1] = _orientations(orientation, lo, hi, inner)
             miss = np.abs(_along_nodes(check, f)).max(axis=(1, 2))
             turn = np.linalg.norm(np.diff(f, axis=1), axis=2).sum(axis=1)
-            return miss <= rtol * turn + 64 * np.finfo(np.float64).eps, _along_nodes(to_coef, f), f
+            return miss <= rtol * turn + tiny, _along_nodes(to_coef, f), f
+
+        def hermite(lo: Array, hi: Array, ends: tuple[Array, Array]) -> tuple[Array, Array, Array]:
+            # values at -1, the inner nodes and 1, then the x-derivatives at -1 and 1
+            half = (0.5 * (hi - lo))[:, None]
+            f = np.empty((len(lo), len(_HERMITE_INNER) + 4, 4))
+            f[:, 0], f[:, -3] = ends
+            f[:, 1:-3] = segments.inner
+            f[:, -2], f[:, -1] = segments.leave * half, segments.arrive * half
+            miss = np.abs(_along_nodes(_HERMITE_CHECK, f)).max(axis=(1, 2))
+            values = f[:, :-2]
+            turn = np.linalg.norm(np.diff(values, axis=1), axis=2).sum(axis=1)
+            return miss <= _HERMITE_SLACK * rtol * turn + tiny, _along_nodes(_HERMITE_TO_COEF, f), values
+
+        def fit(lo: Array, hi: Array, ends: tuple[Array, Array], round_: int) -> tuple[Array, Array, Array]:
+            return (hermite if segments is not None and round_ == 0 else lobatto)(lo, hi, ends)
 
         c_lo, _, self.coefficients, _ = _refine(
             knots[:-1], knots[1:], (ends[:-1], ends[1:]), fit, max_splits, 16 * (len(knots) - 1) + 4096
@@ -471,6 +597,51 @@ class _OrientationInterpolant:
         D = np.einsum("mk,mkc->mc", dT, c) * self.scale[i][:, None]
         return _omega_squared(P, D).reshape(t.shape)
 
+
+
+def _hermite_maps(n: int, inner: Array) -> tuple[Array, Array, float]:
+    """For data ``[f(-1), f(inner...), f(1), f'(-1), f'(1)]`` (``K = len(inner) + 4`` rows):
+
+    * ``to_coef (n + 1, K)``: the Chebyshev coefficients of the degree-``n`` Hermite
+      interpolant (``n + 1 = K``);
+    * ``check (len(inner), K)``: the miss of the cubic Hermite interpolant of the end data
+      alone at each inner node;
+    * ``slack``: how much larger that miss is than the miss of the Lobatto check (the cubic
+      on every other degree-6 Lobatto node, at the nodes between) for the same fourth
+      derivative: the ratio of the largest node polynomials at the checked points,
+      ``(x^2 - 1)^2`` against ``prod (x - x_even)``.
+    """
+    x = np.concatenate([[-1.0], inner, [1.0]])
+    ends = np.array([-1.0, 1.0])
+
+    def conditions(degree: int, values: Array) -> Array:
+        T, _ = _chebyshev_basis(values, degree)
+        _, dT = _chebyshev_basis(ends, degree)
+        return np.vstack([T, dT])
+
+    K = len(x) + 2
+    to_coef = np.linalg.inv(conditions(n, x))
+    cubic = np.linalg.inv(conditions(3, ends))  # data [f(-1), f(1), f'(-1), f'(1)] -> coefficients
+    T_inner, _ = _chebyshev_basis(inner, 3)
+    check = np.zeros((len(inner), K))
+    check[:, 1 : len(x) - 1] = np.eye(len(inner))
+    check[:, [0, len(x) - 1, K - 2, K - 1]] -= T_inner @ cubic
+    lob = _lobatto(_Q_DEGREE)
+    lobatto_node = np.prod(lob[1::2, None] - lob[None, ::2], axis=1)
+    slack = float(np.abs((inner**2 - 1.0) ** 2).max() / np.abs(lobatto_node).max())
+    return to_coef, check, slack
+
+
+def _orientations(orientation: Callable[[Array], Array], lo: Array, hi: Array, x: Array) -> Array:
+    """``orientation`` at the points ``x`` (in ``(-1, 1)``) of each interval ``[lo, hi]``,
+    ``(C, len(x), 4)``, a chunk of sorted times at a time."""
+    out = np.empty((len(lo), len(x), 4))
+    step = max(1, _CHUNK // len(x))
+    for a in range(0, len(lo), step):
+        cl, ch = lo[a : a + step, None], hi[a : a + step, None]
+        t = 0.5 * (cl + ch) + 0.5 * (ch - cl) * x[None, :]
+        out[a : a + step] = _curve_values(orientation, t.reshape(-1)).reshape(*t.shape, 4)
+    return out
 
 def _along_nodes(M: Array, f: Array) -> Array:
     """``M (K, J)`` applied to the node axis of ``f (P, J, C)``: ``(P, K, C)``, as one
@@ -596,3 +767,11 @@ def ease_profile(x: Array, ease: float) -> Array:
     body = v * (0.5 * ease + (x - ease))
     tail = 1.0 - v * ramp(np.minimum(1.0 - x, ease) / ease)
     return np.where(x < ease, head, np.where(x > 1.0 - ease, tail, body))
+
+
+# Inner nodes of the orientation's Hermite form: a quarter, half and three quarters of the way.
+_HERMITE_INNER = np.array([-0.5, 0.0, 0.5])
+_HERMITE_TO_COEF, _HERMITE_CHECK, _HERMITE_SLACK = _hermite_maps(_Q_DEGREE, _HERMITE_INNER)
+# The squared speed's series at the arc-length nodes, and onto the halves of its interval.
+_G_AT_X = _chebyshev_basis(_X, _G_DEGREE)[0]
+_G_HALVES = (_rebase(0.0, 0.5), _rebase(0.5, 1.0))

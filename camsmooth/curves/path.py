@@ -8,12 +8,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from camsmooth.curves.arclength import MODES, ArcLengthTable, PathSpeed, ease_profile
+from camsmooth.curves.arclength import MODES, ArcLengthTable, PathSpeed, SegmentOrientations, ease_profile
 from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached, fit_pieces
 from camsmooth.curves.sbezier import SphericalBezier, check_range, evaluate_located
 from camsmooth.errors import CamsmoothError
-from camsmooth.geometry.quaternion import angle, conjugate, multiply
+from camsmooth.geometry.quaternion import angle, conjugate, log, multiply
 from camsmooth.timebase import TimeOrigin
 from camsmooth.trajectory import Camera, Trajectory, check_times
 
@@ -324,8 +324,12 @@ class PosePath:
                 idx, u = ocurve.locate(t, True)
                 return evaluate_located(ocurve.keys, ocurve.a, ocurve.b, idx, u)
 
+            # what the curves give per segment without evaluating them (see PathSpeed)
+            segments = None if mode == "position" else _segment_orientations(ocurve)
+            velocities = None if mode == "rotation" else _velocity_polynomials(pcurve)
             speed = PathSpeed(mode, np.asarray(ocurve.times), orientation,
-                              lambda t: pcurve.velocity(t, clamp=True), 1.0 if L is None else L)
+                              lambda t: pcurve.velocity(t, clamp=True), 1.0 if L is None else L,
+                              segments=segments, velocity_polynomials=velocities)
             self._arc[key] = ArcLengthTable(np.asarray(ocurve.times), speed)
         return self._arc[key]
 
@@ -419,6 +423,56 @@ class PosePath:
             return self._sampled(out_t, q, p, meta, None, copy=times is not None)
         clock_t = given_t if times is not None else self._clock(out_t)
         return self._sampled(clock_t, q, p, meta, self.time_origin, copy=times is not None)
+
+
+def _velocity_polynomials(curve: HermiteCurve) -> Array:
+    """The velocity (m/s) on each segment of ``curve`` as monomial coefficients in the
+    segment's parameter ``u`` in [0, 1], ``(N - 1, 3, 3)``: constant, linear, quadratic term."""
+    c = np.asarray(curve.coefficients, dtype=np.float64)  # position: (N - 1, 4, 3) in u
+    h = np.diff(np.asarray(curve.times, dtype=np.float64))[:, None, None]
+    return c[:, 1:] * np.array([1.0, 2.0, 3.0])[None, :, None] / h
+
+
+def _segment_orientations(curve: SphericalBezier) -> SegmentOrientations | None:
+    """What :class:`PathSpeed` needs of ``curve`` on each segment, without De Casteljau's
+    trigonometry: the keys; ``dq/dt`` where a segment leaves its first key and reaches its
+    second (the cubic starts along its first control arc at three times its rate,
+    ``3 q_n log(q_n* a_n) / h_n``, and ends along ``b_n -> q_{n+1}``); and the segment at
+    ``u = 1/4, 1/2, 3/4``, where every slerp of the construction is one or two geodesic
+    midpoints ``(p + q) / |p + q|``. ``None`` where two control points are nearly opposite
+    (a midpoint there would lose digits)."""
+    keys, a, b = (np.asarray(x, dtype=np.float64) for x in (curve.keys, curve.a, curve.b))
+    q0, q1 = keys[:-1], keys[1:]
+    least = [1.0]
+
+    def mid(p: Array, q: Array) -> Array:  # on component-first (4, N - 1) copies: contiguous rows
+        m = p + q
+        n = np.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2] + m[3] * m[3])
+        least[0] = min(least[0], float(n.min()) if n.size else 1.0)
+        m /= n
+        return m
+
+    k0, ka, kb, k1 = (np.ascontiguousarray(x.T) for x in (q0, a, b, q1))
+    with np.errstate(divide="ignore", invalid="ignore"):  # opposite points: None below
+        m0, m1, m2 = mid(k0, ka), mid(ka, kb), mid(kb, k1)
+        half = mid(mid(m0, m1), mid(m1, m2))
+        p01, p11, p21 = mid(k0, m0), mid(ka, m1), mid(kb, m2)  # u = 1/4
+        p02, p12 = mid(p01, mid(p01, p11)), mid(p11, mid(p11, p21))
+        quarter = mid(p02, mid(p02, p12))
+        p01, p11, p21 = mid(m0, ka), mid(m1, kb), mid(m2, k1)  # u = 3/4
+        p02, p12 = mid(mid(p01, p11), p11), mid(mid(p11, p21), p21)
+        three = mid(mid(p02, p12), p12)
+    if least[0] < 1e-3:
+        return None
+    rate = 3.0 / np.diff(np.asarray(curve.times, dtype=np.float64))[:, None]
+
+    def along(p: Array, q: Array, at: Array) -> Array:  # at * (0, log(p* q)) * rate
+        v = np.zeros((len(p), 4))
+        v[:, 1:] = log(multiply(conjugate(p), q)) * rate
+        return multiply(at, v)
+
+    inner = np.stack([quarter.T, half.T, three.T], axis=1)
+    return SegmentOrientations(keys, along(q0, a, q0), along(b, q1, q1), inner)
 
 
 MAX_SAMPLES = 50_000_000  # about 10 GB of samples and temporaries: beyond it, refuse up front
