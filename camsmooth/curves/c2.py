@@ -56,7 +56,7 @@ from numpy.typing import NDArray
 from camsmooth.curves.sbezier import SphericalBezier, control_points
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
-from camsmooth.geometry.quaternion import QuatArray
+from camsmooth.geometry.quaternion import QuatArray, QuatLike
 from camsmooth.geometry.rotations import matrix_from_quat
 
 Array = NDArray[np.float64]
@@ -323,7 +323,7 @@ class C2SphericalBezier(SphericalBezier):
 
     kind = "c2"
 
-    def __init__(self, times, quaternions, end: str = "natural") -> None:  # noqa: ANN001
+    def __init__(self, times: QuatLike, quaternions: QuatLike, end: str = "natural") -> None:
         super().__init__(times, quaternions, end)
         if qt.is_tensor(self.keys):
             raise CamsmoothError("the C2 curve is built on NumPy arrays (convert tensors first)")
