@@ -16,6 +16,7 @@ import camsmooth
 from camsmooth.curves import jets
 from camsmooth.curves.c2 import C2SphericalBezier, end_second_derivatives, inverse_right_jacobian
 from camsmooth.curves.hermite import HermiteCurve
+from camsmooth.curves.kinds import CURVES
 from camsmooth.curves.sbezier import SphericalBezier, de_casteljau_jet
 from camsmooth.fitting.options import CURVE_CHOICES
 from camsmooth.geometry import quaternion as qt
@@ -255,7 +256,7 @@ def _real_motion(n: int = 60, origin: float = 0.0) -> Trajectory:
 
 
 def test_fit_with_the_c2_curve_is_c2_and_unchanged_by_unix_or_nanosecond_clocks():
-    assert CURVE_CHOICES == ("bezier", "c2")
+    assert CURVE_CHOICES == CURVES == ("bezier", "c2")  # the option type and the builders agree
     traj = _real_motion()
     path = camsmooth.fit(traj, curve="c2")
     assert isinstance(path.orientation_curve, C2SphericalBezier)

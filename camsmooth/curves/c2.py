@@ -231,15 +231,13 @@ def _fd_jacobian(times: Array, keys: Array, v: Array, end: str, r0: Array):  # -
                     rows.append(3 * k + e)
                     cols.append(3 * j + d)
                     vals.append(dr[k, e])
-    if end == "clamped":  # the ends are held: identity rows
-        for k in (0, m - 1):
-            keep = [~np.isin(r, [3 * k, 3 * k + 1, 3 * k + 2]) for r in rows]
-            rows = [r[f] for r, f in zip(rows, keep)]
-            cols = [c[f] for c, f in zip(cols, keep)]
-            vals = [x[f] for x, f in zip(vals, keep)]
-            rows.append(3 * k + np.arange(3))
-            cols.append(3 * k + np.arange(3))
-            vals.append(np.ones(3))
+    if end == "clamped":
+        # The ends are held: their residual rows are identically zero above, so the summed
+        # duplicates of the COO matrix leave exactly the identity there.
+        held = 3 * np.array([0, m - 1])[:, None] + np.arange(3)
+        rows.append(held.ravel())
+        cols.append(held.ravel())
+        vals.append(np.ones(held.size))
     jac = sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                             shape=(3 * m, 3 * m))
     return jac.tocsc()
