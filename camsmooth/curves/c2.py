@@ -51,8 +51,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
+from camsmooth.curves.gaps import bridge_orientations
 from camsmooth.curves.sbezier import SphericalBezier, control_points
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
@@ -321,9 +322,13 @@ class C2SphericalBezier(SphericalBezier):
 
     kind = "c2"
 
-    def __init__(self, times: QuatLike, quaternions: QuatLike, end: str = "natural") -> None:
-        super().__init__(times, quaternions, end)
+    def __init__(self, times: QuatLike, quaternions: QuatLike, end: str = "natural",
+                 breaks: ArrayLike | None = None) -> None:
+        super().__init__(times, quaternions, end, breaks)
         if qt.is_tensor(self.keys):
             raise CamsmoothError("the C2 curve is built on NumPy arrays (convert tensors first)")
         self.tangents, self.solve = solve_tangents(self.times, self.keys, end)
         self.a, self.b = controls_from_tangents(self.times, self.keys, self.tangents)
+        if len(self.breaks):
+            # the tangents are solved across the gaps; the gaps themselves are bridged
+            bridge_orientations(self.times, self.keys, self.a, self.b, self.breaks, natural_runs=False)

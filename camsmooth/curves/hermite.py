@@ -23,8 +23,9 @@ End conditions as for orientations: ``natural`` (zero acceleration at the ends),
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
+from camsmooth.curves.gaps import bridge_positions, runs_between
 from camsmooth.curves.sbezier import END_CONDITIONS, KnotCurve, locate_segments
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
@@ -104,10 +105,15 @@ def _pchip_edge(h0: float, h1: float, d0: NDArray, d1: NDArray) -> NDArray:
 
 
 class HermiteCurve(KnotCurve):
-    """A C1 piecewise cubic through ``positions (N, 3)`` at ``times (N,)`` seconds."""
+    """A C1 piecewise cubic through ``positions (N, 3)`` at ``times (N,)`` seconds.
+
+    ``breaks``: segments that are gaps (NumPy only): each run between them gets its own
+    tangents (natural at the gaps) and each gap a monotone bridge on the chord
+    (:mod:`camsmooth.curves.gaps`)."""
 
     def __init__(
-        self, times: QuatLike, positions: QuatLike, end: str = "natural", tangents: str = "bessel"
+        self, times: QuatLike, positions: QuatLike, end: str = "natural", tangents: str = "bessel",
+        breaks: ArrayLike | None = None,
     ) -> None:
         t, p = qt.asarray(times), qt.asarray(positions)
         xp = qt.namespace(t, p)
@@ -131,6 +137,10 @@ class HermiteCurve(KnotCurve):
                 )
         h = t[1:] - t[:-1]
         d = (p[1:] - p[:-1]) / h[:, None]
+        self.breaks = np.zeros(0, np.intp) if breaks is None else np.asarray(breaks, dtype=np.intp)
+        if len(self.breaks):
+            self._split(t, p, end, tangents)
+            return
         if tangents == "pchip":
             m = pchip_tangents(np.asarray(h), np.asarray(d), end)
             m = xp.asarray(m, dtype=p.dtype) if qt.is_tensor(p) else m
@@ -157,6 +167,32 @@ class HermiteCurve(KnotCurve):
             ],
             axis=1,
         )
+
+    def _split(self, t: NDArray[np.float64], p: NDArray[np.float64], end: str, tangents: str) -> None:
+        """A curve per run between the gaps (natural where it meets a gap; at rest at the
+        path's own ends when ``clamped``), and monotone bridges across the gaps."""
+        n = len(t)
+        m = np.zeros_like(p)
+        for lo, hi in runs_between(n, self.breaks):
+            if hi > lo:
+                run = HermiteCurve(t[lo : hi + 1], p[lo : hi + 1], "natural", tangents)
+                m[lo : hi + 1] = run.tangents
+        if end == "clamped":
+            m[0] = m[-1] = 0.0
+        h = (t[1:] - t[:-1])[:, None]
+        dp = p[1:] - p[:-1]
+        coefficients = np.stack([p[:-1], h * m[:-1], 3.0 * dp - h * (2.0 * m[:-1] + m[1:]),
+                                 -2.0 * dp + h * (m[:-1] + m[1:])], axis=1)
+        # a key alone between two gaps has no velocity of its own: the bridge takes its chord's
+        chord = dp[self.breaks] / h[self.breaks]
+        lone = np.zeros(n, bool)
+        for lo, hi in runs_between(n, self.breaks):
+            lone[lo] = lone[lo] or lo == hi
+        out = np.where(lone[self.breaks][:, None], chord, m[self.breaks])
+        into = np.where(lone[self.breaks + 1][:, None], chord, m[self.breaks + 1])
+        coefficients[self.breaks] = bridge_positions(t, p, out, into, self.breaks)
+        self.times, self.keys, self.tangents, self.end, self.kind = t, p, m, end, tangents
+        self.coefficients = coefficients
 
     def derivative(self, t: QuatLike, order: int = 0, clamp: bool = False) -> QuatArray:
         """The ``order``-th time derivative (0: position, m; 1: velocity, m/s; ...)."""

@@ -4,6 +4,8 @@ acceleration, :mod:`camsmooth.curves.c2`), with the position tangents that go wi
 
 from __future__ import annotations
 
+from numpy.typing import ArrayLike
+
 from camsmooth.curves.c2 import C2SphericalBezier
 from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
@@ -16,12 +18,13 @@ DEFAULT_TANGENTS = {"bezier": "bessel", "c2": "spline"}
 
 
 def orientation_curve(times: QuatLike, quaternions: QuatLike, end: str = "natural",
-                      curve: str = "bezier") -> SphericalBezier:
-    """The orientation curve named ``curve`` through ``quaternions`` at ``times`` (seconds)."""
+                      curve: str = "bezier", breaks: ArrayLike | None = None) -> SphericalBezier:
+    """The orientation curve named ``curve`` through ``quaternions`` at ``times`` (seconds);
+    ``breaks``: segments bridged as gaps (:mod:`camsmooth.curves.gaps`)."""
     if curve == "bezier":
-        return SphericalBezier(times, quaternions, end)
+        return SphericalBezier(times, quaternions, end, breaks)
     if curve == "c2":
-        return C2SphericalBezier(times, quaternions, end)
+        return C2SphericalBezier(times, quaternions, end, breaks)
     raise CamsmoothError(f"unknown curve {curve!r}; choose one of {', '.join(CURVES)}")
 
 

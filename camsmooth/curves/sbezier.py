@@ -46,6 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.curves import jets
+from camsmooth.curves.gaps import bridge_orientations
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import LiftReport, lift
@@ -54,6 +55,9 @@ from camsmooth.timebase import format_seconds
 
 END_CONDITIONS = ("natural", "clamped", "closed")
 CLOSED_TOL_RAD = 1e-6  # how close the last key must be to the first for a closed curve
+
+
+WRAP_ARC = np.pi / 4  # half-angle of a rescaled arc beyond which the tangent is averaged linearly
 
 
 def tangent_control_points(q_prev: QuatArray, q_mid: QuatArray, q_next: QuatArray, h_in: QuatArray,
@@ -69,19 +73,35 @@ def tangent_control_points(q_prev: QuatArray, q_mid: QuatArray, q_next: QuatArra
     hbar = span / 2.0
     w_in = (h_out / span)[..., None]
     w_out = (h_in / span)[..., None]
-    m = w_in * qt.exp(v_in * (hbar / h_in)[..., None]) + w_out * qt.exp(v_out * (hbar / h_out)[..., None])
+    s_in, s_out = (hbar / h_in)[..., None], (hbar / h_out)[..., None]
+    m = w_in * qt.exp(v_in * s_in) + w_out * qt.exp(v_out * s_out)
     L = qt.log(m / xp.sqrt(xp.sum(m * m, axis=-1, keepdims=True)))
+    # Next to a step many times longer than its neighbour the rescaled arcs pass a quarter
+    # turn and exp() wraps them: there the average is taken in the tangent space instead
+    # (the same to second order in the arcs, and defined however long the step).
+    far = xp.maximum(xp.sqrt(xp.sum(v_in * v_in, axis=-1, keepdims=True)) * s_in,
+                     xp.sqrt(xp.sum(v_out * v_out, axis=-1, keepdims=True)) * s_out) > WRAP_ARC
+    L = xp.where(far, w_in * v_in * s_in + w_out * v_out * s_out, L)
     a = qt.multiply(q_mid, qt.exp(L * (h_out / hbar)[..., None] / 3.0))
     b = qt.multiply(q_mid, qt.exp(-L * (h_in / hbar)[..., None] / 3.0))
     return a, b
 
 
-def control_points(times: QuatArray, keys: QuatArray, end: str = "natural") -> tuple[QuatArray, QuatArray]:
+def control_points(times: QuatArray, keys: QuatArray, end: str = "natural",
+                   breaks: ArrayLike | None = None) -> tuple[QuatArray, QuatArray]:
     """Inner control points of every segment: ``A[n] = a_n``, ``B[n] = b_{n+1}``.
 
     ``keys`` must already be lifted (consecutive dot products >= 0). Shapes: ``times (N,)``,
-    ``keys (N, 4)``; returns two ``(N-1, 4)`` arrays.
+    ``keys (N, 4)``; returns two ``(N-1, 4)`` arrays. ``breaks``: segments that are gaps,
+    bridged on the geodesic (:mod:`camsmooth.curves.gaps`; NumPy only).
     """
+    a, b = _control_points(times, keys, end)
+    if breaks is not None and len(breaks):
+        bridge_orientations(np.asarray(times), keys, a, b, np.asarray(breaks, dtype=np.intp))
+    return a, b
+
+
+def _control_points(times: QuatArray, keys: QuatArray, end: str) -> tuple[QuatArray, QuatArray]:
     xp = qt.namespace(times, keys)
     if end not in END_CONDITIONS:
         raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CONDITIONS)}")
@@ -157,7 +177,8 @@ class SphericalBezier(KnotCurve):
     unit quaternions on the lifted chain.
     """
 
-    def __init__(self, times: QuatLike, quaternions: QuatLike, end: str = "natural") -> None:
+    def __init__(self, times: QuatLike, quaternions: QuatLike, end: str = "natural",
+                 breaks: ArrayLike | None = None) -> None:
         t = qt.asarray(times)
         q = qt.asquat(quaternions)
         xp = qt.namespace(t)
@@ -182,7 +203,8 @@ class SphericalBezier(KnotCurve):
         self.keys = lifted
         self.end = end
         self.lift_report: LiftReport | None = report
-        self.a, self.b = control_points(t, lifted, end)
+        self.breaks = np.zeros(0, np.intp) if breaks is None else np.asarray(breaks, dtype=np.intp)
+        self.a, self.b = control_points(t, lifted, end, self.breaks)
 
     def locate(self, t: QuatLike, clamp: bool = False) -> tuple[QuatArray, QuatArray]:
         """Segment indices and local parameters ``u`` in [0, 1] of times ``t``."""
@@ -287,7 +309,8 @@ BLOCK = 16384  # keys or samples per block below: one block's temporaries stay i
 
 
 def control_points_blocked(times: NDArray[np.float64], keys: NDArray[np.float64], end: str = "natural",
-                           block: int = BLOCK) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+                           block: int = BLOCK, breaks: ArrayLike | None = None,
+                           ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """:func:`control_points` (NumPy), computed ``block`` keys at a time.
 
     Each block sees one more key on either side, so its interior control points are those
@@ -298,7 +321,7 @@ def control_points_blocked(times: NDArray[np.float64], keys: NDArray[np.float64]
     """
     n = keys.shape[0]
     if end == "closed":
-        return control_points(times, keys, end)
+        return control_points(times, keys, end, breaks)
     a_out = np.empty((n - 1, 4))
     b_out = np.empty((n - 1, 4))
     for s in range(0, n - 1, block):
@@ -309,6 +332,8 @@ def control_points_blocked(times: NDArray[np.float64], keys: NDArray[np.float64]
         # local segment j is global lo + j: drop the block's own (false) end conditions
         a_out[s:e] = a[s - lo : e - lo]
         b_out[s:e] = b[s - lo : e - lo]
+    if breaks is not None and len(breaks):
+        bridge_orientations(times, keys, a_out, b_out, np.asarray(breaks, dtype=np.intp))
     return a_out, b_out
 
 

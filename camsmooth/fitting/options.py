@@ -24,6 +24,10 @@ SmoothFrame = Literal["world", "camera"]
 """What smoothing smooths for positions: camera centres in the world, or the translation in
 the camera frame (``t = -R_cw c``)."""
 
+GapMode = Literal["split", "bridge"]
+"""What a path does at a long gap in time: ``split`` (each side fitted on its own, the path
+crossing on the geodesic between the gap's ends) or ``bridge`` (one C1 curve across)."""
+
 Part = Literal["rotation", "position"]
 """The two parts of a pose that are fitted, each at its own level."""
 
@@ -35,15 +39,18 @@ SMOOTH_END_CHOICES: tuple[str, ...] = get_args(SmoothEnd)
 TANGENT_CHOICES: tuple[str, ...] = get_args(PositionTangents)
 CURVE_CHOICES: tuple[str, ...] = get_args(Curve)
 FRAME_CHOICES: tuple[str, ...] = get_args(SmoothFrame)
+GAP_CHOICES: tuple[str, ...] = get_args(GapMode)
 
 __all__ = [
     "CURVE_CHOICES",
     "END_CHOICES",
     "FRAME_CHOICES",
+    "GAP_CHOICES",
     "SMOOTH_END_CHOICES",
     "TANGENT_CHOICES",
     "Curve",
     "EndCondition",
+    "GapMode",
     "LevelChoice",
     "Part",
     "PositionTangents",

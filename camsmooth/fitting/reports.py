@@ -9,7 +9,7 @@ The index arrays are read-only.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -22,6 +22,11 @@ IntArray = NDArray[np.intp]
 FloatArray = NDArray[np.float64]
 
 SHOWN_FRAMES = 10  # frame indices a summary line lists before "..."
+
+
+def _count(n: int, word: str) -> str:
+    """``1 frame``, ``2 frames``."""
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
 
 
 def frozen_array(values: ArrayLike, dtype: Any) -> NDArray[Any]:
@@ -52,17 +57,32 @@ class RelaxReport:
 
 
 @dataclass(frozen=True, eq=False)
-class HarmCheck:
-    """The do-no-harm check of one part: ``added_jerk_frames`` (the first 50 kept frames
-    where the fit bends more than the input did) and whether the residuals look like motion
-    (the fit may cut real motion)."""
+class NoHarmCheck:
+    """The evidence an ``auto`` level of one part showed (see
+    :mod:`camsmooth.fitting.smoothing.no_harm`): ``passed``, else the ``reason`` in words;
+    ``held_out_ratio``: the smoothed part's held-out error over plain interpolation's (below
+    1: smoothing predicts better); ``residual_noise_ratio``: residual RMS over the noise;
+    ``residual_autocorrelation``: lag-one, within runs; ``motion_correlation``: rank
+    correlation of residual size with the path's bending."""
 
-    added_jerk_frames: IntArray
-    residuals_look_like_motion: bool
+    passed: bool
+    reason: str | None
+    held_out_ratio: float
+    residual_noise_ratio: float
+    residual_autocorrelation: float
+    motion_correlation: float
 
     def to_dict(self) -> dict[str, Any]:
-        return {"added_jerk_frames": self.added_jerk_frames.tolist(),
-                "residuals_look_like_motion": bool(self.residuals_look_like_motion)}
+        return {"passed": bool(self.passed), "reason": self.reason,
+                "held_out_ratio": _finite(self.held_out_ratio),
+                "residual_noise_ratio": _finite(self.residual_noise_ratio),
+                "residual_autocorrelation": _finite(self.residual_autocorrelation),
+                "motion_correlation": _finite(self.motion_correlation)}
+
+
+def _finite(x: float) -> float | None:
+    """A float for JSON: ``None`` where it is not finite (JSON has no infinity)."""
+    return float(x) if np.isfinite(x) else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,8 +95,11 @@ class SmoothingReport:
     neighbours (``rejected_rotation_deg``, ``rejected_position_m``); ``kept_runs``: runs
     of frames that disagree with their neighbours but were kept as real motion (first,
     last frame); ``alternatives_chosen``: frames that use their alternative candidate;
-    ``gaps``: frames after a large time gap (the lift's), bridged by the curve. ``relaxed``
-    and ``checks``: :class:`RelaxReport` and :class:`HarmCheck` per part.
+    ``gaps``: frames after a large time gap (the lift's); ``split_at``: frames after a gap
+    the fit was split at (each side smoothed on its own). ``relaxed`` and ``checks``:
+    :class:`RelaxReport` and :class:`NoHarmCheck` (``None`` for a given level) per part;
+    ``*_held_back``: ``auto`` found no evidence that smoothing that part does no harm and
+    kept its frames (level 0).
     """
 
     rotation_level_s: float
@@ -95,8 +118,11 @@ class SmoothingReport:
     gaps: IntArray
     rotation_relaxed: RelaxReport
     position_relaxed: RelaxReport
-    rotation_check: HarmCheck
-    position_check: HarmCheck
+    rotation_check: NoHarmCheck | None
+    position_check: NoHarmCheck | None
+    rotation_held_back: bool = False
+    position_held_back: bool = False
+    split_at: IntArray = field(default_factory=lambda: frozen_array([], np.intp))
 
     def level(self, part: Part) -> float:
         """The level (s) of ``part``."""
@@ -113,8 +139,17 @@ class SmoothingReport:
             shown = ", ".join(str(int(i)) for i in rejected[:SHOWN_FRAMES])
             more = ", ..." if len(rejected) > SHOWN_FRAMES else ""
             lines.append(f"outliers: {len(rejected)} frames rejected (indices {shown}{more})")
-        if len(self.gaps):
-            lines.append(f"gaps: {len(self.gaps)} bridged, before frames {self.gaps[:SHOWN_FRAMES].tolist()}")
+        if len(self.split_at):
+            lines.append(f"gaps: split before {_count(len(self.split_at), 'frame')} "
+                         f"{self.split_at[:SHOWN_FRAMES].tolist()}; each side smoothed on its own")
+        held = [(name, check) for name, check, back in
+                (("rotation", self.rotation_check, self.rotation_held_back),
+                 ("position", self.position_check, self.position_held_back)) if back]
+        if held:
+            why = "; ".join(f"{name}: {check.reason}" if check is not None and check.reason else name
+                            for name, check in held)
+            lines.append(f"held back {' and '.join(n for n, _ in held)} smoothing, the input is kept "
+                         f"(no evidence it would do no harm: {why})")
         return lines
 
     def summary(self) -> str:
@@ -138,7 +173,10 @@ class SmoothingReport:
             "gaps": self.gaps.tolist(),
             "relaxed": {"rotation": self.rotation_relaxed.to_dict(),
                         "position": self.position_relaxed.to_dict()},
-            "checks": {"rotation": self.rotation_check.to_dict(), "position": self.position_check.to_dict()},
+            "checks": {"rotation": None if self.rotation_check is None else self.rotation_check.to_dict(),
+                       "position": None if self.position_check is None else self.position_check.to_dict()},
+            "held_back": {"rotation": bool(self.rotation_held_back), "position": bool(self.position_held_back)},
+            "split_at": self.split_at.tolist(),
         }
 
 
@@ -205,4 +243,4 @@ class FitReport:
         }
 
 
-__all__ = ["FitReport", "HarmCheck", "KeyframeReport", "RelaxReport", "SmoothingReport", "frozen_array"]
+__all__ = ["FitReport", "NoHarmCheck", "KeyframeReport", "RelaxReport", "SmoothingReport", "frozen_array"]
