@@ -20,7 +20,7 @@ from camsmooth.fitting.smoothing import (
     FrameCurve,
     PenalisedSystem,
     Smoother,
-    _key_roughness,
+    key_roughness,
     difference_operator,
     hermite_basis,
     level_to_lambda,
@@ -168,7 +168,7 @@ def test_gauss_newton_equals_a_dense_reference(robust):
     for it in range(steps):
         keys = SphericalBezier(knots, keys, end).keys
         e = residuals(keys, knots, end, t, q)
-        delta = dense_solve(B, D, h, wr, e, lam, _key_roughness(keys, knots, 3))
+        delta = dense_solve(B, D, h, wr, e, lam, key_roughness(keys, knots, 3))
         keys = qt.multiply(keys, qt.exp(0.5 * delta))
         if robust and it >= 1:
             r = np.linalg.norm(residuals(keys, knots, end, t, q), axis=1)
@@ -214,7 +214,7 @@ def test_cross_validation_equals_dense_held_out_fits():
     keys = sm.fit_rotations(0.5, sm.initial_keys(q), w, iterations=3, robust=False).keys
     got = sm.cv_rotations(taus, keys, w)
     e = residuals(keys, knots, "natural", t, q)
-    g = _key_roughness(SphericalBezier(knots, keys).keys, knots, 3)
+    g = key_roughness(SphericalBezier(knots, keys).keys, knots, 3)
     for tau in taus:
         want = dense_cv(B, D, h, w, e, level_to_lambda(tau, rate), g)
         np.testing.assert_allclose(got[float(tau)], want, rtol=1e-10, atol=TOL)

@@ -113,6 +113,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--keys", default="all", metavar="all|every:K|auto",
                    help="which poses are keys: all (default), every K-th, or auto (with --smooth: "
                    "the fewest keys within --tolerance)")
+    g.add_argument("--gaps", choices=("split", "bridge"), default="split",
+                   help="at a step longer than 4 median steps: split (cross on the shortest arc between "
+                   "the gap's ends, never past them; with --smooth each side is smoothed on its own; "
+                   "default) or bridge (one smooth curve and one fit across)")
     g.add_argument("--smooth-frame", choices=("world", "camera"), default="world",
                    help="with --smooth: smooth the camera centres (world, default) or the translation "
                    "in the camera frame, t = -R c (camera: best for poses relative to one tag at the "
@@ -210,7 +214,7 @@ def _fit_options(args: argparse.Namespace) -> dict:
     smooth = _parse_smooth(args.smooth)
     tolerance = _parse_tolerance(args.tolerance)
     options: dict = {"keys": args.keys, "end": args.end, "position": args.position_tangents, "smooth": smooth,
-                     "curve": args.curve}
+                     "curve": args.curve, "gaps": args.gaps}
     if args.smooth_frame != "world":
         if smooth is None:
             raise CamsmoothError("--smooth-frame applies with --smooth")

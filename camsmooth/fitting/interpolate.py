@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from camsmooth.curves.gaps import gap_segments
 from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.kinds import DEFAULT_TANGENTS, orientation_curve
 from camsmooth.curves.path import PosePath
@@ -14,9 +15,11 @@ from camsmooth.errors import CamsmoothError
 from camsmooth.fitting.options import (
     CURVE_CHOICES,
     END_CHOICES,
+    GAP_CHOICES,
     TANGENT_CHOICES,
     Curve,
     EndCondition,
+    GapMode,
     PositionTangents,
 )
 from camsmooth.fitting.reports import FitReport
@@ -71,6 +74,7 @@ def fit(
     smooth: float | str | None = None,
     camera: Camera | None = None,
     curve: Curve = "bezier",
+    gaps: GapMode = "split",
     **smooth_options: Any,
 ) -> PosePath:
     """Fit a smooth :class:`PosePath` to ``traj``.
@@ -87,9 +91,16 @@ def fit(
     ``c2`` (continuous angular acceleration, with C2 spline positions; see
     :mod:`camsmooth.curves.c2`).
 
+    ``gaps``: at a step longer than :data:`~camsmooth.curves.gaps.GAP_FACTOR` median steps,
+    ``split`` (default) crosses on the shortest arc between the gap's ends, monotonically,
+    without swinging past either end (:mod:`camsmooth.curves.gaps`); ``bridge`` keeps one C1
+    curve across.
+
     With ``smooth`` (a level >= 0 or ``"auto"``) the path approximates noisy poses instead
     (see :mod:`camsmooth.fitting.smoothing`); ``smooth_options`` go there.
     """
+    if gaps not in GAP_CHOICES:
+        raise CamsmoothError(f"unknown gap mode {gaps!r}; choose one of {', '.join(GAP_CHOICES)}")
     if end not in END_CHOICES:
         raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CHOICES)}")
     if curve not in CURVE_CHOICES:
@@ -110,9 +121,9 @@ def fit(
         from camsmooth.fitting.smoothing import smooth_fit
 
         path = smooth_fit(local, level=smooth, keys=keys, end=end, position=position, camera=camera,
-                          curve=curve, **smooth_options)
+                          curve=curve, gaps=gaps, **smooth_options)
     else:
-        path = _interpolate(local, keys, end, position, curve, camera, smooth_options)
+        path = _interpolate(local, keys, end, position, curve, camera, gaps, smooth_options)
     path.time_origin = traj.time_origin
     path.clock_offset = offset
     return path
@@ -133,7 +144,7 @@ def clock_offset(times: np.ndarray) -> float:
 
 
 def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: EndCondition, position: PositionTangents,
-                 curve: Curve, camera: Camera | None, smooth_options: dict[str, Any]) -> PosePath:
+                 curve: Curve, camera: Camera | None, gaps: GapMode, smooth_options: dict[str, Any]) -> PosePath:
     if smooth_options:
         raise CamsmoothError(f"options {sorted(smooth_options)} only apply with smooth=...")
     if isinstance(keys, str) and keys == "auto":
@@ -151,8 +162,9 @@ def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: EndCondition, pos
             closed_loop = True
         if len(k) < 3:
             raise CamsmoothError("a closed path needs at least 2 distinct poses")
-    orientation = orientation_curve(k.times, k.quaternions, end, curve)
-    pos = HermiteCurve(k.times, k.positions, end, position)
+    breaks = gap_segments(k.times) if gaps == "split" and end != "closed" else None
+    orientation = orientation_curve(k.times, k.quaternions, end, curve, breaks)
+    pos = HermiteCurve(k.times, k.positions, end, position, breaks=breaks)
     _warn_close_keys(k.times, orientation.keys, k.positions)
     lifted = orientation.lift_report
     if lifted is None:  # only curves on torch tensors lack one

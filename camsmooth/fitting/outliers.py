@@ -81,31 +81,34 @@ def local_predictions(times: Array, x: Array) -> tuple[Array, Array]:
     return pred, gain
 
 
-def _neighbours(rows: NDArray[np.intp], n: int) -> NDArray[np.intp]:
-    """The six nearest frames of each row other than itself (a window of seven kept inside
-    the data, so the ends look one-sidedly further)."""
-    start = np.clip(rows - 3, 0, max(n - _WINDOW - 1, 0))
-    win = start[:, None] + np.arange(_WINDOW + 1)[None, :]  # (R, 7)
-    return win[win != rows[:, None]].reshape(len(rows), _WINDOW)
+def _neighbours(rows: NDArray[np.intp], n: int, window: int = _WINDOW) -> NDArray[np.intp]:
+    """The ``window`` nearest frames of each row other than itself (a window of
+    ``window + 1`` kept inside the data, so the ends look one-sidedly further)."""
+    start = np.clip(rows - window // 2, 0, max(n - window - 1, 0))
+    win = start[:, None] + np.arange(window + 1)[None, :]  # (R, window + 1)
+    return win[win != rows[:, None]].reshape(len(rows), window)
 
 
 def _predict_rows(times: Array, x: Array, rows: NDArray[np.intp]) -> tuple[Array, Array]:
-    nb = _neighbours(rows, len(times))  # (R, 6)
+    # six neighbours, or every other frame of a short trajectory (at least three: 4 poses)
+    window = min(_WINDOW, len(times) - 1)
+    triples = _TRIPLES if window == _WINDOW else np.array(list(combinations(range(window), 3)), dtype=np.intp)
+    nb = _neighbours(rows, len(times), window)  # (R, window)
     dt = max(float(np.median(np.diff(times))), 1e-300) if len(times) > 1 else 1.0
     u = (times[nb] - times[rows][:, None]) / dt  # neighbour times relative to the frame
     xv = x[nb]  # (R, 6, D)
     # Every triple's quadratic, evaluated at all six neighbours (Lagrange form).
-    ut = u[:, _TRIPLES]  # (R, 20, 3)
-    L = np.ones(ut.shape + (_WINDOW,))  # (R, 20, 3, 6): basis j of the triple at neighbour m
+    ut = u[:, triples]  # (R, 20, 3)
+    L = np.ones(ut.shape + (window,))  # (R, 20, 3, 6): basis j of the triple at neighbour m
     for j in range(3):
         for k in range(3):
             if k != j:
                 L[:, :, j, :] *= (u[:, None, :] - ut[:, :, k, None]) / (ut[:, :, j] - ut[:, :, k])[..., None]
-    fit = np.matmul(np.swapaxes(L, 2, 3), xv[:, _TRIPLES])  # (R, 20, 6, D)
+    fit = np.matmul(np.swapaxes(L, 2, 3), xv[:, triples])  # (R, 20, 6, D)
     res = np.linalg.norm(fit - xv[:, None], axis=3)  # (R, 20, 6), zero on the triple itself
     # The triple's score: the smallest residual of the other three neighbours, so that a
     # quadratic through good frames wins even with two bad frames among the six.
-    score = np.sort(res, axis=2)[:, :, 3]
+    score = np.sort(res, axis=2)[:, :, min(3, window - 1)]
     best = np.argmin(score, axis=1)
     r_best = res[np.arange(len(rows)), best]  # (R, 6)
     s_best = score[np.arange(len(rows)), best]

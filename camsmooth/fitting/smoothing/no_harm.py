@@ -5,7 +5,8 @@ so a level chosen by cross-validation is only a candidate. Per part it is kept w
 
 * **held-out prediction**: fitted without every fifth frame in turn, the smoothed part
   predicts the held-out frames better than plain interpolation of the raw frames around
-  them, by more than its own uncertainty (a paired test). Where the input is accurate for
+  them: in total (at most ``HELD_OUT_MAX`` of interpolation's squared error) and frame by
+  frame (a sign test on the paired errors, ``HELD_OUT_Z`` standard errors). Where the input is accurate for
   its sampling (bundle-adjusted keyframes, SfM, a 1 Hz track), interpolation wins or ties:
   there is nothing to gain and motion to lose;
 * **discrepancy**: its residuals are no larger than the noise the neighbour test estimated
@@ -35,7 +36,7 @@ from camsmooth.fitting.smoothing.smoother import FOLDS, FitResult, Smoother
 Array = NDArray[np.float64]
 
 HELD_OUT_MAX = 0.9  # smoothing must predict held-out frames this much better than interpolation
-HELD_OUT_Z = 2.0  # ... by this many standard errors of the paired difference
+HELD_OUT_Z = 2.0  # ... and at more frames than chance gives, by this many standard errors
 WHITENESS_MAX = 0.5  # lag-one autocorrelation of residuals beyond which they are motion
 MOTION_MAX = 0.3  # rank correlation of residual size with the path's bending beyond which they are motion
 
@@ -99,8 +100,9 @@ def check(sm: Smoother, model: PartModel, fit: FitResult, uniform: FitResult, ta
     d = smooth_err[:m] - interp_err[:m]
     total_i = float(interp_err[:m].sum())
     ratio = float(smooth_err[:m].sum()) / total_i if total_i > 0 else np.inf
-    se = float(d.std(ddof=1) / np.sqrt(m)) if m > 1 else np.inf
-    predicts = ratio <= HELD_OUT_MAX and float(d.mean()) < -HELD_OUT_Z * se
+    # a sign test on the paired errors: heavy tails (a frame next to an outlier) do not sway it
+    wins = float(np.sum(d < 0)) - 0.5 * float(np.sum(d == 0))
+    predicts = ratio <= HELD_OUT_MAX and m > 0 and (wins - 0.5 * m) > HELD_OUT_Z * 0.5 * np.sqrt(m)
     e = model.residuals(sm, fit)
     r = np.linalg.norm(clipped(e[scored], sigma), axis=1)
     noise_ratio = float(np.sqrt(np.mean(r * r) / 3.0)) / sigma if sigma > 0 else np.inf
