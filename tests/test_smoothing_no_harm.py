@@ -114,8 +114,9 @@ def test_orbslam_keyframe_file_comes_back_within_its_rounding(tmp_path):
     warning, and the written poses are the input's."""
     src = _orbslam_keyframes(tmp_path)
     out = tmp_path / "smooth.tum"
-    done = subprocess.run([sys.executable, "-m", "camsmooth", "fit", str(src), "-o", str(out), "--smooth", "auto"],
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "camsmooth", "fit", str(src), "-o", str(out), "--smooth", "auto"],
+        capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr and "warning" not in done.stderr, done.stderr
     assert "held back" in done.stdout + done.stderr
@@ -170,7 +171,7 @@ def test_level_sweep_on_keyframes_with_gaps_is_continuous():
     largest = []
     for level in (0.02, 0.05, 0.1, 0.2, 0.5):
         deg, _ = _moves(cs.fit(est, smooth=level), est)
-        assert deg.max() <= max(auto_deg.max(), 0.0) + 1.0 + (0.3 if level >= 0.2 else 0.0), (level, deg.max())
+        assert deg.max() <= auto_deg.max() + 1.0, (level, deg.max())
         largest.append(deg.max())
     assert all(b >= 0.8 * a for a, b in zip(largest, largest[1:])), largest
 

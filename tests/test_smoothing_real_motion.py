@@ -169,5 +169,5 @@ def test_many_rejections_and_cut_motion_are_said():
     with pytest.warns(UserWarning, match=r"smoothing rejected \d+ of 600 frames .* longest run is frames"):
         cs.fit(cs.Trajectory(gt.times, q, p), smooth="auto")
     # a level far too large for a car's turns: the residuals look like motion, and it says so
-    with pytest.warns(UserWarning, match="residuals look like motion, not noise"):
+    with pytest.warns(UserWarning, match="level 5 s cuts real motion"):
         cs.fit(gt, smooth=5.0)

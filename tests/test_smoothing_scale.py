@@ -20,9 +20,9 @@ from camsmooth.fitting.smoothing import (
     FrameCurve,
     PenalisedSystem,
     Smoother,
-    key_roughness,
     difference_operator,
     hermite_basis,
+    key_roughness,
     level_to_lambda,
     make_knots,
     robust_sigma,
@@ -228,7 +228,8 @@ def test_blocked_curves_equal_the_spherical_bezier(end, monkeypatch):
     keys[rng.random(40) < 0.3] *= -1  # unlifted signs
     t = np.sort(rng.uniform(knots[0] - 1.0, knots[-1] + 1.0, 500))  # clamped beyond the ends
     ref = SphericalBezier(knots, keys, end)
-    monkeypatch.setattr(smoothing, "BLOCK", 7)  # many blocks, and blocks of one key's worth
+    monkeypatch.setattr(smoothing.rotations, "BLOCK", 7)
+    monkeypatch.setattr(smoothing.banded, "BLOCK", 7)  # many blocks, and blocks of one key's worth
     on = FrameCurve(knots, t, end)
     c = on.curve(keys)
     np.testing.assert_array_equal(c.keys, ref.keys)
@@ -259,7 +260,8 @@ def test_fit_does_not_depend_on_the_block_size(level, monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         whole = cs.fit(traj, smooth=level)
-        monkeypatch.setattr(smoothing, "BLOCK", 13)
+        monkeypatch.setattr(smoothing.rotations, "BLOCK", 13)
+        monkeypatch.setattr(smoothing.banded, "BLOCK", 13)
         blocked = cs.fit(traj, smooth=level)
     assert float(qt.angle(whole.orientation_curve.keys, blocked.orientation_curve.keys).max()) < TOL
     np.testing.assert_allclose(whole.position_curve.keys, blocked.position_curve.keys, rtol=0, atol=TOL)

@@ -57,7 +57,7 @@ END_CONDITIONS = ("natural", "clamped", "closed")
 CLOSED_TOL_RAD = 1e-6  # how close the last key must be to the first for a closed curve
 
 
-WRAP_ARC = np.pi / 4  # half-angle of a rescaled arc beyond which the tangent is averaged linearly
+WRAP_ARC = np.pi / 2  # half-angle of a stretched arc beyond which exp() wraps: averaged linearly there
 
 
 def tangent_control_points(q_prev: QuatArray, q_mid: QuatArray, q_next: QuatArray, h_in: QuatArray,
@@ -76,12 +76,17 @@ def tangent_control_points(q_prev: QuatArray, q_mid: QuatArray, q_next: QuatArra
     s_in, s_out = (hbar / h_in)[..., None], (hbar / h_out)[..., None]
     m = w_in * qt.exp(v_in * s_in) + w_out * qt.exp(v_out * s_out)
     L = qt.log(m / xp.sqrt(xp.sum(m * m, axis=-1, keepdims=True)))
-    # Next to a step many times longer than its neighbour the rescaled arcs pass a quarter
-    # turn and exp() wraps them: there the average is taken in the tangent space instead
-    # (the same to second order in the arcs, and defined however long the step).
-    far = xp.maximum(xp.sqrt(xp.sum(v_in * v_in, axis=-1, keepdims=True)) * s_in,
-                     xp.sqrt(xp.sum(v_out * v_out, axis=-1, keepdims=True)) * s_out) > WRAP_ARC
-    L = xp.where(far, w_in * v_in * s_in + w_out * v_out * s_out, L)
+    # Next to a step many times longer than its neighbour the stretched arc can pass a half
+    # turn, and exp() wraps it: there the average is taken in the tangent space instead
+    # (the same to second order in the arcs, and defined however long the step). Arcs that
+    # are not stretched (even steps: the paper's construction) never take this branch.
+    far = ((xp.sqrt(xp.sum(v_in * v_in, axis=-1, keepdims=True)) * s_in > WRAP_ARC) & (s_in > 1.0)) | (
+        (xp.sqrt(xp.sum(v_out * v_out, axis=-1, keepdims=True)) * s_out > WRAP_ARC) & (s_out > 1.0))
+    linear = w_in * v_in * s_in + w_out * v_out * s_out
+    # ... at most a half turn, as log(m) is, so that the control points' arcs never wrap
+    size = xp.sqrt(xp.sum(linear * linear, axis=-1, keepdims=True))
+    linear = linear * xp.minimum(1.0, WRAP_ARC / xp.maximum(size, 1e-300))
+    L = xp.where(far, linear, L)
     a = qt.multiply(q_mid, qt.exp(L * (h_out / hbar)[..., None] / 3.0))
     b = qt.multiply(q_mid, qt.exp(-L * (h_in / hbar)[..., None] / 3.0))
     return a, b

@@ -144,7 +144,8 @@ def clock_offset(times: np.ndarray) -> float:
 
 
 def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: EndCondition, position: PositionTangents,
-                 curve: Curve, camera: Camera | None, gaps: GapMode, smooth_options: dict[str, Any]) -> PosePath:
+                 curve: Curve, camera: Camera | None, gaps: GapMode,
+                 smooth_options: dict[str, Any]) -> PosePath:
     if smooth_options:
         raise CamsmoothError(f"options {sorted(smooth_options)} only apply with smooth=...")
     if isinstance(keys, str) and keys == "auto":

@@ -175,7 +175,8 @@ class SmoothingReport:
                         "position": self.position_relaxed.to_dict()},
             "checks": {"rotation": None if self.rotation_check is None else self.rotation_check.to_dict(),
                        "position": None if self.position_check is None else self.position_check.to_dict()},
-            "held_back": {"rotation": bool(self.rotation_held_back), "position": bool(self.position_held_back)},
+            "held_back": {"rotation": bool(self.rotation_held_back),
+                          "position": bool(self.position_held_back)},
             "split_at": self.split_at.tolist(),
         }
 

@@ -33,7 +33,8 @@ class Basis:
     n_keys: int
 
 
-def hermite_basis(knots: Array, times: Array, end: EndCondition, breaks: NDArray[np.intp] | None = None) -> Basis:
+def hermite_basis(knots: Array, times: Array, end: EndCondition,
+                  breaks: NDArray[np.intp] | None = None) -> Basis:
     """The banded basis of :class:`HermiteCurve` (Bessel tangents) on ``knots`` at ``times``.
 
     The curve is linear in its keys and a sample only sees four of them, so five curves with
@@ -143,7 +144,8 @@ class PenalisedSystem:
     The sparsity pattern is fixed by the basis and the knots, so its scatter is found once
     (:class:`BandScatter`) and every assembly is linear in the number of samples."""
 
-    def __init__(self, basis: Basis, knots: Array, order: int, breaks: NDArray[np.intp] | None = None) -> None:
+    def __init__(self, basis: Basis, knots: Array, order: int,
+                 breaks: NDArray[np.intp] | None = None) -> None:
         self.order = order
         self.n = basis.n_keys
         # Column-first copies (each column contiguous); the basis keeps views of them, so the

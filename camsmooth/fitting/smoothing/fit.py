@@ -80,7 +80,8 @@ class SmoothOptions:
     @classmethod
     def parse(cls, *, level: float | str, keys: Any, end: str, position: str, knot_step: int | None,
               rotation_level: float | None, position_level: float | None,
-              tolerance: tuple[float, float] | None, position_frame: str, gaps: str = "split") -> SmoothOptions:
+              tolerance: tuple[float, float] | None, position_frame: str,
+              gaps: str = "split") -> SmoothOptions:
         if end == "closed":
             raise CamsmoothError("smoothing supports end='natural' or 'clamped', not 'closed'")
         if position not in ("bessel", "spline"):
@@ -177,7 +178,7 @@ class FitState:
 
 
 def _screen(traj: Trajectory, alternatives: Trajectory | None, t: Array, q: Array, p: Array,
-            opts: SmoothOptions, gaps: IntArray) -> Screening:
+            opts: SmoothOptions, gaps: IntArray, centre: Array) -> Screening:
     """Outliers: each frame against its neighbours alone (:mod:`camsmooth.fitting.outliers`),
     before any fit, so that fast turns, stops and the ends are not mistaken for bad frames;
     with ``alternatives``, each frame's candidate first."""
@@ -190,7 +191,7 @@ def _screen(traj: Trajectory, alternatives: Trajectory | None, t: Array, q: Arra
         q, p, swapped = choose_alternatives(traj, alternatives, t, q, p, outlier, t[idx],
                                             opts.end, opts.position_frame == "camera",
                                             opts.alternatives_level("rotation"),
-                                            opts.alternatives_level("position"), breaks)
+                                            opts.alternatives_level("position"), breaks, centre)
         rot_test, pos_test = test_rotations(t, q), test_positions(t, p)
         outlier = rot_test.outlier | pos_test.outlier
     if (~outlier).sum() < 4:
@@ -252,17 +253,35 @@ def _fit_one_part(model: PartModel, state: FitState, screen: Screening, opts: Sm
     given = opts.given(model.name)
     if given is not None:
         fit, relax = relaxed_fit(sm, model, given, data, start.keys, test.sigma, relax=False)
+        if given > 0:
+            _warn_if_cutting_motion(model, given, no_harm.check(sm, model, fit, fit, given, data, test.sigma,
+                                                                 screen.gaps))
         return PartFit(float(given), fit, relax, None, False)
     span = float(np.max(np.diff(np.r_[t[0], t[screen.gaps + 1], t[-1]])))  # the longest run
     taus = np.geomspace(2.0 * dt, max(min(span, 20.0), 4.0 * dt), AUTO_GRID)
     tau = _cross_validated_level(model.cross_validation(sm, start, data.w, data.scored), taus)
     tau, uniform = level_by_discrepancy(sm, model, tau, data, start.keys, test.sigma, dt)
     fit, relax = relaxed_fit(sm, model, tau, data, uniform.keys, test.sigma, True, uniform)
-    evidence = no_harm.check(sm, model, fit, uniform, tau, data, test.sigma, screen.gaps) if tau > 0 else None
-    if evidence is not None and evidence.passed:
+    if tau > 0:
+        evidence = no_harm.check(sm, model, fit, uniform, tau, data, test.sigma, screen.gaps)
+    else:
+        evidence = no_harm.NO_LEVEL
+    if evidence.passed:
         return PartFit(tau, fit, relax, evidence, False)
     held = FitResult(held_back_keys(model, sm, data), data.w, test.sigma, 0.0)
     return PartFit(0.0, held, relax, evidence, True)
+
+
+def _warn_if_cutting_motion(model: PartModel, level: float, evidence: NoHarmCheck) -> None:
+    """One warning when a level the caller gave leaves residuals that are motion, not noise
+    (larger than the noise, correlated in time, or growing with the motion). That it gains
+    nothing over interpolation is no warning: the caller asked for this level."""
+    import warnings
+
+    reason = no_harm.motion_reason(evidence)
+    if reason is not None:
+        warnings.warn(f"the {model.name} level {level:.3g} s cuts real motion: {reason}; "
+                      "a smaller level (or 'auto') keeps it", stacklevel=5)
 
 
 def held_back_keys(model: PartModel, sm: Smoother, data: BridgedData) -> Array:
@@ -341,7 +360,7 @@ def _smooth(traj: Trajectory, opts: SmoothOptions, camera: Camera | None, curve:
     p = p - centre
     gap_steps = gap_segments(t) if opts.gaps == "split" else np.zeros(0, np.intp)
 
-    screen = _screen(traj, alternatives, t, q, p, opts, gap_steps)
+    screen = _screen(traj, alternatives, t, q, p, opts, gap_steps, centre)
     state = _robust_start(screen, opts)
     rot = _fit_one_part(ROTATION, state, screen, opts, screen.rot_test)
     pos = _fit_one_part(POSITION, state, screen, opts, screen.pos_test)

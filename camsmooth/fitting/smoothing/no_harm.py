@@ -38,6 +38,7 @@ Array = NDArray[np.float64]
 HELD_OUT_MAX = 0.9  # smoothing must predict held-out frames this much better than interpolation
 HELD_OUT_Z = 2.0  # ... and at more frames than chance gives, by this many standard errors
 WHITENESS_MAX = 0.5  # lag-one autocorrelation of residuals beyond which they are motion
+NO_GAIN = "it predicts held-out frames no better than"  # the reason's words when nothing is gained
 MOTION_MAX = 0.3  # rank correlation of residual size with the path's bending beyond which they are motion
 
 
@@ -90,6 +91,24 @@ def rank_correlation(x: Array, y: Array) -> float:
     return float(np.sum(rx * ry)) / den if den > 0 else 0.0
 
 
+def motion_reason(evidence: NoHarmCheck) -> str | None:
+    """Why the residuals of a fit look like motion rather than noise, or ``None``."""
+    if evidence.residual_noise_ratio > DISCREPANCY:
+        return f"its residuals are {evidence.residual_noise_ratio:.2f} times the noise"
+    if evidence.residual_autocorrelation > WHITENESS_MAX:
+        return (f"its residuals are correlated from frame to frame ({evidence.residual_autocorrelation:.2f}), "
+                "as removed motion is")
+    if evidence.motion_correlation > MOTION_MAX:
+        return f"its residuals grow with the motion (rank correlation {evidence.motion_correlation:.2f})"
+    return None
+
+
+#: The evidence when no level above 0 keeps the residuals within the noise.
+NO_LEVEL = NoHarmCheck(passed=False, reason="no level above 0 keeps its residuals within the noise",
+                       held_out_ratio=float("nan"), residual_noise_ratio=float("nan"),
+                       residual_autocorrelation=float("nan"), motion_correlation=float("nan"))
+
+
 def check(sm: Smoother, model: PartModel, fit: FitResult, uniform: FitResult, tau: float, data: BridgedData,
           sigma: float, gap_steps: NDArray[np.intp]) -> NoHarmCheck:
     """The no-harm evidence (module docstring) for ``fit`` of ``model`` at level ``tau``;
@@ -109,20 +128,15 @@ def check(sm: Smoother, model: PartModel, fit: FitResult, uniform: FitResult, ta
     rho = lag_one_correlation(e, scored, gap_steps)
     bend = bends(model.steps(model.values(sm, fit)), len(e))
     motion = rank_correlation(np.linalg.norm(e, axis=1)[scored], bend[scored])
-    reason = None
-    if not predicts:
-        reason = (f"it predicts held-out frames no better than interpolating the input "
-                  f"({ratio:.2f} of interpolation's error)")
-    elif noise_ratio > DISCREPANCY:
-        reason = f"its residuals are {noise_ratio:.2f} times the noise"
-    elif rho > WHITENESS_MAX:
-        reason = f"its residuals are correlated from frame to frame ({rho:.2f}), as removed motion is"
-    elif motion > MOTION_MAX:
-        reason = f"its residuals grow with the motion (rank correlation {motion:.2f})"
+    reason = None if predicts else (f"{NO_GAIN} interpolating the input "
+                                    f"({ratio:.2f} of interpolation's error)")
+    evidence = NoHarmCheck(passed=False, reason=reason, held_out_ratio=ratio, residual_noise_ratio=noise_ratio,
+                           residual_autocorrelation=rho, motion_correlation=motion)
+    reason = reason or motion_reason(evidence)
     return NoHarmCheck(passed=reason is None, reason=reason, held_out_ratio=ratio,
                        residual_noise_ratio=noise_ratio, residual_autocorrelation=rho,
                        motion_correlation=motion)
 
 
-__all__ = ["HELD_OUT_MAX", "MOTION_MAX", "WHITENESS_MAX", "check", "held_out_errors", "lag_one_correlation",
-           "rank_correlation"]
+__all__ = ["HELD_OUT_MAX", "MOTION_MAX", "NO_GAIN", "NO_LEVEL", "WHITENESS_MAX", "check", "held_out_errors",
+           "lag_one_correlation", "motion_reason", "rank_correlation"]

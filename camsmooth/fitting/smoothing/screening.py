@@ -103,11 +103,14 @@ def missed_outliers(sm: Smoother, rot: FitResult, pos: FitResult, data: BridgedD
 def choose_alternatives(traj: Trajectory, alternatives: Trajectory, t: Array, q: Array, p: Array,
                          outlier: NDArray[np.bool_], knots: Array, end: SmoothEnd, in_camera: bool,
                         tau_r: float, tau_p: float, breaks: NDArray[np.intp] | None = None,
-                        ) -> tuple[Array, Array, NDArray[np.bool_]]:
-    """Each frame's candidate (its pose or its alternative) that agrees with a smooth fit."""
+                        centre: Array | None = None) -> tuple[Array, Array, NDArray[np.bool_]]:
+    """Each frame's candidate (its pose or its alternative) that agrees with a smooth fit;
+    ``centre``: what was subtracted from the positions ``p`` (and is from the alternatives')."""
     alt_q, alt_p = _check_alternatives(alternatives, traj)
     if in_camera:
         alt_p = -qt.rotate(qt.conjugate(alt_q), alt_p)
+    if centre is not None:
+        alt_p = alt_p - centre
     sm = Smoother(t, q, p, knots, end, breaks=breaks)
     w = (~outlier).astype(np.float64)
     first = sm.fit_rotations(max(tau_r, 1e-9), sm.initial_keys(qt.normalize(running_median(q, 5))), w)

@@ -111,7 +111,8 @@ class Smoother:
     """Robust penalised fits of orientations and positions on one knot grid."""
 
     def __init__(
-        self, times: Array, quaternions: Array, positions: Array, knots: Array, end: SmoothEnd, order: int = 3,
+        self, times: Array, quaternions: Array, positions: Array, knots: Array, end: SmoothEnd,
+        order: int = 3,
         breaks: NDArray[np.intp] | None = None,
     ) -> None:
         self.t = times
@@ -120,11 +121,20 @@ class Smoother:
         self.q0, self.p0 = quaternions, positions  # the primary candidates, kept when swapping
         self.knots = knots
         self.end = end
-        # samples per second where there are samples (gaps do not dilute it)
-        self.rate = 1.0 / max(float(np.median(np.diff(times))), 1e-300)
+        # samples per second where there are samples (the steps inside gaps do not dilute it)
+        steps = np.diff(times)
+        inside = np.zeros(len(steps), bool)
+        if breaks is not None and len(breaks):
+            b = np.asarray(breaks, dtype=np.intp)
+            mid = 0.5 * (times[1:] + times[:-1])
+            seg = np.clip(np.searchsorted(knots, mid, side="right") - 1, 0, len(knots) - 2)
+            inside = np.isin(seg, b)
+        kept = steps[~inside]
+        self.rate = len(kept) / max(float(kept.sum()), 1e-300) if len(kept) else 1.0
         self.order = order
         self.breaks = np.zeros(0, np.intp) if breaks is None else np.asarray(breaks, dtype=np.intp)
-        self.system = PenalisedSystem(hermite_basis(knots, times, end, self.breaks), knots, order, self.breaks)
+        basis = hermite_basis(knots, times, end, self.breaks)
+        self.system = PenalisedSystem(basis, knots, order, self.breaks)
         self.frames = FrameCurve(knots, times, end, self.breaks)
         self._last: SampleFrames | None = None  # the latest rotation fit at the samples
 
