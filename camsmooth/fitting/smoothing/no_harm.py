@@ -96,8 +96,8 @@ def motion_reason(evidence: NoHarmCheck) -> str | None:
     if evidence.residual_noise_ratio > DISCREPANCY:
         return f"its residuals are {evidence.residual_noise_ratio:.2f} times the noise"
     if evidence.residual_autocorrelation > WHITENESS_MAX:
-        return (f"its residuals are correlated from frame to frame ({evidence.residual_autocorrelation:.2f}), "
-                "as removed motion is")
+        rho = evidence.residual_autocorrelation
+        return f"its residuals are correlated from frame to frame ({rho:.2f}), as removed motion is"
     if evidence.motion_correlation > MOTION_MAX:
         return f"its residuals grow with the motion (rank correlation {evidence.motion_correlation:.2f})"
     return None
@@ -130,8 +130,9 @@ def check(sm: Smoother, model: PartModel, fit: FitResult, uniform: FitResult, ta
     motion = rank_correlation(np.linalg.norm(e, axis=1)[scored], bend[scored])
     reason = None if predicts else (f"{NO_GAIN} interpolating the input "
                                     f"({ratio:.2f} of interpolation's error)")
-    evidence = NoHarmCheck(passed=False, reason=reason, held_out_ratio=ratio, residual_noise_ratio=noise_ratio,
-                           residual_autocorrelation=rho, motion_correlation=motion)
+    evidence = NoHarmCheck(passed=False, reason=reason, held_out_ratio=ratio,
+                           residual_noise_ratio=noise_ratio, residual_autocorrelation=rho,
+                           motion_correlation=motion)
     reason = reason or motion_reason(evidence)
     return NoHarmCheck(passed=reason is None, reason=reason, held_out_ratio=ratio,
                        residual_noise_ratio=noise_ratio, residual_autocorrelation=rho,
