@@ -93,3 +93,25 @@ def test_a_bad_batch_is_one_line_and_writes_nothing(tmp_path, capsys, setup, arg
     assert message in err and "\n" not in err and "Traceback" not in err, err
     assert sorted(str(p) for p in tmp_path.rglob("*")) == before
     assert not any(Path(p).name.startswith(".") for p in before)
+
+
+def test_each_warning_of_a_batch_names_its_trajectory(recwarn):
+    fleet = _fleet(2)
+    # a level far too large for a car's turns warns: from a worker process, named by position
+    cs.fit_many(fleet, workers=2, smooth=5.0)
+    messages = [str(w.message) for w in recwarn if "cuts real motion" in str(w.message)]
+    names = [m.split(":")[0] for m in messages]
+    assert names == sorted(names) and set(names) == {"trajectory 0", "trajectory 1"}, messages
+
+
+def test_batch_warnings_on_the_command_line_name_their_file(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    for i, traj in enumerate(_fleet(2)):
+        cs.write(traj, runs / f"car{i}.tum")
+    out = tmp_path / "smoothed"
+    assert main(["fit", str(runs), "-o", str(out), "--smooth", "5", "--workers", "2"]) == 0
+    warned = [line for line in capsys.readouterr().err.splitlines() if "cuts real motion" in line]
+    named = [line.removeprefix("camsmooth: warning: ").split(": the ")[0] for line in warned]
+    assert set(named) == {str(runs / "car0.tum"), str(runs / "car1.tum")}, warned
+    assert named == sorted(named)  # in input order

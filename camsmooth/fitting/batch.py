@@ -4,13 +4,19 @@ Each trajectory is fitted on its own with the same options, so the work spreads 
 processes (``workers``) or a dask cluster (``executor``) with nothing shared between them;
 results come back in input order. Memory is that of the paths returned plus, per worker,
 one fit at a time.
+
+A warning raised while fitting one trajectory (a worker's stderr is not the caller's) is
+caught where it happens, carried back with the result, and raised again in the caller with
+the trajectory's name in front: its source file, or its place in the input.
 """
 
 from __future__ import annotations
 
 import functools
+import warnings
 from collections.abc import Iterable
 from concurrent.futures import Executor
+from dataclasses import dataclass
 from typing import Any
 
 from camsmooth.curves.path import PosePath
@@ -29,10 +35,47 @@ def fit_many(trajectories: Iterable[Trajectory], *, executor: Executor | None = 
     ``distributed.Client.get_executor()``); without one, ``workers`` processes (this one and
     ``workers - 1`` started for the call; 1: all here). ``options`` are those of
     :func:`camsmooth.fit`. The trajectories are read from the iterable as workers free up,
-    so a generator that reads files keeps only the ones in flight in memory.
+    so a generator that reads files keeps only the ones in flight in memory. Each warning of
+    a fit is raised here, in input order, as ``"NAME: message"`` where NAME is the
+    trajectory's ``metadata["source"]`` or ``trajectory K`` (K counted from 0).
     """
-    fitter = functools.partial(fit, **options)
+    fitter = functools.partial(_fit_noting_warnings, options=options)
     total = len(trajectories) if hasattr(trajectories, "__len__") else None
-    return list(ordered_map(fitter, trajectories, executor=executor, workers=workers, batch_size=1,
-                            total=total, progress=progress, description="fitting",
-                            unit="trajectories"))
+    paths = []
+    for fitted in ordered_map(fitter, enumerate(trajectories), executor=executor, workers=workers,
+                              batch_size=1, total=total, progress=progress, description="fitting",
+                              unit="trajectories"):
+        for note in fitted.warnings:
+            message = note.message if note.message.startswith(f"{fitted.name}:") else \
+                f"{fitted.name}: {note.message}"
+            warnings.warn(message, note.category, stacklevel=2)
+        paths.append(fitted.path)
+    return paths
+
+
+@dataclass(frozen=True)
+class _Warning:
+    """A warning caught in a worker: its class and its text (both pickle)."""
+
+    category: type[Warning]
+    message: str
+
+
+@dataclass(frozen=True)
+class _Fitted:
+    """One fit's path, the name its warnings go under, and the warnings it raised."""
+
+    path: PosePath
+    name: str
+    warnings: tuple[_Warning, ...]
+
+
+def _fit_noting_warnings(numbered: tuple[int, Trajectory], options: dict[str, Any]) -> _Fitted:
+    """``fit`` one trajectory, keeping its warnings (each once) instead of printing them."""
+    index, trajectory = numbered
+    source = trajectory.metadata.get("source")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        path = fit(trajectory, **options)
+    seen = dict.fromkeys(_Warning(w.category, str(w.message)) for w in caught)
+    return _Fitted(path, str(source) if source else f"trajectory {index}", tuple(seen))
