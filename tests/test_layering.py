@@ -10,7 +10,7 @@ Layers, lowest first; a module may import its own layer and the ones below, neve
 5. ``io``: readers and writers of every format, point clouds, atomic output
 6. ``evaluation``, ``flythrough``, ``apriltag``, ``preview``: the features
 7. ``synth``: synthetic scenes and scene folders (uses apriltag to render tags)
-8. ``cli``: the command line and the demo
+8. ``cli``: the command line (the top-level folder ``cli/``, installed as ``camsmooth.cli``)
 """
 
 from __future__ import annotations
@@ -18,7 +18,9 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parents[1] / "camsmooth"
+REPO = Path(__file__).resolve().parents[1]
+PACKAGE = REPO / "camsmooth"
+CLI = REPO / "cli"  # installed as camsmooth.cli
 LAYERS = {
     "errors": 0, "timebase": 0, "parallel": 0, "lazy": 0,
     "geometry": 1,
@@ -32,7 +34,14 @@ LAYERS = {
 }
 
 
+def _sources() -> list[Path]:
+    """Every module of the installed package: ``camsmooth/`` and ``cli/``."""
+    return sorted(PACKAGE.rglob("*.py")) + sorted(CLI.rglob("*.py"))
+
+
 def _part(path: Path) -> str:
+    if path.is_relative_to(CLI):
+        return "cli"
     rel = path.relative_to(PACKAGE)
     return rel.parts[0].removesuffix(".py")
 
@@ -72,19 +81,19 @@ def _imports(path: Path):
 
 
 def test_every_module_belongs_to_a_layer():
-    parts = {_part(p) for p in PACKAGE.rglob("*.py")} - {"__init__", "__main__"}
+    parts = {_part(p) for p in _sources()} - {"__init__", "__main__"}
     assert parts <= set(LAYERS), parts - set(LAYERS)
 
 
 def test_imports_never_go_up_a_layer():
     wrong = []
-    for path in sorted(PACKAGE.rglob("*.py")):
+    for path in _sources():
         if path.parent == PACKAGE and path.name in ("__init__.py", "__main__.py"):
             continue  # the package's front door names the whole API, lazily
         own = LAYERS[_part(path)]
         for line, target in _imports(path):
             if LAYERS[target] > own:
-                wrong.append(f"{path.relative_to(PACKAGE.parent)}:{line} imports camsmooth.{target} "
+                wrong.append(f"{path.relative_to(REPO)}:{line} imports camsmooth.{target} "
                              f"(layer {LAYERS[target]} above {own})")
     assert not wrong, "\n".join(wrong)
 
@@ -93,8 +102,8 @@ def test_relative_imports_stay_inside_their_package():
     """Within a subpackage, ``from .x import`` is fine; reaching up with ``..`` hides a
     dependency from the reader, so imports across parts are written in full."""
     found = []
-    for path in sorted(PACKAGE.rglob("*.py")):
+    for path in _sources():
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ImportFrom) and node.level > 1:
-                found.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}")
+                found.append(f"{path.relative_to(REPO)}:{node.lineno}")
     assert not found, found

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from camsmooth.cli.main import as_flags
 
-PACKAGE = Path(__file__).resolve().parents[1] / "camsmooth"
+PACKAGE = Path(__file__).resolve().parents[1] / "camsmooth"  # the command line (cli/) names its own flags
 FLAG = re.compile(r"(^|[\s(])--[a-z]")
 
 
@@ -32,8 +32,6 @@ def _message_strings(tree: ast.AST):
 def test_no_library_message_names_a_command_line_flag():
     found = []
     for path in sorted(PACKAGE.rglob("*.py")):
-        if path.relative_to(PACKAGE).parts[0] == "cli":  # the command line names its own flags
-            continue
         for line, text in _message_strings(ast.parse(path.read_text(encoding="utf-8"))):
             if FLAG.search(text):
                 found.append(f"{path.relative_to(PACKAGE.parent)}:{line}: {text!r}")

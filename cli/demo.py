@@ -371,7 +371,12 @@ def _fmt(v: Any, digits: int = 4) -> str:
     return html.escape(str(v))
 
 
-SAMPLE_MODEL = Path(__file__).resolve().parents[2] / "samples" / "colmap-splatam" / "sparse" / "0"
+def _sample_model() -> Path | None:
+    """The embedded COLMAP sample, package data of ``camsmooth.samples`` (None without it)."""
+    from importlib.resources import files
+
+    model = Path(str(files("camsmooth.samples") / "colmap-splatam" / "sparse" / "0"))
+    return model if model.is_dir() else None
 
 
 def _real_sample(
@@ -387,10 +392,11 @@ def _real_sample(
     from camsmooth.flythrough.shaping import override_intrinsics
     from camsmooth.preview.views import guess_up
 
-    if not SAMPLE_MODEL.is_dir():
+    model = _sample_model()
+    if model is None:
         notes.append("the embedded COLMAP sample (samples/colmap-splatam) is not here; skipped")
         return {}
-    traj = cio.read(SAMPLE_MODEL, time_from_name=True)
+    traj = cio.read(model, time_from_name=True)
     path = fit(traj, end="clamped")
     fly = path.sample(n=300, duration=10.0, constant_speed="both", ease=0.1)
     fly = level_horizon(fly, estimate_up(traj.quaternions))  # up from the real views
