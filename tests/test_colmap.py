@@ -21,12 +21,12 @@ from camsmooth.io.colmap import (
     camera_from_colmap,
     colmap_camera,
     from_reconstruction,
-    natural_key,
     read_colmap,
     read_points,
     time_from_image_name,
     write_colmap,
 )
+from camsmooth.names import natural_key
 
 SPLATAM = Path("colmap/splatam/sparse/0")
 

@@ -24,8 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.io.colmap import natural_key
 from camsmooth.lazy import optional_import
+from camsmooth.names import natural_key
 
 __all__ = ["Frame", "ImageSource", "VideoSource", "open_source", "IMAGE_EXTENSIONS"]
 

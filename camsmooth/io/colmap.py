@@ -35,6 +35,7 @@ from camsmooth.geometry.rotations import quat_from_xyzw, xyzw_from_quat
 from camsmooth.io.atomic import atomic_dir
 from camsmooth.io.colmap_files import MAX_CENTRE_DISTANCE, load_reconstruction, locate_model, read_points3d
 from camsmooth.io.reports import ImportReport
+from camsmooth.names import natural_key
 from camsmooth.trajectory import Camera, PointCloud, Trajectory
 
 __all__ = [
@@ -43,7 +44,6 @@ __all__ = [
     "ImportReport",
     "read_points",
     "from_reconstruction",
-    "natural_key",
     "time_from_image_name",
     "build_reconstruction",
     "write_colmap",
@@ -307,20 +307,8 @@ def _verify_written(rec: Any, folder: Path, path: Path, text: bool) -> None:
 
 # -- reading ---------------------------------------------------------------------------
 
-_DIGITS = re.compile(r"(\d+)")
 _EXTENSION = re.compile(r"\.[A-Za-z][A-Za-z0-9]*$")
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
-
-
-def natural_key(name: str) -> tuple[list[Any], str]:
-    """Sort key that orders digit runs by value: ``img2.png`` before ``img10.png``.
-
-    Case-insensitive, ties broken by the exact name. (Decimal fractions in names are
-    compared digit run by digit run: use ``time_from_name`` for names that are times.)
-    """
-    parts: list[Any] = _DIGITS.split(name.lower())
-    parts[1::2] = [int(p) for p in parts[1::2]]
-    return parts, name
 
 
 def time_from_image_name(name: str) -> float | None:

@@ -118,7 +118,7 @@ def batch_inputs(spec: str) -> list[Path] | None:
     """
     import glob
 
-    from camsmooth.io.colmap import natural_key
+    from camsmooth.names import natural_key
 
     p = Path(spec)
     if p.exists() and not p.is_dir():

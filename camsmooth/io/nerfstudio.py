@@ -977,7 +977,7 @@ def read_transforms(
     the file's own world. ``order="name"``: natural order of the image names (the path
     after a leading ``./`` and ``images/``); ``"file"``: as listed. Times ``index / fps``.
     """
-    from camsmooth.io.colmap import natural_key
+    from camsmooth.names import natural_key
 
     if order not in ("name", "file"):
         raise CamsmoothError(f"order must be 'name' or 'file', got {order!r}")
