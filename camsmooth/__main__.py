@@ -1,4 +1,4 @@
-"""``python -m camsmooth``: the command line (see :mod:`camsmooth.cli`)."""
+"""``python -m camsmooth``: the command line (see :mod:`camsmooth.cli`; the one ``__main__``)."""
 
 import sys
 

@@ -4,8 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from camsmooth.cli.cmd_preview import size
-from camsmooth.cli.common import NO_PROGRESS_HELP, add_help, add_parser, positive_float, positive_int
+from camsmooth.cli.common import (
+    NO_PROGRESS_HELP,
+    add_help,
+    add_parser,
+    image_size,
+    positive_float,
+    positive_int,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="length of the motion in seconds (default 8)")
     p.add_argument("--fps", type=positive_float, default=30.0, metavar="F",
                    help="frames per second of the scene and the videos (default 30)")
-    p.add_argument("--size", type=size, default=(960, 540), metavar="WxH",
+    p.add_argument("--size", type=image_size, default=(960, 540), metavar="WxH",
                    help="video size in pixels (default 960x540)")
     p.add_argument("--orbit-frames", type=positive_int, default=150, metavar="N",
                    help="frames of the orbit video (default 150)")
@@ -39,23 +45,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from camsmooth.cli.demo import run_demo
+    from camsmooth.demo import run_demo
 
     res = run_demo(
         args.output, scene=args.scene, seed=args.seed, duration_s=args.duration, fps=args.fps,
         size=args.size, orbit_frames=args.orbit_frames, n_points=args.scene_points,
         progress=not args.no_progress,
     )
-    rows = res.metrics["rows"]
     print()
     print(f"{'':<20}{'APE transl. RMSE':>18}{'APE rot. RMSE':>15}{'ang. jerk RMS':>16}")
     def num(v: float | None, fmt: str, unit: str, width: int) -> str:
         return f"{format(v, fmt)} {unit}".rjust(width) if v is not None else "–".rjust(width)
 
-    for r in rows:
-        print(f"{r['trajectory']:<20}{num(r['ape_translation_rmse_m'], '.4f', 'm', 18)}"
-              f"{num(r['ape_rotation_rmse_deg'], '.3f', 'deg', 15)}"
-              f"{num(r['angular_jerk_rms_deg_s3'], '.0f', 'deg/s³', 16)}")
+    for r in res.rows:
+        print(f"{r.trajectory:<20}{num(r.ape_translation_rmse_m, '.4f', 'm', 18)}"
+              f"{num(r.ape_rotation_rmse_deg, '.3f', 'deg', 15)}"
+              f"{num(r.angular_jerk_rms_deg_s3, '.0f', 'deg/s³', 16)}")
     print(f"\ndone in {res.timings_s['total']:.1f} s; results in {res.out_dir}/")
     print(f"open {res.index_html} in a browser (videos: orbit.mp4, follow.mp4; plots: "
           f"motion.png, errors.png)")

@@ -13,6 +13,7 @@ from camsmooth.cli.common import (
     add_parser,
     bounded_int,
     claim_outputs,
+    image_size,
     positive_float,
     positive_int,
     vec3,
@@ -24,19 +25,6 @@ VIEW_HELP = (
     "follow: through the path's own cameras (the fly-through; needs points); "
     "fixed: from --eye towards --target"
 )
-
-
-def size(text: str) -> tuple[int, int]:
-    """``'WxH'`` -> (W, H), for argparse."""
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected WIDTHxHEIGHT like 1280x720, got {text!r}"
-        ) from None
-    if w < 16 or h < 16 or w > 8192 or h > 8192:
-        raise argparse.ArgumentTypeError(f"size must be between 16 and 8192 pixels, got {text!r}")
-    return w, h
 
 
 def workers(text: str) -> int | str:
@@ -67,7 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--points", metavar="POINTS",
                    help="scene points: a .ply file or a COLMAP model folder (default: PATH's "
                    "own points when PATH is a COLMAP model)")
-    g.add_argument("--size", type=size, metavar="WxH",
+    g.add_argument("--size", type=image_size, metavar="WxH",
                    help="output size in pixels (default 1280x720; follow: the path's camera)")
     g.add_argument("--frames", type=bounded_int(100_000, "frames"), metavar="N",
                    help="frames to render (default: orbit/top/fixed 120, follow every pose)")

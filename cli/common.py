@@ -67,6 +67,22 @@ def vec3(text: str) -> Any:
     return np.array(vals)
 
 
+MAX_IMAGE_SIDE = 8192  # pixels: what the renderers and video encoders are asked for at most
+
+
+def image_size(text: str) -> tuple[int, int]:
+    """``'1280x720'`` (or ``'1280,720'``) -> ``(1280, 720)``: an image size in pixels, each
+    side 16 to :data:`MAX_IMAGE_SIDE`, for argparse ``type=``. Every ``WxH`` option uses it."""
+    try:
+        w, h = (int(v) for v in text.lower().replace(",", "x").split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT like 1280x720, got {text!r}") from None
+    if not (16 <= w <= MAX_IMAGE_SIDE and 16 <= h <= MAX_IMAGE_SIDE):
+        raise argparse.ArgumentTypeError(
+            f"each side must be 16 to {MAX_IMAGE_SIDE} pixels, got {text!r}")
+    return w, h
+
+
 def positive_float(text: str) -> float:
     try:
         v = float(text)

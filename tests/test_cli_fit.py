@@ -86,10 +86,10 @@ def test_one_pose_is_a_clear_error(tmp_path, capsys):
 
 def test_help_and_console_script():
     done = subprocess.run(
-        [sys.executable, "-m", "camsmooth.cli", "fit", "--help"], capture_output=True, text=True
+        [sys.executable, "-m", "camsmooth", "fit", "--help"], capture_output=True, text=True
     )
     assert done.returncode == 0 and "--constant-speed" in done.stdout and "--end" in done.stdout
-    done = subprocess.run([sys.executable, "-m", "camsmooth.cli", "--help"], capture_output=True, text=True)
+    done = subprocess.run([sys.executable, "-m", "camsmooth", "--help"], capture_output=True, text=True)
     assert done.returncode == 0 and "world_from_cam" in done.stdout
 
 

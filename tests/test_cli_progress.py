@@ -85,7 +85,7 @@ def _synth(tmp_path, *extra: str, interval: str | None) -> subprocess.CompletedP
     env = {k: v for k, v in os.environ.items() if k not in (PROGRESS_INTERVAL_ENV, "FORCE_COLOR")}
     if interval is not None:
         env[PROGRESS_INTERVAL_ENV] = interval
-    return subprocess.run([sys.executable, "-m", "camsmooth.cli", "synth", "orbit", "-o",
+    return subprocess.run([sys.executable, "-m", "camsmooth", "synth", "orbit", "-o",
                            str(tmp_path / "scene"), *extra], capture_output=True, text=True, env=env,
                           timeout=120)
 

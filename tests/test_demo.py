@@ -10,7 +10,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from camsmooth.cli.demo import MARKER_FILE
+from camsmooth.demo import MARKER_FILE
 
 ARGS = ["--duration", "2", "--size", "320x180", "--orbit-frames", "12", "--scene-points",
         "4000", "--no-progress"]
@@ -61,7 +61,7 @@ def test_smoothed_path_beats_the_raw_input_and_the_page_shows_the_numbers(demo_d
     assert truth["trajectory"] == "ground truth"
     assert raw["trajectory"].startswith("raw") and ours["trajectory"] == "camsmooth"
     # errors recomputed here from the files the demo wrote, not taken from its report
-    from camsmooth.evaluation.metrics import evaluate
+    from camsmooth.evaluation import evaluate
     from camsmooth.io import read
 
     gt = read(demo_dir / "scene" / "gt.tum")
@@ -93,7 +93,7 @@ def test_missing_parent_folder_is_one_line(tmp_path, capfd):
 
 
 def test_demo_folder_can_be_written_again(tmp_path):
-    from camsmooth.cli.demo import run_demo
+    from camsmooth.demo import run_demo
 
     out = tmp_path / "again"
     kw = dict(duration_s=1.0, size=(160, 90), orbit_frames=4, n_points=1000, progress=False,

@@ -22,7 +22,7 @@ from camsmooth.io.atomic import MARKER
 
 SAMPLE_MODEL = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
 SAMPLE_TUM = Path(__file__).resolve().parents[1] / "samples" / "handheld.tum"
-CLI = [sys.executable, "-m", "camsmooth.cli"]
+CLI = [sys.executable, "-m", "camsmooth"]
 
 
 def _one_line_error(capsys, text: str) -> None:
@@ -188,10 +188,10 @@ FULL_DISK_SCRIPT = r"""
 set -e
 mount -t tmpfs -o size=3m camsmooth-test "$1"
 cd "$1"
-"$2" -m camsmooth.cli fit "$3" -o model -q --frames 30
+"$2" -m camsmooth fit "$3" -o model -q --frames 30
 sha256sum model/* | sort > before.txt
 set +e
-"$2" -m camsmooth.cli fit "$3" -o model -q --frames 50000 2> err.txt
+"$2" -m camsmooth fit "$3" -o model -q --frames 50000 2> err.txt
 echo "rc=$?" > rc.txt
 sha256sum model/* | sort > after.txt
 ls -A > listing.txt

@@ -539,7 +539,7 @@ def test_machine_without_egl_gets_one_line_naming_the_packages(tmp_path, good_tu
 
     out = tmp_path / "x.png"
     r = subprocess.run(
-        [sys.executable, "-m", "camsmooth.cli", "preview", str(good_tum), "-o", str(out),
+        [sys.executable, "-m", "camsmooth", "preview", str(good_tum), "-o", str(out),
          "--size", "64x48"],
         env={**os.environ, **env}, capture_output=True, text=True, timeout=120,
     )
