@@ -17,7 +17,7 @@ from camsmooth.cli.common import (
 )
 from camsmooth.cli.input_options import add_input_arguments, input_format, input_options
 from camsmooth.errors import CamsmoothError
-from camsmooth.io import FORMATS
+from camsmooth.io.formats import BATCH_SUFFIXES, FORMATS
 
 MAX_LEVEL_S = 1e6  # a smoothing time scale beyond eleven days smooths nothing more
 
@@ -53,9 +53,6 @@ examples:
   camsmooth fit poses/00.txt --times sequences/00/times.txt -o smooth.txt --format kitti
   camsmooth fit run.bag --topic /orb_slam/pose -o run.tum
   camsmooth fit 'fleet/*.tum' -o smoothed/ --smooth auto --workers 4"""
-
-BATCH_SUFFIXES = {"tum": ".tum", "euroc": ".csv", "kitti": ".txt", "json": ".json"}
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_parser(sub, "fit", help="fit a smooth path to poses and sample it",

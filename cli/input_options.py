@@ -12,11 +12,9 @@ import argparse
 from typing import Any
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.io import READ_FORMATS
+from camsmooth.io.formats import READ_FORMATS, TIMED_FORMATS
 
 __all__ = ["add_input_arguments", "input_format", "input_options"]
-
-_TIMED = ("tum", "euroc", "kitti", "bag")
 
 
 def add_input_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,8 +47,8 @@ def input_options(args: argparse.Namespace) -> dict[str, Any]:
     fmt = input_format(args)
     opts: dict[str, Any] = {}
     if args.strict:
-        if fmt not in _TIMED:
-            raise CamsmoothError(f"--strict: only for timed input ({', '.join(_TIMED)}); "
+        if fmt not in TIMED_FORMATS:
+            raise CamsmoothError(f"--strict: only for timed input ({', '.join(TIMED_FORMATS)}); "
                                  f"{args.input} is {fmt}")
         opts["strict"] = True
     if args.times is not None:

@@ -161,3 +161,23 @@ def test_unwritable_or_unknown_outputs(tmp_path):
         cs.write(traj, tmp_path / "a.xyz")
     with pytest.raises(cs.InputError, match="no such file"):
         cs.read(tmp_path / "nope.tum")
+
+
+def test_the_format_table_names_every_reader_and_writer_once():
+    """One declaration per format: its reader and writer load, and the lists the command line
+    offers come from it."""
+    import subprocess
+    import sys
+
+    from camsmooth.cli.cmd_fit import BATCH_SUFFIXES
+    from camsmooth.io import formats
+
+    names = [f.name for f in formats.TABLE]
+    assert len(names) == len(set(names))
+    for f in formats.TABLE:
+        assert (f.load_reader() is not None) == (f.name in formats.READ_FORMATS)
+        assert (f.load_writer() is not None) == (f.name in formats.WRITE_FORMATS)
+    assert formats.TIMED_FORMATS == ("tum", "euroc", "kitti", "bag")
+    assert BATCH_SUFFIXES == {"tum": ".tum", "euroc": ".csv", "kitti": ".txt", "json": ".json"}
+    code = "import sys, camsmooth.io.formats; assert 'numpy' not in sys.modules"
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0

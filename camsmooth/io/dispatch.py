@@ -1,5 +1,6 @@
 """Reading and writing by format: the reader chosen by name or content, the writer by name
-(see the package docstring for the table of formats)."""
+(the readers and writers are declared in :mod:`camsmooth.io.formats`; see the package
+docstring for what each format is)."""
 
 from __future__ import annotations
 
@@ -13,10 +14,8 @@ from typing import Any
 import numpy as np
 
 from camsmooth.errors import CamsmoothError, InputError
-from camsmooth.io.formats import FORMATS, READ_FORMATS
-from camsmooth.io.jsonfmt import read_json, write_json
+from camsmooth.io.formats import FORMATS, READ_FORMATS, by_name
 from camsmooth.io.text import read_json_object
-from camsmooth.io.tum import read_tum, write_tum
 from camsmooth.trajectory import Trajectory
 
 COLMAP_FILES = ("cameras", "images", "points3D", "rigs", "frames")
@@ -168,39 +167,11 @@ def guess_write_format(path: str | os.PathLike[str]) -> str:
 
 
 def _reader(fmt: str) -> Callable[..., Trajectory]:
-    if fmt == "tum":
-        return read_tum
-    if fmt == "json":
-        return read_json
-    if fmt == "colmap":
-        from camsmooth.io.colmap import read_colmap
-
-        return read_colmap
-    if fmt == "transforms":
-        from camsmooth.io.nerfstudio import read_transforms
-
-        return read_transforms
-    if fmt == "nerfstudio":
-        from camsmooth.io.nerfstudio import read_camera_path
-
-        return read_camera_path
-    if fmt == "ns-cameras":
-        from camsmooth.io.nerfstudio import read_ns_cameras
-
-        return read_ns_cameras
-    if fmt == "euroc":
-        from camsmooth.io.euroc import read_euroc
-
-        return read_euroc
-    if fmt == "kitti":
-        from camsmooth.io.kitti import read_kitti
-
-        return read_kitti
-    if fmt == "bag":
-        from camsmooth.io.rosbag import read_bag
-
-        return read_bag
-    raise CamsmoothError(f"cannot read format {fmt!r} (readable: {', '.join(READ_FORMATS)})")
+    f = by_name(fmt)
+    reader = None if f is None else f.load_reader()
+    if reader is None:
+        raise CamsmoothError(f"cannot read format {fmt!r} (readable: {', '.join(READ_FORMATS)})")
+    return reader
 
 
 def read(path: str | os.PathLike[str], format: str | None = None, **options: Any) -> Trajectory:
@@ -215,7 +186,7 @@ def read(path: str | os.PathLike[str], format: str | None = None, **options: Any
     p = Path(path)
     fmt = format or guess_read_format(p)
     reader = _reader(fmt)
-    if format is not None and p.is_file() and fmt in ("tum", "euroc", "kitti"):
+    if format is not None and p.is_file() and by_name(fmt).sniffed:
         sniffed = sniff_text_format(p)
         if sniffed is not None and sniffed[0] != fmt:
             warnings.warn(f"{p}: reading it as {fmt} as asked, but {sniffed[1]}: is it {sniffed[0]}?",
@@ -243,32 +214,8 @@ def write(traj: Trajectory, path: str | os.PathLike[str], format: str | None = N
     fmt = format or guess_write_format(path)
     if len(traj) == 0:
         raise CamsmoothError(f"{path}: refusing to write an empty trajectory")
-    if fmt == "tum":
-        return write_tum(traj, path, **options)
-    if fmt == "json":
-        return write_json(traj, path, **options)
-    if fmt == "colmap":
-        from camsmooth.io.colmap import write_colmap
-
-        return write_colmap(traj, path, **options)
-    if fmt == "nerfstudio":
-        from camsmooth.io.nerfstudio import write_nerfstudio
-
-        return write_nerfstudio(traj, path, **options)
-    if fmt == "transforms":
-        from camsmooth.io.nerfstudio import write_transforms
-
-        return write_transforms(traj, path, **options)
-    if fmt == "euroc":
-        from camsmooth.io.euroc import write_euroc
-
-        return write_euroc(traj, path, **options)
-    if fmt == "kitti":
-        from camsmooth.io.kitti import write_kitti
-
-        return write_kitti(traj, path, **options)
-    if fmt == "blender":
-        from camsmooth.io.blender import write_blender
-
-        return write_blender(traj, path, **options)
-    raise CamsmoothError(f"{path}: unknown output format {fmt!r} (one of {', '.join(FORMATS)})")
+    f = by_name(fmt)
+    writer = None if f is None else f.load_writer()
+    if writer is None:
+        raise CamsmoothError(f"{path}: unknown output format {fmt!r} (one of {', '.join(FORMATS)})")
+    return writer(traj, path, **options)
