@@ -24,7 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from camsmooth.evaluation import metrics as ev
+from camsmooth import evaluation as ev
 from camsmooth.io import read_tum, write_tum
 from camsmooth.synth import scenes as synth
 from camsmooth.synth.noise import NoiseModel, apply_noise

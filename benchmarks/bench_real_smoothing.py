@@ -12,7 +12,7 @@ cases are skipped.
 
 Each estimate is fitted (``--level X``: a fixed level instead of ``auto``) and sampled at its
 own times. Raw and smoothed are scored against the truth with
-``camsmooth.evaluation.metrics.evaluate``: EuRoC with evo's nearest association and SE(3)
+``camsmooth.evaluation.evaluate``: EuRoC with evo's nearest association and SE(3)
 alignment, the rest with no alignment (truth at the same times). The table gives RMS APE and
 frame-to-frame RPE, raw -> fit (fit / raw); for accurate input the largest move of the
 smoothed samples from the input (deg; m and % of the input's extent, the diagonal of its
@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import real_scenes  # noqa: E402  (the cases; puts tests/ on sys.path too)
 
 import camsmooth as cs  # noqa: E402
-from camsmooth.evaluation.metrics import evaluate, rpe  # noqa: E402
+from camsmooth.evaluation import evaluate, rpe  # noqa: E402
 from camsmooth.geometry import quaternion as qt  # noqa: E402
 
 SWEEP_LEVELS: list[float | str] = [0.0, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, "auto"]

@@ -29,7 +29,7 @@ from oracle_smoothing import oracle_fit  # noqa: E402
 
 import camsmooth as cs  # noqa: E402
 from camsmooth import synth  # noqa: E402
-from camsmooth.evaluation.metrics import smoothness  # noqa: E402
+from camsmooth.evaluation import smoothness  # noqa: E402
 from camsmooth.geometry import quaternion as qt  # noqa: E402
 from camsmooth.geometry import rotations as rt  # noqa: E402
 from camsmooth.geometry.lift import lift  # noqa: E402

@@ -76,7 +76,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.evaluation.metrics import motion_profile, rotation_angle
+from camsmooth.evaluation import motion_profile, rotation_angle
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
 from camsmooth.geometry.lift import lift

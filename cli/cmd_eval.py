@@ -96,7 +96,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from camsmooth.errors import CamsmoothError
-    from camsmooth.evaluation.metrics import evaluate
+    from camsmooth.evaluation import evaluate
     from camsmooth.io import guess_read_format, read
 
     _evo_habits(args)

@@ -16,8 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from strategies import unit_quaternions
 
+from camsmooth import evaluation as ev
 from camsmooth.errors import CamsmoothError, InputError
-from camsmooth.evaluation import metrics as ev
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
 from camsmooth.io.euroc import is_euroc_header, read_euroc, write_euroc

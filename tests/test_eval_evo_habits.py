@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from camsmooth.evaluation import metrics as ev
+from camsmooth import evaluation as ev
 from camsmooth.geometry.rotations import quat_from_xyzw, xyzw_from_quat
 from camsmooth.io import read_tum, write_tum
 from camsmooth.synth import scenes as synth

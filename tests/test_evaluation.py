@@ -13,8 +13,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
+from camsmooth import evaluation as ev
 from camsmooth.errors import CamsmoothError
-from camsmooth.evaluation import metrics as ev
+from camsmooth.evaluation.association import _nearest_indices
+from camsmooth.evaluation.errors import _chain
 from camsmooth.geometry.rotations import quat_from_xyzw, xyzw_from_quat
 from camsmooth.io import read_tum, write_tum
 from camsmooth.synth import scenes as synth
@@ -72,6 +74,48 @@ def test_ape_rpe_match_evo(pair: tuple[Path, Path], align: str) -> None:
             for key in ("rmse", "mean", "median", "std", "min", "max"):
                 assert ours["ape"][part][key] == pytest.approx(a[key], abs=1e-6), (part, key)
                 assert ours["rpe"][part][key] == pytest.approx(r[key], abs=1e-6), (part, key)
+
+
+@pytest.mark.parametrize("align", ["se3", "sim3", "scale"])
+def test_alignment_applied_to_the_whole_estimate_is_evo_s(pair: tuple[Path, Path], tmp_path: Path,
+                                                         align: str) -> None:
+    """``Alignment.apply_to`` maps every pose of the estimate, matched or not, as evo maps its
+    trajectory: the transform found on evo's associated copies (``PosePath3D.align``), then
+    evo's ``scale`` and ``transform`` on the whole, unassociated estimate. The reference is cut
+    to its middle, so that a third of the estimate has no partner."""
+    pytest.importorskip("evo")
+    from evo.core import lie_algebra as lie
+    from evo.core import sync
+    from evo.tools import file_interface
+
+    full = read_tum(pair[0])
+    middle = (full.times > 3.0) & (full.times < 9.0)
+    gt, est = tmp_path / "middle.tum", pair[1]
+    write_tum(full.replace(times=full.times[middle], quaternions=full.quaternions[middle],
+                           positions=full.positions[middle]), gt)
+    ref_e, est_e = sync.associate_trajectories(file_interface.read_tum_trajectory_file(str(gt)),
+                                               file_interface.read_tum_trajectory_file(str(est)),
+                                               max_diff=0.01)
+    r, t, s = est_e.align(ref_e, correct_scale=align != "se3", correct_only_scale=align == "scale")
+    whole = file_interface.read_tum_trajectory_file(str(est))
+    if align != "se3":
+        whole.scale(s)
+    if align != "scale":
+        whole.transform(lie.se3(r, t))
+
+    estimate = read_tum(est)
+    report = ev.evaluate(estimate, read_tum(gt), alignment=align)
+    aligned = report.alignment.apply_to(estimate)
+    assert len(aligned) > len(report.matched)  # the unmatched poses are mapped too
+    np.testing.assert_allclose(aligned.positions, whole.positions_xyz, rtol=0, atol=1e-9)
+    assert ev.rotation_angle(aligned.quaternions, whole.orientations_quat_wxyz).max() < 1e-9
+    np.testing.assert_array_equal(aligned.times, estimate.times)
+    assert aligned.time_origin == estimate.time_origin
+    # the matched rows are the report's aligned estimate (the Trajectory renormalises its
+    # quaternions: an ulp)
+    eq, ep = report.estimate_aligned
+    np.testing.assert_array_equal(aligned.positions[report.matched.est_index], ep)
+    np.testing.assert_allclose(aligned.quaternions[report.matched.est_index], eq, rtol=0, atol=1e-15)
 
 
 def test_umeyama_matches_evo_and_recovers_a_known_transform() -> None:
@@ -132,7 +176,7 @@ def test_nearest_association_matches_evo(seed: int, n1: int, n2: int, max_diff: 
     if rng.random() < 0.4:  # stamps on interleaved grids: ties (up to rounding)
         s1 = np.cumsum(rng.integers(1, 4, n1)) * 0.1
         s2 = np.cumsum(rng.integers(1, 4, n2)) * 0.1 + 0.05
-    i1, i2 = ev._nearest_indices(s1, s2, max_diff)
+    i1, i2 = _nearest_indices(s1, s2, max_diff)
     e1, e2 = _evo_matching(s1, s2, max_diff)
     np.testing.assert_array_equal(i1, e1)
     np.testing.assert_array_equal(i2, e2)
@@ -209,7 +253,7 @@ def test_rpe_seconds_equal_frames_on_a_regular_clock(pair: tuple[Path, Path]) ->
 def test_chain_follows_pointers(steps: list[int], start_extra: int) -> None:
     n = len(steps)
     nxt = np.minimum(np.arange(n) + np.array(steps), n)
-    got = ev._chain(nxt.astype(np.intp))
+    got = _chain(nxt.astype(np.intp))
     want, i = [], 0
     while i < n:
         want.append(i)

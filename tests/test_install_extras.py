@@ -79,7 +79,7 @@ def test_core_modules_import_and_run_without_the_extras(tmp_path):
         path = camsmooth.fit(traj, end="clamped")
         clean = camsmooth.fit(traj, smooth="auto")
         camsmooth.write(path.sample(n=200, constant_speed="both"), sys.argv[5])
-        from camsmooth.evaluation.metrics import evaluate
+        from camsmooth.evaluation import evaluate
         rep = evaluate(clean.sample(traj.times), traj, association="nearest", max_diff=1e-6)
         print(json.dumps({"loaded": loaded, "refused": refused, "colmap": len(colmap),
                           "ape": rep.to_dict()["ape"]["rotation"]["rmse"]}))
@@ -91,7 +91,7 @@ def test_core_modules_import_and_run_without_the_extras(tmp_path):
     for name, message in out["refused"].items():
         assert message.endswith("pip install 'camsmooth[apriltag]'"), (name, message)
     for core in ("camsmooth.io.colmap", "camsmooth.io.dispatch", "camsmooth.fitting.smoothing",
-                 "camsmooth.evaluation.metrics", "camsmooth.evaluation.plots",
+                 "camsmooth.evaluation.report", "camsmooth.evaluation.plots",
                  "camsmooth.preview.api", "camsmooth.cli.main", "camsmooth.cli.cmd_preview"):
         assert core in out["loaded"]
     assert out["colmap"] == 50

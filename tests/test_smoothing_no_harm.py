@@ -22,7 +22,7 @@ import camsmooth as cs
 from camsmooth.curves.gaps import gap_segments, monotone_controls
 from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.sbezier import SphericalBezier
-from camsmooth.evaluation.metrics import evaluate
+from camsmooth.evaluation import evaluate
 from camsmooth.geometry import quaternion as qt
 
 REPO = Path(__file__).resolve().parents[1]

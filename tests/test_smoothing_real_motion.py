@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from strategies import car_drive, slam_errors
 
 import camsmooth as cs
-from camsmooth.evaluation.metrics import evaluate
+from camsmooth.evaluation import evaluate
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
 from camsmooth.synth import scenes as synth

@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.evaluation.metrics import motion_profile
+from camsmooth.evaluation import motion_profile
 from camsmooth.geometry.rotations import xyzw_from_quat
 from camsmooth.synth import scenes as synth
 from camsmooth.trajectory import Camera

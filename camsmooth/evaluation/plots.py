@@ -36,7 +36,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.evaluation.metrics import POSE_RELATIONS, Report, motion_profile
+from camsmooth.evaluation.errors import POSE_RELATIONS
+from camsmooth.evaluation.report import Report
+from camsmooth.evaluation.smoothness import motion_profile
+from camsmooth.evaluation.statistics import stats
 from camsmooth.io.atomic import atomic_path
 from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Trajectory
@@ -261,7 +264,7 @@ def map_figure(
 
     The reference at the matched poses (grey dashes) and the aligned estimate, whose segment
     from pose ``k`` to ``k + 1`` and whose marker at pose ``k`` take the colour of the APE of
-    pose ``k`` for ``relation`` (one of :data:`camsmooth.evaluation.metrics.POSE_RELATIONS`),
+    pose ``k`` for ``relation`` (one of :data:`camsmooth.evaluation.POSE_RELATIONS`),
     on evo's ``jet`` map from the APE's min to its max. ``plot_mode``: one of
     :data:`PLOT_MODES`; axes in metres, equal scale. The pose markers (a ``PathCollection``
     labelled ``estimate``) hold the APE per pose as their colour data (``get_array()``).
@@ -331,10 +334,8 @@ def stats_figure(report: Report, *, relation: str = "trans_part", title: str | N
     Columns: ``relation`` first, then translation (m) and rotation (deg, or rad when
     ``relation`` is ``angle_rad``); ``full`` gets a column only when asked for. Each axis
     holds one bar container, labelled ``APE`` or ``RPE``, with the values of
-    :data:`STATISTICS` in that order (:func:`camsmooth.evaluation.metrics.stats`).
+    :data:`STATISTICS` in that order (:func:`camsmooth.evaluation.stats`).
     """
-    from camsmooth.evaluation.metrics import stats
-
     _check_relation(relation)
     rotation = "angle_rad" if relation == "angle_rad" else "angle_deg"
     panels = [relation] + [r for r in ("trans_part", rotation) if r != relation]

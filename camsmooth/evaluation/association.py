@@ -1,0 +1,249 @@
+"""Association by timestamp: which pose of the estimate goes with which of the reference.
+
+As evo's ``core/sync.py`` (Grupp, github.com/MichaelGrupp/evo), so the pairs are the ones evo
+scores:
+
+* ``nearest`` pairs each pose of the trajectory with fewer poses with the nearest pose of the
+  other within ``max_diff`` seconds (evo's ``matching_time_indices``, including its
+  tie-breaking); rows a reader dropped because they repeat a stamp count as evo counts them.
+* ``interpolate`` evaluates the reference at the estimate's times by slerp (rotations) and
+  linear interpolation (positions) between its bracketing poses (evo's
+  ``SyncMethod.interpolation``).
+* ``path`` evaluates the reference as a camsmooth spherical Bezier path
+  (:func:`camsmooth.fit`).
+
+With ``interpolate`` or ``path``, estimate poses outside the reference's time span or inside a
+gap of the reference longer than ``max_gap`` seconds are left unmatched.
+
+Times in seconds on the reference's clock (the estimate's is moved onto it through both exact
+time origins); quaternions ``(w, x, y, z)``, positions in metres. Vectorised over poses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from camsmooth.errors import CamsmoothError
+from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry.lift import lift
+from camsmooth.timebase import TimeOrigin, format_seconds
+from camsmooth.trajectory import REPEATED_ROWS_KEY, RepeatedRows, Trajectory
+
+__all__ = ["Matched", "associate", "AssociationMethod", "Duplicates"]
+
+Array = NDArray[np.float64]
+AssociationMethod = Literal["nearest", "interpolate", "path"]
+Duplicates = Literal["all", "first"]
+
+
+@dataclass(frozen=True, eq=False)
+class Matched:
+    """Pose pairs after association: row ``k`` of the estimate goes with row ``k`` of the
+    reference. ``times`` are the estimate's times; ``est_index`` index the estimate and
+    ``ref_index`` the reference (``None`` when the reference was interpolated)."""
+
+    method: str
+    times: Array
+    est_quaternions: Array
+    est_positions: Array
+    ref_quaternions: Array
+    ref_positions: Array
+    est_index: NDArray[np.intp]
+    ref_index: NDArray[np.intp] | None
+    unmatched_estimate: int
+    unmatched_reference: int | None
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"method": self.method, "matched": len(self),
+                             "unmatched_estimate": self.unmatched_estimate}
+        if self.unmatched_reference is not None:
+            d["unmatched_reference"] = self.unmatched_reference
+        d.update(self.params)
+        return d
+
+
+def _nearest_indices(
+    s1: Array, s2: Array, max_diff: float
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """evo's ``matching_time_indices`` for sorted ``s2``, vectorised: for each ``s1`` the
+    nearest ``s2`` within ``max_diff`` (ties to the earlier one)."""
+    inside = (s1 >= s2[0] - max_diff) & (s1 <= s2[-1] + max_diff)
+    idx = np.minimum(np.searchsorted(s2, s1, side="right"), len(s2) - 1)
+    diff_ub = s2[idx] - s1
+    diff_lb = np.where(idx > 0, s1 - s2[np.maximum(idx - 1, 0)], np.inf)
+    up = (diff_ub <= max_diff) & (diff_ub < diff_lb)
+    down = ~up & (diff_lb <= max_diff) & (diff_lb <= diff_ub)
+    ok = inside & (up | down)
+    best = np.where(up, idx, idx - 1)
+    return np.flatnonzero(ok), best[ok]
+
+
+def _check_overlap(est_t: Array, ref_t: Array, slack: float, origin: TimeOrigin) -> None:
+    if est_t[0] > ref_t[-1] + slack or est_t[-1] < ref_t[0] - slack:
+        def span(t: Array) -> str:
+            a, b = (origin.absolute_seconds(t[[0, -1]]) if not origin.is_zero else t[[0, -1]])
+            return f"[{format_seconds(a)}, {format_seconds(b)}] s"
+
+        raise CamsmoothError(
+            f"no time overlap: the estimate spans {span(est_t)} and the reference {span(ref_t)} "
+            "(use `offset` for a clock offset)"
+        )
+
+
+def associate(
+    estimate: Trajectory,
+    reference: Trajectory,
+    *,
+    method: AssociationMethod = "nearest",
+    max_diff: float = 0.01,
+    offset: float = 0.0,
+    max_gap: float | None = None,
+    duplicates: Duplicates = "all",
+) -> Matched:
+    """Pair the poses of ``estimate`` with ``reference`` by time (see the module docstring).
+
+    ``duplicates`` (nearest only): rows a reader dropped because they repeat a stamp exactly
+    (``metadata["repeated_rows"]``, see :mod:`camsmooth.io.stamps`). ``"all"`` counts every
+    row of the files as evo does: a repeated row of the trajectory searched from is one more
+    pair, beside its twin's; in the trajectory searched, a stamp at or after a repeated one
+    takes its last row. ``"first"`` uses the first row of each stamp only.
+
+    ``offset`` (seconds) is added to the estimate's times before matching (evo's
+    ``--t_offset``). ``max_gap`` (seconds, interpolate/path only): reference intervals longer
+    than this are gaps, not bridged; by default 5 times the median reference interval.
+    Raises when the time ranges do not overlap or fewer than 3 pairs are found.
+    """
+    if len(estimate) == 0 or len(reference) == 0:
+        raise CamsmoothError("cannot evaluate an empty trajectory")
+    if not (np.isfinite(max_diff) and max_diff >= 0):
+        raise CamsmoothError(f"max_diff must be >= 0 seconds, got {max_diff}")
+    # Both on the reference's clock: the origins' difference is taken exactly (Unix seconds
+    # or nanoseconds), so only small numbers are added to the estimate's times.
+    est_t = estimate.times + (estimate.time_origin.minus(reference.time_origin) + offset)
+    ref_t = reference.times
+    if method == "nearest":
+        if duplicates not in ("all", "first"):
+            raise CamsmoothError(f"duplicates must be 'all' or 'first', got {duplicates!r}")
+        _check_overlap(est_t, ref_t, max_diff, reference.time_origin)
+        est_rep = _repeats(estimate) if duplicates == "all" else None
+        ref_rep = _repeats(reference) if duplicates == "all" else None
+        # As evo: start from the trajectory with fewer poses, every row counted (the
+        # estimate on a tie).
+        est_short = (len(estimate) + len(est_rep or ())) <= (len(reference) + len(ref_rep or ()))
+        if est_short:
+            ie, ir = _nearest_indices(est_t, ref_t, max_diff)
+        else:
+            ir, ie = _nearest_indices(ref_t, est_t, max_diff)
+        pairs = _Pairs(estimate.quaternions[ie], estimate.positions[ie],
+                       reference.quaternions[ir], reference.positions[ir], ie, ir)
+        extra = 0
+        if est_rep is not None or ref_rep is not None:
+            pairs, extra = pairs.with_repeats(est_short, est_rep, ref_rep, est_t, ref_t)
+        m = Matched(
+            "nearest", estimate.times[pairs.ie], pairs.eq, pairs.ep, pairs.rq, pairs.rp,
+            pairs.ie, pairs.ir,
+            unmatched_estimate=len(estimate) - len(np.unique(ie)),
+            unmatched_reference=len(reference) - len(np.unique(ir)),
+            params={"max_diff_s": float(max_diff), "offset_s": float(offset),
+                    **({"repeated_stamp_pairs": extra} if extra else {})},
+        )
+    elif method in ("interpolate", "path"):
+        _check_overlap(est_t, ref_t, 0.0, reference.time_origin)
+        if len(reference) < 2:
+            raise CamsmoothError("interpolating the reference needs at least 2 reference poses")
+        dt = np.diff(ref_t)
+        gap = float(5.0 * np.median(dt)) if max_gap is None else float(max_gap)
+        j = np.clip(np.searchsorted(ref_t, est_t, side="right") - 1, 0, len(ref_t) - 2)
+        inside = (est_t >= ref_t[0]) & (est_t <= ref_t[-1])
+        exact = np.isin(est_t, ref_t)
+        ok = inside & ((dt[j] <= gap) | exact)
+        ie = np.flatnonzero(ok)
+        te = est_t[ie]
+        if method == "interpolate":
+            qr, _ = lift(reference.quaternions)
+            jj = j[ie]
+            u = (te - ref_t[jj]) / dt[jj]
+            rq = qt.slerp(qr[jj], qr[jj + 1], u)
+            rq = rq / np.linalg.norm(rq, axis=1, keepdims=True)
+            rp = reference.positions[jj] + u[:, None] * (
+                reference.positions[jj + 1] - reference.positions[jj])
+        else:
+            from camsmooth.fitting.interpolate import fit  # the curve engine; imported only when asked for
+
+            path = fit(reference)
+            sampled = path.sample(te, clamp=True)
+            rq, rp = sampled.quaternions, sampled.positions
+        m = Matched(
+            method, estimate.times[ie], estimate.quaternions[ie], estimate.positions[ie],
+            rq, rp, ie, None,
+            unmatched_estimate=len(estimate) - len(ie), unmatched_reference=None,
+            params={"max_gap_s": gap, "offset_s": float(offset)},
+        )
+    else:
+        raise CamsmoothError(f"unknown association {method!r} (nearest, interpolate, path)")
+    if len(m) < 3:
+        raise CamsmoothError(
+            f"only {len(m)} poses associated by {method} (need at least 3); check the time "
+            f"ranges, `max_diff` ({max_diff} s) or `offset`"
+        )
+    return m
+
+
+def _repeats(traj: Trajectory) -> RepeatedRows | None:
+    rep = traj.metadata.get(REPEATED_ROWS_KEY)
+    return rep if isinstance(rep, RepeatedRows) and rep.fits(traj.times) else None
+
+
+@dataclass(frozen=True, eq=False)
+class _Pairs:
+    """Matched poses by row (estimate ``eq, ep``, reference ``rq, rp``) and their indices."""
+
+    eq: Array
+    ep: Array
+    rq: Array
+    rp: Array
+    ie: NDArray[np.intp]
+    ir: NDArray[np.intp]
+
+    def with_repeats(self, est_short: bool, est_rep: RepeatedRows | None, ref_rep: RepeatedRows | None,
+                     est_t: Array, ref_t: Array) -> tuple[_Pairs, int]:
+        """The pairs evo forms when every row of the files counts (see :func:`associate`)."""
+        eq, ep, rq, rp = self.eq.copy(), self.ep.copy(), self.rq.copy(), self.rp.copy()
+        # The trajectory searched: evo's binary search lands on the last row of a repeated
+        # stamp for every query at or after it (and on the first before it).
+        long_rep, long_idx, long_t, query_t = ((ref_rep, self.ir, ref_t, est_t[self.ie]) if est_short
+                                               else (est_rep, self.ie, est_t, ref_t[self.ir]))
+        if long_rep is not None:
+            last = {int(k): j for j, k in enumerate(long_rep.twins)}  # file order: the last wins
+            lq, lp = (rq, rp) if est_short else (eq, ep)
+            for k, j in last.items():
+                hit = (long_idx == k) & (query_t >= long_t[k])
+                lq[hit], lp[hit] = long_rep.quaternions[j], long_rep.positions[j]
+        # The trajectory searched from: each repeated row is one more query, paired as its twin.
+        short_rep, short_idx = (est_rep, self.ie) if est_short else (ref_rep, self.ir)
+        if short_rep is None:
+            return _Pairs(eq, ep, rq, rp, self.ie, self.ir), 0
+        where = {int(k): i for i, k in enumerate(short_idx)}
+        rows = [(where[int(k)], j) for j, k in enumerate(short_rep.twins) if int(k) in where]
+        if not rows:
+            return _Pairs(eq, ep, rq, rp, self.ie, self.ir), 0
+        at = np.array([r[0] for r in rows])
+        src = np.array([r[1] for r in rows])
+        order = np.argsort(np.r_[np.arange(len(eq)), at + 0.5], kind="stable")  # after the twin
+        sq, sp = short_rep.quaternions[src], short_rep.positions[src]
+        if est_short:
+            eq, ep = np.vstack([eq, sq]), np.vstack([ep, sp])
+            rq, rp = np.vstack([rq, rq[at]]), np.vstack([rp, rp[at]])
+        else:
+            rq, rp = np.vstack([rq, sq]), np.vstack([rp, sp])
+            eq, ep = np.vstack([eq, eq[at]]), np.vstack([ep, ep[at]])
+        ie, ir = np.r_[self.ie, self.ie[at]], np.r_[self.ir, self.ir[at]]
+        return _Pairs(eq[order], ep[order], rq[order], rp[order], ie[order], ir[order]), len(rows)

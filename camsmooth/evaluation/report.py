@@ -1,0 +1,133 @@
+"""The whole evaluation: associate, align, then APE, RPE and smoothness, in one :class:`Report`.
+
+:func:`evaluate` runs the parts in evo's order (``evo_ape`` / ``evo_rpe``: sync, align, metric);
+its report's :meth:`Report.to_dict` is ``camsmooth eval --json``. Radians, metres and seconds in
+the per-pose arrays; the dict states its units in every key: degrees, metres, seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from camsmooth.errors import CamsmoothError
+from camsmooth.evaluation.alignment import AlignKind, Alignment, align
+from camsmooth.evaluation.association import AssociationMethod, Duplicates, Matched, associate
+from camsmooth.evaluation.errors import POSE_RELATIONS, ape, full_error, key_hit_error_samples, rpe, rpe_pairs
+from camsmooth.evaluation.smoothness import matched_smoothness
+from camsmooth.evaluation.statistics import stats
+from camsmooth.trajectory import Trajectory
+
+__all__ = ["Report", "evaluate"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Report:
+    """Everything :func:`evaluate` found; :meth:`to_dict` is the ``--json`` output.
+
+    The per-pose arrays (``ape_translation`` m, ``ape_rotation`` rad at ``matched.times``;
+    ``rpe_translation``, ``rpe_rotation`` at ``rpe_times``, the time of each pair's first pose)
+    feed the plots.
+    """
+
+    matched: Matched
+    alignment: Alignment
+    ape_translation: Array
+    ape_rotation: Array
+    rpe_translation: Array
+    rpe_rotation: Array
+    rpe_times: Array
+    rpe_params: dict[str, Any]
+    estimate_aligned: tuple[Array, Array]
+    smoothness: dict[str, dict[str, float | int]]
+    sources: dict[str, str] = field(default_factory=dict)
+    key_hit: dict[str, float | int] | None = None
+
+    def errors(self, which: Literal["ape", "rpe"], relation: str = "trans_part") -> tuple[Array, str]:
+        """``(per-pose values, unit)`` of the APE or RPE for one of :data:`POSE_RELATIONS`:
+        ``trans_part`` (m), ``angle_deg`` (deg), ``angle_rad`` (rad), ``full`` (``none``)."""
+        if which not in ("ape", "rpe"):
+            raise CamsmoothError(f"errors: 'ape' or 'rpe', got {which!r}")
+        tr, rot = ((self.ape_translation, self.ape_rotation) if which == "ape"
+                   else (self.rpe_translation, self.rpe_rotation))
+        if relation == "trans_part":
+            return tr, "m"
+        if relation == "angle_deg":
+            return np.degrees(rot), "deg"
+        if relation == "angle_rad":
+            return rot, "rad"
+        if relation == "full":
+            return full_error(tr, rot), "none"
+        raise CamsmoothError(f"unknown pose relation {relation!r} ({', '.join(POSE_RELATIONS)})")
+
+    def to_dict(self) -> dict[str, Any]:
+        def pair(tr: Array, rot: Array) -> dict[str, Any]:
+            return {"translation": {"unit": "m", **stats(tr).to_dict()},
+                    "rotation": {"unit": "deg", **stats(np.degrees(rot)).to_dict()},
+                    "full": {"unit": "none", **stats(full_error(tr, rot)).to_dict()}}
+
+        return {
+            **({"sources": self.sources} if self.sources else {}),
+            "matched": len(self.matched),
+            "association": self.matched.to_dict(),
+            "alignment": self.alignment.to_dict(),
+            "ape": pair(self.ape_translation, self.ape_rotation),
+            "rpe": {**self.rpe_params, **pair(self.rpe_translation, self.rpe_rotation)},
+            "smoothness": self.smoothness,
+            **({"key_hit": self.key_hit} if self.key_hit is not None else {}),
+        }
+
+
+def evaluate(
+    estimate: Trajectory,
+    reference: Trajectory,
+    *,
+    association: AssociationMethod = "nearest",
+    max_diff: float = 0.01,
+    offset: float = 0.0,
+    max_gap: float | None = None,
+    alignment: AlignKind = "none",
+    delta: float = 1,
+    delta_unit: Literal["frames", "seconds"] = "frames",
+    all_pairs: bool = False,
+    with_smoothness: bool = True,
+    keys: Trajectory | None = None,
+    duplicates: Duplicates = "all",
+) -> Report:
+    """Associate, align, then APE, RPE and smoothness of ``estimate`` against ``reference``.
+
+    Smoothness is measured on the estimate's matched poses and on the reference at the same
+    times (so both are sampled alike). ``keys``: the keys an interpolating estimate was
+    fitted to; their key-hit error (:func:`key_hit_error_samples`, on the estimate as given,
+    before alignment) is added to the report.
+    """
+    m = associate(estimate, reference, method=association, max_diff=max_diff, offset=offset,
+                  max_gap=max_gap, duplicates=duplicates)
+    al = align(m, alignment)
+    eq, ep = al.apply(m.est_quaternions, m.est_positions)
+    at, ar = ape(eq, ep, m.ref_quaternions, m.ref_positions)
+    i, j = rpe_pairs(m.times, delta, delta_unit, all_pairs=all_pairs)
+    if len(i) == 0:
+        raise CamsmoothError(
+            f"RPE: no pose pairs {delta} {delta_unit} apart among {len(m)} matched poses; "
+            "use a smaller `delta`"
+        )
+    rt_, rr = rpe((eq, m.ref_quaternions), (ep, m.ref_positions), i, j)
+    smooth: dict[str, dict[str, float | int]] = {}
+    if with_smoothness and len(m) >= 4:
+        smooth["estimate"] = matched_smoothness(m.times, eq, ep)
+        # the reference at the matched times (nearest matches may repeat a reference pose)
+        smooth["reference"] = matched_smoothness(m.times, m.ref_quaternions, m.ref_positions)
+    hits = key_hit_error_samples(estimate, keys) if keys is not None else None
+    return Report(m, al, at, ar, rt_, rr, m.times[i],
+                  {"delta": delta, "delta_unit": delta_unit,
+                   "pairs": "all" if all_pairs else "consecutive", "count": int(len(i))},
+                  (eq, ep), smooth,
+                  {k: str(v) for k, v in (("estimate", estimate.metadata.get("source")),
+                                          ("reference", reference.metadata.get("source")))
+                   if v is not None}, hits)
