@@ -15,12 +15,13 @@ from scipy.spatial.transform import Rotation
 
 import camsmooth
 from camsmooth import Camera, CamsmoothError, InputError, PointCloud, Trajectory
-from camsmooth.io import colmap_files
 from camsmooth.io.colmap import (
+    binary,
     build_reconstruction,
     camera_from_colmap,
     colmap_camera,
     from_reconstruction,
+    points3d,
     read_colmap,
     read_points,
     time_from_image_name,
@@ -154,11 +155,11 @@ def test_read_dispatch_and_tour_on_real_model(shared_data):
 def test_points_fast_path_and_walk_agree_with_pycolmap(tmp_path):
     rec = peer_model(n_images=8, n_points=300, seed=3)
     rec.write(str(tmp_path))
-    hint = colmap_files.check_binary_model(tmp_path)
-    fast = colmap_files.read_points3d(tmp_path, ".bin", hint)
-    walk = colmap_files.read_points3d(tmp_path, ".bin", None)
+    hint = binary.check_binary_model(tmp_path)
+    fast = points3d.read_points3d(tmp_path, ".bin", hint)
+    walk = points3d.read_points3d(tmp_path, ".bin", None)
     buf = (tmp_path / "points3D.bin").read_bytes()
-    assert colmap_files._starts_from_hint(buf, 300, hint) is not None  # fast path taken
+    assert points3d._starts_from_hint(buf, 300, hint) is not None  # fast path taken
     for cloud in (fast, walk):
         assert len(cloud) == rec.num_points3D()
         for k in range(len(cloud)):

@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 import camsmooth as cs
 from camsmooth import InputError
 from camsmooth.cli.main import main
-from camsmooth.io import colmap_files
+from camsmooth.io.colmap import binary, model, points3d
 
 NAN, INF = float("nan"), float("inf")
 # (layout, pose file): with frames, pycolmap takes poses from frames.*; COLMAP 3 models (no
@@ -312,8 +312,8 @@ def big_model(folder: Path, n_images: int = 30, n_points: int = 2000):
 
 def test_track_counts_match_pycolmap_in_chunks(tmp_path, monkeypatch):
     rec = big_model(tmp_path / "m")
-    monkeypatch.setattr(colmap_files, "_CHUNK", 97)  # many partial passes over the images
-    hint = colmap_files.check_binary_model(tmp_path / "m")
+    monkeypatch.setattr(binary, "_CHUNK", 97)  # many partial passes over the images
+    hint = binary.check_binary_model(tmp_path / "m")
     want = np.zeros(len(hint), dtype=np.int64)
     for pid, p in rec.points3D.items():
         want[pid] = p.track.length()
@@ -322,10 +322,10 @@ def test_track_counts_match_pycolmap_in_chunks(tmp_path, monkeypatch):
 
 def test_sparse_point_ids_give_no_hint_and_the_same_points(tmp_path):
     rec = big_model(tmp_path / "m")
-    f = colmap_files._check_images(tmp_path / "m" / "images.bin")
-    assert colmap_files._track_lengths(f, 2000) is not None
-    assert colmap_files._track_lengths(f, 100) is None  # ids up to 2000 > 8 * 100 + 1024
-    cloud = colmap_files.read_points3d(tmp_path / "m", ".bin", None)  # the walk
+    f = binary._check_images(tmp_path / "m" / "images.bin")
+    assert binary._track_lengths(f, 2000) is not None
+    assert binary._track_lengths(f, 100) is None  # ids up to 2000 > 8 * 100 + 1024
+    cloud = points3d.read_points3d(tmp_path / "m", ".bin", None)  # the walk
     assert len(cloud) == rec.num_points3D()
     np.testing.assert_array_equal(cloud.xyz[10], rec.points3D[int(cloud.ids[10])].xyz)
 
@@ -333,7 +333,7 @@ def test_sparse_point_ids_give_no_hint_and_the_same_points(tmp_path):
 def test_images_without_2d_points_give_pycolmap_the_same_model(tmp_path):
     big_model(tmp_path / "m")
     full = pycolmap.Reconstruction(str(tmp_path / "m"))
-    rec, _ = colmap_files.load_reconstruction(tmp_path / "m", ".bin")
+    rec, _ = model.load_reconstruction(tmp_path / "m", ".bin")
     assert rec.num_images() == full.num_images() and rec.num_points3D() == 0
     for image_id, im in full.images.items():
         other = rec.images[image_id]
@@ -347,11 +347,11 @@ def test_checking_images_bin_holds_little_more_than_the_file(tmp_path, monkeypat
     ids, not an index array per byte (which held 64 bytes per 24-byte 2D point)."""
     big_model(tmp_path / "m", n_images=40, n_points=6000)
     size = (tmp_path / "m" / "images.bin").stat().st_size
-    monkeypatch.setattr(colmap_files, "_CHUNK", 2000)
-    colmap_files.check_binary_model(tmp_path / "m")  # imports and caches outside the measure
+    monkeypatch.setattr(binary, "_CHUNK", 2000)
+    binary.check_binary_model(tmp_path / "m")  # imports and caches outside the measure
     tracemalloc.start()
     try:
-        colmap_files.check_binary_model(tmp_path / "m")
+        binary.check_binary_model(tmp_path / "m")
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()

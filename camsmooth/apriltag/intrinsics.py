@@ -55,7 +55,7 @@ def _colmap_binary(path: Path) -> Camera:
 
     import pycolmap
 
-    from camsmooth.io.colmap_files import check_cameras_file
+    from camsmooth.io.colmap.binary import check_cameras_file
 
     check_cameras_file(path)
     data = path.read_bytes()
