@@ -42,8 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("-o", "--output", required=True, metavar="OUTPUT",
                    help="poses file (.tum, .json, ...; world_from_cam)")
     g.add_argument("--intrinsics", required=True, metavar="FILE",
-                   help="OpenCV YAML/JSON (camera_matrix, distortion_coefficients) or COLMAP "
-                   "cameras.txt")
+                   help="camera calibration: OpenCV YAML/XML/JSON (camera_matrix or K, "
+                   "distortion_coefficients or D, image_width/image_height), PhotonVision "
+                   "calibration JSON (cameraIntrinsics, distCoeffs, resolution), a camsmooth camera "
+                   "JSON, or COLMAP cameras.txt / cameras.bin (or a model folder holding one)")
     mode = g.add_mutually_exclusive_group(required=True)
     mode.add_argument("--tag-id", type=_tag_id, metavar="ID|auto",
                       help="single-tag mode: poses relative to this tag; auto: the tag seen in the "

@@ -205,8 +205,10 @@ def test_cli_bad_files(sequence, tmp_path):
     blank.mkdir()
     for i in range(2):
         cv2.imwrite(str(blank / f"b{i}.png"), np.full((720, 1280), 128, np.uint8))
-    with pytest.raises(CamsmoothError, match="no known tags found in any of the 2 frames"):
+    with pytest.raises(CamsmoothError, match="no known tags found in any of the 2 frames") as nothing:
         _cli([str(blank), "--intrinsics", str(out / "intrinsics.yaml"), *base])
+    # which family was tried, and which others there are (FRC 2023 fields use 16h5)
+    assert "tried family 36h11; the others are 16h5, 25h9, 36h10 (`family`)" in str(nothing.value)
     with pytest.raises(CamsmoothError, match="tags seen: 0"):
         _cli([str(out / "images"), "--intrinsics", str(out / "intrinsics.yaml"),
               "-o", str(tmp_path / "p.tum"), "--tag-id", "5", "--tag-size", "0.1",
@@ -371,17 +373,17 @@ def test_smoothing_halves_the_single_tag_errors():
     too), so the target is stated for these lengths."""
     import camsmooth
     from camsmooth.apriltag.sources import Frame
-    from camsmooth.synth.tag_images import DEFAULT_CAMERA, render_sequence
-    from camsmooth.synth.tags import wall_layout
+    from camsmooth.synth.tag_images import render_sequence
+    from camsmooth.synth.tags import TAG_CAMERA, wall_layout
 
     lay = wall_layout()
     before, after = [], []
     for seed in (0, 1):
         gt = tag_trajectory(150, 30.0, seed=seed)
         frames = [Frame(i, f"{i:03d}", float(t), img) for i, (t, (img, _)) in
-                  enumerate(zip(gt.times, render_sequence(gt, DEFAULT_CAMERA, lay, seed=seed),
+                  enumerate(zip(gt.times, render_sequence(gt, TAG_CAMERA, lay, seed=seed),
                                 strict=True))]
-        est = detect_trajectory(frames, DEFAULT_CAMERA, lay, workers=1, progress=False).trajectory
+        est = detect_trajectory(frames, TAG_CAMERA, lay, workers=1, progress=False).trajectory
         gt = gt.replace(names=[f"{i:03d}" for i in range(len(gt))])
         smooth = camsmooth.fit(est, smooth="auto", position_frame="camera").sample(times=est.times)
         before.append(_errors(est, gt))
@@ -422,10 +424,13 @@ def test_the_tag_seen_in_the_most_frames_wins_and_ties_take_the_lower_id():
 
     placeholder = Layout.single(0, 0.16, "36h11")
     # tag 5 is in three frames (twice in one: counted once), tag 2 in two, tag 9 in one
-    got, best = _most_seen_tag(frames([5, 5, 2], [5], [2, 9], [5], []), placeholder, 5)
+    got, best = _most_seen_tag(frames([5, 5, 2], [5], [2, 9], [5], []), placeholder, 5, "36h11")
     assert best == 5 and list(got.ids) == [5] and got.sizes[0] == 0.16
-    _, tie = _most_seen_tag(frames([8], [3], [8, 3]), placeholder, 3)
+    _, tie = _most_seen_tag(frames([8], [3], [8, 3]), placeholder, 3, "36h11")
     assert tie == 3
-    assert _seen_counts(frames([5, 2], [5])) == "tags seen: 5 in 2 frames, 2 in 1 frame"
-    with pytest.raises(CamsmoothError, match="no tag was detected in any of the 2 frames"):
-        _most_seen_tag(frames([], []), placeholder, 2)
+    assert _seen_counts(frames([5, 2], [5]), "36h11") == "tags seen: 5 in 2 frames, 2 in 1 frame"
+    with pytest.raises(CamsmoothError, match="no tag was detected in any of the 2 frames: tried family "
+                       "16h5; the others are 25h9, 36h10, 36h11"):
+        _most_seen_tag(frames([], []), placeholder, 2, "16h5")
+    with pytest.raises(CamsmoothError, match="no tag was detected in the 1 frame"):
+        _most_seen_tag(frames([]), placeholder, 1, "36h11")

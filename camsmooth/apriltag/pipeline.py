@@ -68,19 +68,29 @@ def _frames_per_tag(results: list[FrameResult]) -> list[tuple[int, int]]:
     return [(int(ids[i]), int(counts[i])) for i in order]
 
 
-def _seen_counts(results: list[FrameResult]) -> str:
+def _other_families(family: str) -> str:
+    """What to try when ``family`` found nothing: the other families, by name."""
+    from camsmooth.apriltag.detect import FAMILIES
+
+    others = [f for f in FAMILIES if f != family]
+    return f"tried family {family}; the others are {', '.join(others)} (`family`)"
+
+
+def _seen_counts(results: list[FrameResult], family: str) -> str:
     seen = _frames_per_tag(results)
     if not seen:
-        return "no tag was detected in any frame"
+        return f"no tag was detected in any frame: {_other_families(family)}"
     listed = ", ".join(f"{i} in {c} frame{'s' if c > 1 else ''}" for i, c in seen[:8])
     return f"tags seen: {listed}{', ...' if len(seen) > 8 else ''}"
 
 
-def _most_seen_tag(results: list[FrameResult], placeholder: Layout, n: int) -> tuple[Layout, int]:
+def _most_seen_tag(results: list[FrameResult], placeholder: Layout, n: int,
+                   family: str) -> tuple[Layout, int]:
     """The single-tag layout of the tag seen in the most frames, and its id."""
     seen = _frames_per_tag(results)
     if not seen:
-        raise CamsmoothError(f"no tag was detected in any of the {n} frames")
+        frames = "the 1 frame" if n == 1 else f"any of the {n} frames"
+        raise CamsmoothError(f"no tag was detected in {frames}: {_other_families(family)}")
     best = seen[0][0]
     return Layout.single(best, float(placeholder.sizes[0]), placeholder.family), best
 
@@ -176,7 +186,7 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
         raise CamsmoothError("no frames to process")
     chosen_tag = None
     if single_tag:
-        layout, chosen_tag = _most_seen_tag(results, layout, n)
+        layout, chosen_tag = _most_seen_tag(results, layout, n, detector.family)
         results = _posed_again(results, layout, camera, reject_px)
     calibration = None
     if refine_intrinsics != "none" and any(len(r.candidates.rms) for r in results):
@@ -189,7 +199,7 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
         wanted = ", ".join(map(str, layout.ids[:10])) + (", ..." if len(layout) > 10 else "")
         raise CamsmoothError(f"no known tags found in any of the {n} frames (the layout has "
                              f"{'tag' if len(layout) == 1 else 'tags'} {wanted}; "
-                             f"{_seen_counts(results)})")
+                             f"{_seen_counts(results, detector.family)})")
     times = np.array([r.time for r in posed])
     Rs = [r.candidates.R_wc for r in posed]
     cs = [r.candidates.c for r in posed]
