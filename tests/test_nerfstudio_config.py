@@ -386,3 +386,23 @@ def test_key_times_are_where_the_retimed_samples_pass_the_keys():
         np.testing.assert_allclose(at.positions, path.keys.positions, atol=1e-6)
         if opts.get("constant_speed"):
             assert not np.allclose(keys.times, path.knots * (7.0 / 4.0 if "duration" in opts else 1.0))
+
+
+def test_config_yml_tags_are_read_never_built(tmp_path):
+    """The config is composed, not constructed: a tag that would run code stays a tag, and
+    YAML that does not parse is one error naming the file and line."""
+    from camsmooth.io.nerfstudio.config import YamlPath, YamlTag, config_values
+
+    marker = tmp_path / "ran"
+    text = ("!!python/object:nerfstudio.engine.trainer.TrainerConfig\n"
+            f"hook: !!python/object/apply:os.system [\"touch {marker}\"]\n"
+            "data: !!python/object/apply:pathlib.PosixPath [data, 'my scene']\n"
+            "pipeline:\n  model: !!python/object:nerfstudio.models.Nerfacto\n    seed: 1\n")
+    values = config_values(text, tmp_path / "config.yml")
+    assert not marker.exists()
+    assert values["hook"][0] == YamlTag("!!python/object/apply:os.system")
+    assert values["data"] == (YamlPath(("data", "my scene")), 3)
+    assert values["pipeline.model"][0] == "nerfstudio.models.Nerfacto"
+    assert values["pipeline.model.seed"] == ("1", 6)
+    with pytest.raises(InputError, match=r"config.yml:\d+: not valid YAML"):
+        config_values("a: 1\nb: [unclosed\n", tmp_path / "config.yml")
