@@ -10,9 +10,9 @@ import pytest
 from strategies import car_drive, slam_errors
 
 import camsmooth as cs
-from camsmooth.curves.arclength import _CHUNK, ArcLengthTable, PathSpeed
-from camsmooth.curves.path import _segment_orientations, _velocity_polynomials
+from camsmooth.curves.arclength import ArcLengthTable
 from camsmooth.curves.sbezier import de_casteljau_jet
+from camsmooth.curves.speed import CHUNK, PathSpeed, segment_orientations, velocity_polynomials
 from camsmooth.geometry import rotations as rt
 
 MODES = ["rotation", "position", "both"]
@@ -84,7 +84,7 @@ def path_speed(path: cs.PosePath, mode: str, wired: bool = False) -> PathSpeed:
     alone, or ``wired`` as ``PosePath.arc_length`` builds it (with what the curves give per
     segment without evaluating them)."""
     oc, pc = path.orientation_curve, path.position_curve
-    extra = {"segments": _segment_orientations(oc), "velocity_polynomials": _velocity_polynomials(pc)}
+    extra = {"segments": segment_orientations(oc), "velocity_polynomials": velocity_polynomials(pc)}
     return PathSpeed(mode, np.asarray(oc.times), lambda u: oc.evaluate(u, True),
                      lambda u: pc.velocity(u, True), path.length_scale(), **(extra if wired else {}))
 
@@ -159,7 +159,7 @@ def test_what_the_curves_give_per_segment_is_the_exact_curve(curve, end):
     path = cs.fit(helix(), end=end, curve=curve)
     oc, pc = path.orientation_curve, path.position_curve
     t = np.asarray(oc.times)
-    seg = _segment_orientations(oc)
+    seg = segment_orientations(oc)
     inner = np.stack([oc.evaluate(t[:-1] + f * np.diff(t)) for f in (0.25, 0.5, 0.75)], axis=1)
     np.testing.assert_allclose(seg.inner, inner, rtol=0, atol=1e-14)
     np.testing.assert_allclose(seg.keys, oc.evaluate(t), rtol=0, atol=1e-14)
@@ -168,7 +168,7 @@ def test_what_the_curves_give_per_segment_is_the_exact_curve(curve, end):
         jet = de_casteljau_jet(oc.keys[:-1], oc.a, oc.b, oc.keys[1:], np.full(len(h), u), 1)
         np.testing.assert_allclose(got, jet[1] / h, rtol=0, atol=1e-12 * np.abs(jet[1] / h).max())
     u = np.linspace(0.0, 1.0, 7)
-    v = _velocity_polynomials(pc)
+    v = velocity_polynomials(pc)
     exact = pc.velocity((t[:-1, None] + np.diff(t)[:, None] * u[None, :]).reshape(-1), True)
     ours = v[:, None, 0] + u[None, :, None] * (v[:, None, 1] + u[None, :, None] * v[:, None, 2])
     np.testing.assert_allclose(ours.reshape(-1, 3), exact, rtol=1e-12, atol=1e-12 * np.abs(exact).max())
@@ -282,7 +282,7 @@ def test_table_size_and_memory_grow_linearly_with_the_keys():
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         assert table.cells <= 8 * keys and sum(calls) <= 200 * keys
-        assert max(calls) <= _CHUNK  # the speed is asked for in bounded chunks
+        assert max(calls) <= CHUNK  # the speed is asked for in bounded chunks
         stats.append((keys, table.cells, peak))
     (k0, c0, m0), (k1, c1, m1) = stats
     assert 0.7 < (c1 / k1) / (c0 / k0) < 1.3  # cells per key does not grow

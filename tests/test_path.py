@@ -124,6 +124,46 @@ def test_fit_keys_every_k_and_closed_loop():
     np.testing.assert_allclose(loop.velocity([loop.t_start])[0], loop.velocity([loop.t_end])[0], atol=1e-10)
 
 
+def test_closed_fit_of_two_keys_appends_the_first_pose_and_says_so():
+    traj = helix(5).select([0, 2])
+    loop = cs.fit(traj, end="closed")
+    assert len(loop.knots) == 3 and loop.report.closed_loop
+    np.testing.assert_allclose(loop.position([loop.t_end])[0], traj.positions[0], atol=1e-12)
+    assert float(qt.angle(loop.orientation([loop.t_end])[0], traj.quaternions[0])) < 1e-12
+
+
+def test_a_path_is_made_on_its_clock_and_stays_as_made():
+    traj = helix(8)
+    unix = traj.replace(times=traj.times + 1.7e9)
+    path = cs.fit(unix)
+    assert path.clock_offset == unix.times[0] and path.time_origin == unix.time_origin
+    np.testing.assert_array_equal(path.knots, unix.times)
+    for name in ("orientation_curve", "position_curve", "camera", "report", "time_origin", "clock_offset"):
+        with pytest.raises(AttributeError):
+            setattr(path, name, None)
+    moved = path.with_clock(cs.TimeOrigin(), 0.0)
+    np.testing.assert_array_equal(moved.knots, path.knots - path.clock_offset)
+    assert moved.report is path.report and moved.clock_offset == 0.0
+
+
+def test_retiming_maps_the_output_clock_onto_the_path_and_back():
+    path = cs.fit(helix())
+    local = np.asarray(path.orientation_curve.times)
+    assert path.retiming().identity and not path.retiming(ease=0.1).identity
+    for opts in ({"duration": 5.0}, {"ease": 0.3}, {"constant_speed": "both", "ease": 0.2, "duration": 7.0},
+                 {"constant_speed": "position"}):
+        timing = path.retiming(**opts)
+        out = timing.output_time(local)
+        assert out[0] == 0.0 and out[-1] == pytest.approx(timing.span)
+        np.testing.assert_allclose(timing.path_time(out), local, atol=1e-6)
+        # the same output times as sample's: its frames at the keys' output times are the keys
+        clock = out if "duration" in opts else path.t_start + out
+        at = path.sample(clock, **opts, exact=True)
+        np.testing.assert_allclose(at.positions, path.keys.positions, atol=1e-6)
+    with pytest.raises(cs.CamsmoothError, match="duration must be"):
+        path.retiming(duration=-1.0)
+
+
 def test_fit_bad_input():
     traj = helix(5)
     with pytest.raises(cs.CamsmoothError, match="at least 2 poses"):

@@ -1,26 +1,52 @@
-"""PosePath: orientation and position curves on the same knots, sampled into trajectories."""
+"""PosePath: orientation and position curves on the same knots, sampled into trajectories.
+
+A :class:`PosePath` is immutable: its curves, camera, clock and report are fixed when it
+is made (``with_curves`` and ``with_report`` give new paths); what it caches (the fast
+table, arc-length tables) is derived from those and never changes what it answers.
+Times are seconds, rotations radians, positions in the keys' units (metres).
+"""
 
 from __future__ import annotations
 
 import warnings
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from camsmooth.curves.arclength import MODES, ArcLengthTable, PathSpeed, SegmentOrientations, ease_profile
+from camsmooth.curves.arclength import ArcLengthTable
 from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached, fit_pieces
+from camsmooth.curves.retiming import Retiming
 from camsmooth.curves.sbezier import SphericalBezier, check_range, evaluate_located
+from camsmooth.curves.speed import MODES, PathSpeed, segment_orientations, velocity_polynomials
 from camsmooth.errors import CamsmoothError
-from camsmooth.geometry.quaternion import angle, conjugate, log, multiply
+from camsmooth.geometry.quaternion import angle, conjugate, multiply
 from camsmooth.timebase import TimeOrigin
 from camsmooth.trajectory import Camera, Trajectory, check_times
 
-if TYPE_CHECKING:  # the fitting package builds on this module: no import at run time
-    from camsmooth.fitting.reports import FitReport
-
 Array = NDArray[np.float64]
+
+
+class PathReport(Protocol):
+    """What a path says about how it was made (``PosePath.report``).
+
+    :func:`camsmooth.fit` puts a :class:`~camsmooth.fitting.reports.FitReport` there (keys,
+    lift, smoothing, keyframes); the path itself only carries it. Declared here, by what
+    every report offers, so that curves need nothing from the layers that fit them.
+    """
+
+    def summary_lines(self) -> list[str]:
+        """The lines that say what was done, for a terminal."""
+        ...
+
+    def summary(self) -> str:
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """The report in plain JSON types."""
+        ...
 
 # Building the polynomial table costs about as much as 50 to 300 exact evaluations per key
 # segment (more pieces on fast-turning paths); below this many samples per segment, sampling
@@ -35,14 +61,18 @@ class PosePath:
 
     Evaluate it at any times inside ``[t_start, t_end]``; outside, a clear error unless
     ``clamp=True`` (which holds the end poses). :meth:`sample` returns a :class:`Trajectory`.
-    ``report`` (a frozen :class:`~camsmooth.fitting.reports.FitReport`, ``None`` for a path
-    made by hand) records how the path was fitted: keys used, lift, smoothing, outliers.
+    ``report`` (a :class:`PathReport`: the frozen :class:`~camsmooth.fitting.reports.FitReport`
+    of :func:`camsmooth.fit`, ``None`` for a path made by hand) records how the path was
+    fitted: keys used, lift, smoothing, outliers.
 
     Two clocks (see :mod:`camsmooth.timebase`): the path is evaluated at times on its
     trajectory's clock (seconds from ``time_origin``, which samples carry on to writers);
     the curves themselves run on local times ``t - clock_offset`` that start near zero, so
     that a trajectory given in Unix seconds is fitted and sampled as accurately as one that
     starts at 0. ``clock_offset`` is the first key time when that round trip is exact, else 0.
+    Both are given when the path is made (``fit`` passes the trajectory's).
+
+    Immutable: every attribute is read-only.
     """
 
     def __init__(
@@ -50,19 +80,19 @@ class PosePath:
         orientation: SphericalBezier,
         position: HermiteCurve,
         camera: Camera | None = None,
-        report: FitReport | None = None,
+        report: PathReport | None = None,
         *,
         time_origin: TimeOrigin | None = None,
         clock_offset: float = 0.0,
     ) -> None:
         if not np.array_equal(np.asarray(orientation.times), np.asarray(position.times)):
             raise ValueError("orientation and position curves must share their knots")
-        self.orientation_curve = orientation
-        self.position_curve = position
-        self.camera = camera
+        self._orientation = orientation
+        self._position = position
+        self._camera = camera
         self._report = report
-        self.time_origin = time_origin or TimeOrigin()
-        self.clock_offset = float(clock_offset)
+        self._time_origin = time_origin or TimeOrigin()
+        self._clock_offset = float(clock_offset)
         self._table: PiecewisePolynomial | None = None
         self._table_failed = False
         self._table_error: float | None = None  # the table's largest error (rad), once built
@@ -73,8 +103,33 @@ class PosePath:
     # -- basic facts --------------------------------------------------------------------
 
     @property
-    def report(self) -> FitReport | None:
-        """How the path was fitted (read-only; :meth:`with_report` gives a copy with another)."""
+    def orientation_curve(self) -> SphericalBezier:
+        """The orientation curve (world_from_cam), on the local clock."""
+        return self._orientation
+
+    @property
+    def position_curve(self) -> HermiteCurve:
+        """The camera-centre curve, on the local clock."""
+        return self._position
+
+    @property
+    def camera(self) -> Camera | None:
+        """The camera every sample carries (``None``: none)."""
+        return self._camera
+
+    @property
+    def time_origin(self) -> TimeOrigin:
+        """The absolute time of ``t = 0`` on the trajectory's clock; samples carry it on."""
+        return self._time_origin
+
+    @property
+    def clock_offset(self) -> float:
+        """Trajectory clock minus the curves' local clock (s)."""
+        return self._clock_offset
+
+    @property
+    def report(self) -> PathReport | None:
+        """How the path was fitted (:meth:`with_report` gives a copy with another)."""
         return self._report
 
     @property
@@ -110,16 +165,26 @@ class PosePath:
         )
 
     def with_curves(self, orientation: SphericalBezier, position: HermiteCurve,
-                    report: FitReport | None = None) -> PosePath:
+                    report: PathReport | None = None) -> PosePath:
         """A path with other curves (on the same local clock), camera and clock kept; the
         report too, unless ``report`` is given."""
         return PosePath(orientation, position, self.camera, self.report if report is None else report,
                         time_origin=self.time_origin, clock_offset=self.clock_offset)
 
-    def with_report(self, report: FitReport | None) -> PosePath:
+    def with_report(self, report: PathReport | None) -> PosePath:
         """The same path (curves, camera, clock and what was cached from them) with ``report``."""
+        return self._same_curves(report, self.time_origin, self.clock_offset)
+
+    def with_clock(self, time_origin: TimeOrigin, clock_offset: float) -> PosePath:
+        """The same curves, camera, report and caches (all on the curves' local clock),
+        answering on another trajectory clock: ``time_origin`` and ``clock_offset``."""
+        return self._same_curves(self.report, time_origin, clock_offset)
+
+    def _same_curves(self, report: PathReport | None, time_origin: TimeOrigin,
+                     clock_offset: float) -> PosePath:
+        """A new path on these curves, with what was cached from them."""
         out = PosePath(self.orientation_curve, self.position_curve, self.camera, report,
-                       time_origin=self.time_origin, clock_offset=self.clock_offset)
+                       time_origin=time_origin, clock_offset=clock_offset)
         out._table, out._table_failed, out._table_error = self._table, self._table_failed, self._table_error
         out._dtable, out._finite, out._arc = self._dtable, self._finite, dict(self._arc)
         return out
@@ -140,35 +205,45 @@ class PosePath:
 
     # -- evaluation ---------------------------------------------------------------------
 
+    def _at(self, quantity: Callable[[Array, bool], Array], t: ArrayLike, clamp: bool) -> Array:
+        """``quantity`` (a method of one of the curves, on local times) at times ``t`` on the
+        trajectory's clock: the one evaluator behind the methods below."""
+        return quantity(self._local(t), clamp)
+
     def orientation(self, t: ArrayLike, clamp: bool = False, exact: bool = True) -> Array:
-        """Unit quaternions ``(M, 4)`` (world_from_cam) at times ``t``."""
+        """Unit quaternions ``(M, 4)`` (world_from_cam) at times ``t``; ``exact=False`` from
+        the polynomial table."""
         if exact:
-            return self.orientation_curve.evaluate(self._local(t), clamp)
+            return self._at(self.orientation_curve.evaluate, t, clamp)
         return self.evaluate_fast(t, clamp)[:, :4]
 
     def position(self, t: ArrayLike, clamp: bool = False) -> Array:
         """Camera centres ``(M, 3)`` at times ``t``."""
-        return self.position_curve.evaluate(self._local(t), clamp)
+        return self._at(self.position_curve.evaluate, t, clamp)
 
     def angular_velocity(self, t: ArrayLike, clamp: bool = False) -> Array:
-        """World-frame angular velocity (rad/s), exact."""
-        return self.orientation_curve.angular_velocity(self._local(t), clamp)
+        """World-frame angular velocity ``(M, 3)`` (rad/s), exact."""
+        return self._at(self.orientation_curve.angular_velocity, t, clamp)
 
     def angular_acceleration(self, t: ArrayLike, clamp: bool = False) -> Array:
-        return self.orientation_curve.angular_acceleration(self._local(t), clamp)
+        """World-frame angular acceleration ``(M, 3)`` (rad/s^2), exact."""
+        return self._at(self.orientation_curve.angular_acceleration, t, clamp)
 
     def angular_jerk(self, t: ArrayLike, clamp: bool = False) -> Array:
-        return self.orientation_curve.angular_jerk(self._local(t), clamp)
+        """World-frame angular jerk ``(M, 3)`` (rad/s^3), exact."""
+        return self._at(self.orientation_curve.angular_jerk, t, clamp)
 
     def velocity(self, t: ArrayLike, clamp: bool = False) -> Array:
-        """Camera-centre velocity (m/s)."""
-        return self.position_curve.velocity(self._local(t), clamp)
+        """Camera-centre velocity ``(M, 3)`` (m/s)."""
+        return self._at(self.position_curve.velocity, t, clamp)
 
     def acceleration(self, t: ArrayLike, clamp: bool = False) -> Array:
-        return self.position_curve.acceleration(self._local(t), clamp)
+        """Camera-centre acceleration ``(M, 3)`` (m/s^2)."""
+        return self._at(self.position_curve.acceleration, t, clamp)
 
     def jerk(self, t: ArrayLike, clamp: bool = False) -> Array:
-        return self.position_curve.jerk(self._local(t), clamp)
+        """Camera-centre jerk ``(M, 3)`` (m/s^3)."""
+        return self._at(self.position_curve.jerk, t, clamp)
 
     def fast_table(self, tol_rad: float = DEFAULT_TOL_RAD) -> PiecewisePolynomial | None:
         """The polynomial table behind fast sampling (built once, then cached); ``None``
@@ -325,8 +400,8 @@ class PosePath:
                 return evaluate_located(ocurve.keys, ocurve.a, ocurve.b, idx, u)
 
             # what the curves give per segment without evaluating them (see PathSpeed)
-            segments = None if mode == "position" else _segment_orientations(ocurve)
-            velocities = None if mode == "rotation" else _velocity_polynomials(pcurve)
+            segments = None if mode == "position" else segment_orientations(ocurve)
+            velocities = None if mode == "rotation" else velocity_polynomials(pcurve)
             speed = PathSpeed(mode, np.asarray(ocurve.times), orientation,
                               lambda t: pcurve.velocity(t, clamp=True), 1.0 if L is None else L,
                               segments=segments, velocity_polynomials=velocities)
@@ -394,27 +469,18 @@ class PosePath:
                      else np.linspace(0.0, span, len(self.knots)))
         if len(out_t) == 0:
             raise CamsmoothError("no sample times")
-        reparam = constant_speed is not None or ease > 0 or duration is not None
-        # Fraction of the output clock, then the path time it maps to (only when re-timing:
-        # otherwise the path time is the output time, and the fraction is not needed).
+        # Which path time each output time maps to (only when re-timing: otherwise the path
+        # time is the output time). The re-timing counts output time from the output's start.
         if duration is not None:
             check_range(out_t, 0.0, span, clamp)
-            frac = np.clip(out_t / span, 0.0, 1.0)
-        else:
-            if times is not None:
-                check_range(given_t, self.t_start, self.t_end, clamp)
-            frac = np.clip((out_t - lo) / self.duration, 0.0, 1.0) if reparam else None
-        if constant_speed is not None:
-            table = self.arc_length(constant_speed, length_scale)
-            if table.length <= 0:
-                raise CamsmoothError(
-                    f"the path does not move in {constant_speed}: constant speed is undefined"
-                )
-            path_t = table.time_at(ease_profile(frac, ease) * table.length)
-        elif reparam:
-            path_t = lo + ease_profile(frac, ease) * self.duration
-        else:
+        elif times is not None:
+            check_range(given_t, self.t_start, self.t_end, clamp)
+        timing = self.retiming(duration=duration, constant_speed=constant_speed, length_scale=length_scale,
+                               ease=ease)
+        if timing.identity:
             path_t = out_t
+        else:
+            path_t = timing.path_time(out_t if duration is not None else out_t - lo)
         q, p = self._poses(path_t, exact)
         meta = {"source": "camsmooth path", "end": self.orientation_curve.end}
         if constant_speed is not None:
@@ -424,55 +490,46 @@ class PosePath:
         clock_t = given_t if times is not None else self._clock(out_t)
         return self._sampled(clock_t, q, p, meta, self.time_origin, copy=times is not None)
 
+    def retiming(
+        self,
+        *,
+        duration: float | None = None,
+        constant_speed: str | None = None,
+        length_scale: float | None = None,
+        ease: float = 0.0,
+    ) -> Retiming:
+        """How the output clock of :meth:`sample` with these options runs along this path
+        (see :class:`~camsmooth.curves.retiming.Retiming`): ``duration`` (seconds; ``None``:
+        the path's own clock), ``constant_speed`` with ``length_scale``, ``ease``."""
+        if duration is not None:
+            duration = float(duration)
+            if not (np.isfinite(duration) and duration > 0):
+                raise CamsmoothError(f"duration must be a positive number of seconds, got {duration}")
+        table = None
+        if constant_speed is not None:
+            table = self.arc_length(constant_speed, length_scale)
+            if table.length <= 0:
+                raise CamsmoothError(
+                    f"the path does not move in {constant_speed}: constant speed is undefined"
+                )
+        return Retiming(self.orientation_curve.t_start, self.duration, duration, ease, table)
 
-def _velocity_polynomials(curve: HermiteCurve) -> Array:
-    """The velocity (m/s) on each segment of ``curve`` as monomial coefficients in the
-    segment's parameter ``u`` in [0, 1], ``(N - 1, 3, 3)``: constant, linear, quadratic term."""
-    c = np.asarray(curve.coefficients, dtype=np.float64)  # position: (N - 1, 4, 3) in u
-    h = np.diff(np.asarray(curve.times, dtype=np.float64))[:, None, None]
-    return c[:, 1:] * np.array([1.0, 2.0, 3.0])[None, :, None] / h
+    def retimed_keys(self, timing: Retiming, keys: Trajectory | None = None) -> Trajectory:
+        """The key poses at the times the output re-timed by ``timing`` passes them (seconds
+        on the output clock: from 0 with a duration, else on the path's clock).
 
-
-def _segment_orientations(curve: SphericalBezier) -> SegmentOrientations | None:
-    """What :class:`PathSpeed` needs of ``curve`` on each segment, without De Casteljau's
-    trigonometry: the keys; ``dq/dt`` where a segment leaves its first key and reaches its
-    second (the cubic starts along its first control arc at three times its rate,
-    ``3 q_n log(q_n* a_n) / h_n``, and ends along ``b_n -> q_{n+1}``); and the segment at
-    ``u = 1/4, 1/2, 3/4``, where every slerp of the construction is one or two geodesic
-    midpoints ``(p + q) / |p + q|``. ``None`` where two control points are nearly opposite
-    (a midpoint there would lose digits)."""
-    keys, a, b = (np.asarray(x, dtype=np.float64) for x in (curve.keys, curve.a, curve.b))
-    q0, q1 = keys[:-1], keys[1:]
-    least = [1.0]
-
-    def mid(p: Array, q: Array) -> Array:  # on component-first (4, N - 1) copies: contiguous rows
-        m = p + q
-        n = np.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2] + m[3] * m[3])
-        least[0] = min(least[0], float(n.min()) if n.size else 1.0)
-        m /= n
-        return m
-
-    k0, ka, kb, k1 = (np.ascontiguousarray(x.T) for x in (q0, a, b, q1))
-    with np.errstate(divide="ignore", invalid="ignore"):  # opposite points: None below
-        m0, m1, m2 = mid(k0, ka), mid(ka, kb), mid(kb, k1)
-        half = mid(mid(m0, m1), mid(m1, m2))
-        p01, p11, p21 = mid(k0, m0), mid(ka, m1), mid(kb, m2)  # u = 1/4
-        p02, p12 = mid(p01, mid(p01, p11)), mid(p11, mid(p11, p21))
-        quarter = mid(p02, mid(p02, p12))
-        p01, p11, p21 = mid(m0, ka), mid(m1, kb), mid(m2, k1)  # u = 3/4
-        p02, p12 = mid(mid(p01, p11), p11), mid(mid(p11, p21), p21)
-        three = mid(mid(p02, p12), p12)
-    if least[0] < 1e-3:
-        return None
-    rate = 3.0 / np.diff(np.asarray(curve.times, dtype=np.float64))[:, None]
-
-    def along(p: Array, q: Array, at: Array) -> Array:  # at * (0, log(p* q)) * rate
-        v = np.zeros((len(p), 4))
-        v[:, 1:] = log(multiply(conjugate(p), q)) * rate
-        return multiply(at, v)
-
-    inner = np.stack([quarter.T, half.T, three.T], axis=1)
-    return SegmentOrientations(keys, along(q0, a, q0), along(b, q1, q1), inner)
+        ``keys``: one pose per knot, by default this path sampled at its knots (give what a
+        later step made of those samples, a levelled horizon say, to keep it). A key the
+        output passes at the same instant as the one before (a rest under constant speed) is
+        left out.
+        """
+        keys = self.sample(np.asarray(self.knots, dtype=np.float64)) if keys is None else keys
+        if timing.identity:
+            return keys
+        elapsed = timing.output_time(np.asarray(self.orientation_curve.times, dtype=np.float64))
+        t = elapsed if timing.duration is not None else self.t_start + elapsed
+        keep = np.flatnonzero(np.diff(t, prepend=-np.inf) > 0)
+        return keys.select(keep).replace(times=t[keep])
 
 
 MAX_SAMPLES = 50_000_000  # about 10 GB of samples and temporaries: beyond it, refuse up front

@@ -24,6 +24,7 @@ from camsmooth.fitting.options import (
 )
 from camsmooth.fitting.reports import FitReport
 from camsmooth.geometry.lift import lift
+from camsmooth.timebase import TimeOrigin
 from camsmooth.trajectory import Camera, Trajectory
 
 
@@ -117,16 +118,14 @@ def fit(
     # table node to 0.24 us); the path maps its trajectory's clock onto them.
     offset = clock_offset(traj.times)
     local = traj.replace(times=traj.times - offset) if offset else traj
-    if smooth is not None:
-        from camsmooth.fitting.smoothing import smooth_fit
+    if smooth is None:
+        return _interpolate(local, keys, end, position, curve, camera, gaps, smooth_options,
+                            time_origin=traj.time_origin, offset=offset)
+    from camsmooth.fitting.smoothing import smooth_fit
 
-        path = smooth_fit(local, level=smooth, keys=keys, end=end, position=position, camera=camera,
-                          curve=curve, gaps=gaps, **smooth_options)
-    else:
-        path = _interpolate(local, keys, end, position, curve, camera, gaps, smooth_options)
-    path.time_origin = traj.time_origin
-    path.clock_offset = offset
-    return path
+    path = smooth_fit(local, level=smooth, keys=keys, end=end, position=position, camera=camera,
+                      curve=curve, gaps=gaps, **smooth_options)
+    return path.with_clock(traj.time_origin, offset)  # the smoothed curves, on the trajectory's clock
 
 
 def clock_offset(times: np.ndarray) -> float:
@@ -144,8 +143,10 @@ def clock_offset(times: np.ndarray) -> float:
 
 
 def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: EndCondition, position: PositionTangents,
-                 curve: Curve, camera: Camera | None, gaps: GapMode,
-                 smooth_options: dict[str, Any]) -> PosePath:
+                 curve: Curve, camera: Camera | None, gaps: GapMode, smooth_options: dict[str, Any], *,
+                 time_origin: TimeOrigin, offset: float) -> PosePath:
+    """The interpolating path through the keys of ``traj`` (on local times), answering on the
+    trajectory clock given by ``time_origin`` and ``offset``."""
     if smooth_options:
         raise CamsmoothError(f"options {sorted(smooth_options)} only apply with smooth=...")
     if isinstance(keys, str) and keys == "auto":
@@ -156,9 +157,7 @@ def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: EndCondition, pos
     k = traj.select(idx)
     closed_loop = False
     if end == "closed":
-        if len(k) < 3 and not _is_closed(k):
-            k = close_loop(k)
-        elif not _is_closed(k):
+        if not _is_closed(k):  # two keys too: the appended pose makes the loop, and is reported
             k = close_loop(k)
             closed_loop = True
         if len(k) < 3:
@@ -171,7 +170,7 @@ def _interpolate(traj: Trajectory, keys: str | ArrayLike, end: EndCondition, pos
     if lifted is None:  # only curves on torch tensors lack one
         lifted = lift(k.quaternions, k.times)[1]
     report = FitReport(lift=lifted, input_poses=len(traj), keys=len(idx), closed_loop=closed_loop)
-    return PosePath(orientation, pos, camera, report)
+    return PosePath(orientation, pos, camera, report, time_origin=time_origin, clock_offset=offset)
 
 
 def _is_closed(k: Trajectory) -> bool:
