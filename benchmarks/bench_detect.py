@@ -38,8 +38,8 @@ from camsmooth.apriltag.detect import TagDetector, single_threaded_opencv  # noq
 from camsmooth.apriltag.layouts import TAG_CORNERS  # noqa: E402
 from camsmooth.apriltag.pipeline import detect_trajectory  # noqa: E402
 from camsmooth.apriltag.sources import ImageSource  # noqa: E402
-from camsmooth.synth.tag_images import DEFAULT_CAMERA, render_sequence  # noqa: E402
-from camsmooth.synth.tags import tag_trajectory, wall_layout  # noqa: E402
+from camsmooth.synth.tag_images import render_sequence  # noqa: E402
+from camsmooth.synth.tags import TAG_CAMERA, tag_trajectory, wall_layout  # noqa: E402
 
 
 def bare_loop(paths: list[Path], K: np.ndarray, size: float) -> int:
@@ -62,7 +62,7 @@ def bare_loop(paths: list[Path], K: np.ndarray, size: float) -> int:
 
 
 def ours(folder: Path, refine: str, workers: int, executor=None) -> int:  # noqa: ANN001
-    res = detect_trajectory(ImageSource(folder), DEFAULT_CAMERA, wall_layout(),
+    res = detect_trajectory(ImageSource(folder), TAG_CAMERA, wall_layout(),
                             detector=TagDetector(refine=refine), workers=workers,
                             executor=executor, progress=False)
     return len(res.trajectory)
@@ -111,12 +111,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         gt = tag_trajectory(a.frames, 30.0, seed=0)
-        for i, (img, _) in enumerate(render_sequence(gt, DEFAULT_CAMERA, wall_layout())):
+        for i, (img, _) in enumerate(render_sequence(gt, TAG_CAMERA, wall_layout())):
             cv2.imwrite(str(folder / f"frame_{i:06d}.png"), img)
         paths = sorted(folder.glob("*.png"))
         pool = warm_pool(2)
         cases = {
-            "bare cv2 loop (subpix + IPPE)": lambda: bare_loop(paths, DEFAULT_CAMERA.K, 0.10),
+            "bare cv2 loop (subpix + IPPE)": lambda: bare_loop(paths, TAG_CAMERA.K, 0.10),
             "camsmooth, refine=subpix, 1 worker": lambda: ours(folder, "subpix", 1),
             "camsmooth, refine=edges (default), 1 worker": lambda: ours(folder, "edges", 1),
             "camsmooth, refine=edges (default), 2 workers (warm pool)":

@@ -24,9 +24,9 @@ import tempfile
 import time
 from pathlib import Path
 
+import camsmooth.synth as synth
 from camsmooth import evaluation as ev
 from camsmooth.io import read_tum, write_tum
-from camsmooth.synth import scenes as synth
 from camsmooth.synth.noise import NoiseModel, apply_noise
 
 

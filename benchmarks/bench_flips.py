@@ -28,10 +28,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from camsmooth.apriltag.ambiguity import choose_path, choose_per_frame, rotation_angle  # noqa: E402
 from camsmooth.apriltag.detect import TagDetector  # noqa: E402
 from camsmooth.apriltag.pose import layout_candidates, project  # noqa: E402
-from camsmooth.synth.tag_images import DEFAULT_CAMERA, render_sequence  # noqa: E402
-from camsmooth.synth.tags import tag_trajectory, wall_layout  # noqa: E402
+from camsmooth.synth.tag_images import render_sequence  # noqa: E402
+from camsmooth.synth.tags import TAG_CAMERA, tag_trajectory, wall_layout  # noqa: E402
 
-CAM = DEFAULT_CAMERA
+CAM = TAG_CAMERA
 
 
 def flipped(Rs, chosen, truth) -> int:  # noqa: ANN001

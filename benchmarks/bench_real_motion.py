@@ -26,9 +26,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from strategies import car_drive, slam_errors  # noqa: E402  (the tests' realistic motion)
 
 import camsmooth as cs  # noqa: E402
+import camsmooth.synth as synth  # noqa: E402
 from camsmooth.evaluation import evaluate  # noqa: E402
 from camsmooth.geometry import quaternion as qt  # noqa: E402
-from camsmooth.synth import scenes as synth  # noqa: E402
 
 
 def truth(kind: str, seed: int) -> cs.Trajectory:

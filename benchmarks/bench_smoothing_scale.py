@@ -55,7 +55,7 @@ def child(n: int, level: str, baseline: str | None, repeat: int, out: str) -> No
     from bench_smoothing import make_noisy
 
     import camsmooth as cs
-    from camsmooth.synth import scenes as synth
+    import camsmooth.synth as synth
 
     scene = synth.make_scene("handheld", fps=30, frames=n, seed=3, n_points=10)
     obs, _, _ = make_noisy(scene.trajectory, seed=4)
@@ -79,9 +79,9 @@ def stages(n: int, repeat: int) -> dict:
     sys.path.insert(0, str(HERE))
     from bench_smoothing import make_noisy
 
+    import camsmooth.synth as synth
     from camsmooth.fitting.smoothing import Smoother, make_knots
     from camsmooth.geometry.lift import lift
-    from camsmooth.synth import scenes as synth
 
     scene = synth.make_scene("handheld", fps=30, frames=n, seed=3, n_points=10)
     obs, _, _ = make_noisy(scene.trajectory, seed=4)

@@ -26,8 +26,8 @@ from camsmooth.apriltag.ambiguity import rotation_angle  # noqa: E402
 from camsmooth.apriltag.detect import TagDetector  # noqa: E402
 from camsmooth.apriltag.pipeline import detect_trajectory  # noqa: E402
 from camsmooth.apriltag.sources import Frame  # noqa: E402
-from camsmooth.synth.tag_images import DEFAULT_CAMERA, render_sequence  # noqa: E402
-from camsmooth.synth.tags import tag_trajectory, wall_layout  # noqa: E402
+from camsmooth.synth.tag_images import render_sequence  # noqa: E402
+from camsmooth.synth.tags import TAG_CAMERA, tag_trajectory, wall_layout  # noqa: E402
 
 
 def errors(est, gt, idx):  # noqa: ANN001
@@ -48,12 +48,12 @@ def main() -> None:
         frames = [
             Frame(i, f"{i}", float(t), img)
             for i, (t, (img, _)) in enumerate(
-                zip(gt.times, render_sequence(gt, DEFAULT_CAMERA, lay, seed=seed), strict=True)
+                zip(gt.times, render_sequence(gt, TAG_CAMERA, lay, seed=seed), strict=True)
             )
         ]
         for refine in ("edges", "subpix", "apriltag"):
             res = detect_trajectory(
-                frames, DEFAULT_CAMERA, lay, detector=TagDetector(refine=refine), workers=1, progress=False
+                frames, TAG_CAMERA, lay, detector=TagDetector(refine=refine), workers=1, progress=False
             )
             est = res.trajectory
             idx = [int(n) for n in est.names]

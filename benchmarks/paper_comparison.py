@@ -75,13 +75,13 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+import camsmooth.synth as synth
 from camsmooth.errors import CamsmoothError
 from camsmooth.evaluation import motion_profile, rotation_angle
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
 from camsmooth.geometry.lift import lift
 from camsmooth.io.atomic import write_text
-from camsmooth.synth import scenes as synth
 from camsmooth.trajectory import Trajectory
 
 Array = np.ndarray

@@ -38,8 +38,8 @@ sys.path.insert(0, str(REPO / "tests"))
 from strategies import car_drive, slam_errors  # noqa: E402  (the tests' realistic motion)
 
 import camsmooth as cs  # noqa: E402
+import camsmooth.synth as synth  # noqa: E402
 from camsmooth.geometry import quaternion as qt  # noqa: E402
-from camsmooth.synth import scenes as synth  # noqa: E402
 
 __all__ = [
     "Case", "DATA", "EUROC", "all_cases", "euroc_cases", "splatam_case", "vicon_cases",

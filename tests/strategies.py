@@ -53,7 +53,7 @@ def car_drive(times: np.ndarray, seed: int, noise_deg: float = 0.0, noise_m: flo
     little pitch from the suspension. Optional white noise in degrees and metres per axis.
     """
     from camsmooth.geometry import quaternion as qt
-    from camsmooth.synth.scenes import camera_from_body_euler
+    from camsmooth.synth.body import camera_from_body_euler
 
     rng = np.random.default_rng(seed)
     t = np.asarray(times, dtype=np.float64) - float(times[0])

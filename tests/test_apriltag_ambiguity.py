@@ -13,8 +13,7 @@ from scipy.spatial.transform import Rotation
 from camsmooth.apriltag.ambiguity import _triple, choose_path, choose_per_frame, rotation_angle
 from camsmooth.apriltag.layouts import Layout
 from camsmooth.apriltag.pose import layout_candidates, project
-from camsmooth.synth.tag_images import DEFAULT_CAMERA
-from camsmooth.synth.tags import tag_trajectory, wall_layout
+from camsmooth.synth.tags import TAG_CAMERA, tag_trajectory, wall_layout
 
 
 def _random_candidates(rng, n):
@@ -79,7 +78,7 @@ def test_single_frame_and_per_frame_choice():
 def _flip_counts(seed, n=150, near=2.0, far=4.0, size=0.10, noise=0.2, layout=None):
     """Per-frame and path choices on corner-noise sequences: frames whose chosen candidate is
     more than 1 degree further from the truth than the other one."""
-    cam = DEFAULT_CAMERA
+    cam = TAG_CAMERA
     lay: Layout = layout or wall_layout(size)
     tr = tag_trajectory(n, 30.0, seed=seed, near=near, far=far)
     rng = np.random.default_rng(100 + seed)

@@ -24,10 +24,11 @@ from camsmooth.apriltag.pose import layout_candidates, project, tag_candidates, 
 from camsmooth.apriltag.sources import Frame
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import rotations as rt
-from camsmooth.synth.scenes import look_at
-from camsmooth.synth.tag_images import DEFAULT_CAMERA, _finish, render_frame
+from camsmooth.geometry.aim import look_at
+from camsmooth.synth.tag_images import _finish, render_frame
+from camsmooth.synth.tags import TAG_CAMERA
 
-CAM = DEFAULT_CAMERA  # 1280x720, f = 1000 px
+CAM = TAG_CAMERA  # 1280x720, f = 1000 px
 FRC_TAG = 0.1651  # metres
 NEAR, FAR = 1, (2, 3)  # tag ids of the near/far scenes
 

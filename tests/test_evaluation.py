@@ -13,13 +13,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
+import camsmooth.synth as synth
 from camsmooth import evaluation as ev
 from camsmooth.errors import CamsmoothError
 from camsmooth.evaluation.association import _nearest_indices
 from camsmooth.evaluation.errors import _chain
 from camsmooth.geometry.rotations import quat_from_xyzw, xyzw_from_quat
 from camsmooth.io import read_tum, write_tum
-from camsmooth.synth import scenes as synth
 from camsmooth.synth.noise import NoiseModel, apply_noise
 from camsmooth.trajectory import Trajectory
 

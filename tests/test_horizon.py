@@ -27,7 +27,7 @@ from camsmooth.flythrough.shaping import Flythrough
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
 from camsmooth.io.colmap import read_colmap
-from camsmooth.synth.scenes import CAMERA_MOUNT, camera_from_body_euler
+from camsmooth.synth.body import CAMERA_MOUNT, camera_from_body_euler
 
 UP = np.array([0.0, 0.0, 1.0])
 

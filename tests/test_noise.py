@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+import camsmooth.synth as synth
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry.rotations import xyzw_from_quat
-from camsmooth.synth import scenes as synth
 from camsmooth.synth.noise import NoiseModel, apply_noise
 from camsmooth.trajectory import Trajectory
 

@@ -17,10 +17,10 @@ from hypothesis import strategies as st
 from strategies import car_drive, slam_errors
 
 import camsmooth as cs
+import camsmooth.synth as synth
 from camsmooth.evaluation import evaluate
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
-from camsmooth.synth import scenes as synth
 
 
 def _rms(a) -> float:

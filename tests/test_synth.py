@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+import camsmooth.synth as synth
 from camsmooth.errors import CamsmoothError
 from camsmooth.evaluation import motion_profile
 from camsmooth.geometry.rotations import xyzw_from_quat
-from camsmooth.synth import scenes as synth
 from camsmooth.trajectory import Camera
 
 BUILTIN = ("orbit", "flythrough", "handheld", "turntable", "gimbal")
@@ -37,7 +37,7 @@ def test_rate_length_and_determinism(name: str) -> None:
     assert not np.array_equal(a.points, c.points)  # the seed changes the geometry at least
     assert a.points.shape == (500, 3) and a.colors.shape == (500, 3)
     assert a.colors.min() >= 0 and a.colors.max() <= 1
-    assert a.trajectory.camera == synth.DEFAULT_CAMERA
+    assert a.trajectory.camera == synth.SCENE_CAMERA
     assert a.params["fps"] == 24 and a.params["frames"] == 50 and a.params["seed"] == 3
 
 
@@ -165,7 +165,7 @@ def test_occlusion_hides_points_behind_a_wall() -> None:
     hidden = np.column_stack([rng.uniform(-0.3, 0.3, 50), rng.uniform(-0.3, 0.3, 50),
                               np.full(50, 4.0)])
     pts = np.vstack([wall, hidden])
-    traj = Trajectory([0.0], [[1.0, 0, 0, 0]], [[0.0, 0, 0]], cameras=synth.DEFAULT_CAMERA)
+    traj = Trajectory([0.0], [[1.0, 0, 0, 0]], [[0.0, 0, 0]], cameras=synth.SCENE_CAMERA)
     with_z = synth.observations(traj, pts, max_per_image=10**6)[0][0]
     without = synth.observations(traj, pts, occlusion_cell_px=0, max_per_image=10**6)[0][0]
     assert (without >= 20000).sum() == 50

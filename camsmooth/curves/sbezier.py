@@ -49,7 +49,7 @@ from camsmooth.curves import jets
 from camsmooth.curves.gaps import bridge_orientations
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
-from camsmooth.geometry.lift import LiftReport, lift
+from camsmooth.geometry.lift import LiftReport, hemisphere_signs, lift
 from camsmooth.geometry.quaternion import QuatArray, QuatLike
 from camsmooth.timebase import format_seconds
 
@@ -196,7 +196,7 @@ class SphericalBezier(KnotCurve):
             raise CamsmoothError("key times must increase strictly")
         q = qt.normalize(q)
         if qt.is_tensor(q):
-            lifted, report = _lift_signs(q), None
+            lifted, report = q * hemisphere_signs(q)[:, None], None  # the tensor path: no report
         else:
             lifted, report = lift(q, t)
         if end == "closed" and float(qt.angle(lifted[0], lifted[-1])) > CLOSED_TOL_RAD:
@@ -255,20 +255,6 @@ class SphericalBezier(KnotCurve):
     def angular_jerk(self, t: ArrayLike, clamp: bool = False) -> NDArray[np.float64]:
         """``d^2 omega / dt^2`` in rad/s^3 (world frame); exact."""
         return 2.0 * self._omega_jet(t, 2, clamp)[2]
-
-
-def _lift_signs(q: QuatArray) -> QuatArray:
-    """Hemisphere lift without a report, in any array namespace (the tensor path).
-
-    Key ``n`` flips when an odd number of the steps up to it have a negative dot product:
-    the sign is ``(-1)**(count of negative steps)``, the cumulative product of step signs.
-    The signs are constants, so gradients pass through unchanged.
-    """
-    xp = qt.namespace(q)
-    negative = xp.astype(xp.sum(q[1:] * q[:-1], axis=-1) < 0, q.dtype)
-    flips = xp.cumulative_sum(negative)  # small whole numbers: exact in floating point
-    sign = xp.concat([xp.ones_like(q[:1, 0]), 1.0 - 2.0 * (flips % 2.0)])
-    return q * sign[:, None]
 
 
 def locate_segments(knots: QuatArray, t: QuatLike,

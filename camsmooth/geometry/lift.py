@@ -4,6 +4,8 @@
 The lift walks the sequence and gives each quaternion the sign nearer its predecessor, so
 small rotation steps become small steps on S^3. It also reports where that choice was
 uncertain: a step near 180 degrees (the two signs are nearly equally near) or a long gap.
+:func:`hemisphere_signs` is the sign choice alone, in any array namespace: the lift, the
+curves' tensor path and the smoothing loop all take their signs from it.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry.quaternion import QuatArray
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,22 @@ def _few(idx: NDArray[np.intp], n: int = 5) -> str:
     return s + (", ..." if len(idx) > n else "")
 
 
+def hemisphere_signs(q: QuatArray) -> QuatArray:
+    """``+1`` or ``-1`` per quaternion of a sequence ``(N >= 1, 4)``: the signs that lift it.
+
+    The first keeps its sign; key ``n`` flips when an odd number of the steps up to it have a
+    negative dot product, so the sign is ``(-1)**(count of negative steps)``: no Python loop.
+    NumPy arrays or torch tensors (the signs are constants: gradients pass through ``q * s``).
+    """
+    xp = qt.namespace(q)
+    if xp is np:  # einsum: the dot products the lift has always taken, bit for bit
+        flips = np.cumsum(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0)
+    else:
+        flips = xp.cumulative_sum(xp.astype(xp.sum(q[1:] * q[:-1], axis=-1) < 0, q.dtype))
+    # flips are small whole numbers, exact in floating point
+    return xp.concat([xp.ones_like(q[:1, 0]), 1.0 - 2.0 * (flips % 2.0)])
+
+
 def lift(
     quaternions: ArrayLike,
     times: ArrayLike | None = None,
@@ -75,9 +94,8 @@ def lift(
     """Lift ``quaternions (N, 4)`` onto one consistent hemisphere chain.
 
     The first quaternion keeps its sign; each next one takes the sign with the non-negative
-    dot product with its (already lifted) predecessor. Since the sign flips only depend on
-    the signs of consecutive dot products, the whole lift is a cumulative product of signs:
-    vectorised, no Python loop. Returns the lifted array and a :class:`LiftReport`.
+    dot product with its (already lifted) predecessor (:func:`hemisphere_signs`). Returns the
+    lifted array and a :class:`LiftReport`.
     """
     q = qt.asquat(quaternions)
     if q.ndim != 2:
@@ -86,9 +104,7 @@ def lift(
     if n == 0:
         empty = np.zeros(0, dtype=np.intp)
         return q.copy(), LiftReport(empty, empty, empty, np.zeros(0))
-    d = np.einsum("ij,ij->i", q[1:], q[:-1])
-    step_sign = np.where(d < 0, -1.0, 1.0)
-    sign = np.concatenate([[1.0], np.cumprod(step_sign)])
+    sign = hemisphere_signs(q)
     lifted = q * sign[:, None]
     step_deg = np.degrees(qt.angle(q[1:], q[:-1]))
     flipped = np.flatnonzero(sign < 0)

@@ -26,7 +26,8 @@ from camsmooth.io.atomic import atomic_dir
 from camsmooth.io.points import write_ply
 from camsmooth.io.tum import write_tum
 from camsmooth.synth.noise import NoisyTrajectory
-from camsmooth.synth.scenes import Scene, observations
+from camsmooth.synth.observations import observations
+from camsmooth.synth.scenes import Scene
 
 __all__ = ["write_scene_dir", "SCENE_FILES"]
 

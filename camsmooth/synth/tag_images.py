@@ -26,20 +26,16 @@ from camsmooth.apriltag.detect import CELLS, OPENCV_CORNER_SHIFT, family_name, o
 from camsmooth.apriltag.layouts import Layout, read_layout, write_layout
 from camsmooth.errors import CamsmoothError
 from camsmooth.lazy import optional_import
+from camsmooth.synth.tags import TAG_CAMERA, wall_layout
 from camsmooth.trajectory import Camera, Trajectory
 
 cv2 = optional_import("cv2", "rendering tag images")
 
-__all__ = ["tag_texture", "render_frame", "write_tag_sequence", "DEFAULT_CAMERA", "default_layout"]
-
-#: 1280x720, about 64 degrees horizontal field of view
-DEFAULT_CAMERA = Camera(1280, 720, 1000.0, 1000.0, 639.5, 359.5)
+__all__ = ["tag_texture", "render_frame", "write_tag_sequence", "default_layout"]
 
 
 def default_layout() -> Layout:
-    """One 10 cm tag36h11, id 0, on the wall ``x = 0`` facing +x (:func:`.scenes.wall_layout`)."""
-    from camsmooth.synth.tags import wall_layout
-
+    """One 10 cm tag36h11, id 0, on the wall ``x = 0`` facing +x (:func:`.tags.wall_layout`)."""
     return wall_layout()
 
 
@@ -157,7 +153,7 @@ def write_tag_sequence(trajectory: Trajectory, out_dir: str | os.PathLike[str], 
 
     ``layout_path``: a layout file (default: one 10 cm tag36h11 id 0 at the origin, on the
     wall ``x = 0`` facing +x, as in the ``tags`` scene);
-    ``camera``: default the trajectory's camera, else :data:`DEFAULT_CAMERA`; ``tag_size``
+    ``camera``: default the trajectory's camera, else :data:`~.tags.TAG_CAMERA`; ``tag_size``
     is needed for WPILib layouts. Returns a dict of the paths (str) and counts, with
     ``visible_frames`` (poses that saw at least one tag face-on enough to be drawn).
     """
@@ -173,7 +169,7 @@ def write_tag_sequence(trajectory: Trajectory, out_dir: str | os.PathLike[str], 
     if blur_px < 0 or noise_std < 0:
         raise CamsmoothError("blur_px and noise_std must be >= 0")
     layout = read_layout(layout_path, tag_size) if layout_path is not None else default_layout()
-    cam = camera or trajectory.camera or DEFAULT_CAMERA
+    cam = camera or trajectory.camera or TAG_CAMERA
     traj = trajectory.replace(cameras=[cam] * len(trajectory))
     names = []
     visible = 0

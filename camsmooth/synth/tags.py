@@ -7,7 +7,7 @@ that oscillates between ``near`` and ``far`` metres, looking at a point that dri
 the tags, with a small roll: smooth and deterministic in ``seed``.
 
 The scene ``tags`` is registered in :data:`camsmooth.synth.SCENES` when the package
-loads.
+loads. :mod:`.tag_images` renders its images with :data:`TAG_CAMERA` and :func:`wall_layout`.
 """
 
 from __future__ import annotations
@@ -16,12 +16,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.apriltag.layouts import WPI_FROM_CS, Layout
+from camsmooth.geometry.aim import look_at
 from camsmooth.synth.scenes import Motion, register_scene
 from camsmooth.trajectory import Camera, Trajectory
 
-__all__ = ["wall_layout", "tag_motion", "tag_trajectory"]
+__all__ = ["wall_layout", "tag_motion", "tag_trajectory", "TAG_CAMERA"]
 
 Array = NDArray[np.float64]
+
+#: The camera of the tag sequences: 1280x720, f = 1000 px (about 64 degrees horizontal field
+#: of view), principal point at the image centre in OpenCV's pixel-centre convention.
+TAG_CAMERA = Camera(1280, 720, 1000.0, 1000.0, 639.5, 359.5)
 
 
 def wall_layout(size: float = 0.10, ids: tuple[int, ...] = (0,), spacing: float = 0.3,
@@ -37,8 +42,6 @@ def wall_layout(size: float = 0.10, ids: tuple[int, ...] = (0,), spacing: float 
 def tag_motion(t: Array, rng: np.random.Generator, near: float = 0.5,
                far: float = 2.0) -> tuple[Array, Array, Array]:
     """Camera ``(quaternions wxyz, positions, targets)`` at times ``t`` (s) in front of the wall."""
-    from camsmooth.synth.scenes import look_at
-
     t = np.asarray(t, float)
     ph = rng.uniform(0, 2 * np.pi, 6)
     mid, amp = 0.5 * (near + far), 0.5 * (far - near)
@@ -56,11 +59,9 @@ def tag_motion(t: Array, rng: np.random.Generator, near: float = 0.5,
 def tag_trajectory(n: int = 60, fps: float = 30.0, *, seed: int = 0, near: float = 0.5,
                    far: float = 2.0, camera: Camera | None = None) -> Trajectory:
     """``n`` frames of :func:`tag_motion` as a Trajectory (world_from_cam)."""
-    from camsmooth.synth.tag_images import DEFAULT_CAMERA
-
     t = np.arange(n) / float(fps)
     q, p, _ = tag_motion(t, np.random.default_rng(seed), near, far)
-    return Trajectory(t, q, p, cameras=camera or DEFAULT_CAMERA,
+    return Trajectory(t, q, p, cameras=camera or TAG_CAMERA,
                       metadata={"scene": "tags", "near_m": near, "far_m": far, "seed": seed})
 
 

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from camsmooth.curves.sbezier import BLOCK, control_points_blocked, evaluate_located, locate_segments
 from camsmooth.fitting.options import EndCondition
 from camsmooth.geometry import quaternion as qt
+from camsmooth.geometry.lift import hemisphere_signs
 
 Array = NDArray[np.float64]
 
@@ -73,9 +74,7 @@ class FrameCurve:
         """Normalised and hemisphere-lifted ``keys`` (as :class:`SphericalBezier` does) and
         their control points."""
         q = qt.normalize(np.asarray(keys, dtype=np.float64))
-        # the signs of lift(): a cumulative product of the step signs (no report needed)
-        step = np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1.0, 1.0)
-        q = q * np.concatenate([[1.0], np.cumprod(step)])[:, None]
+        q = q * hemisphere_signs(q)[:, None]  # the signs of lift(), without its report
         a, b = control_points_blocked(self.knots, q, self.end, block=BLOCK, breaks=self.breaks)
         return KeyedCurve(q, a, b)
 
