@@ -12,25 +12,18 @@ from __future__ import annotations
 
 import argparse
 import platform
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-import camsmooth as cs
-from camsmooth.geometry import quaternion as qt
-from camsmooth.geometry import rotations as rt
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from strategies import random_walk  # noqa: E402  (the tests' keys)
 
-
-def random_walk_keys(n: int = 200, seed: int = 0) -> cs.Trajectory:
-    rng = np.random.default_rng(seed)
-    steps = np.radians(rng.uniform(5, 40, n - 1))
-    axes = rng.normal(size=(n - 1, 3))
-    q = [qt.IDENTITY]
-    for s, a in zip(steps, axes):
-        q.append(qt.multiply(q[-1], rt.quat_from_axis_angle(a, s)))
-    q = np.array(q)
-    q[::2] *= -1
-    return cs.Trajectory(np.arange(n) / 10.0, q, np.cumsum(rng.normal(size=(n, 3)), axis=0))
+import camsmooth as cs  # noqa: E402
+from camsmooth.geometry import quaternion as qt  # noqa: E402
+from camsmooth.geometry import rotations as rt  # noqa: E402
 
 
 def best_rate(fn, n_samples: int, repeats: int = 3) -> float:
@@ -46,7 +39,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--samples", type=int, default=1_000_000)
     args = ap.parse_args()
-    keys = random_walk_keys()
+    keys = random_walk()
     t = np.linspace(keys.times[0], keys.times[-1], args.samples)
     rows: list[tuple[str, float, str]] = []
 

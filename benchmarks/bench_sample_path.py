@@ -37,12 +37,14 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from bench_curves import random_walk_keys
 
-import camsmooth as cs
-from camsmooth.curves.polyfast import PiecewisePolynomial
-from camsmooth.geometry import quaternion as qt
-from camsmooth.geometry import rotations as rt
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from strategies import random_walk  # noqa: E402  (the keys of bench_curves.py)
+
+import camsmooth as cs  # noqa: E402
+from camsmooth.curves.polyfast import PiecewisePolynomial  # noqa: E402
+from camsmooth.geometry import quaternion as qt  # noqa: E402
+from camsmooth.geometry import rotations as rt  # noqa: E402
 
 C_SOURCE = r"""
 #include <math.h>
@@ -168,7 +170,7 @@ def main() -> None:
     if args.memory:
         memory_table(args.memory.split(","))
         return
-    keys = random_walk_keys()
+    keys = random_walk()
     m, reps = args.samples, args.repeats
     t = np.linspace(keys.times[0], keys.times[-1], m)
     path = cs.fit(keys)

@@ -44,6 +44,26 @@ def key_sequences(
     return times, q
 
 
+def random_walk(n: int = 200, seed: int = 0, flip: bool = True):
+    """A :class:`~camsmooth.Trajectory` of ``n`` keys, 10 per second: orientations a random walk
+    of 5-40 degree steps (every other key sign-flipped when ``flip``, for the lift to undo),
+    positions a Gaussian random walk of unit steps. The benchmarks' keys as well."""
+    import camsmooth as cs
+    from camsmooth.geometry import quaternion as qt
+    from camsmooth.geometry import rotations as rt
+
+    rng = np.random.default_rng(seed)
+    steps = np.radians(rng.uniform(5, 40, n - 1))
+    axes = rng.normal(size=(n - 1, 3))
+    q = [qt.IDENTITY]
+    for s, a in zip(steps, axes, strict=True):
+        q.append(qt.multiply(q[-1], rt.quat_from_axis_angle(a, s)))
+    q = np.array(q)
+    if flip:
+        q[::2] *= -1
+    return cs.Trajectory(np.arange(n) / 10.0, q, np.cumsum(rng.normal(size=(n, 3)), axis=0))
+
+
 def car_drive(times: np.ndarray, seed: int, noise_deg: float = 0.0, noise_m: float = 0.0):
     """``(quaternions, positions)`` of a forward camera on a car: straights at up to 12 m/s,
     turns of up to 35 deg/s, and full stops, as a real drive has them (not a smooth orbit).

@@ -5,26 +5,12 @@ import math
 
 import numpy as np
 import pytest
+from strategies import random_walk
 
 import camsmooth as cs
 from camsmooth.curves import polyfast
 from camsmooth.curves.polyfast import PiecewisePolynomial, fit_pieces
 from camsmooth.geometry import quaternion as qt
-from camsmooth.geometry import rotations as rt
-
-
-def random_walk(n=60, seed=0):
-    """Keys a random walk of 5-40 degree steps, half sign-flipped, 10 keys per second."""
-    rng = np.random.default_rng(seed)
-    steps = np.radians(rng.uniform(5, 40, n - 1))
-    axes = rng.normal(size=(n - 1, 3))
-    q = [qt.IDENTITY]
-    for s, a in zip(steps, axes):
-        q.append(qt.multiply(q[-1], rt.quat_from_axis_angle(a, s)))
-    q = np.array(q)
-    q[::2] *= -1
-    return cs.Trajectory(np.arange(n) / 10.0, q, np.cumsum(rng.normal(size=(n, 3)), axis=0))
-
 
 # -- independent references: textbook slerp De Casteljau and the Hermite basis ---------------
 
@@ -92,7 +78,7 @@ def test_trusted_constructor_refuses_wrong_shapes():
 
 @pytest.mark.parametrize("kwargs", [{"n": 20_000}, {"n": 30}, {"fps": 250.0}, {"n": 500, "exact": True}])
 def test_sample_uses_the_trusted_constructor(monkeypatch, kwargs):
-    path = cs.fit(random_walk())
+    path = cs.fit(random_walk(60))
     calls = []
     init = cs.Trajectory.__init__
 
@@ -110,7 +96,7 @@ def test_sample_uses_the_trusted_constructor(monkeypatch, kwargs):
 
 
 def test_sample_still_checks_the_callers_times_and_leaves_them_alone():
-    path = cs.fit(random_walk())
+    path = cs.fit(random_walk(60))
     user = np.linspace(path.t_start, path.t_end, 5000)
     out = path.sample(user)
     assert user.flags.writeable and not np.shares_memory(user, out.times)
@@ -124,7 +110,7 @@ def test_sample_still_checks_the_callers_times_and_leaves_them_alone():
 
 @pytest.mark.parametrize("kwargs", [{"n": 200_001}, {"n": 40}, {"n": 3001, "duration": 4.0}])
 def test_sample_equals_the_exact_curve_within_1e9_rad(kwargs):
-    path = cs.fit(random_walk())
+    path = cs.fit(random_walk(60))
     out = path.sample(**kwargs)
     frac = np.linspace(0.0, 1.0, len(out))
     local = path.orientation_curve.t_start + frac * path.duration
@@ -137,7 +123,7 @@ def test_sample_equals_the_exact_curve_within_1e9_rad(kwargs):
 
 
 def test_few_samples_per_key_evaluate_exactly_and_build_no_table():
-    path = cs.fit(random_walk())
+    path = cs.fit(random_walk(60))
     n = 10 * len(path.knots)
     few = path.sample(n=n)
     assert path._table is None
@@ -163,7 +149,7 @@ def reference_table(table, t):
 
 @pytest.fixture(scope="module")
 def table():
-    return cs.fit(random_walk()).fast_table()
+    return cs.fit(random_walk(60)).fast_table()
 
 
 def test_chunked_equals_unchunked_for_sorted_unsorted_and_clamped_times(table):

@@ -2,24 +2,11 @@
 
 import numpy as np
 import pytest
+from strategies import random_walk
 
 import camsmooth as cs
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
-
-
-def random_walk(n=200, seed=0, flip=True):
-    """The benchmark's keys: a random walk of 5-40 degree steps, half sign-flipped."""
-    rng = np.random.default_rng(seed)
-    steps = np.radians(rng.uniform(5, 40, n - 1))
-    axes = rng.normal(size=(n - 1, 3))
-    q = [qt.IDENTITY]
-    for s, a in zip(steps, axes):
-        q.append(qt.multiply(q[-1], rt.quat_from_axis_angle(a, s)))
-    q = np.array(q)
-    if flip:
-        q[::2] *= -1
-    return cs.Trajectory(np.arange(n) / 10.0, q, np.cumsum(rng.normal(size=(n, 3)), axis=0))
 
 
 def helix(n=25, seed=3):
