@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 import camsmooth
 from camsmooth.cli.common import (
@@ -18,6 +19,10 @@ from camsmooth.cli.common import (
 from camsmooth.cli.input_options import add_input_arguments, input_format, input_options
 from camsmooth.errors import CamsmoothError
 from camsmooth.io.formats import BATCH_SUFFIXES, FORMATS
+
+if TYPE_CHECKING:
+    from camsmooth.curves.retiming import Retiming
+    from camsmooth.flythrough import Flythrough
 
 MAX_LEVEL_S = 1e6  # a smoothing time scale beyond eleven days smooths nothing more
 
@@ -134,10 +139,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _add_extension_options(p: argparse.ArgumentParser) -> None:
     """Options of the COLMAP importer and the fly-through exporters."""
-    from camsmooth.cli import colmap_options
+    from camsmooth.cli import colmap_input_options, flythrough_options
 
-    colmap_options.add_import_arguments(p)
-    colmap_options.add_export_arguments(p)
+    colmap_input_options.add_import_arguments(p)
+    flythrough_options.add_export_arguments(p)
 
 
 def _parse_smooth(text: str | None) -> float | str | None:
@@ -180,15 +185,16 @@ def run(args: argparse.Namespace) -> int:
         raise CamsmoothError("--workers and --executor are for many trajectories (INPUT a glob or a folder)")
     fmt = args.format or camsmooth.io.guess_write_format(args.output)
     claim_outputs(args.force, ("-o",) if fmt == "colmap" else (), **{"-o": args.output})  # before the work
-    from camsmooth.cli import colmap_options
+    from camsmooth.cli import flythrough_options
 
     traj = camsmooth.read(args.input, format=input_format(args), **_read_options(args))
-    path, export_options = colmap_options.export_options(args, camsmooth.fit(traj, **fit_options), traj)
+    path = camsmooth.fit(traj, **fit_options)
+    shaping, export_options = flythrough_options.export_options(args, path, traj)
     if fmt == "nerfstudio":
-        out, extra = _camera_path_frames(path, traj, args)
+        out, extra = _camera_path_frames(path, shaping, traj, args)
         export_options.update(extra)
     else:
-        out = _sample(path, traj, args)
+        out = _sample(path, traj, args, shaping)
     camsmooth.write(out, args.output, format=fmt, **export_options)
     if not args.quiet:
         print(_summary(traj, path, out, args), file=sys.stderr)
@@ -197,11 +203,11 @@ def run(args: argparse.Namespace) -> int:
 
 def _read_options(args: argparse.Namespace, source: object = None) -> dict:
     """The reader's keyword arguments for INPUT, or for the batch input ``source``."""
-    from camsmooth.cli import colmap_options
+    from camsmooth.cli import colmap_input_options
 
     if source is not None:
         args = argparse.Namespace(**{**vars(args), "input": str(source)})
-    options = colmap_options.import_options(args)
+    options = colmap_input_options.import_options(args)
     options.update(input_options(args))
     return options
 
@@ -223,12 +229,15 @@ def _fit_options(args: argparse.Namespace) -> dict:
     return options
 
 
-def _sample(path, traj: camsmooth.Trajectory, args: argparse.Namespace) -> camsmooth.Trajectory:  # noqa: ANN001
+def _sample(path: camsmooth.PosePath, traj: camsmooth.Trajectory, args: argparse.Namespace,
+            shaping: Flythrough | None = None) -> camsmooth.Trajectory:
     # Without --frames/--fps/--duration: the input's own times (not the path's keys, which
     # smoothing and keyframe reduction choose for themselves).
     own_times = args.frames is None and args.fps is None and args.duration is None
     out = path.sample(traj.times if own_times else None, n=args.frames, fps=args.fps,
                       duration=args.duration, **_retiming(args))
+    if shaping is not None:
+        out = shaping.shape(out)
     if own_times and args.constant_speed is None and not args.ease and traj.names is not None:
         # one frame per input image, at its time: keep what names it (transforms.json
         # file paths, COLMAP image ids)
@@ -244,7 +253,14 @@ def _retiming(args: argparse.Namespace) -> dict:
             "ease": args.ease, "exact": args.exact}
 
 
-def _camera_path_frames(path, traj: camsmooth.Trajectory, args: argparse.Namespace):  # noqa: ANN001, ANN202
+def _timing(path: camsmooth.PosePath, args: argparse.Namespace, duration: float | None) -> Retiming:
+    """How the frames' clock runs along ``path`` (``_retiming``'s options, on ``duration``)."""
+    return path.retiming(duration=duration, constant_speed=args.constant_speed,
+                         length_scale=args.length_scale, ease=args.ease)
+
+
+def _camera_path_frames(path: camsmooth.PosePath, shaping: Flythrough, traj: camsmooth.Trajectory,  # noqa: ANN202
+                        args: argparse.Namespace):
     """The frames of a nerfstudio camera path and the writer's ``fps`` / ``is_cycle``.
 
     ns-render plays N frames at ``fps`` for ``seconds = N / fps``: ``--duration D --fps F``
@@ -252,24 +268,23 @@ def _camera_path_frames(path, traj: camsmooth.Trajectory, args: argparse.Namespa
     closed one (``--end closed``) is one lap of N frames without the repeated first pose,
     written with ``is_cycle`` true, as nerfstudio's viewer writes loops. The path's keys go
     with them, timed as the frames pass them, for the viewer's keyframes."""
-    from camsmooth.io.nerfstudio import viewer_keys
-
     closed = args.end == "closed"
     if args.duration is not None and args.fps is not None:
         n = max(int(round(args.duration * args.fps)), 1)
     elif args.frames is not None:
         n = args.frames
     else:
-        return _sample(path, traj, args), {"fps": args.fps, "is_cycle": False,
-                                           "keyframes": viewer_keys(path, **_retiming(args))}
+        frames = _sample(path, traj, args, shaping)
+        keys = shaping.keys(path, _timing(path, args, None))
+        return frames, {"fps": args.fps, "is_cycle": False, "keyframes": keys}
     rate = args.fps if args.fps is not None else (n / args.duration if args.duration else None)
     # A lap of n frames: n + 1 sampled over the loop (the last is the first again), then dropped.
     count = n + 1 if closed else n
     clock = args.duration if not closed or args.duration is None else args.duration * count / n
-    frames = path.sample(None, n=count, duration=clock, **_retiming(args))
+    frames = shaping.sample(path, None, n=count, duration=clock, **_retiming(args))
     if closed:
         frames = frames.select(list(range(n)))
-    keys = viewer_keys(path, duration=clock, **_retiming(args))
+    keys = shaping.keys(path, _timing(path, args, clock))
     return frames, {"fps": rate, "is_cycle": closed, "keyframes": keys}
 
 

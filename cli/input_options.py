@@ -2,7 +2,7 @@
 
 ``add_input_arguments(parser)`` while building the parser; ``input_options(args)`` gives the
 keyword options for ``camsmooth.read(args.input, format=..., **options)`` beside the
-COLMAP importer's own (``colmap_options.import_options``). The options only parse and
+COLMAP importer's own (``colmap_input_options.import_options``). The options only parse and
 check; the readers are in ``camsmooth.io``.
 """
 

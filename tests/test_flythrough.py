@@ -49,10 +49,11 @@ def _rolled_keys(n: int = 12) -> Trajectory:
 def test_shaped_samples_are_level_and_recalibrated():
     keys = _rolled_keys()
     path = camsmooth.fit(keys)
-    shaped = Flythrough(path, source=keys, level=True, up=[0, 0, 1], fov=50.0,
-                        resolution=(800, 600))
-    out = shaped.sample(n=200)
-    assert len(out) == 200 and shaped.t_end == path.t_end  # passes attributes through
+    shaped = Flythrough.for_path(path, source=keys, level=True, up=[0, 0, 1], fov=50.0,
+                                 resolution=(800, 600))
+    out = shaped.sample(path, n=200)
+    assert len(out) == 200 and out.times[-1] == path.t_end
+    assert shaped.shape(path.sample(n=200)).quaternions.tolist() == out.quaternions.tolist()
     assert np.abs(roll_angles(out.quaternions, [0, 0, 1])).max() < 1e-9
     assert np.abs(roll_angles(path.sample(n=200).quaternions, [0, 0, 1])).max() > 0.1
     assert out.cameras[0] == render_camera(None, fov=50.0, resolution=(800, 600))
@@ -64,9 +65,10 @@ def test_shaped_samples_are_level_and_recalibrated():
 
 def test_estimated_up_is_fixed_from_the_source():
     keys = _rolled_keys()
-    shaped = Flythrough(camsmooth.fit(keys), source=keys, level=True)
+    path = camsmooth.fit(keys)
+    shaped = Flythrough.for_path(path, source=keys, level=True)
     assert np.degrees(np.arccos(shaped.up @ [0, 0, 1])) < 5
-    out = shaped.sample(n=50)
+    out = shaped.sample(path, n=50)
     np.testing.assert_allclose(out.metadata["level_horizon"]["up"], shaped.up)
 
 
@@ -75,3 +77,32 @@ def test_override_intrinsics_on_trajectory():
     out = override_intrinsics(keys, fov=30.0)
     assert all(c.vertical_fov_deg == pytest.approx(30.0) for c in out.cameras)
     assert override_intrinsics(keys) is keys
+
+
+def test_write_options_by_format():
+    from camsmooth.flythrough import ExportOptions, write_options
+
+    keys = _rolled_keys(4)
+    assert write_options("tum", keys, ExportOptions()) == {}
+    ns = write_options("nerfstudio", keys, ExportOptions(ns_config="config.yml", legacy=True))
+    assert ns == {"transforms": None, "dataparser_transforms": None, "ns_config": "config.yml",
+                  "legacy": True}
+    with pytest.raises(CamsmoothError, match="`transforms`, `ns_config`: only for nerfstudio"):
+        write_options("tum", keys, ExportOptions(transforms="t.json", ns_config="c.yml"))
+    with pytest.raises(CamsmoothError, match="`colmap_text`: only for COLMAP"):
+        write_options("json", keys, ExportOptions(colmap_text=True))
+    assert write_options("colmap", keys, ExportOptions(colmap_text=True)) == {"text": True, "force": False}
+
+
+def test_shaped_keys_are_the_viewer_keys_of_the_shaped_path():
+    from camsmooth.io.nerfstudio import viewer_keys
+
+    keys = _rolled_keys()
+    path = camsmooth.fit(keys)
+    shaped = Flythrough.for_path(path, source=keys, level=True, fov=50.0, resolution=(800, 600))
+    timing = path.retiming(duration=4.0, constant_speed="both", ease=0.2)
+    out = shaped.keys(path, timing)
+    plain = viewer_keys(path, duration=4.0, constant_speed="both", ease=0.2)
+    np.testing.assert_array_equal(out.times, plain.times)
+    np.testing.assert_array_equal(out.quaternions, shaped.shape(path.sample(path.knots)).quaternions)
+    assert out.cameras[0] == shaped.camera

@@ -378,7 +378,7 @@ def test_flythrough_through_the_vertical():
     keys = Trajectory(t[::6], q[::6], np.zeros((len(t[::6]), 3)))
     path = camsmooth.fit(keys)
     with pytest.warns(UserWarning, match="frames"):
-        out = Flythrough(path, source=keys, level=True, up=UP).sample(n=400)
+        out = Flythrough.for_path(path, source=keys, level=True, up=UP).sample(path, n=400)
     raw = path.sample(n=400)
     assert math.degrees((steps(out.quaternions) - steps(raw.quaternions)).max()) < 1.0
     check_far_frames_exact(raw.quaternions, out.quaternions, UP, old_level_horizon(raw, UP))

@@ -2,9 +2,11 @@
 
 * :func:`override_intrinsics`: the render camera, from a chosen vertical field of view
   (degrees) and/or resolution, else the source camera's.
-* :class:`Flythrough`: a :class:`camsmooth.PosePath` whose samples come out levelled (roll
-  removed about the viewing direction relative to an up vector, estimated from the source
-  cameras when not given; see :mod:`camsmooth.flythrough.horizon`) and with the render camera.
+* :class:`Flythrough`: the step between a :class:`camsmooth.PosePath`'s samples and the
+  frames a renderer gets: levelled (roll removed about the viewing direction relative to an
+  up vector, estimated from the source cameras when not given; see
+  :mod:`camsmooth.flythrough.horizon`) and with the render camera. It is applied to sampled
+  trajectories, ``flythrough.shape(path.sample(...))``; the path stays a plain path.
 
 Levelling is applied to the sampled poses (:func:`camsmooth.flythrough.horizon.level_horizon`), so
 every output frame farther than 15 degrees from straight up or down has an exactly level
@@ -16,11 +18,14 @@ is fixed once, from the source cameras, so all frames share it.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
+from camsmooth.curves.path import PosePath
+from camsmooth.curves.retiming import Retiming
 from camsmooth.errors import CamsmoothError
 from camsmooth.flythrough.horizon import estimate_up, level_horizon
 from camsmooth.trajectory import Camera, Trajectory
@@ -77,42 +82,42 @@ def override_intrinsics(
     return traj.replace(cameras=cam)
 
 
+@dataclass(frozen=True, eq=False)
 class Flythrough:
-    """A fitted path with fly-through shaping applied to whatever it samples.
+    """The fly-through shaping of sampled poses, one explicit step after sampling.
 
-    Behaves like the wrapped path (attributes are passed through); :meth:`sample` takes the
-    same arguments and returns the levelled, re-calibrated trajectory.
-
-    ``source``: the input trajectory (its cameras give the up estimate and the base camera).
-    ``level``: remove roll; ``up``: the world up vector (default: estimated from ``source``,
-    else from the samples). ``fov`` / ``resolution``: see :func:`render_camera`.
+    ``level``: remove roll about the viewing direction relative to ``up`` (the world up
+    vector, unit 3-vector; ``None``: estimated from each sampled trajectory); ``camera``: the
+    render camera; ``override``: every frame gets it (else only frames without a camera do).
+    :meth:`for_path` makes one from the fly-through's choices.
     """
 
-    def __init__(
-        self,
-        path: Any,
+    level: bool = False
+    up: NDArray[np.float64] | None = None
+    camera: Camera | None = None
+    override: bool = False
+
+    @classmethod
+    def for_path(
+        cls,
+        path: PosePath,
         *,
         source: Trajectory | None = None,
         level: bool = False,
         up: ArrayLike | None = None,
         fov: float | None = None,
         resolution: tuple[int, int] | None = None,
-    ) -> None:
-        self.path = path
-        self.level = bool(level)
-        self.up = None if up is None else np.asarray(up, dtype=np.float64).reshape(3)
-        if self.level and self.up is None and source is not None and len(source):
-            self.up = estimate_up(source.quaternions)
-        base = None
-        if source is not None and source.cameras:
-            base = source.cameras[0]
-        elif getattr(path, "camera", None) is not None:
-            base = path.camera
-        self.camera = render_camera(base, fov=fov, resolution=resolution)
-        self.override = fov is not None or resolution is not None
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.path, name)
+    ) -> Flythrough:
+        """The shaping of ``path``'s samples. ``source``: the input trajectory (its cameras
+        give the up estimate and the base camera, else ``path``'s camera). ``level``: remove
+        roll; ``up``: the world up vector (default: estimated from ``source``, else from the
+        samples). ``fov`` / ``resolution``: see :func:`render_camera`."""
+        up_vector = None if up is None else np.asarray(up, dtype=np.float64).reshape(3)
+        if level and up_vector is None and source is not None and len(source):
+            up_vector = estimate_up(source.quaternions)
+        base = source.cameras[0] if source is not None and source.cameras else path.camera
+        return cls(bool(level), up_vector, render_camera(base, fov=fov, resolution=resolution),
+                   fov is not None or resolution is not None)
 
     def shape(self, traj: Trajectory) -> Trajectory:
         """Apply the shaping steps to already sampled poses."""
@@ -122,5 +127,13 @@ class Flythrough:
             traj = traj.replace(cameras=self.camera)
         return traj
 
-    def sample(self, *args: Any, **kwargs: Any) -> Trajectory:
-        return self.shape(self.path.sample(*args, **kwargs))
+    def sample(self, path: PosePath, *args: Any, **kwargs: Any) -> Trajectory:
+        """``path.sample(*args, **kwargs)``, shaped."""
+        return self.shape(path.sample(*args, **kwargs))
+
+    def keys(self, path: PosePath, timing: Retiming) -> Trajectory:
+        """``path``'s keys, shaped, at the output times where the samples re-timed by
+        ``timing`` pass them (see :meth:`PosePath.retimed_keys
+        <camsmooth.curves.path.PosePath.retimed_keys>`): a viewer's keyframes. The keys are
+        shaped as they are sampled, one per knot, before the re-timing drops any."""
+        return path.retimed_keys(timing, self.sample(path, np.asarray(path.knots, dtype=np.float64)))
