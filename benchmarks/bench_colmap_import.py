@@ -163,7 +163,7 @@ def check_model(path: Path, poses: dict[int, object], n_images: int, n_points: i
         pose = rec.images[image_id].cam_from_world()
         np.testing.assert_allclose(pose.rotation.quat, np.asarray(q)[[1, 2, 3, 0]], atol=1e-12)
         np.testing.assert_allclose(pose.translation, t, atol=1e-12)
-        k = traj.metadata["image_ids"].index(image_id)
+        k = traj.image_ids.index(image_id)
         np.testing.assert_allclose(traj.positions[k], rec.images[image_id].projection_center(),
                                    atol=1e-9)
     cloud = traj.points

@@ -12,6 +12,12 @@ Conventions (binding; docs/conventions.md):
   as the origin, so every stage computes on small times;
 * ``points`` (a :class:`PointCloud`, optional) are scene points in the same world as the
   poses, such as a COLMAP model's; they belong to the scene, not to any pose.
+
+What a reader knows beside the poses travels typed, never as ``metadata`` keys that code
+reads back: ``image_ids`` (the source's id of each pose's image), ``repeated_rows`` (rows
+dropped for a repeated stamp) and ``import_report`` (what a COLMAP import read and skipped).
+``metadata`` is free-form source information (``source``, ``format``, ...) for people and
+files.
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -30,10 +36,10 @@ from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
 from camsmooth.timebase import TimeOrigin
 
-__all__ = ["Camera", "PointCloud", "RepeatedRows", "Trajectory", "REPEATED_ROWS_KEY"]
+if TYPE_CHECKING:  # the io layer builds these reports on this module: no import at run time
+    from camsmooth.io.reports import ImportReport
 
-# metadata key under which readers leave the rows they dropped for a repeated stamp
-REPEATED_ROWS_KEY = "repeated_rows"
+__all__ = ["Camera", "PointCloud", "RepeatedRows", "Trajectory"]
 
 
 @dataclass(frozen=True)
@@ -248,6 +254,12 @@ class Trajectory:
     to the stamps, and :func:`camsmooth.evaluation.associate` matches two trajectories on it.
     ``points``: the scene's :class:`PointCloud` in the poses' world, or ``None``; it is not
     per pose, so :meth:`select` keeps it whole.
+
+    What the reader knew, typed: ``image_ids`` (``None`` or one int per pose: the source's
+    image id, COLMAP's ``image_id``; :meth:`select` picks them with the poses);
+    ``repeated_rows`` (:class:`RepeatedRows`, the rows dropped for a repeated stamp) and
+    ``import_report`` (a :class:`camsmooth.io.reports.ImportReport`): both describe the file
+    as read, so :meth:`select` and :meth:`replace` keep them as they are.
     """
 
     times: NDArray[np.float64]
@@ -258,6 +270,9 @@ class Trajectory:
     metadata: dict[str, Any] = field(default_factory=dict)
     time_origin: TimeOrigin = field(default_factory=TimeOrigin)
     points: PointCloud | None = None
+    image_ids: tuple[int, ...] | None = None
+    repeated_rows: RepeatedRows | None = None
+    import_report: ImportReport | None = None
 
     def __init__(
         self,
@@ -269,6 +284,9 @@ class Trajectory:
         metadata: dict[str, Any] | None = None,
         time_origin: TimeOrigin | None = None,
         points: PointCloud | None = None,
+        image_ids: Sequence[int] | None = None,
+        repeated_rows: RepeatedRows | None = None,
+        import_report: ImportReport | None = None,
     ) -> None:
         t = _as_array("times", times, ())
         q = _as_array("quaternions", quaternions, (4,))
@@ -291,6 +309,15 @@ class Trajectory:
             names = tuple(str(s) for s in names)
             if len(names) != n:
                 raise CamsmoothError(f"names: {len(names)} given for {n} poses")
+        if image_ids is not None:
+            try:
+                image_ids = tuple(int(i) for i in image_ids)
+            except (TypeError, ValueError):
+                raise CamsmoothError(f"image_ids must be whole numbers, got {image_ids!r}") from None
+            if len(image_ids) != n:
+                raise CamsmoothError(f"image_ids: {len(image_ids)} given for {n} poses")
+        if repeated_rows is not None and not isinstance(repeated_rows, RepeatedRows):
+            raise CamsmoothError(f"repeated_rows must be RepeatedRows, got {type(repeated_rows).__name__}")
         if isinstance(cameras, Camera):
             cameras = (cameras,) * n
         elif cameras is not None:
@@ -311,6 +338,9 @@ class Trajectory:
         if points is not None and not isinstance(points, PointCloud):
             raise CamsmoothError(f"points must be a PointCloud, got {type(points).__name__}")
         object.__setattr__(self, "points", points)
+        object.__setattr__(self, "image_ids", image_ids)
+        object.__setattr__(self, "repeated_rows", repeated_rows)
+        object.__setattr__(self, "import_report", import_report)
 
     @classmethod
     def _trusted(
@@ -353,6 +383,9 @@ class Trajectory:
         if points is not None and not isinstance(points, PointCloud):
             raise ValueError(f"_trusted needs a PointCloud or None for points, got {type(points).__name__}")
         object.__setattr__(traj, "points", points)
+        object.__setattr__(traj, "image_ids", None)
+        object.__setattr__(traj, "repeated_rows", None)
+        object.__setattr__(traj, "import_report", None)
         return traj
 
     # -- construction -------------------------------------------------------------------
@@ -439,8 +472,9 @@ class Trajectory:
         return q_cw, -qt.rotate(q_cw, self.positions)
 
     def select(self, index: ArrayLike) -> Trajectory:
-        """The poses at ``index`` (indices, slice or boolean mask); metadata and the scene
-        ``points`` (not per pose) are kept."""
+        """The poses at ``index`` (indices, slice or boolean mask) with their names, cameras
+        and image ids; metadata, the scene ``points`` and what describes the file as read
+        (``repeated_rows``, ``import_report``) are kept."""
         idx = np.arange(len(self))[index]
         return Trajectory(
             self.times[idx],
@@ -451,6 +485,9 @@ class Trajectory:
             metadata=self.metadata,
             time_origin=self.time_origin,
             points=self.points,
+            image_ids=None if self.image_ids is None else [self.image_ids[i] for i in idx],
+            repeated_rows=self.repeated_rows,
+            import_report=self.import_report,
         )
 
     def replace(self, **changes: Any) -> Trajectory:
@@ -464,6 +501,9 @@ class Trajectory:
             metadata=self.metadata,
             time_origin=self.time_origin,
             points=self.points,
+            image_ids=self.image_ids,
+            repeated_rows=self.repeated_rows,
+            import_report=self.import_report,
         )
         fields.update(changes)
         return Trajectory(**fields)

@@ -241,9 +241,7 @@ def _sample(path: camsmooth.PosePath, traj: camsmooth.Trajectory, args: argparse
     if own_times and args.constant_speed is None and not args.ease and traj.names is not None:
         # one frame per input image, at its time: keep what names it (transforms.json
         # file paths, COLMAP image ids)
-        ids = traj.metadata.get("image_ids")
-        out = out.replace(names=traj.names,
-                          metadata={**out.metadata, **({"image_ids": ids} if ids is not None else {})})
+        out = out.replace(names=traj.names, image_ids=traj.image_ids)
     return out
 
 
@@ -329,14 +327,13 @@ def _summary(
     traj: camsmooth.Trajectory, path: camsmooth.PosePath, out: camsmooth.Trajectory, args: argparse.Namespace
 ) -> str:
     """What was read, fitted and written, for the terminal."""
-    from camsmooth.io.reports import ImportReport
     from camsmooth.timebase import describe_span
 
     lines = [f"read {len(traj)} poses from {args.input} "
              f"({describe_span(traj.times[0], traj.times[-1], traj.time_origin)})"]
     # COLMAP inputs: what was imported, what was skipped and why (a JSON file written from a
     # COLMAP read carries the same report, but that is not what this run read)
-    imported = ImportReport.from_metadata(traj.metadata)
+    imported = traj.import_report
     if imported is not None and input_format(args) == "colmap":
         lines.append(imported.summary())
     if path.report is not None:  # lift, smoothing, keyframes

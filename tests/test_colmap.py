@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -116,7 +117,7 @@ def test_real_model_matches_pycolmap(shared_data):
         p = rec.points3D[int(pts.ids[k])]
         np.testing.assert_array_equal(pts.xyz[k], p.xyz)
         np.testing.assert_array_equal(pts.rgb[k], p.color)
-    assert traj.metadata["skipped_unregistered"] == 0
+    assert traj.import_report.skipped_unregistered == 0
 
 
 def test_real_model_round_trip_binary_and_text(shared_data, tmp_path):
@@ -146,7 +147,7 @@ def test_read_dispatch_and_tour_on_real_model(shared_data):
     traj = camsmooth.read(shared_data / SPLATAM, order="tour")
     assert sorted(traj.names) == sorted(read_colmap(shared_data / SPLATAM).names)
     np.testing.assert_allclose(np.diff(traj.times), 1 / 30.0)
-    assert traj.metadata["order"] == "tour"
+    assert traj.import_report.order == "tour"
 
 
 # -- hand-made models ------------------------------------------------------------------------
@@ -178,7 +179,8 @@ def test_text_and_binary_identical(tmp_path):
     np.testing.assert_allclose(a.rotation_matrices(), b.rotation_matrices(), atol=1e-12)
     np.testing.assert_allclose(a.points.xyz, b.points.xyz, atol=1e-9)
     np.testing.assert_array_equal(a.points.rgb, b.points.rgb)
-    assert (a.metadata["layout"], b.metadata["layout"]) == ("binary", "text")
+    assert (a.import_report.layout, b.import_report.layout) == ("binary", "text")
+    assert (a.metadata["layout"], b.metadata["layout"]) == ("binary", "text")  # where it came from
     assert_matches_peer(a, rec)
 
 
@@ -199,7 +201,7 @@ def test_two_cameras_keep_per_image_intrinsics(tmp_path):
         assert cam.model == peer.model.name and (cam.width, cam.height) == (peer.width,
                                                                            peer.height)
         assert cam.fx == peer.focal_length_x and cam.cy == peer.principal_point_y
-    assert len(set(traj.cameras)) == 2 and traj.metadata["num_cameras"] == 2
+    assert len(set(traj.cameras)) == 2 and traj.import_report.num_cameras == 2
 
 
 def _rig_model() -> pycolmap.Reconstruction:
@@ -237,7 +239,7 @@ def test_rig_with_two_sensors(tmp_path):
     rec.write(str(tmp_path))
     ref = read_colmap(tmp_path)
     assert ref.names == tuple(f"cam1/{k:03d}.png" for k in range(4))
-    assert ref.metadata["skipped_other_sensors"] == 4
+    assert ref.import_report.skipped_other_sensors == 4
     other = read_colmap(tmp_path, camera=2)
     assert other.names == tuple(f"cam2/{k:03d}.png" for k in range(4))
     back = pycolmap.Reconstruction(str(tmp_path))
@@ -253,8 +255,8 @@ def test_unregistered_images_skipped_and_counted():
     rec.deregister_frame(4)
     traj = from_reconstruction(rec)
     assert traj.names == ("img000.png", "img002.png", "img004.png")
-    assert traj.metadata["skipped_unregistered"] == 2
-    assert traj.metadata["skipped_unregistered_names"] == ["img001.png", "img003.png"]
+    assert traj.import_report.skipped_unregistered == 2
+    assert traj.import_report.skipped_unregistered_names == ("img001.png", "img003.png")
     assert_matches_peer(traj, rec)
 
 
@@ -543,7 +545,7 @@ def test_read_colmap_gives_points_as_an_attribute_and_json_metadata(tmp_path):
     for k, pid in enumerate(traj.points.ids):
         np.testing.assert_array_equal(traj.points.xyz[k], peer[int(pid)][0])
         np.testing.assert_array_equal(traj.points.rgb[k], peer[int(pid)][1])
-    assert "points" not in traj.metadata and traj.metadata["num_points3D"] == 25
+    assert "points" not in traj.metadata and traj.import_report.num_points3D == 25
     assert json.loads(json.dumps(traj.metadata)) == traj.metadata  # plain JSON values only
     bare = read_colmap(tmp_path / "m", points=False)
     assert bare.points is None and "num_points3D" not in bare.metadata
@@ -622,11 +624,11 @@ def test_import_report_counts_unregistered_images_against_the_model(tmp_path):
     assert (report.order, report.fps, report.num_cameras) == ("name", 30.0, 1)
     with pytest.raises(AttributeError):
         report.num_imported = 0  # frozen
-    # the metadata keeps its keys, and the report is what they say
-    assert traj.metadata["skipped_unregistered"] == 5
-    assert traj.metadata["skipped_unregistered_names"] == unregistered
-    per_pose = ("image_ids", "camera_ids")
-    assert report.to_dict() == {k: v for k, v in traj.metadata.items() if k not in per_pose}
+    # the report is the trajectory's own typed field; the metadata says only where it came from
+    assert traj.import_report is report
+    assert traj.metadata == {"format": "colmap", "camera_ids": [1] * 7}
+    ids = {im.name: int(i) for i, im in rec.images.items()}
+    assert traj.image_ids == tuple(ids[name] for name in traj.names)
     # one line for what was imported, one for what was skipped and why
     first, second = report.summary().splitlines()
     assert first.startswith("imported 7 of 12 images from the COLMAP reconstruction (ordered by name")
@@ -635,6 +637,8 @@ def test_import_report_counts_unregistered_images_against_the_model(tmp_path):
     assert import_report(traj.select(slice(0, 3))) == report
     camsmooth.write(traj, tmp_path / "t.json")
     assert import_report(camsmooth.read(tmp_path / "t.json")) == report
+    assert camsmooth.read(tmp_path / "t.json").image_ids == traj.image_ids
+    assert traj.select([0, 4]).image_ids == (traj.image_ids[0], traj.image_ids[4])
 
 
 def test_import_report_of_a_model_on_disk_counts_other_rig_sensors(tmp_path):
@@ -649,10 +653,18 @@ def test_import_report_of_a_model_on_disk_counts_other_rig_sensors(tmp_path):
     assert report.skipped_other_sensors == other and report.skipped_unregistered_names == ()
     assert (report.layout, report.source) == ("binary", str(tmp_path))
     assert report.num_points3D == rec.num_points3D() == 0
-    assert list(traj.metadata) == [  # the keys, in the order they always had
+    assert traj.metadata == {"format": "colmap", "camera_ids": [1] * 4, "source": str(tmp_path),
+                             "layout": "binary"}
+    # a camsmooth JSON file keeps the report as the keys of its metadata, and gives it back
+    camsmooth.write(traj, tmp_path / "t.json")
+    record = json.loads((tmp_path / "t.json").read_text())["metadata"]
+    assert list(record)[:12] == [
         "format", "order", "num_images", "num_imported", "skipped_unregistered",
-        "skipped_unregistered_names", "skipped_other_sensors", "image_ids", "camera_ids",
-        "num_cameras", "fps", "source", "layout", "num_points3D"]
+        "skipped_unregistered_names", "skipped_other_sensors", "num_cameras", "fps", "source",
+        "layout", "num_points3D"]
+    assert record["image_ids"] == list(traj.image_ids) and record["camera_ids"] == [1] * 4
+    back = camsmooth.read(tmp_path / "t.json")
+    assert back.import_report == report and back.metadata == traj.metadata
     lines = report.summary().splitlines()
     assert lines[0] == ("imported 4 of 8 images from the binary COLMAP model "
                         "(ordered by name, 1 camera, 0 3D points)")

@@ -159,7 +159,7 @@ def test_unnormalised_quaternion_is_read_as_colmap_does(tmp_path, layout):
     q = Rotation.from_euler("xyz", [10, 20, 30], degrees=True).as_quat()  # xyzw
     set_pose(model, layout, 2, q=3 * q[[3, 0, 1, 2]], t=(1.0, 2.0, 3.0))
     traj = cs.read(model)
-    k = traj.metadata["image_ids"].index(2)
+    k = traj.image_ids.index(2)
     R_cw = Rotation.from_quat(q).as_matrix()
     np.testing.assert_allclose(traj.rotation_matrices()[k], R_cw.T, atol=1e-12)
     np.testing.assert_allclose(traj.positions[k], -R_cw.T @ [1.0, 2.0, 3.0], atol=1e-12)

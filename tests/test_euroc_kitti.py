@@ -89,7 +89,7 @@ def test_read_state_groundtruth_with_a_repeated_stamp(tmp_path: Path) -> None:
     np.testing.assert_array_equal(tr.positions, _six(p))
     q6 = _six(q)
     np.testing.assert_allclose(tr.quaternions, q6 / np.linalg.norm(q6, axis=1, keepdims=True), atol=1e-15)
-    rep = tr.metadata.pop("repeated_rows")  # the dropped row, kept for evo-style evaluation
+    rep = tr.repeated_rows  # the dropped row, kept for evo-style evaluation
     assert rep.twins.tolist() == [7] and rep.fits(tr.times)  # line 10 repeats line 9, row 7
     assert tr.metadata == {"source": str(f), "format": "euroc", "dropped_duplicate_stamps": 1,
                            "sorted_unordered_stamps": 0}

@@ -35,7 +35,7 @@ def _traj(n: int = 8, seed: int = 0, cam: Camera = CAM) -> Trajectory:
     q = Rotation.random(n, random_state=seed).as_quat()[:, [3, 0, 1, 2]]
     return Trajectory(np.arange(n) / 10, q, rng.normal(size=(n, 3)) * 2,
                       names=[f"frame_{i:03d}.png" for i in range(n)], cameras=cam,
-                      metadata={"image_ids": list(range(1, n + 1))})
+                      image_ids=range(1, n + 1))
 
 
 # -- nerfstudio's formulas, transcribed (the peer) --------------------------------------------

@@ -31,7 +31,7 @@ from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
 from camsmooth.timebase import TimeOrigin, format_seconds
-from camsmooth.trajectory import REPEATED_ROWS_KEY, RepeatedRows, Trajectory
+from camsmooth.trajectory import RepeatedRows, Trajectory
 
 __all__ = ["Matched", "associate", "AssociationMethod", "Duplicates"]
 
@@ -111,7 +111,7 @@ def associate(
     """Pair the poses of ``estimate`` with ``reference`` by time (see the module docstring).
 
     ``duplicates`` (nearest only): rows a reader dropped because they repeat a stamp exactly
-    (``metadata["repeated_rows"]``, see :mod:`camsmooth.io.stamps`). ``"all"`` counts every
+    (``traj.repeated_rows``, see :mod:`camsmooth.io.stamps`). ``"all"`` counts every
     row of the files as evo does: a repeated row of the trajectory searched from is one more
     pair, beside its twin's; in the trajectory searched, a stamp at or after a repeated one
     takes its last row. ``"first"`` uses the first row of each stamp only.
@@ -198,8 +198,8 @@ def associate(
 
 
 def _repeats(traj: Trajectory) -> RepeatedRows | None:
-    rep = traj.metadata.get(REPEATED_ROWS_KEY)
-    return rep if isinstance(rep, RepeatedRows) and rep.fits(traj.times) else None
+    rep = traj.repeated_rows
+    return rep if rep is not None and rep.fits(traj.times) else None
 
 
 @dataclass(frozen=True, eq=False)

@@ -38,7 +38,7 @@ from camsmooth.io.stamps import order_stamps
 from camsmooth.io.text import is_number, read_text
 from camsmooth.io.tum import check_unit_norm
 from camsmooth.timebase import rebase_nanoseconds
-from camsmooth.trajectory import REPEATED_ROWS_KEY, Trajectory
+from camsmooth.trajectory import Trajectory
 
 __all__ = ["read_euroc", "write_euroc", "is_euroc_header", "EUROC_HEADER"]
 
@@ -202,8 +202,8 @@ def read_euroc(path: str | os.PathLike[str], *, strict: bool = False) -> Traject
     if order.changed:
         meta["dropped_duplicate_stamps"] = order.duplicates
         meta["sorted_unordered_stamps"] = order.unordered
-        meta[REPEATED_ROWS_KEY] = order.repeated_rows(times, raw[:, 3:7], raw[:, 0:3])
-    return Trajectory(times, a[:, 3:7], a[:, 0:3], metadata=meta, time_origin=origin)
+    repeated = order.repeated_rows(times, raw[:, 3:7], raw[:, 0:3]) if order.changed else None
+    return Trajectory(times, a[:, 3:7], a[:, 0:3], metadata=meta, time_origin=origin, repeated_rows=repeated)
 
 
 def _locate_bad_line(path: Path, body: list[str], linenos: np.ndarray, names: list[str],

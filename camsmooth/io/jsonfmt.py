@@ -12,6 +12,12 @@ Layout (``format`` and ``version`` identify it)::
 
 ``t`` counts from ``time_origin`` (see :mod:`camsmooth.timebase`). Floats are written
 with ``repr`` (shortest round-trip), so reading back is exact.
+
+``metadata`` is the record of where the poses came from: the trajectory's free-form
+``metadata`` and, as the keys these files have always held them under, its typed records:
+the COLMAP ``import_report`` (:meth:`~camsmooth.io.reports.ImportReport.to_dict`), the
+``image_ids`` and the ``repeated_rows`` count. Reading gives the report and the image ids
+back as the trajectory's typed fields (the repeated rows' poses are not in the file).
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import numpy as np
 
 from camsmooth.errors import InputError
 from camsmooth.io.atomic import atomic_path
+from camsmooth.io.reports import ImportReport
 from camsmooth.io.text import read_json_object
 from camsmooth.timebase import TimeOrigin
 from camsmooth.trajectory import Camera, Trajectory
@@ -63,9 +70,41 @@ def to_json_dict(traj: Trajectory) -> dict[str, Any]:
         },
         "cameras": [c.to_dict() for c in cams],
         "poses": poses,
-        "metadata": _jsonable(traj.metadata),
+        "metadata": _jsonable(_record(traj)),
         **({} if traj.time_origin.is_zero else {"time_origin": traj.time_origin.to_dict()}),
     }
+
+
+def _record(traj: Trajectory) -> dict[str, Any]:
+    """The file's ``metadata`` object: the import report's keys first (in their order), then
+    the free-form metadata, then the image ids and the repeated rows' count."""
+    record: dict[str, Any] = {}
+    if traj.import_report is not None:
+        record.update(traj.import_report.to_dict())
+    record.update(traj.metadata)
+    if traj.image_ids is not None:
+        record["image_ids"] = list(traj.image_ids)
+    if traj.repeated_rows is not None:
+        record["repeated_rows"] = traj.repeated_rows.to_dict()
+    return record
+
+
+def _typed(meta: dict[str, Any], n: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(metadata, typed fields)`` from a file's ``metadata`` object (see :func:`_record`):
+    the import report and ``n`` image ids lifted out; the report's own keys but ``format``,
+    ``source`` and ``layout`` (where the poses came from) leave the metadata."""
+    meta = dict(meta)
+    typed: dict[str, Any] = {}
+    report = ImportReport.from_record(meta)
+    if report is not None:
+        typed["import_report"] = report
+        for key in report.to_dict():
+            if key not in ("format", "source", "layout"):
+                meta.pop(key, None)
+    ids = meta.get("image_ids")
+    if isinstance(ids, list) and len(ids) == n and all(isinstance(i, int) for i in ids):
+        typed["image_ids"] = meta.pop("image_ids")
+    return meta, typed
 
 
 def _jsonable(obj: Any) -> Any:
@@ -103,8 +142,9 @@ def from_json_dict(d: dict[str, Any], path: object = "<json>") -> Trajectory:
 
     try:
         origin = TimeOrigin.from_dict(d["time_origin"]) if "time_origin" in d else None
-        return Trajectory(times, quats, pos, names=names, cameras=cameras, metadata=d.get("metadata", {}),
-                          time_origin=origin)
+        meta, typed = _typed(d.get("metadata", {}), len(times))
+        return Trajectory(times, quats, pos, names=names, cameras=cameras, metadata=meta,
+                          time_origin=origin, **typed)
     except CamsmoothError as exc:
         raise InputError(str(exc), path) from None
 

@@ -1,11 +1,11 @@
 """What an import read and what it left out, as a typed object.
 
-A reader keeps its counts in ``Trajectory.metadata`` as JSON values: they travel with the
-trajectory through ``select``/``replace`` and camsmooth JSON files, and code that reads
-those keys keeps working. :class:`ImportReport` is the typed view of them: a reader builds
-one, writes its :meth:`ImportReport.to_dict` into the metadata, and
-:meth:`ImportReport.from_metadata` gives it back, so no other code reads the keys by name.
-The counts describe the model as it was read; a later ``select`` does not change them.
+The COLMAP reader builds an :class:`ImportReport` and hands it on as the trajectory's
+``import_report``: it travels with the trajectory through ``select``/``replace`` (the counts
+describe the model as it was read; a later ``select`` does not change them). camsmooth JSON
+files keep it as the keys of their ``metadata`` object (:meth:`ImportReport.to_dict`, the
+record these files have always held), and :meth:`ImportReport.from_record` reads it back
+from there; no other code reads the keys by name.
 """
 
 from __future__ import annotations
@@ -53,8 +53,8 @@ class ImportReport:
         return self.num_images - self.num_imported
 
     def to_dict(self) -> dict[str, Any]:
-        """The metadata keys (JSON values), in the order the reader has always written them;
-        unknown fields (``None``) are left out."""
+        """The record's keys (JSON values), in the order camsmooth JSON files have always
+        held them; unknown fields (``None``) are left out."""
         d: dict[str, Any] = {
             "format": self.format,
             "order": self.order,
@@ -72,8 +72,9 @@ class ImportReport:
         return {k: v for k, v in d.items() if v is not None}
 
     @classmethod
-    def from_metadata(cls, meta: dict[str, Any]) -> ImportReport | None:
-        """The report a COLMAP read left in ``meta``, or ``None`` if it holds none."""
+    def from_record(cls, meta: dict[str, Any]) -> ImportReport | None:
+        """The report a camsmooth JSON file's ``metadata`` object holds (:meth:`to_dict`), or
+        ``None`` if it holds none."""
         if meta.get("format") != "colmap" or "num_imported" not in meta:
             return None
         return cls(

@@ -45,7 +45,7 @@ from camsmooth.io.stamps import order_stamps
 from camsmooth.io.tum import check_unit_norm
 from camsmooth.lazy import optional_import
 from camsmooth.timebase import rebase_nanoseconds
-from camsmooth.trajectory import REPEATED_ROWS_KEY, Trajectory
+from camsmooth.trajectory import Trajectory
 
 __all__ = ["read_bag", "list_pose_topics", "POSE_TYPES", "TF_TYPES"]
 
@@ -352,8 +352,8 @@ def _read_poses(reader: Any, path: Path, topic: str, msgtype: str, strict: bool)
     if order.changed:
         meta["dropped_duplicate_stamps"] = order.duplicates
         meta["sorted_unordered_stamps"] = order.unordered
-        meta[REPEATED_ROWS_KEY] = order.repeated_rows(times, raw[:, 3:], raw[:, :3])
-    return Trajectory(times, a[:, 3:], a[:, :3], metadata=meta, time_origin=origin)
+    repeated = order.repeated_rows(times, raw[:, 3:], raw[:, :3]) if order.changed else None
+    return Trajectory(times, a[:, 3:], a[:, :3], metadata=meta, time_origin=origin, repeated_rows=repeated)
 
 
 def _check_values(p: NDArray, q: NDArray, path: Path, lines: NDArray, topic: str) -> None:

@@ -5,7 +5,7 @@ logs merged from several sources are not always sorted. evo reads such files; so
 camsmooth: exact duplicates keep their first row, unordered rows are sorted (stably), and
 each is reported once, with a count and the first line. ``strict=True`` refuses both.
 
-The dropped rows are not thrown away: :class:`RepeatedRows` (in ``metadata["repeated_rows"]``)
+The dropped rows are not thrown away: :class:`RepeatedRows` (the trajectory's ``repeated_rows``)
 keeps their poses beside the index of the row they repeat, so that an evaluation can count
 every row of the file as evo does (:func:`camsmooth.evaluation.associate`).
 """

@@ -23,7 +23,7 @@ from camsmooth.io.atomic import atomic_path
 from camsmooth.io.stamps import order_stamps
 from camsmooth.io.text import is_number, read_text
 from camsmooth.timebase import rebase_seconds
-from camsmooth.trajectory import REPEATED_ROWS_KEY, Trajectory
+from camsmooth.trajectory import Trajectory
 
 # Quaternions are normalised silently up to this distance from unit norm (files print 4 to
 # 9 decimals: 0.99995 is a rounded unit quaternion, not a mistake); beyond it, one warning.
@@ -83,8 +83,8 @@ def read_tum(path: str | os.PathLike[str], *, strict: bool = False) -> Trajector
     if order.changed:
         meta["dropped_duplicate_stamps"] = order.duplicates
         meta["sorted_unordered_stamps"] = order.unordered
-        meta[REPEATED_ROWS_KEY] = order.repeated_rows(times, raw[:, [7, 4, 5, 6]], raw[:, 1:4])
-    return Trajectory(times, q_wxyz, a[:, 1:4], metadata=meta, time_origin=origin)
+    repeated = order.repeated_rows(times, raw[:, [7, 4, 5, 6]], raw[:, 1:4]) if order.changed else None
+    return Trajectory(times, q_wxyz, a[:, 1:4], metadata=meta, time_origin=origin, repeated_rows=repeated)
 
 
 def _locate_bad_line(path: Path, body: list[str], linenos: np.ndarray) -> None:

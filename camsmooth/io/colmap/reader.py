@@ -66,24 +66,23 @@ def read_colmap(
 ) -> Trajectory:
     """Read a COLMAP model (binary or text, with or without rigs.bin/frames.bin).
 
-    * Registered images only; unregistered ones are skipped and counted
-      (``metadata["skipped_unregistered"]``, names in ``..._names``).
+    * Registered images only; unregistered ones are skipped and counted (the
+      ``import_report``'s ``skipped_unregistered_names``).
     * Rigs: by default the images of each rig's reference (first) sensor; ``camera`` picks
-      the images of one camera id instead. Images of other sensors are counted in
-      ``metadata["skipped_other_sensors"]``.
+      the images of one camera id instead. Images of other sensors are counted in the
+      ``import_report``'s ``skipped_other_sensors``.
     * ``order="name"``: natural sort of the image names (``img2`` before ``img10``); times
       are ``index / fps`` seconds. ``time_from_name=True``: times are the last number in each
       name (seconds), images ordered by them. ``order="tour"``: a short tour over the views
       (:func:`camsmooth.geometry.ordering.tour`, ``tour_angle_weight`` is its ``angle_weight``),
       beginning near the first image by name; times ``index / fps``.
     * Poses world_from_cam (see the module notes), names, one :class:`Camera` per pose,
-      ``metadata`` (JSON values): source, layout, counts, ``image_ids``, ``camera_ids``
-      and, with ``points=True``, ``num_points3D``; with ``points=True`` the model's 3D
-      points are the trajectory's ``points`` (a :class:`~camsmooth.trajectory.PointCloud`).
-    * What was imported and skipped, typed: :func:`import_report` of the result. The
-      metadata stays the record (JSON, it travels with the trajectory and into camsmooth
-      JSON files, and readers of its keys keep working); the report is written into it and
-      read back from it, so the two cannot disagree.
+      the images' ids (``image_ids``), ``metadata`` (JSON values: ``format``, ``source``,
+      ``layout``, ``camera_ids``); with ``points=True`` the model's 3D points are the
+      trajectory's ``points`` (a :class:`~camsmooth.trajectory.PointCloud`).
+    * What was imported and skipped, typed: the trajectory's ``import_report`` (an
+      :class:`ImportReport`, also :func:`import_report` of the result; with ``points=True``
+      it counts the 3D points). It travels with the trajectory and into camsmooth JSON files.
     """
     folder, ext = locate_model(path)
     _check_read_options(order, time_from_name, fps)  # before the model is loaded
@@ -98,14 +97,15 @@ def read_colmap(
         import_report(traj), source=str(folder), layout="binary" if ext == ".bin" else "text",
         num_points3D=None if cloud is None else len(cloud),
     )
-    return traj.replace(metadata={**traj.metadata, **report.to_dict()}, points=cloud)
+    meta = {**traj.metadata, "source": report.source, "layout": report.layout}
+    return traj.replace(metadata=meta, points=cloud, import_report=report)
 
 
 def import_report(traj: Trajectory) -> ImportReport | None:
     """What the COLMAP read of ``traj`` imported and skipped (:func:`read_colmap`,
-    :func:`from_reconstruction`), from its metadata; ``None`` for a trajectory that did not
-    come from one. The counts are those of the model as read, whatever was selected since."""
-    return ImportReport.from_metadata(traj.metadata)
+    :func:`from_reconstruction`): its ``import_report``; ``None`` for a trajectory that did
+    not come from one. The counts are those of the model as read, whatever was selected since."""
+    return traj.import_report
 
 
 def _check_read_options(order: str, time_from_name: bool, fps: float) -> None:
@@ -249,18 +249,11 @@ def from_reconstruction(
         num_cameras=len(cam_cache),
         fps=None if time_from_name else float(fps),
     )
-    meta = _metadata(report, [image_ids[i] for i in idx], [camera_ids[i] for i in idx])
     return Trajectory.from_cam_from_world(
         ts, q_cw[idx], t_cw[idx],
         names=[names[i] for i in idx],
         cameras=[cam_cache[camera_ids[i]] for i in idx],
-        metadata=meta,
+        metadata={"format": "colmap", "camera_ids": [camera_ids[i] for i in idx]},
+        image_ids=[image_ids[i] for i in idx],
+        import_report=report,
     )
-
-
-def _metadata(report: ImportReport, image_ids: list[int], camera_ids: list[int]) -> dict[str, Any]:
-    """The report's keys with the per-pose ids after the counts (the order the metadata has
-    always had, so camsmooth JSON files come out the same)."""
-    items = list(report.to_dict().items())
-    cut = next(i for i, (k, _) in enumerate(items) if k == "skipped_other_sensors") + 1
-    return {**dict(items[:cut]), "image_ids": image_ids, "camera_ids": camera_ids, **dict(items[cut:])}

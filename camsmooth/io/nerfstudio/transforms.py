@@ -123,8 +123,7 @@ def transforms_dict(
         A = _as4(applied_transform, "applied_transform", None)
     c2w = gl_camera_to_world(traj, A)
     names = traj.names or tuple(f"frame_{i + 1:05d}.png" for i in range(len(traj)))
-    ids = traj.metadata.get("image_ids")
-    ids = ids if isinstance(ids, list) and len(ids) == len(traj) else None
+    ids = traj.image_ids
     shared = len(set(cams)) == 1
     out: dict[str, Any] = dict(_camera_fields(cams[0])) if shared else {}
     frames = []
@@ -205,13 +204,12 @@ def read_transforms(
     ids = [f.get("colmap_im_id") for f in frames]
     meta: dict[str, Any] = {"source": str(path), "format": "transforms", "fps": float(fps),
                             "world": world if A is not None else "file"}
-    if all(isinstance(v, int) for v in ids):
-        meta["image_ids"] = [ids[i] for i in idx]
+    image_ids = [ids[i] for i in idx] if all(isinstance(v, int) for v in ids) else None
     if A is not None:
         meta["applied_transform"] = A.tolist()
     try:
         return _from_gl(np.arange(len(idx)) / fps, mats[idx], A,
                         names=[names[i] for i in idx], cameras=[cams[i] for i in idx],
-                        metadata=meta)
+                        metadata=meta, image_ids=image_ids)
     except CamsmoothError as exc:
         raise InputError(str(exc), path) from None
