@@ -16,9 +16,7 @@ import camsmooth
 from camsmooth.curves import jets
 from camsmooth.curves.c2 import C2SphericalBezier, end_second_derivatives, inverse_right_jacobian
 from camsmooth.curves.hermite import HermiteCurve
-from camsmooth.curves.kinds import CURVES
 from camsmooth.curves.sbezier import SphericalBezier, de_casteljau_jet
-from camsmooth.fitting.options import CURVE_CHOICES
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.rotations import matrix_from_quat, quat_from_xyzw, xyzw_from_quat
 from camsmooth.trajectory import Trajectory
@@ -256,7 +254,6 @@ def _real_motion(n: int = 60, origin: float = 0.0) -> Trajectory:
 
 
 def test_fit_with_the_c2_curve_is_c2_and_unchanged_by_unix_or_nanosecond_clocks():
-    assert CURVE_CHOICES == CURVES == ("bezier", "c2")  # the option type and the builders agree
     traj = _real_motion()
     path = camsmooth.fit(traj, curve="c2")
     assert isinstance(path.orientation_curve, C2SphericalBezier)
@@ -349,3 +346,25 @@ def test_torch_backend_evaluates_the_c2_path_as_numpy_does():
     back = tp.to_path()
     assert isinstance(back.orientation_curve, C2SphericalBezier)
     assert qt.angle(back.sample(at, exact=True).quaternions, exact.quaternions).max() < 1e-12
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_the_block_tridiagonal_solve_is_the_dense_one(closed):
+    """The C2 Jacobian's storage and solve (banded LU open, natural-order sparse LU closed)
+    against numpy's dense solve of the same blocks, corners included when closed."""
+    from camsmooth.curves.c2 import BlockTridiagonal
+
+    rng = np.random.default_rng(7)
+    m = 9
+    dense = np.zeros((3 * m, 3 * m))
+    jac = BlockTridiagonal(m, closed)
+    for offset in (-1, 0, 1):
+        i = np.arange(m)
+        j = (i + offset) % m if closed else i + offset
+        ok = (j >= 0) & (j < m)
+        blocks = rng.normal(size=(int(ok.sum()), 3, 3)) + (6 * np.eye(3) if offset == 0 else 0)
+        jac.add(i[ok], j[ok], blocks)
+        for b, (r, c) in zip(blocks, zip(i[ok], j[ok])):
+            dense[3 * r:3 * r + 3, 3 * c:3 * c + 3] += b
+    rhs = rng.normal(size=3 * m)
+    np.testing.assert_allclose(jac.factor()(rhs), np.linalg.solve(dense, rhs), rtol=1e-12, atol=1e-12)

@@ -43,11 +43,13 @@ On keys along one great arc at constant angular speed the Bessel tangents alread
 every equation (the curve is the arc, at constant speed, with zero acceleration), so the C2
 curve equals Shoemake's there. The construction uses only products, ``log`` and ``exp`` of
 relative rotations, so it is invariant under rotations of the world and of the camera.
-NumPy only (the solve uses scipy's sparse LU).
+NumPy only (the solve uses LAPACK's banded LU, or scipy's sparse LU for a closed curve):
+linear in the number of keys, in time and memory.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -150,25 +152,84 @@ def _residual(times: Array, keys: Array, v: Array, end: str) -> tuple[Array, Arr
     return r, np.concatenate([w_start, w_end])
 
 
-def _jacobian(times: Array, keys: Array, end: str):  # -> scipy.sparse matrix
+HALF_BAND = 5  # a 3x3-block tridiagonal matrix reaches 5 columns either side of its diagonal
+
+
+class BlockTridiagonal:
+    """A ``(3m, 3m)`` matrix of 3x3 blocks on three block diagonals (and, for a closed curve,
+    the two corner blocks that join its ends), assembled block by block and factored once for
+    repeated solves.
+
+    Open ends: LAPACK's banded LU (``gbtrf``/``gbtrs``, partial pivoting) in band storage,
+    O(m) time and memory (about 17 x 3m numbers). Closed: SuperLU in the natural order, whose
+    fill from the two corners is confined to the last block row and column, O(m) too.
+    """
+
+    def __init__(self, m: int, closed: bool) -> None:
+        self.m, self.closed = m, closed
+        if closed:
+            self._rows: list[Array] = []
+            self._cols: list[Array] = []
+            self._vals: list[Array] = []
+        else:  # gbtrf's layout: HALF_BAND rows of room for the fill above the band itself
+            self._ab = np.zeros((3 * HALF_BAND + 1, 3 * m))
+
+    def add(self, i: NDArray[np.intp], j: NDArray[np.intp], blocks: Array) -> None:
+        """Add ``blocks (len(i), 3, 3)`` at block rows ``i`` and columns ``j`` (pairs unique
+        within a call; ``|i - j| <= 1``, or a corner of a closed curve)."""
+        if not self.closed and len(j) > 1 and np.all(np.diff(j) == 1) and np.all(i - j == i[0] - j[0]):
+            # one block diagonal over a run of columns: nine strided slices of the band
+            first, off, stop = 3 * int(j[0]), 3 * int(i[0] - j[0]), 3 * int(j[-1]) + 3
+            for e in range(3):
+                for d in range(3):
+                    self._ab[2 * HALF_BAND + off + e - d, first + d : stop : 3] += blocks[:, e, d]
+            return
+        rows = 3 * i[:, None, None] + np.arange(3)[None, :, None]
+        cols = 3 * j[:, None, None] + np.arange(3)[None, None, :]
+        rows, cols = np.broadcast_arrays(rows, cols)
+        if self.closed:
+            self._rows.append(rows.ravel())
+            self._cols.append(cols.ravel())
+            self._vals.append(np.asarray(blocks, dtype=np.float64).ravel())
+        else:
+            self._ab[2 * HALF_BAND + rows - cols, cols] += blocks
+
+    def factor(self) -> Callable[[Array], Array]:
+        """``solve(rhs (3m,)) -> x``, with the factorisation done once, here."""
+        if self.closed:
+            from scipy import sparse
+            from scipy.sparse.linalg import splu
+
+            mat = sparse.csc_matrix((np.concatenate(self._vals),
+                                     (np.concatenate(self._rows), np.concatenate(self._cols))),
+                                    shape=(3 * self.m, 3 * self.m))
+            return splu(mat, permc_spec="NATURAL").solve
+        from scipy.linalg import lapack
+
+        lu, piv, info = lapack.dgbtrf(self._ab, HALF_BAND, HALF_BAND, overwrite_ab=True)
+        if info > 0:
+            raise np.linalg.LinAlgError("singular C2 Jacobian")
+
+        def solve(rhs: Array) -> Array:
+            x, info = lapack.dgbtrs(lu, HALF_BAND, HALF_BAND, rhs, piv)
+            return x
+
+        return solve
+
+
+def _jacobian(times: Array, keys: Array, end: str) -> BlockTridiagonal:
     """The quasi-Newton Jacobian ``dR/dV``: the Euclidean cubic spline's coefficients, with
     each neighbour's block turned from its key's frame into this key's frame."""
-    from scipy import sparse
-
     h = np.diff(times)
     n = len(keys)
     m = n - 1 if end == "closed" else n
     rel = matrix_from_quat(qt.multiply(qt.conjugate(keys[:-1]), keys[1:]))  # frame n+1 -> frame n
-    rows, cols, vals = [], [], []
+    jac = BlockTridiagonal(m, end == "closed")
 
     def block(i: int | NDArray[np.intp], j: int | NDArray[np.intp], coef: Array, mat: Array | None) -> None:
         i, j = np.atleast_1d(i), np.atleast_1d(j)
         coef = np.broadcast_to(coef, i.shape)
-        blk = coef[:, None, None] * (np.eye(3) if mat is None else mat)
-        rr, cc = np.meshgrid(np.arange(3), np.arange(3), indexing="ij")
-        rows.append((3 * i[:, None, None] + rr).ravel())
-        cols.append((3 * j[:, None, None] + cc).ravel())
-        vals.append(blk.ravel())
+        jac.add(i, j, coef[:, None, None] * (np.eye(3) if mat is None else mat))
 
     # Interior rows (and, closed, row 0 with its neighbours across the join):
     # R_k = W_start[k] - W_end[k-1];  dW_start[k]/dV_k = -4/h_k, dW_start[k]/dV_{k+1} = -2/h_k,
@@ -189,9 +250,7 @@ def _jacobian(times: Array, keys: Array, end: str):  # -> scipy.sparse matrix
         block(n - 1, n - 2, np.array([2.0 / h[-1]]), np.swapaxes(rel[-1:], -1, -2))
     elif end == "clamped":
         block(np.array([0, n - 1]), np.array([0, n - 1]), np.ones(2), None)
-    jac = sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                            shape=(3 * m, 3 * m))
-    return jac.tocsc()
+    return jac
 
 
 def _colours(m: int, closed: bool) -> NDArray[np.intp]:
@@ -203,19 +262,18 @@ def _colours(m: int, closed: bool) -> NDArray[np.intp]:
     return c
 
 
-def _fd_jacobian(times: Array, keys: Array, v: Array, end: str, r0: Array):  # -> scipy.sparse matrix
+def _fd_jacobian(times: Array, keys: Array, v: Array, end: str, r0: Array) -> BlockTridiagonal:
     """``dR/dV`` at ``v`` by forward differences, probing every unknown of one colour at once
     (the residual at a key depends only on its own and its neighbours' tangents)."""
-    from scipy import sparse
-
     m = len(r0)
     closed = end == "closed"
     colours = _colours(m, closed)
     step = 1e-7 * max(float(np.abs(v).max()), 1.0 / float(np.median(np.diff(times))))
-    rows, cols, vals = [], [], []
+    jac = BlockTridiagonal(m, closed)
     idx = np.arange(m)
     for colour in range(int(colours.max()) + 1):
         mine = idx[colours == colour]
+        columns = np.empty((3, len(mine), 3, 3))  # (offset, unknown, row e, column d)
         for d in range(3):
             probe = v.copy()
             probe[mine, d] += step
@@ -223,25 +281,19 @@ def _fd_jacobian(times: Array, keys: Array, v: Array, end: str, r0: Array):  # -
                 probe[-1] = probe[0]
             dr = (_residual(times, keys, probe, end)[0] - r0) / step
             # column (j, d) of the Jacobian sits in the rows of j's neighbours
-            for offset in (-1, 0, 1):
-                j = mine
-                k = (j + offset) % m if closed else j + offset
-                ok = (k >= 0) & (k < m)
-                j, k = j[ok], k[ok]
-                for e in range(3):
-                    rows.append(3 * k + e)
-                    cols.append(3 * j + d)
-                    vals.append(dr[k, e])
+            for o, offset in enumerate((-1, 0, 1)):
+                k = (mine + offset) % m if closed else np.clip(mine + offset, 0, m - 1)
+                columns[o, :, :, d] = dr[k]
+        for o, offset in enumerate((-1, 0, 1)):
+            k = (mine + offset) % m if closed else mine + offset
+            ok = (k >= 0) & (k < m)
+            jac.add(k[ok], mine[ok], columns[o, ok])
     if end == "clamped":
-        # The ends are held: their residual rows are identically zero above, so the summed
-        # duplicates of the COO matrix leave exactly the identity there.
-        held = 3 * np.array([0, m - 1])[:, None] + np.arange(3)
-        rows.append(held.ravel())
-        cols.append(held.ravel())
-        vals.append(np.ones(held.size))
-    jac = sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                            shape=(3 * m, 3 * m))
-    return jac.tocsc()
+        # The ends are held: their residual rows are identically zero above, so adding the
+        # identity there leaves exactly the identity.
+        ends = np.array([0, m - 1])
+        jac.add(ends, ends, np.broadcast_to(np.eye(3), (2, 3, 3)))
+    return jac
 
 
 def solve_tangents(times: Array, keys: Array, end: str = "natural") -> tuple[Array, C2Solve]:
@@ -252,8 +304,6 @@ def solve_tangents(times: Array, keys: Array, end: str = "natural") -> tuple[Arr
     steps between keys: a handful of cheap iterations); where it does not (large turns between
     keys), Newton with the Jacobian by finite differences, refreshed as it goes.
     """
-    from scipy.sparse.linalg import splu
-
     n = len(keys)
     a0, b0 = control_points(times, keys, end)
     v = tangents_of(times, keys, a0, b0)
@@ -271,11 +321,11 @@ def solve_tangents(times: Array, keys: Array, end: str = "natural") -> tuple[Arr
     # Rounding floor of a residual: W is 6 log(a* b) / h^2 with log(a* b) known to about an ulp,
     # so iterating below a few times 6 eps / h^2 only chases rounding.
     floor = 48.0 * np.finfo(float).eps / float(np.diff(times).min()) ** 2
-    lu = splu(_jacobian(times, keys, end))
-    fresh = False  # whether ``lu`` is the finite-difference Jacobian at the current tangents
+    solve = _jacobian(times, keys, end).factor()
+    fresh = False  # whether ``solve`` uses the finite-difference Jacobian at the current tangents
     iterations = 0
     while err > max(RELATIVE_TOL * scale, floor) and iterations < MAX_ITERATIONS:
-        step = lu.solve(r[:m].reshape(-1)).reshape(m, 3)
+        step = solve(r[:m].reshape(-1)).reshape(m, 3)
         damping = 1.0
         while True:
             trial = v.copy()
@@ -294,11 +344,11 @@ def solve_tangents(times: Array, keys: Array, end: str = "natural") -> tuple[Arr
             scale = max(scale, float(np.abs(w).max()))
             fresh = False
             if contraction > 0.05 and err > max(RELATIVE_TOL * scale, floor):
-                lu, fresh = splu(_fd_jacobian(times, keys, v, end, r)), True  # slow: a real Newton step
+                solve, fresh = _fd_jacobian(times, keys, v, end, r).factor(), True  # a real Newton step
         elif fresh:
             break  # not even a fresh Newton step improves: rounding reached
         else:
-            lu, fresh = splu(_fd_jacobian(times, keys, v, end, r)), True
+            solve, fresh = _fd_jacobian(times, keys, v, end, r).factor(), True
     if err > 1e-9 * scale:
         worst = int(np.argmax(np.abs(r).max(axis=1)))
         raise CamsmoothError(
