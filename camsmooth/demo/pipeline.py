@@ -30,7 +30,7 @@ from camsmooth.errors import CamsmoothError
 
 if TYPE_CHECKING:
     from camsmooth.curves.path import PosePath
-    from camsmooth.evaluation.report import Report
+    from camsmooth.evaluation import Report
     from camsmooth.synth.noise import NoiseModel, NoisyTrajectory
     from camsmooth.synth.scenes import Scene
     from camsmooth.trajectory import Trajectory
@@ -148,7 +148,7 @@ def fit_and_sample(out: Path, data: Synthesised, fps: float) -> Fitted:
 
 def evaluate_both(data: Synthesised, fitted: Fitted) -> dict[str, Report]:
     """The raw input and the smoothed path against the ground truth, by label."""
-    from camsmooth.evaluation.report import evaluate
+    from camsmooth.evaluation import evaluate
 
     return {
         "raw (noisy input)": evaluate(data.noisy, data.truth, association="nearest", max_diff=0.01),
