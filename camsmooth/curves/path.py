@@ -448,6 +448,35 @@ class PosePath:
         # Everything below runs on local times (the curves' clock); the output times are
         # the given ones, or local times moved back to the trajectory's clock.
         lo = self.orientation_curve.t_start
+        out_t, given_t = self._output_times(times, n, fps, duration, span)
+        # Which path time each output time maps to (only when re-timing: otherwise the path
+        # time is the output time). The re-timing counts output time from the output's start.
+        if duration is not None:
+            check_range(out_t, 0.0, span, clamp)
+        elif times is not None:
+            check_range(given_t, self.t_start, self.t_end, clamp)
+        timing = self.retiming(duration=duration, constant_speed=constant_speed, length_scale=length_scale,
+                               ease=ease)
+        if timing.identity:
+            path_t = out_t
+        else:
+            path_t = timing.path_time(out_t if duration is not None else out_t - lo)
+        q, p = self._poses(path_t, exact)
+        meta = {"source": "camsmooth path", "end": self.orientation_curve.end}
+        if constant_speed is not None:
+            meta["constant_speed"] = constant_speed
+        if duration is not None:  # a new clock, from 0 to duration
+            return self._sampled(out_t, q, p, meta, None, copy=times is not None)
+        clock_t = given_t if times is not None else self._clock(out_t)
+        return self._sampled(clock_t, q, p, meta, self.time_origin, copy=times is not None)
+
+    def _output_times(self, times: ArrayLike | None, n: int | None, fps: float | None,
+                      duration: float | None, span: float) -> tuple[Array, Array | None]:
+        """The output times of :meth:`sample`, checked: on the curves' local clock, or with
+        ``duration`` on the output's own (0 to ``span``); and ``times`` as an array (``None``
+        when not given)."""
+        lo = self.orientation_curve.t_start
+        given_t = None
         origin = lo if duration is None else 0.0
         if times is not None:
             given_t = np.asarray(times, dtype=np.float64).reshape(-1)
@@ -469,26 +498,7 @@ class PosePath:
                      else np.linspace(0.0, span, len(self.knots)))
         if len(out_t) == 0:
             raise CamsmoothError("no sample times")
-        # Which path time each output time maps to (only when re-timing: otherwise the path
-        # time is the output time). The re-timing counts output time from the output's start.
-        if duration is not None:
-            check_range(out_t, 0.0, span, clamp)
-        elif times is not None:
-            check_range(given_t, self.t_start, self.t_end, clamp)
-        timing = self.retiming(duration=duration, constant_speed=constant_speed, length_scale=length_scale,
-                               ease=ease)
-        if timing.identity:
-            path_t = out_t
-        else:
-            path_t = timing.path_time(out_t if duration is not None else out_t - lo)
-        q, p = self._poses(path_t, exact)
-        meta = {"source": "camsmooth path", "end": self.orientation_curve.end}
-        if constant_speed is not None:
-            meta["constant_speed"] = constant_speed
-        if duration is not None:  # a new clock, from 0 to duration
-            return self._sampled(out_t, q, p, meta, None, copy=times is not None)
-        clock_t = given_t if times is not None else self._clock(out_t)
-        return self._sampled(clock_t, q, p, meta, self.time_origin, copy=times is not None)
+        return out_t, given_t
 
     def retiming(
         self,
