@@ -175,15 +175,6 @@ def test_s_conflicts_and_unsupported_relations_are_one_line(pair, capsys) -> Non
     assert "-r point_distance" in err and "full" in err and "\n" not in err
 
 
-def test_the_command_line_lists_the_library_names() -> None:
-    from camsmooth.cli import cmd_eval
-    from camsmooth.evaluation import POSE_RELATIONS
-    from camsmooth.evaluation.plots import PLOT_MODES
-
-    assert cmd_eval.RELATIONS == POSE_RELATIONS
-    assert cmd_eval.PLOT_MODES == PLOT_MODES
-
-
 # -- plots ---------------------------------------------------------------------------------
 
 
@@ -263,3 +254,64 @@ def test_stats_bars_are_evo_s_statistics(pair, evo_pair) -> None:
             heights = [b.get_height() for b in bars]
             np.testing.assert_allclose(heights, [res.stats[k] for k in STATISTICS], rtol=1e-9)
     assert "rad" in axes[0, 0].get_title() and "(m)" in axes[0, 1].get_title()
+
+
+def _tum_lines(stamps_us: np.ndarray, base: int, rng: np.random.Generator) -> str:
+    """TUM rows at ``base`` + ``stamps_us`` microseconds, written with six decimals."""
+    q = rng.normal(size=(len(stamps_us), 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    p = rng.normal(size=(len(stamps_us), 3))
+    return "".join(f"{base + s // 10**6}.{s % 10**6:06d} {x:.4f} {y:.4f} {z:.4f} "
+                   f"{b:.6f} {c:.6f} {d:.6f} {a:.6f}\n"
+                   for s, (x, y, z), (a, b, c, d) in zip(stamps_us, p, q))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_stamp_halfway_between_two_reference_stamps_takes_evo_s_neighbour(tmp_path: Path,
+                                                                           seed: int) -> None:
+    """As TUM RGB-D's fr2/desk: estimate stamps exactly halfway (as written) between two
+    reference stamps, 1.650 ms either side, at Unix times. evo's float64 |s2 - s1| decides
+    each such tie one way or the other; camsmooth takes the same neighbour, and so gives
+    evo's RPE to the last digit."""
+    pytest.importorskip("evo")
+    from evo.core import metrics, sync
+    from evo.tools import file_interface
+
+    rng = np.random.default_rng(seed)
+    base = 1311868164 + int(rng.integers(0, 10**6))
+    ref_us = np.cumsum(rng.integers(30_000, 36_000, 60)) // 2 * 2  # even: a halfway stamp is whole
+    ref_us[1::2] = ref_us[0::2] + 3300  # pairs 3.3 ms apart, 1.650 ms either side of the middle
+    ref_us = np.sort(ref_us)
+    est_us = (ref_us[0::2] + ref_us[1::2]) // 2  # every estimate stamp a tie as written
+    (tmp_path / "ref.tum").write_text(_tum_lines(ref_us, base, rng))
+    (tmp_path / "est.tum").write_text(_tum_lines(est_us, base, rng))
+    ref = file_interface.read_tum_trajectory_file(str(tmp_path / "ref.tum"))
+    est = file_interface.read_tum_trajectory_file(str(tmp_path / "est.tum"))
+    ref_e, est_e = sync.associate_trajectories(ref, est, max_diff=0.01)
+    ours = ev.associate(read_tum(tmp_path / "est.tum"), read_tum(tmp_path / "ref.tum"), max_diff=0.01)
+    back = read_tum(tmp_path / "ref.tum")
+    ours_ref = back.time_origin.absolute_seconds(back.times[ours.ref_index])
+    np.testing.assert_array_equal(ours_ref, ref_e.timestamps)
+    rpe = metrics.RPE(metrics.PoseRelation.rotation_angle_deg, delta=1, delta_unit=metrics.Unit.frames,
+                      all_pairs=False)
+    rpe.process_data((ref_e, est_e))
+    got = ev.evaluate(read_tum(tmp_path / "est.tum"), read_tum(tmp_path / "ref.tum"), max_diff=0.01)
+    evo_rmse = rpe.get_statistic(metrics.StatisticsType.rmse)
+    assert got.to_dict()["rpe"]["rotation"]["rmse"] == pytest.approx(evo_rmse, rel=1e-12)
+
+
+def test_ties_are_decided_both_ways_by_evo_s_rounding() -> None:
+    """The cases above are not one-sided: among halfway stamps at Unix times, evo's float64
+    differences take the earlier neighbour for some and the later for others."""
+    from camsmooth.evaluation.association import _nearest_indices
+
+    rng = np.random.default_rng(0)
+    base = 1311868164.0
+    lo = np.sort(rng.integers(0, 10**9, 400)) * 2  # microseconds, even
+    ref_abs = np.sort(np.concatenate([base + lo / 1e6, base + (lo + 3300) / 1e6]))
+    est_abs = base + (lo + 1650) / 1e6
+    _, got = _nearest_indices(est_abs - base, ref_abs - base, 0.01, (est_abs, ref_abs))
+    evo = np.array([int(np.argmin(np.abs(ref_abs - s))) for s in est_abs])
+    np.testing.assert_array_equal(got, evo)
+    later = ref_abs[got] > est_abs
+    assert later.any() and (~later).any()

@@ -71,19 +71,59 @@ class Matched:
 
 
 def _nearest_indices(
-    s1: Array, s2: Array, max_diff: float
+    s1: Array, s2: Array, max_diff: float, absolute: tuple[Array, Array] | None = None
 ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     """evo's ``matching_time_indices`` for sorted ``s2``, vectorised: for each ``s1`` the
-    nearest ``s2`` within ``max_diff`` (ties to the earlier one)."""
+    nearest ``s2`` within ``max_diff`` (ties to the earlier one).
+
+    ``absolute``: the same stamps as absolute float64 seconds, as evo holds them. A stamp
+    exactly halfway between two others in decimal (as written: TUM RGB-D's fr2/desk has one,
+    1.650 ms either side) is a tie only on paper: evo's ``|s2 - s1|`` at Unix times rounds one
+    side down, and that side is taken here too. Every other choice is made on the small
+    times, exactly, so it does not depend on the clock's origin.
+    """
     inside = (s1 >= s2[0] - max_diff) & (s1 <= s2[-1] + max_diff)
     idx = np.minimum(np.searchsorted(s2, s1, side="right"), len(s2) - 1)
     diff_ub = s2[idx] - s1
     diff_lb = np.where(idx > 0, s1 - s2[np.maximum(idx - 1, 0)], np.inf)
     up = (diff_ub <= max_diff) & (diff_ub < diff_lb)
-    down = ~up & (diff_lb <= max_diff) & (diff_lb <= diff_ub)
+    down_ok = diff_lb <= diff_ub
+    if absolute is not None:
+        ties = _evo_ties(idx, diff_ub, diff_lb, max_diff, *absolute)
+        up[ties.index] = ties.up
+        down_ok[ties.index] = ~ties.up
+    down = ~up & (diff_lb <= max_diff) & down_ok
     ok = inside & (up | down)
     best = np.where(up, idx, idx - 1)
     return np.flatnonzero(ok), best[ok]
+
+
+@dataclass(frozen=True)
+class _Ties:
+    """Stamps ``index`` of ``s1`` exactly halfway (as written) between two of ``s2``, and
+    whether evo takes the later one (``up``)."""
+
+    index: NDArray[np.intp]
+    up: NDArray[np.bool_]
+
+
+def _evo_ties(idx: NDArray[np.intp], diff_ub: Array, diff_lb: Array, max_diff: float,
+              abs1: Array, abs2: Array) -> _Ties:
+    """The decimal ties and evo's choice there, by its absolute float64 arithmetic (see
+    :func:`_nearest_indices`). Only stamps within rounding of a tie are looked at closely."""
+    from fractions import Fraction
+
+    scale = max(float(np.abs(abs1).max()), float(np.abs(abs2).max()), 1.0)
+    near = np.flatnonzero((idx > 0) & (np.abs(diff_ub - diff_lb) <= 16 * np.spacing(scale))
+                          & (np.minimum(diff_ub, diff_lb) <= max_diff))
+    index, up = [], []
+    for k in near:
+        below, here, above = (Fraction(repr(float(v))) for v in (abs2[idx[k] - 1], abs1[k], abs2[idx[k]]))
+        if above - here == here - below:  # a tie as written
+            index.append(k)
+            # evo: argmin of |s2 - s1| over float64 Unix stamps, the first on an exact tie
+            up.append(bool(abs(abs2[idx[k]] - abs1[k]) < abs(abs2[idx[k] - 1] - abs1[k])))
+    return _Ties(np.array(index, dtype=np.intp), np.array(up, dtype=bool))
 
 
 def _check_overlap(est_t: Array, ref_t: Array, slack: float, origin: TimeOrigin) -> None:
@@ -138,10 +178,13 @@ def associate(
         # As evo: start from the trajectory with fewer poses, every row counted (the
         # estimate on a tie).
         est_short = (len(estimate) + len(est_rep or ())) <= (len(reference) + len(ref_rep or ()))
+        # evo's stamps: absolute float64 seconds (its offset moves the estimate)
+        est_abs = estimate.time_origin.absolute_seconds(estimate.times) + offset
+        ref_abs = reference.time_origin.absolute_seconds(reference.times)
         if est_short:
-            ie, ir = _nearest_indices(est_t, ref_t, max_diff)
+            ie, ir = _nearest_indices(est_t, ref_t, max_diff, (est_abs, ref_abs))
         else:
-            ir, ie = _nearest_indices(ref_t, est_t, max_diff)
+            ir, ie = _nearest_indices(ref_t, est_t, max_diff, (ref_abs, est_abs))
         pairs = _Pairs(estimate.quaternions[ie], estimate.positions[ie],
                        reference.quaternions[ir], reference.positions[ir], ie, ir)
         extra = 0
