@@ -15,6 +15,7 @@ from camsmooth.cli.common import (
     nonnegative_float,
     positive_float,
 )
+from camsmooth.vocabulary import PLOT_MODES, POSE_RELATIONS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -142,8 +143,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-RELATIONS = ("trans_part", "angle_deg", "angle_rad", "full")  # evaluation.POSE_RELATIONS
-PLOT_MODES = ("xy", "xz", "yx", "yz", "zx", "zy", "xyz")  # evaluation.plots.PLOT_MODES
 READ_FORMAT_WORDS = ("tum", "euroc", "kitti", "bag")
 
 
@@ -158,7 +157,7 @@ def _evo_habits(args: argparse.Namespace) -> None:
     args.relation = "trans_part"
     reference = args.reference
     if args.r_value is not None:
-        if args.r_value in RELATIONS:
+        if args.r_value in POSE_RELATIONS:
             args.relation = args.r_value
         elif args.r_value in ("rot_part", "point_distance"):
             raise CamsmoothError(f"-r {args.r_value}: camsmooth reports translation (trans_part), "

@@ -19,6 +19,7 @@ from camsmooth.cli.common import (
 from camsmooth.cli.input_options import add_input_arguments, input_format, input_options
 from camsmooth.errors import CamsmoothError
 from camsmooth.io.formats import BATCH_SUFFIXES, FORMATS
+from camsmooth.vocabulary import CURVES, END_CONDITIONS, GAP_MODES, SMOOTH_FRAMES, SPEED_MODES, TANGENTS
 
 if TYPE_CHECKING:
     from camsmooth.curves.retiming import Retiming
@@ -84,10 +85,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="approximate noisy poses instead of interpolating them: LEVEL is a time scale "
                    "in seconds (the path ignores wiggles shorter than it; 0 to 1e6), auto picks it "
                    "from the data's noise (default: no smoothing, the path passes through every key)")
-    g.add_argument("--end", choices=("natural", "clamped", "closed"), default="natural",
+    g.add_argument("--end", choices=END_CONDITIONS, default="natural",
                    help="end condition: natural (zero acceleration; default), clamped (at rest), "
                    "closed (a loop back to the first pose)")
-    g.add_argument("--constant-speed", nargs="?", const="both", choices=("rotation", "position", "both"),
+    g.add_argument("--constant-speed", nargs="?", const="both", choices=SPEED_MODES,
                    help="re-time the frames to constant speed along the path: of the rotation, the "
                    "position, or both weighed by --length-scale (default: off; given alone: both)")
     add_force(g)
@@ -106,20 +107,20 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "table, within 1e-10 rad)")
 
     g = p.add_argument_group("the curve")
-    g.add_argument("--curve", choices=("bezier", "c2"), default="bezier",
+    g.add_argument("--curve", choices=CURVES, default="bezier",
                    help="bezier: Shoemake's spherical Bezier (C1: angular acceleration jumps at the "
                    "keys; default); c2: continuous angular acceleration, with cubic-spline positions")
-    g.add_argument("--position-tangents", choices=("bessel", "pchip", "spline"),
+    g.add_argument("--position-tangents", choices=TANGENTS,
                    help="bessel (smooth; the default with --curve bezier), pchip (no overshoot between "
                    "close keys, per axis) or spline (C2; the default with --curve c2)")
     g.add_argument("--keys", default="all", metavar="all|every:K|auto",
                    help="which poses are keys: all (default), every K-th, or auto (with --smooth: "
                    "the fewest keys within --tolerance)")
-    g.add_argument("--gaps", choices=("split", "bridge"), default="split",
+    g.add_argument("--gaps", choices=GAP_MODES, default="split",
                    help="at a step longer than 4 median steps: split (cross on the shortest arc between "
                    "the gap's ends, never past them; with --smooth each side is smoothed on its own; "
                    "default) or bridge (one smooth curve and one fit across)")
-    g.add_argument("--smooth-frame", choices=("world", "camera"), default="world",
+    g.add_argument("--smooth-frame", choices=SMOOTH_FRAMES, default="world",
                    help="with --smooth: smooth the camera centres (world, default) or the translation "
                    "in the camera frame, t = -R c (camera: best for poses relative to one tag at the "
                    "origin, such as single-tag 'camsmooth detect' output)")

@@ -15,6 +15,7 @@ from camsmooth.cli.common import (
     positive_int,
 )
 from camsmooth.errors import CamsmoothError
+from camsmooth.vocabulary import SCENE_NAMES
 
 NOISE_FLAGS = (
     # flag, NoiseModel field, default, help (unit first)
@@ -45,11 +46,6 @@ def fraction(text: str) -> float:
     if v > 1:
         raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1], got {text!r}")
     return v
-
-
-# The scenes of camsmooth.synth.SCENES with its plugins loaded, named here so that --help
-# needs no numpy (a test keeps the two the same).
-SCENE_NAMES = ("flythrough", "gimbal", "handheld", "orbit", "tags", "turntable")
 
 
 # the noise flags shown among the main options; the others go to the noise group

@@ -14,8 +14,8 @@ from camsmooth.curves.arclength import ArcLengthTable
 from camsmooth.curves.sbezier import de_casteljau_jet
 from camsmooth.curves.speed import CHUNK, PathSpeed, segment_orientations, velocity_polynomials
 from camsmooth.geometry import rotations as rt
+from camsmooth.vocabulary import SPEED_MODES
 
-MODES = ["rotation", "position", "both"]
 _X8, _W8 = np.polynomial.legendre.leggauss(8)
 
 
@@ -100,7 +100,7 @@ def worst_frame_error(path: cs.PosePath, mode: str, frames: int) -> float:
     return float(np.abs(arcs / (s[1] - s[0]) - 1).max())
 
 
-@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("mode", SPEED_MODES)
 def test_speed_is_constant_within_0_1_percent_through_dips_and_stops(mode):
     path = cs.fit(dips_and_stops())
     t = np.linspace(path.t_start, path.t_end, 20001)
@@ -113,14 +113,14 @@ def test_speed_is_constant_within_0_1_percent_through_dips_and_stops(mode):
     assert np.abs(plain / plain.mean() - 1).max() > 0.5
 
 
-@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("mode", SPEED_MODES)
 def test_speed_is_constant_within_0_1_percent_on_a_noisy_300_hz_path(mode):
     path = cs.fit(noisy_drive(600))
     assert worst_frame_error(path, mode, 1800) < 1e-3
 
 
 @pytest.mark.parametrize("wired", [True, False])
-@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("mode", SPEED_MODES)
 def test_path_speed_agrees_with_the_exact_jets(mode, wired):
     rng = np.random.default_rng(5)
     for traj, end in ((noisy_drive(300), "natural"), (dips_and_stops(seconds=6.0), "clamped"),
@@ -175,7 +175,7 @@ def test_what_the_curves_give_per_segment_is_the_exact_curve(curve, end):
 
 
 @pytest.mark.parametrize("per_segment", [1, 2])
-@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("mode", SPEED_MODES)
 def test_table_on_the_speed_series_matches_the_table_on_its_values(mode, per_segment):
     # A PathSpeed's table takes its cells' speeds from the squared speed's series rebased
     # onto each cell; the same speed as a plain function is evaluated time by time.
@@ -199,7 +199,7 @@ def test_path_speed_splits_pieces_where_the_squared_speed_is_not_a_polynomial():
     np.testing.assert_allclose(speed(t), np.exp(4 * t), rtol=1e-8)
 
 
-@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("mode", SPEED_MODES)
 def test_ends_are_exact_and_the_inverse_is_monotone(mode):
     path = cs.fit(dips_and_stops(), end="clamped")
     table = path.arc_length(mode)

@@ -30,11 +30,11 @@ def test_help_loads_no_numpy(command):
     assert done.stdout.strip().splitlines()[-1] == "HEAVY []", done.stdout[-500:]
 
 
-def test_the_scene_names_in_help_are_the_registered_scenes():
-    from camsmooth.cli.cmd_synth import SCENE_NAMES
+def test_every_scene_the_command_line_offers_is_registered():
     from camsmooth.synth import SCENES
+    from camsmooth.vocabulary import SCENE_NAMES
 
-    assert tuple(sorted(SCENES)) == SCENE_NAMES
+    assert tuple(sorted(SCENES)) == SCENE_NAMES  # the registry is filled by the scene modules
 
 
 def test_the_package_loads_its_api_on_first_use():

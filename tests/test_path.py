@@ -190,11 +190,6 @@ def test_fit_report_of_an_interpolating_fit_is_frozen_and_kept_by_sampling():
     import dataclasses
     import json
 
-    from camsmooth.curves.hermite import TANGENTS
-    from camsmooth.curves.sbezier import END_CONDITIONS
-    from camsmooth.fitting.options import END_CHOICES, TANGENT_CHOICES
-
-    assert END_CHOICES == END_CONDITIONS and TANGENT_CHOICES == TANGENTS  # one vocabulary
     traj = random_walk(60)
     flips = int((np.einsum("ij,ij->i", traj.quaternions[1:], traj.quaternions[:-1]) < 0).sum())
     path = cs.fit(traj, keys="every:3")

@@ -26,12 +26,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.curves.gaps import bridge_positions, runs_between
-from camsmooth.curves.sbezier import END_CONDITIONS, KnotCurve, locate_segments
+from camsmooth.curves.sbezier import KnotCurve, locate_segments
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.quaternion import QuatArray, QuatLike
-
-TANGENTS = ("bessel", "pchip", "spline")
+from camsmooth.vocabulary import END_CONDITIONS, TANGENTS
 
 
 def bessel_tangents(h: QuatArray, d: QuatArray, end: str) -> QuatArray:

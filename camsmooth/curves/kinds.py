@@ -10,8 +10,8 @@ from camsmooth.curves.c2 import C2SphericalBezier
 from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry.quaternion import QuatLike
+from camsmooth.vocabulary import CURVES
 
-CURVES = ("bezier", "c2")
 #: The position tangents of each curve when none are asked for: C1 Bessel with C1 Shoemake,
 #: the C2 cubic spline with the C2 curve.
 DEFAULT_TANGENTS = {"bezier": "bessel", "c2": "spline"}

@@ -20,11 +20,12 @@ from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached, fit_pieces
 from camsmooth.curves.retiming import Retiming
 from camsmooth.curves.sbezier import SphericalBezier, check_range, evaluate_located
-from camsmooth.curves.speed import MODES, PathSpeed, segment_orientations, velocity_polynomials
+from camsmooth.curves.speed import PathSpeed, segment_orientations, velocity_polynomials
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry.quaternion import angle, conjugate, multiply
 from camsmooth.timebase import TimeOrigin
 from camsmooth.trajectory import Camera, Trajectory, check_times
+from camsmooth.vocabulary import SPEED_MODES
 
 Array = NDArray[np.float64]
 
@@ -361,8 +362,8 @@ class PosePath:
         return self._speed_local(self._local(t), mode, length_scale, exact)
 
     def _speed_local(self, t: Array, mode: str, length_scale: float | None, exact: bool = False) -> Array:
-        if mode not in MODES:
-            raise CamsmoothError(f"unknown speed mode {mode!r}; choose one of {', '.join(MODES)}")
+        if mode not in SPEED_MODES:
+            raise CamsmoothError(f"unknown speed mode {mode!r}; choose one of {', '.join(SPEED_MODES)}")
         ocurve, pcurve = self.orientation_curve, self.position_curve
 
         def angular() -> Array:

@@ -52,8 +52,8 @@ from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import LiftReport, hemisphere_signs, lift
 from camsmooth.geometry.quaternion import QuatArray, QuatLike
 from camsmooth.timebase import format_seconds
+from camsmooth.vocabulary import END_CONDITIONS
 
-END_CONDITIONS = ("natural", "clamped", "closed")
 CLOSED_TOL_RAD = 1e-6  # how close the last key must be to the first for a closed curve
 
 

@@ -34,11 +34,9 @@ from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry.quaternion import conjugate, log, multiply
+from camsmooth.vocabulary import SPEED_MODES
 
 Array = NDArray[np.float64]
-
-
-MODES = ("rotation", "position", "both")
 
 
 CHUNK = 1 << 15  # speeds, and re-timed frames, are computed this many at a time
@@ -100,8 +98,8 @@ class PathSpeed:
         segments: SegmentOrientations | None = None,
         velocity_polynomials: Array | None = None,
     ) -> None:
-        if mode not in MODES:
-            raise CamsmoothError(f"unknown speed mode {mode!r}; choose one of {', '.join(MODES)}")
+        if mode not in SPEED_MODES:
+            raise CamsmoothError(f"unknown speed mode {mode!r}; choose one of {', '.join(SPEED_MODES)}")
         knots = np.asarray(knots, dtype=np.float64)
         self._velocity = None if mode == "rotation" else velocity
         self._knots = knots

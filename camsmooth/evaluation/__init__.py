@@ -17,7 +17,6 @@ Radians, metres and seconds in the arrays; reports (``to_dict``) state their uni
 from camsmooth.evaluation.alignment import Alignment, align, umeyama
 from camsmooth.evaluation.association import Matched, associate
 from camsmooth.evaluation.errors import (
-    POSE_RELATIONS,
     ape,
     full_error,
     key_hit_error,
@@ -29,6 +28,7 @@ from camsmooth.evaluation.errors import (
 from camsmooth.evaluation.report import Report, evaluate
 from camsmooth.evaluation.smoothness import MotionProfile, motion_profile, path_smoothness, smoothness
 from camsmooth.evaluation.statistics import Stats, stats
+from camsmooth.vocabulary import POSE_RELATIONS
 
 __all__ = [
     "POSE_RELATIONS", "Alignment", "Matched", "MotionProfile", "Report", "Stats", "align", "ape",

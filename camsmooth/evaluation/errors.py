@@ -31,14 +31,10 @@ from camsmooth.evaluation.association import associate
 from camsmooth.geometry import quaternion as qt
 from camsmooth.trajectory import Trajectory
 
-__all__ = ["POSE_RELATIONS", "PoseRelation", "rotation_angle", "full_error", "ape", "rpe_pairs", "rpe",
+__all__ = ["rotation_angle", "full_error", "ape", "rpe_pairs", "rpe",
            "key_hit_error", "key_hit_error_samples"]
 
 Array = NDArray[np.float64]
-PoseRelation = Literal["trans_part", "angle_deg", "angle_rad", "full"]
-#: evo's names of the pose relations camsmooth reports (``trans_part`` metres, ``angle_deg``
-#: degrees, ``angle_rad`` radians, ``full`` the unit-less ``|E - I|``)
-POSE_RELATIONS: tuple[str, ...] = ("trans_part", "angle_deg", "angle_rad", "full")
 
 
 def rotation_angle(p: ArrayLike, q: ArrayLike) -> Array:

@@ -36,7 +36,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.evaluation.errors import POSE_RELATIONS
 from camsmooth.evaluation.report import Report
 from camsmooth.evaluation.smoothness import motion_profile
 from camsmooth.evaluation.statistics import stats
@@ -44,11 +43,13 @@ from camsmooth.io.atomic import atomic_path
 from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Trajectory
 
-__all__ = ["plot_errors", "plot_motion", "plot_evaluation", "plot_map", "plot_stats", "map_figure",
-           "stats_figure", "evaluation_plot_paths", "motion_series", "QUANTITIES", "PLOT_MODES"]
+__all__ = ["plot_errors", "plot_motion", "plot_poses", "pose_series", "STYLES", "POSE_PANELS",
+           "plot_evaluation", "plot_map", "plot_stats", "map_figure",
+           "stats_figure", "evaluation_plot_paths", "motion_series", "QUANTITIES"]
 
 Array = NDArray[np.float64]
 
+from camsmooth.vocabulary import PLOT_MODES, POSE_RELATIONS
 #: quantity name -> (axis label, unit conversion from radians/metres)
 QUANTITIES: dict[str, tuple[str, float]] = {
     "angular_speed": ("angular speed (deg/s)", np.degrees(1.0)),
@@ -225,8 +226,6 @@ def _error_panels(axes: Sequence[Any], report: Report) -> None:
 
 # -- evo's trajectory map and statistics ---------------------------------------------------
 
-#: evo's plot modes: the two axes drawn (first horizontal), or ``xyz`` in 3D
-PLOT_MODES = ("xy", "xz", "yx", "yz", "zx", "zy", "xyz")
 #: the statistics evo draws (``plot_statistics``), in its order
 STATISTICS = ("rmse", "mean", "median", "std", "min", "max")
 _RELATION_LABEL = {"trans_part": "translation", "angle_deg": "rotation", "angle_rad": "rotation",

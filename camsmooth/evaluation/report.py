@@ -16,10 +16,11 @@ from numpy.typing import NDArray
 from camsmooth.errors import CamsmoothError
 from camsmooth.evaluation.alignment import AlignKind, Alignment, align
 from camsmooth.evaluation.association import AssociationMethod, Duplicates, Matched, associate
-from camsmooth.evaluation.errors import POSE_RELATIONS, ape, full_error, key_hit_error_samples, rpe, rpe_pairs
+from camsmooth.evaluation.errors import ape, full_error, key_hit_error_samples, rpe, rpe_pairs
 from camsmooth.evaluation.smoothness import matched_smoothness
 from camsmooth.evaluation.statistics import stats
 from camsmooth.trajectory import Trajectory
+from camsmooth.vocabulary import POSE_RELATIONS
 
 __all__ = ["Report", "evaluate"]
 

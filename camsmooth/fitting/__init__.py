@@ -7,7 +7,6 @@
 ``torch_backend``  the smoothing loop on torch tensors (optional extra)
 ``batch``          :func:`fit_many` over worker processes or a dask cluster
 ``reports``        :class:`FitReport` and its parts: what a fit did (``path.report``)
-``options``        the option strings, as ``Literal`` types
 """
 
 from camsmooth.fitting.interpolate import clock_offset, close_loop, fit, select_keys

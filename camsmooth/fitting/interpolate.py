@@ -12,20 +12,20 @@ from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.kinds import DEFAULT_TANGENTS, orientation_curve
 from camsmooth.curves.path import PosePath
 from camsmooth.errors import CamsmoothError
-from camsmooth.fitting.options import (
-    CURVE_CHOICES,
-    END_CHOICES,
-    GAP_CHOICES,
-    TANGENT_CHOICES,
+from camsmooth.fitting.reports import FitReport
+from camsmooth.geometry.lift import lift
+from camsmooth.timebase import TimeOrigin
+from camsmooth.trajectory import Camera, Trajectory
+from camsmooth.vocabulary import (
+    CURVES,
+    END_CONDITIONS,
+    GAP_MODES,
+    TANGENTS,
     Curve,
     EndCondition,
     GapMode,
     PositionTangents,
 )
-from camsmooth.fitting.reports import FitReport
-from camsmooth.geometry.lift import lift
-from camsmooth.timebase import TimeOrigin
-from camsmooth.trajectory import Camera, Trajectory
 
 
 def select_keys(traj: Trajectory, keys: str | ArrayLike = "all") -> np.ndarray:
@@ -100,16 +100,16 @@ def fit(
     With ``smooth`` (a level >= 0 or ``"auto"``) the path approximates noisy poses instead
     (see :mod:`camsmooth.fitting.smoothing`); ``smooth_options`` go there.
     """
-    if gaps not in GAP_CHOICES:
-        raise CamsmoothError(f"unknown gap mode {gaps!r}; choose one of {', '.join(GAP_CHOICES)}")
-    if end not in END_CHOICES:
-        raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CHOICES)}")
-    if curve not in CURVE_CHOICES:
-        raise CamsmoothError(f"unknown curve {curve!r}; choose one of {', '.join(CURVE_CHOICES)}")
+    if gaps not in GAP_MODES:
+        raise CamsmoothError(f"unknown gap mode {gaps!r}; choose one of {', '.join(GAP_MODES)}")
+    if end not in END_CONDITIONS:
+        raise CamsmoothError(f"unknown end condition {end!r}; choose one of {', '.join(END_CONDITIONS)}")
+    if curve not in CURVES:
+        raise CamsmoothError(f"unknown curve {curve!r}; choose one of {', '.join(CURVES)}")
     position = DEFAULT_TANGENTS[curve] if position is None else position
-    if position not in TANGENT_CHOICES:
+    if position not in TANGENTS:
         raise CamsmoothError(
-            f"unknown position tangents {position!r}; choose one of {', '.join(TANGENT_CHOICES)}"
+            f"unknown position tangents {position!r}; choose one of {', '.join(TANGENTS)}"
         )
     if len(traj) < 2:
         raise CamsmoothError(f"a path needs at least 2 poses, got {len(traj)}")

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from camsmooth.fitting.options import LevelChoice, Part, SmoothFrame
 from camsmooth.geometry.lift import LiftReport
+from camsmooth.vocabulary import LevelChoice, Part, SmoothFrame
 
 IntArray = NDArray[np.intp]
 FloatArray = NDArray[np.float64]

@@ -25,12 +25,12 @@ from camsmooth.curves.kinds import DEFAULT_TANGENTS, curve_name, orientation_cur
 from camsmooth.curves.path import PosePath
 from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
-from camsmooth.fitting.options import SmoothEnd
 from camsmooth.fitting.smoothing import Smoother, gauss_newton_rotations, level_to_lambda, make_knots
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
 from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Trajectory
+from camsmooth.vocabulary import SmoothEnd
 
 
 def require_torch() -> Any:

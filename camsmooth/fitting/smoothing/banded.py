@@ -19,7 +19,7 @@ from scipy.linalg import solveh_banded
 from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.sbezier import BLOCK
 from camsmooth.errors import CamsmoothError
-from camsmooth.fitting.options import EndCondition
+from camsmooth.vocabulary import EndCondition
 
 Array = NDArray[np.float64]
 

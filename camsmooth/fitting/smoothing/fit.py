@@ -13,17 +13,6 @@ from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.kinds import DEFAULT_TANGENTS, orientation_curve
 from camsmooth.curves.path import PosePath
 from camsmooth.errors import CamsmoothError
-from camsmooth.fitting.options import (
-    FRAME_CHOICES,
-    GAP_CHOICES,
-    Curve,
-    EndCondition,
-    GapMode,
-    Part,
-    PositionTangents,
-    SmoothEnd,
-    SmoothFrame,
-)
 from camsmooth.fitting.outliers import NeighbourTest, test_positions, test_rotations
 from camsmooth.fitting.reports import FitReport, NoHarmCheck, RelaxReport, SmoothingReport, frozen_array
 from camsmooth.fitting.smoothing import no_harm
@@ -47,6 +36,17 @@ from camsmooth.fitting.smoothing.smoother import AUTO_GRID, CrossValidation, Fit
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
 from camsmooth.trajectory import Camera, Trajectory
+from camsmooth.vocabulary import (
+    GAP_MODES,
+    SMOOTH_FRAMES,
+    Curve,
+    EndCondition,
+    GapMode,
+    Part,
+    PositionTangents,
+    SmoothEnd,
+    SmoothFrame,
+)
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -102,12 +102,12 @@ class SmoothOptions:
             raise CamsmoothError("with smoothing, keys must be 'all', 'every:K' or 'auto'")
         if step < 1:
             raise CamsmoothError("the knot step must be at least 1 frame")
-        if gaps not in GAP_CHOICES:
-            raise CamsmoothError(f"gaps must be one of {', '.join(GAP_CHOICES)}, got {gaps!r}")
+        if gaps not in GAP_MODES:
+            raise CamsmoothError(f"gaps must be one of {', '.join(GAP_MODES)}, got {gaps!r}")
         for name, own in (("rotation_level", rotation_level), ("position_level", position_level)):
             if own is not None:
                 as_level(own, name)
-        if position_frame not in FRAME_CHOICES:
+        if position_frame not in SMOOTH_FRAMES:
             raise CamsmoothError(f"position_frame must be 'world' or 'camera', got {position_frame!r}")
         return cls(
             end=cast(SmoothEnd, end),

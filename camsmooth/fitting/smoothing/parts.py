@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from camsmooth.fitting.options import Part
 from camsmooth.fitting.outliers import rotation_steps
 from camsmooth.fitting.smoothing.smoother import CrossValidation, FitResult, Smoother
+from camsmooth.vocabulary import Part
 
 Array = NDArray[np.float64]
 

@@ -15,9 +15,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.curves.sbezier import BLOCK, control_points_blocked, evaluate_located, locate_segments
-from camsmooth.fitting.options import EndCondition
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import hemisphere_signs
+from camsmooth.vocabulary import EndCondition
 
 Array = NDArray[np.float64]
 

@@ -10,7 +10,6 @@ from numpy.typing import NDArray
 
 from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.errors import CamsmoothError
-from camsmooth.fitting.options import SmoothEnd
 from camsmooth.fitting.outliers import TUKEY_C, NeighbourTest, bends
 from camsmooth.fitting.smoothing.parts import POSITION, ROTATION
 from camsmooth.fitting.smoothing.robust import running_median
@@ -19,6 +18,7 @@ from camsmooth.fitting.smoothing.smoother import FitResult, Smoother
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
 from camsmooth.trajectory import Trajectory
+from camsmooth.vocabulary import SmoothEnd
 
 Array = NDArray[np.float64]
 

@@ -14,7 +14,6 @@ from typing import cast
 import numpy as np
 from numpy.typing import NDArray
 
-from camsmooth.fitting.options import SmoothEnd
 from camsmooth.fitting.smoothing.banded import Basis, PenalisedSystem, hermite_basis
 from camsmooth.fitting.smoothing.robust import robust_sigma, tukey_reweight, tukey_weights
 from camsmooth.fitting.smoothing.rotations import (
@@ -26,6 +25,7 @@ from camsmooth.fitting.smoothing.rotations import (
     residuals_to,
 )
 from camsmooth.geometry.lift import lift
+from camsmooth.vocabulary import SmoothEnd
 
 Array = NDArray[np.float64]
 
