@@ -43,8 +43,7 @@ from camsmooth.io.atomic import atomic_path
 from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Trajectory
 
-__all__ = ["plot_errors", "plot_motion", "plot_poses", "pose_series", "STYLES", "POSE_PANELS",
-           "plot_evaluation", "plot_map", "plot_stats", "map_figure",
+__all__ = ["plot_errors", "plot_motion", "plot_evaluation", "plot_map", "plot_stats", "map_figure",
            "stats_figure", "evaluation_plot_paths", "motion_series", "QUANTITIES"]
 
 Array = NDArray[np.float64]
