@@ -42,13 +42,13 @@ from camsmooth.evaluation.statistics import stats
 from camsmooth.io.atomic import atomic_path
 from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Trajectory
+from camsmooth.vocabulary import PLOT_MODES, POSE_RELATIONS
 
 __all__ = ["plot_errors", "plot_motion", "plot_evaluation", "plot_map", "plot_stats", "map_figure",
            "stats_figure", "evaluation_plot_paths", "motion_series", "QUANTITIES"]
 
 Array = NDArray[np.float64]
 
-from camsmooth.vocabulary import PLOT_MODES, POSE_RELATIONS
 #: quantity name -> (axis label, unit conversion from radians/metres)
 QUANTITIES: dict[str, tuple[str, float]] = {
     "angular_speed": ("angular speed (deg/s)", np.degrees(1.0)),
