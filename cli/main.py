@@ -8,10 +8,10 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from camsmooth.cli import cmd_demo, cmd_detect, cmd_eval, cmd_fit, cmd_preview, cmd_synth
+from camsmooth.cli import cmd_demo, cmd_detect, cmd_eval, cmd_fit, cmd_preview, cmd_report, cmd_synth
 from camsmooth.errors import CamsmoothError
 
-SUBCOMMANDS = (cmd_fit, cmd_detect, cmd_synth, cmd_eval, cmd_preview, cmd_demo)
+SUBCOMMANDS = (cmd_fit, cmd_detect, cmd_synth, cmd_eval, cmd_preview, cmd_report, cmd_demo)
 
 EPILOG = """\
 conventions: poses are world_from_cam; quaternions wxyz inside camsmooth (TUM files are xyzw);

@@ -10,7 +10,7 @@ Layers, lowest first; a module may import its own layer and the ones below, neve
 5. ``io``: readers and writers of every format, point clouds, atomic output
 6. ``evaluation``, ``flythrough``, ``apriltag``, ``preview``: the features
 7. ``synth``: synthetic scenes and scene folders (uses apriltag to render tags)
-8. ``demo``: the whole product on the embedded samples, as a page
+8. ``demo``, ``report``: the whole product as a page, on the embedded samples or the user's own file
 9. ``cli``: the command line (the top-level folder ``cli/``, installed as ``camsmooth.cli``)
 """
 
@@ -31,7 +31,7 @@ LAYERS = {
     "io": 5,
     "evaluation": 6, "flythrough": 6, "apriltag": 6, "preview": 6,
     "synth": 7,
-    "demo": 8,
+    "demo": 8, "report": 8,
     "cli": 9,
 }
 

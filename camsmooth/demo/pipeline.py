@@ -187,8 +187,11 @@ def plot_all(out: Path, scene: str, data: Synthesised, fitted: Fitted, reports: 
     gt, path = data.truth, fitted.path
     # the C2 curve through the same smoothed keys, to show what continuous acceleration looks like
     c2 = fit(path.keys, curve="c2")
+    # the C2 curve thin and dotted on top of the thick C1 line: where they agree both show
+    c2_style = {"C2 curve, same keys": dict(color="#5b2a86", lw=1.0, ls=(0, (1.5, 1.5)), zorder=4)}
     plot_motion({"reference": gt, "estimate": path, "C2 curve, same keys": c2}, out / "motion.png",
-                title=f"{scene}: motion of the camsmooth path (C1 and C2) and the ground truth")
+                title=f"{scene}: motion of the camsmooth path (C1 and C2) and the ground truth",
+                styles=c2_style)
     plot_motion({"raw": data.noisy, "reference": gt, "estimate": path}, out / "motion_raw.png",
                 title=f"{scene}: raw input, ground truth and camsmooth path (log scale)", log_scale=True)
     plot_errors(reports["camsmooth"], out / "errors.png",
@@ -206,6 +209,14 @@ class Render:
     height: int
     workers: int | str
     progress: bool
+
+    def grey_points(self) -> Any:
+        """The points in greys, as every picture with paths draws them: through the
+        fly-through's cameras no path is drawn, but the page's legend still holds."""
+        from camsmooth.preview.renderer import Points
+        from camsmooth.preview.scene import muted_colors
+
+        return Points(self.points.xyz, muted_colors(self.points.rgb))
 
     def common(self, **changes: Any) -> dict[str, Any]:
         base = dict(points=self.points, width=self.width, height=self.height, workers=self.workers,
@@ -230,8 +241,8 @@ def render_videos(out: Path, data: Synthesised, fitted: Fitted, render: Render, 
     preview(fitted.flythrough, out / "orbit.mp4", **_against_truth(data), **render.common(),
             frames=orbit_frames, fps=fps, title="orbit: camsmooth vs ground truth")
     step("orbit video")
-    preview(fitted.flythrough, out / "follow.mp4", **render.common(), view="follow", fps=fps,
-            title="follow: the smoothed fly-through")
+    preview(fitted.flythrough, out / "follow.mp4", **render.common(points=render.grey_points()),
+            view="follow", fps=fps, title="follow: the smoothed fly-through")
     step("follow video")
 
 
@@ -245,8 +256,17 @@ def render_stills(out: Path, data: Synthesised, fitted: Fitted, render: Render) 
     preview(fly, out / "orbit.png", **ren, **render.common(), title="camsmooth demo")
     half = render.common(width=render.width // 2, height=render.height // 2)
     preview(fly, out / "sheet.png", **ren, **half, sheet="3x2", title="")
-    preview(fly, out / "follow.png", **render.common(), view="follow", title="follow")
+    preview(fly, out / "follow.png", **render.common(points=render.grey_points()), view="follow",
+            title="follow")
     return closeup(fitted.path, data.noisy, data.truth, out / "closeup.png", render)
+
+
+def viewer_layers(data: Synthesised, fitted: Fitted) -> list[Any]:
+    """The page's 3D view: the raw input, the camsmooth path at the truth's times (frusta at
+    the same frames, about 40), the ground truth and the fly-through."""
+    from camsmooth.report.sections import viewer_layers as layers
+
+    return layers(data.noisy, fitted.at_truth, fitted.flythrough, data.truth, None)
 
 
 FILES = {
@@ -328,9 +348,9 @@ def run_demo(
         closeup_s = render_stills(tmp, data, fitted, render)
         step("stills")
         real = real_sample(tmp / "splatam", render, notes)
-        if real:
+        if real is not None:
             step("real sample")
-        files = {**FILES, **real}
+        files = {**FILES, **(real.files if real is not None else {})}
         timings["total"] = round(time.perf_counter() - started, 3)
         metrics = {
             "scene": scene,
@@ -348,6 +368,6 @@ def run_demo(
         report = {"metrics": metrics, "timings_s": timings, "files": files, "notes": notes,
                   "reports": {k: r.to_dict() for k, r in reports.items()}}
         (tmp / "report.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
-        page = render_page(metrics, rows, timings, notes, bool(real))
+        page = render_page(metrics, rows, timings, notes, real, viewer_layers(data, fitted))
         (tmp / "index.html").write_text(page, encoding="utf-8")
     return DemoResult(out, out / "index.html", files, tuple(rows), metrics, timings, tuple(notes))

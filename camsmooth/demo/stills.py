@@ -8,6 +8,7 @@ of the path.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -19,7 +20,7 @@ if TYPE_CHECKING:
     from camsmooth.demo.pipeline import Render
     from camsmooth.trajectory import Trajectory
 
-__all__ = ["beside", "closeup", "real_sample", "sample_model", "CLOSEUP_S"]
+__all__ = ["beside", "closeup", "real_sample", "sample_model", "RealSample", "CLOSEUP_S"]
 
 CLOSEUP_S = 0.6  # seconds of path in the close-up
 UP = np.array([0.0, 0.0, 1.0])  # the synthetic scenes' up
@@ -53,7 +54,8 @@ def closeup(path: PosePath, noisy: Trajectory, gt: Trajectory, out: Path,
     near = raw.select((raw.times >= a) & (raw.times <= b))
     est = path.sample(near.times)
     ref = gt.select((gt.times >= a) & (gt.times <= b))
-    w, h = render.width, 2 * (render.height // 4)  # a wide strip: the stretch is long and low
+    # the render's own size: in a wide strip the legend, scaled by the height, was 6 px high
+    w, h = render.width, render.height
     eye, centre = beside(np.concatenate([est.positions, near.positions]), est, w, h)
     preview(
         est, out, reference=ref, raw=near, view="fixed", eye=eye, target=centre, up=UP,
@@ -61,7 +63,7 @@ def closeup(path: PosePath, noisy: Trajectory, gt: Trajectory, out: Path,
         workers=render.workers, progress=render.progress,
         labels={"estimate": "camsmooth path", "reference": "ground truth",
                 "raw": "raw input (noisy)"},
-        title=f"close-up: {a - t0:.2f} to {b - t0:.2f} s", at_time=0.0,
+        title="", at_time=0.0,  # the page's caption says which stretch it is
     )
     return round(a - t0, 3), round(b - t0, 3)
 
@@ -72,11 +74,21 @@ def sample_model() -> Path | None:
     return model if model.is_dir() else None
 
 
-def real_sample(out: Path, render: Render, notes: list[str]) -> dict[str, str]:
+@dataclass(frozen=True)
+class RealSample:
+    """The real sample's files (by report key), the COLMAP views read and the fly-through's
+    frames."""
+
+    files: dict[str, str]
+    views: int
+    frames: int
+
+
+def real_sample(out: Path, render: Render, notes: list[str]) -> RealSample | None:
     """``camsmooth fit samples/colmap-splatam/sparse/0 --time-from-name --level-horizon
     --constant-speed --end clamped``, written as nerfstudio ``camera_path.json``, a COLMAP
     model of the virtual cameras and TUM, plus a still of the path over the model's points.
-    Returns the files written (by report key); skipped (with a note) without the sample."""
+    Returns what was written (:class:`RealSample`); None (and a note) without the sample."""
     from camsmooth import fit
     from camsmooth import io as cio
     from camsmooth.flythrough.horizon import estimate_up, level_horizon
@@ -88,7 +100,7 @@ def real_sample(out: Path, render: Render, notes: list[str]) -> dict[str, str]:
     model = sample_model()
     if model is None:
         notes.append("the embedded COLMAP sample (samples/colmap-splatam) is not here; skipped")
-        return {}
+        return None
     traj = cio.read(model, time_from_name=True)
     path = fit(traj, end="clamped")
     fly = path.sample(n=300, duration=10.0, constant_speed="both", ease=0.1)
@@ -109,15 +121,11 @@ def real_sample(out: Path, render: Render, notes: list[str]) -> dict[str, str]:
         fly, out / "path.png", raw=traj, points=pts, view="fixed", eye=eye, target=centre, up=up,
         frame="paths", raw_frustum_every=1, width=w, height=h, workers=render.workers,
         progress=render.progress, labels={"estimate": "fly-through", "raw": "COLMAP views"},
-        title="real COLMAP sample: 10 s constant-speed fly-through", at_time=5.0,
+        title="", at_time=5.0,  # a title would sit over the point cloud; the page has it
     )
-    notes.append(
-        f"real sample: {len(traj)} COLMAP views of samples/colmap-splatam -> "
-        f"{len(fly)} frames, level horizon, constant speed, eased ends"
-    )
-    return {
+    return RealSample({
         "real_camera_path": "splatam/camera_path.json",
         "real_flythrough": "splatam/flythrough.tum",
         "real_colmap": "splatam/sparse/",
         "real_still": "splatam/path.png",
-    }
+    }, len(traj), len(fly))

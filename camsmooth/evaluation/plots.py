@@ -4,7 +4,10 @@ Each function draws one figure and writes it atomically to ``path`` (PNG; the su
 the format matplotlib uses, so ``.svg`` and ``.pdf`` work too). Figures are built with the
 object API on an Agg canvas: no global pyplot state, no display needed.
 
-Units on the axes: seconds, metres, degrees (the report convention).
+Units on the axes: seconds, metres, degrees (the report convention). The roles ``raw``,
+``reference`` and ``estimate`` take the colours of the previews
+(:data:`camsmooth.preview.scene.COLORS`), so that a plot, a video and the report's 3D view
+read alike under one legend.
 
 * :func:`plot_errors`      APE translation and rotation over time, from a
                            :class:`camsmooth.evaluation.Report`.
@@ -12,6 +15,8 @@ Units on the axes: seconds, metres, degrees (the report convention).
                            several motions side by side (e.g. ``{"raw": noisy, "reference":
                            gt, "estimate": smoothed}``); each is a Trajectory (divided
                            differences) or a fitted path (analytic derivatives).
+* :func:`plot_poses`       position (x, y, z) and orientation (three Euler angles) over time
+                           of the same kinds of motions, with rejected frames marked.
 * :func:`plot_evaluation`  the first figure of ``camsmooth eval --plot``: the APE panels and
                            the angular speed of estimate against reference.
 * :func:`plot_map`         evo's trajectory map: reference (grey dashes) and aligned estimate
@@ -41,10 +46,12 @@ from camsmooth.evaluation.smoothness import motion_profile
 from camsmooth.evaluation.statistics import stats
 from camsmooth.io.atomic import atomic_path
 from camsmooth.lazy import optional_import
+from camsmooth.preview.scene import hex_color
 from camsmooth.trajectory import Trajectory
 from camsmooth.vocabulary import PLOT_MODES, POSE_RELATIONS
 
-__all__ = ["plot_errors", "plot_motion", "plot_evaluation", "plot_map", "plot_stats", "map_figure",
+__all__ = ["plot_errors", "plot_motion", "plot_poses", "pose_series", "STYLES", "POSE_PANELS",
+           "plot_evaluation", "plot_map", "plot_stats", "map_figure",
            "stats_figure", "evaluation_plot_paths", "motion_series", "QUANTITIES"]
 
 Array = NDArray[np.float64]
@@ -59,13 +66,18 @@ QUANTITIES: dict[str, tuple[str, float]] = {
     "jerk": ("jerk (m/s³)", 1.0),
 }
 
-_STYLE = {
-    "raw": dict(color="0.6", lw=0.8, marker=".", ms=2.5, alpha=0.8, zorder=1),
-    "noisy": dict(color="0.6", lw=0.8, marker=".", ms=2.5, alpha=0.8, zorder=1),
-    "reference": dict(color="k", lw=1.4, ls="--", zorder=3),
-    "ground truth": dict(color="k", lw=1.4, ls="--", zorder=3),
-    "estimate": dict(color="C0", lw=1.6, zorder=2),
+_RAW = dict(color=hex_color("raw"), lw=0.6, marker=".", ms=3.0, alpha=0.7, zorder=1)
+_REFERENCE = dict(color=hex_color("reference"), lw=1.6, ls="--", zorder=3)
+#: label -> matplotlib line style: the previews' colours for the same roles
+STYLES: dict[str, dict[str, Any]] = {
+    "raw": _RAW,
+    "noisy": _RAW,
+    "reference": _REFERENCE,
+    "ground truth": _REFERENCE,
+    "estimate": dict(color=hex_color("estimate"), lw=2.2, zorder=2),
+    "fly-through": dict(color=hex_color("flythrough"), lw=1.2, zorder=4),
 }
+LOG_DECADES = 4  # a log axis shows at most this many decades below its largest value
 
 
 def _blank(figsize: tuple[float, float]) -> Any:
@@ -138,27 +150,99 @@ def plot_motion(
     quantities: Sequence[str] = ("angular_speed", "angular_acceleration", "speed"),
     title: str | None = None,
     log_scale: bool = False,
+    styles: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> None:
     """Plot ``quantities`` over time for each labelled motion in ``motions``.
 
-    ``motions``: label -> :class:`Trajectory` or fitted path, drawn in order; the labels
-    ``raw``/``noisy`` (grey dots), ``reference``/``ground truth`` (black dashes) and
-    ``estimate`` (blue) get fixed styles, others the colour cycle. ``log_scale`` puts the
-    values on a log axis (useful when raw noise dwarfs the smooth curves).
+    ``motions``: label -> :class:`Trajectory` or fitted path, drawn in order; the labels of
+    :data:`STYLES` (``raw`` blue dots, ``reference`` green dashes, ``estimate`` a thick
+    orange line) get their fixed styles, ``styles`` (label -> matplotlib keywords) others,
+    and the rest the colour cycle. ``log_scale`` puts the values on a log axis (useful when
+    raw noise dwarfs the smooth curves), showing :data:`LOG_DECADES` decades below the
+    largest value: a natural end's acceleration falls to 1e-10 and would stretch it to 12.
     """
     if not motions:
         raise CamsmoothError("plot_motion: nothing to plot")
     fig, axes = _figure(len(quantities), title)
+    look = {**STYLES, **(styles or {})}
     for ax, qty in zip(axes, quantities, strict=True):
+        top = 0.0
         for k, (label, motion) in enumerate(motions.items()):
             t, v = motion_series(motion, qty)
-            ax.plot(t, v, label=label, **_STYLE.get(label, dict(color=f"C{k + 1}", lw=1.2)))
+            ax.plot(t, v, label=label, **look.get(label, dict(color=f"C{k + 1}", lw=1.2)))
+            top = max(top, float(np.nanmax(v, initial=0.0)))
         ax.set_ylabel(QUANTITIES[qty][0])
         if log_scale:
             ax.set_yscale("log")
+            if top > 0:
+                ax.set_ylim(top * 10.0 ** -LOG_DECADES, top * 2.0)
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right", fontsize="small")
     axes[-1].set_xlabel("time (s)")
+    _save(fig, path)
+
+
+#: the panels of :func:`plot_poses`: (axis label, column of :func:`pose_series`' values)
+POSE_PANELS = (("x (m)", 0), ("y (m)", 1), ("z (m)", 2),
+               ("yaw (deg)", 3), ("pitch (deg)", 4), ("roll (deg)", 5))
+
+
+def pose_series(motion: Any, *, samples: int = 2000) -> tuple[Array, Array]:
+    """``(times (N,), values (N, 6))``: position x, y, z (m) and the ZYX Euler angles of
+    world_from_cam, yaw, pitch, roll (deg, unwrapped along time so that a turn through 180
+    deg stays a line), of a :class:`Trajectory` at its frames or of a fitted path (anything
+    with ``sample`` and ``t_start``/``t_end``) at ``samples`` times. Euler angles are not a
+    good description of a rotation, but a familiar picture of how it changes; near pitch
+    +-90 deg yaw and roll trade places."""
+    if not isinstance(motion, Trajectory):
+        if not hasattr(motion, "sample"):
+            raise CamsmoothError(f"cannot plot the poses of a {type(motion).__name__}")
+        motion = motion.sample(np.linspace(motion.t_start, motion.t_end, samples))
+    R = motion.matrices()[:, :3, :3]
+    yaw = np.arctan2(R[:, 1, 0], R[:, 0, 0])
+    pitch = -np.arcsin(np.clip(R[:, 2, 0], -1.0, 1.0))
+    roll = np.arctan2(R[:, 2, 1], R[:, 2, 2])
+    angles = np.degrees(np.unwrap(np.stack([yaw, pitch, roll], axis=1), axis=0))
+    return motion.times, np.concatenate([motion.positions, angles], axis=1)
+
+
+def plot_poses(
+    motions: Mapping[str, Any],
+    path: str | os.PathLike[str],
+    *,
+    rejected: Trajectory | None = None,
+    title: str | None = None,
+) -> None:
+    """Position and orientation over time (:data:`POSE_PANELS`, two columns) of each
+    labelled motion (as :func:`plot_motion`'s ``motions``), and the ``rejected`` frames (the
+    input poses a fit left out) as red crosses at their own values, each with a faint
+    vertical line so that it is found in every panel."""
+    if not motions:
+        raise CamsmoothError("plot_poses: nothing to plot")
+    fig = _blank((11, 7.2))
+    axes = fig.subplots(3, 2, sharex=True).T.reshape(-1)  # x, y, z left; yaw, pitch, roll right
+    if title:
+        fig.suptitle(title)
+    series = {label: pose_series(m) for label, m in motions.items()}
+    bad = pose_series(rejected) if rejected is not None and len(rejected) else None
+    # each series is unwrapped from its own start: near +-180 deg one starts at 179, another
+    # at -179; whole turns put them on the first one's
+    first = np.median(next(iter(series.values()))[1][:, 3:], axis=0)
+    for _, v in [*series.values(), *([bad] if bad is not None else [])]:
+        v[:, 3:] += 360.0 * np.round((first - np.median(v[:, 3:], axis=0)) / 360.0)
+    for ax, (ylabel, col) in zip(axes, POSE_PANELS, strict=True):
+        for k, (label, (t, v)) in enumerate(series.items()):
+            ax.plot(t, v[:, col], label=label, **STYLES.get(label, dict(color=f"C{k + 1}", lw=1.2)))
+        if bad is not None:
+            for tb in bad[0]:
+                ax.axvline(tb, color="C3", lw=0.6, alpha=0.25, zorder=0)
+            ax.plot(bad[0], bad[1][:, col], "x", color="C3", ms=6, mew=1.6, zorder=5,
+                    label=f"rejected frames ({len(bad[0])})")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize="small")
+    for ax in (axes[2], axes[5]):
+        ax.set_xlabel("time (s)")
     _save(fig, path)
 
 
@@ -187,7 +271,7 @@ def plot_evaluation(
                         ("estimate", eq, ep)):
         if len(t) >= 4:
             mp = motion_profile(t, q[first], p[first])
-            axes[2].plot(mp.t_mid, np.degrees(mp.angular_speed), label=label, **_STYLE[label])
+            axes[2].plot(mp.t_mid, np.degrees(mp.angular_speed), label=label, **STYLES[label])
     axes[2].set_ylabel(QUANTITIES["angular_speed"][0])
     axes[2].legend(loc="upper right", fontsize="small")
     axes[2].grid(alpha=0.3)

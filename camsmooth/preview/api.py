@@ -30,7 +30,7 @@ from camsmooth.preview.overlay import Overlay
 from camsmooth.preview.renderer import Points
 from camsmooth.preview.scene import SceneLayout, build_scene
 from camsmooth.preview.sources import as_points, load_points
-from camsmooth.preview.views import VIEWS, fit_camera, interpolate_poses, look_at, orbit_poses, top_pose
+from camsmooth.preview.views import VIEWS, fit_camera, interpolate_poses, orbit_poses, top_pose, view_matrices
 from camsmooth.trajectory import PointCloud, Trajectory
 
 __all__ = ["preview", "PreviewResult", "plan_view"]
@@ -117,17 +117,19 @@ def plan_view(
         start = 0.0
         if single_time is not None:  # a still: a three-quarter view
             poses = orbit_poses(layout.centre, layout.radius, layout.up, cam, 1,
-                                elevation_deg=elevation_deg, start_deg=start - 45.0)
+                                elevation_deg=elevation_deg, start_deg=start - 45.0,
+                                points=layout.extent)
         else:
             poses = orbit_poses(layout.centre, layout.radius, layout.up, cam, n,
-                                elevation_deg=elevation_deg, start_deg=start)
+                                elevation_deg=elevation_deg, start_deg=start, points=layout.extent)
     elif view == "top":
-        poses = np.repeat(top_pose(layout.centre, layout.radius, layout.up, cam)[None], n, axis=0)
+        poses = np.repeat(top_pose(layout.centre, layout.radius, layout.up, cam,
+                                   points=layout.extent)[None], n, axis=0)
     else:  # fixed
         if eye is None:
             raise CamsmoothError("`view` fixed needs `eye` X,Y,Z (and optionally `target`)")
         tgt = layout.centre if target is None else np.asarray(target, dtype=np.float64)
-        one = look_at(np.asarray(eye, dtype=np.float64), tgt, layout.up)
+        one = view_matrices(np.asarray(eye, dtype=np.float64), tgt, layout.up)
         poses = np.repeat(one[None], n, axis=0)
     markers = None
     if layout.scene.marker is not None:

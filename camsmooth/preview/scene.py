@@ -1,12 +1,15 @@
 """From trajectories and points to a drawable :class:`~camsmooth.preview.renderer.Scene`.
 
 The estimate (the path being previewed) is an orange tube with frustums at its keys and at
-every k-th pose; the reference (ground truth) is green, the raw input blue; a legend names
-them. Where paths are drawn, the scene points are drawn in greys (their luminance): a scene
-has objects of every hue (a synthetic scene's objects take random hues, a real capture
-whatever it holds), and a green box or a blue sphere must not read as a path of the legend.
-Sizes are fractions of the scene's diameter so that any unit (metres, COLMAP units) looks the
-same. Poses are world_from_cam with OpenCV camera axes.
+every k-th pose; the reference (ground truth) is green and dashed, the raw input a thin blue
+line with beads (wider than the tubes, so that it shows where the other paths run over it);
+a legend names them. :data:`COLORS` is the one palette of every picture camsmooth makes: the
+previews, the plots (:mod:`camsmooth.evaluation.plots`) and the report's 3D view use the
+same colour for the same role. Where paths are drawn, the scene points are drawn in greys
+(their luminance): a scene has objects of every hue (a synthetic scene's objects take random
+hues, a real capture whatever it holds), and a green box or a blue sphere must not read as a
+path of the legend. Sizes are fractions of the scene's diameter so that any unit (metres,
+COLMAP units) looks the same. Poses are world_from_cam with OpenCV camera axes.
 """
 
 from __future__ import annotations
@@ -24,21 +27,28 @@ from camsmooth.preview.geometry import (
     merge,
     polyline_tube,
     speed_colors,
+    tube_segments,
 )
 from camsmooth.preview.overlay import LegendEntry
 from camsmooth.preview.renderer import Marker, Points, Scene
 from camsmooth.preview.views import guess_up, scene_bounds
 from camsmooth.trajectory import Trajectory
 
-__all__ = ["COLORS", "FRAMINGS", "SceneLayout", "build_scene", "marker_for", "muted_colors"]
+__all__ = ["COLORS", "FRAMINGS", "SceneLayout", "build_scene", "hex_color", "marker_for", "muted_colors"]
 
-COLORS: dict[str, tuple[float, float, float]] = {
+COLORS: dict[str, tuple[float, float, float]] = {  # role -> RGB in [0, 1]
     "estimate": (0.95, 0.45, 0.0),
     "keys": (0.55, 0.2, 0.0),
     "reference": (0.05, 0.65, 0.15),
     "raw": (0.15, 0.35, 0.95),
+    "flythrough": (0.55, 0.2, 0.75),
     "marker": (0.85, 0.0, 0.35),
 }
+
+
+def hex_color(role: str) -> str:
+    """``COLORS[role]`` as ``#rrggbb`` (matplotlib, HTML and plotly take it)."""
+    return "#" + "".join(f"{int(round(255 * v)):02x}" for v in COLORS[role])
 
 
 MAX_KEY_FRUSTUMS = 30
@@ -56,7 +66,9 @@ def muted_colors(rgb: NDArray[np.float64]) -> NDArray[np.float64]:
 
 @dataclass(frozen=True)
 class SceneLayout:
-    """A scene ready to render plus what views and legends need to know about it."""
+    """A scene ready to render plus what views and legends need to know about it:
+    ``centre`` and ``radius`` of a sphere around what is framed, ``extent`` the positions
+    themselves (N, 3), which the orbit and top views fit into the picture."""
 
     scene: Scene
     entries: tuple[LegendEntry, ...]
@@ -64,6 +76,7 @@ class SceneLayout:
     centre: NDArray[np.float64]
     radius: float
     up: NDArray[np.float64]
+    extent: NDArray[np.float64] | None = None
 
 
 def _frustum_shape(traj: Trajectory) -> tuple[float, float]:
@@ -129,17 +142,26 @@ def build_scene(
         *(t.positions for t in (reference, keys) if t is not None and len(t)),
         robust=raw.positions if raw is not None and len(raw) else None,
     )
+    paths = [path.positions, *(t.positions for t in (reference, keys) if t is not None and len(t))]
     if frame == "paths":  # the paths' and cameras' box, every camera kept
-        centre, radius = scene_bounds(path.positions, *(
-            t.positions for t in (reference, keys, raw) if t is not None and len(t)))
+        if raw is not None and len(raw):
+            paths.append(raw.positions)
+        centre, radius = scene_bounds(*paths)
         path_radius = radius
         radius *= 1.15
+        extent = np.concatenate(paths)
     elif core is not None:
-        centre, radius = scene_bounds(path.positions, core, *(
-            t.positions for t in (reference, keys) if t is not None and len(t)))
+        centre, radius = scene_bounds(path.positions, core, *paths[1:])
         radius *= 1.2
+        corners = np.stack(np.meshgrid(*core.T, indexing="ij"), axis=-1).reshape(-1, 3)
+        extent = np.concatenate([*paths, corners])
     else:
         radius = 1.15 * path_radius
+        extent = np.concatenate(paths)
+    if raw is not None and len(raw) and frame != "paths":  # its central 96 %, as the sphere
+        lo, hi = np.percentile(raw.positions, [2, 98], axis=0)
+        extent = np.concatenate([extent, raw.positions[np.all((raw.positions >= lo)
+                                                              & (raw.positions <= hi), axis=1)]])
     diameter = 2.0 * radius
     up = guess_up(path.matrices()) if up is None else np.asarray(up, dtype=np.float64)
     aspect, fov = _frustum_shape(path)
@@ -154,7 +176,7 @@ def build_scene(
             colorbar = ("speed (units/s)", lo, hi, "viridis")
         else:
             cols = np.asarray(COLORS["estimate"])
-        meshes.append(polyline_tube(path.positions, 0.002 * diameter, cols))
+        meshes.append(polyline_tube(path.positions, 0.0025 * diameter, cols))
         per = 12 if keys is not None and len(keys) else 24  # fewer beside the key frustums
         k = frustum_every if frustum_every is not None else max(1, len(path) // per)
         if k > 0:
@@ -169,17 +191,19 @@ def build_scene(
             shown = f", 1 in {step} shown" if step > 1 else ""
             entries.append(LegendEntry(f"{names['keys']} ({len(keys)}{shown})", COLORS["keys"]))
     # Where the paths agree (a good fit) they lie within a tube's width of each other: the
-    # reference is dashed and a little thicker than the estimate, so that both show in turn,
-    # and the raw input is the thinnest, seen wherever it strays from them.
+    # reference is dashed and thicker than the estimate, so that both show in turn, and the
+    # raw input is a thin line with beads along it, wider than both tubes, so that it
+    # shows even where the others run over it (a line alone disappeared inside them).
     if reference is not None and len(reference) >= 2:
         ref = reference.positions
         if show_path:
-            meshes.append(dashed_tube(ref, 0.003 * diameter, COLORS["reference"], 0.012 * diameter))
+            meshes.append(dashed_tube(ref, 0.004 * diameter, COLORS["reference"], 0.012 * diameter))
         else:
             meshes.append(polyline_tube(ref, 0.0016 * diameter, COLORS["reference"]))
         entries.append(LegendEntry(names["reference"], COLORS["reference"]))
     if raw is not None and len(raw) >= 2:
         meshes.append(polyline_tube(raw.positions, 0.0009 * diameter, COLORS["raw"], sides=6))
+        meshes.append(_beads(raw.positions, 0.0055 * diameter, COLORS["raw"]))
         if raw_frustum_every > 0:
             step = max(int(raw_frustum_every), -(-len(raw) // MAX_RAW_FRUSTUMS))
             meshes.append(frustums(raw.matrices()[::step], 0.7 * fsize, frad, COLORS["raw"],
@@ -196,4 +220,26 @@ def build_scene(
         raise CamsmoothError("nothing to draw: give scene points (`points`) or other paths")
     scene = Scene(meshes=(merge(meshes),) if meshes else (), points=pts, marker=mk,
                   point_size=point_size)
-    return SceneLayout(scene, tuple(entries), colorbar, centre, radius, up)
+    return SceneLayout(scene, tuple(entries), colorbar, centre, radius, up, extent)
+
+
+MAX_BEADS = 2000  # raw poses beyond this get a bead evenly thinned
+
+
+def _beads(positions: NDArray[np.float64], radius: float, color: tuple[float, float, float]) -> MeshData:
+    """A short closed-looking cylinder (as long as it is wide) at the positions, along the
+    line through their neighbours: a dot at every raw pose, or every k-th where they would
+    touch."""
+    p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    if len(p) < 2:
+        return merge([])
+    # beads at least three of their widths apart, so that the paths show between them
+    step = float(np.median(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+    apart = int(np.ceil(6.0 * radius / step)) if step > 0 else len(p)
+    p = p[::max(1, apart, -(-len(p) // MAX_BEADS))]
+    d = np.gradient(p, axis=0) if len(p) > 1 else np.zeros_like(p)
+    n = np.linalg.norm(d, axis=1, keepdims=True)
+    d = np.where(n > 0, d / np.where(n > 0, n, 1.0), np.array([0.0, 0.0, 1.0]))
+    return merge([tube_segments(p - 0.6 * radius * d, p + 0.6 * radius * d, radius, color, sides=8),
+                  tube_segments(p - 0.3 * radius * d, p + 0.3 * radius * d, 0.5 * radius, color,
+                                sides=8)])

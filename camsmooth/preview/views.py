@@ -11,16 +11,19 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.errors import CamsmoothError
+from camsmooth.geometry import rotations as rt
+from camsmooth.geometry.aim import look_at, unit
 from camsmooth.trajectory import Camera
 
 __all__ = [
     "VIEWS",
-    "look_at",
+    "view_matrices",
     "guess_up",
     "scene_bounds",
     "orbit_poses",
     "top_pose",
     "side_view",
+    "fit_distance",
     "fit_camera",
     "interpolate_poses",
 ]
@@ -29,36 +32,17 @@ Array = NDArray[np.float64]
 VIEWS = ("orbit", "top", "follow", "fixed")
 
 
-def _unit(v: ArrayLike) -> Array:
-    v = np.asarray(v, dtype=np.float64)
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    if np.any(n == 0):
-        raise CamsmoothError("a view direction has zero length")
-    return v / n
-
-
-def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike) -> Array:
+def view_matrices(eye: ArrayLike, target: ArrayLike, up: ArrayLike) -> Array:
     """world_from_cam ``(..., 4, 4)`` of cameras at ``eye`` looking at ``target``.
 
-    Camera +z points at the target, camera -y (image up) leans towards ``up``. Raises
-    :class:`CamsmoothError` when eye and target coincide or the view is parallel to ``up``.
+    The orientation is :func:`camsmooth.geometry.aim.look_at`'s (camera +z at the target,
+    camera -y, image up, leaning towards ``up``); it raises :class:`CamsmoothError` when eye
+    and target coincide or the view is parallel to ``up``.
     """
-    eye = np.asarray(eye, dtype=np.float64)
-    target = np.asarray(target, dtype=np.float64)
-    eye, target = np.broadcast_arrays(eye, target)
-    d = target - eye
-    if np.any(np.linalg.norm(d, axis=-1) < 1e-12):
-        raise CamsmoothError("view: the eye and the target are the same point")
-    z = _unit(d)
-    up = np.broadcast_to(_unit(up), z.shape)
-    x = np.cross(z, up)
-    nx = np.linalg.norm(x, axis=-1, keepdims=True)
-    if np.any(nx < 1e-9):
-        raise CamsmoothError("view: the viewing direction is parallel to the up direction")
-    x = x / nx
-    y = np.cross(z, x)
-    m = np.zeros(z.shape[:-1] + (4, 4))
-    m[..., :3, 0], m[..., :3, 1], m[..., :3, 2] = x, y, z
+    eye, target = np.broadcast_arrays(np.asarray(eye, dtype=np.float64),
+                                      np.asarray(target, dtype=np.float64))
+    m = np.zeros(eye.shape[:-1] + (4, 4))
+    m[..., :3, :3] = rt.matrix_from_quat(look_at(eye, target, up=up))
     m[..., :3, 3] = eye
     m[..., 3, 3] = 1.0
     return m
@@ -111,6 +95,37 @@ def _distance(radius: float, camera: Camera, margin: float) -> float:
     return margin * radius / np.sin(half)
 
 
+def fit_distance(
+    points: ArrayLike, centre: ArrayLike, rotation: ArrayLike, camera: Camera, margin: float = 1.15
+) -> Array:
+    """How far from ``centre``, along each camera's -z, cameras of orientation ``rotation``
+    ``(..., 3, 3)`` (world_from_cam, OpenCV axes) must stand to see every one of ``points``
+    (N, 3) inside ``camera``'s view, ``margin`` to spare (1.15: the farthest point 1/1.15 of
+    the way from the centre to the edge). Perspective is exact: a point nearer the camera
+    needs more room. Scene units; returns one distance per rotation."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3) - np.asarray(centre, dtype=np.float64)
+    R = np.asarray(rotation, dtype=np.float64)
+    local = np.einsum("nk,...kj->...nj", p, R)  # x right, y down, z forward of each camera
+    tan_h = camera.width / (2.0 * camera.fx) / margin
+    tan_v = camera.height / (2.0 * camera.fy) / margin
+    need = np.maximum(np.abs(local[..., 0]) / tan_h, np.abs(local[..., 1]) / tan_v) - local[..., 2]
+    floor = 1e-3 * max(float(np.ptp(p, axis=0).max(initial=0.0)) if len(p) else 0.0, 1e-3)
+    return np.maximum(need.max(axis=-1, initial=0.0), floor)
+
+
+MAX_FRAMED = 4000  # points kept for framing; beyond, evenly thinned (their extremes kept)
+
+
+def _framed(points: ArrayLike) -> Array:
+    """At most :data:`MAX_FRAMED` of ``points``, always including each axis' extremes."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(p) <= MAX_FRAMED:
+        return p
+    keep = np.unique(np.concatenate([np.linspace(0, len(p) - 1, MAX_FRAMED).astype(int),
+                                     p.argmin(axis=0), p.argmax(axis=0)]))
+    return p[keep]
+
+
 def orbit_poses(
     centre: ArrayLike,
     radius: float,
@@ -122,29 +137,64 @@ def orbit_poses(
     turns: float = 1.0,
     start_deg: float = 0.0,
     margin: float = 1.1,
+    points: ArrayLike | None = None,
 ) -> Array:
-    """``n`` cameras circling ``centre`` at ``elevation_deg`` above the horizon, looking at it,
-    far enough that a sphere of ``radius`` fits the view; ``turns`` full circles in all."""
-    up = _unit(up)
+    """``n`` cameras circling ``centre`` at ``elevation_deg`` above the horizon, looking at it;
+    ``turns`` full circles in all. Without ``points``, far enough that a sphere of ``radius``
+    fits the view (``margin`` to spare); with them (the positions to frame), each camera as
+    close as fits them all (:func:`fit_distance`, 15 % to spare): a sphere around a flat path
+    leaves it a third of the picture, the points themselves fill it."""
+    up = unit(up)
     c = np.asarray(centre, dtype=np.float64)
     e1, e2 = _horizontal_basis(up)
-    dist = _distance(radius, camera, margin)
     az = np.radians(start_deg) + 2.0 * np.pi * turns * np.arange(n) / max(n, 1)
     el = np.radians(elevation_deg)
     dirs = (np.cos(el) * (np.cos(az)[:, None] * e1 + np.sin(az)[:, None] * e2) + np.sin(el) * up)
-    return look_at(c + dist * dirs, c, up)
+    if points is None:
+        return view_matrices(c + _distance(radius, camera, margin) * dirs, c, up)
+    return _fitted_views(_framed(points), c, dirs, up, camera)
+
+
+def _fitted_views(points: Array, centre: Array, dirs: Array, up: Array, camera: Camera,
+                  rounds: int = 2) -> Array:
+    """Cameras looking along ``-dirs`` (n, 3) that fit ``points``: each round centres the
+    points' projected box in the picture (the target moves across the view, the direction
+    stays) and moves the camera as close as fits them (:func:`fit_distance`). Centred on the
+    box, its longer side fills 1/1.15 of the picture; around the 3D centre alone a path seen
+    at an angle filled 40-60 %."""
+    target = np.repeat(centre[None], len(dirs), axis=0)
+    R = view_matrices(target + dirs, target, up)[:, :3, :3]  # the direction never changes
+    for _ in range(rounds + 1):
+        dist = np.stack([fit_distance(points, target[i], R[i][None], camera)[0]
+                         for i in range(len(dirs))])
+        eye = target + dist[:, None] * dirs
+        local = np.einsum("nk,ikj->inj", points, R) - np.einsum("ik,ikj->ij", eye, R)[:, None, :]
+        z = np.maximum(local[..., 2], 1e-9 * dist[:, None])
+        u, v = local[..., 0] / z, local[..., 1] / z  # tangents of the view angles
+        mid_u = 0.5 * (u.max(axis=1) + u.min(axis=1))
+        mid_v = 0.5 * (v.max(axis=1) + v.min(axis=1))
+        if _ == rounds or (np.abs(mid_u).max() < 1e-4 and np.abs(mid_v).max() < 1e-4):
+            break
+        target = target + dist[:, None] * (mid_u[:, None] * R[:, :, 0] + mid_v[:, None] * R[:, :, 1])
+    m = np.zeros((len(dirs), 4, 4))
+    m[:, :3, :3], m[:, :3, 3], m[:, 3, 3] = R, eye, 1.0
+    return m
 
 
 def top_pose(
-    centre: ArrayLike, radius: float, up: ArrayLike, camera: Camera, *, margin: float = 1.1
+    centre: ArrayLike, radius: float, up: ArrayLike, camera: Camera, *, margin: float = 1.1,
+    points: ArrayLike | None = None,
 ) -> Array:
-    """One camera straight above ``centre`` looking down (image up = a horizontal axis)."""
-    up = _unit(up)
+    """One camera straight above ``centre`` looking down (image up = a horizontal axis), as
+    far as fits a sphere of ``radius`` or, given, every one of ``points`` (see
+    :func:`orbit_poses`)."""
+    up = unit(up)
     c = np.asarray(centre, dtype=np.float64)
     e1, _ = _horizontal_basis(up)
-    dist = _distance(radius, camera, margin)
-    # look_at with a fake up (the horizontal e1) so the view is not parallel to it
-    return look_at(c + dist * up, c, e1)
+    # a fake up (the horizontal e1) so that the view is not parallel to it
+    if points is None:
+        return view_matrices(c + _distance(radius, camera, margin) * up, c, e1)
+    return _fitted_views(_framed(points), c, up[None], e1, camera)[0]
 
 
 def side_view(
@@ -164,7 +214,7 @@ def side_view(
     p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     if len(p) == 0:
         raise CamsmoothError("nothing to frame: no positions")
-    up = _unit(up)
+    up = unit(up)
     centre = 0.5 * (p.min(axis=0) + p.max(axis=0))
     flat = (p - centre) - np.outer((p - centre) @ up, up)
     e1, e2 = _horizontal_basis(up)
@@ -179,12 +229,8 @@ def side_view(
         side = -side  # stand behind the cameras
     el = np.radians(elevation_deg)
     view_dir = -(np.cos(el) * side + np.sin(el) * up)  # from the eye to the centre
-    cam = look_at(centre - view_dir, centre, up)[:3, :3]
-    local = (p - centre) @ cam  # x right, y down, z forward of a camera at distance 1
-    tan_h = camera.width / (2.0 * camera.fx) / margin
-    tan_v = camera.height / (2.0 * camera.fy) / margin
-    need = np.maximum(np.abs(local[:, 0]) / tan_h, np.abs(local[:, 1]) / tan_v) - local[:, 2]
-    dist = max(float(need.max()), 1e-3 * max(float(np.ptp(p, axis=0).max()), 1e-3))
+    cam = rt.matrix_from_quat(look_at(centre - view_dir, centre, up=up))
+    dist = float(fit_distance(p, centre, cam[None], camera, margin)[0])
     return centre - dist * view_dir, centre
 
 
@@ -222,7 +268,6 @@ def interpolate_poses(
     outside the range are clamped to the ends.
     """
     from camsmooth.geometry import quaternion as qt
-    from camsmooth.geometry import rotations as rt
 
     t = np.asarray(times, dtype=np.float64)
     q = np.asarray(quaternions, dtype=np.float64)

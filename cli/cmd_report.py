@@ -1,0 +1,69 @@
+"""`camsmooth report INPUT [--reference GT] [-o DIR]`: the report page for the user's own file."""
+
+from __future__ import annotations
+
+import argparse
+
+from camsmooth.cli.common import (
+    NO_PROGRESS_HELP,
+    add_force,
+    add_help,
+    add_parser,
+    claim_outputs,
+    image_size,
+    nonnegative_float,
+    positive_float,
+    positive_int,
+)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = add_parser(
+        sub, "report",
+        help="smooth a trajectory and show it on one page: 3D view, plots, previews, errors",
+        description="Read INPUT (any format camsmooth reads), smooth it (fit --smooth auto), "
+        "evaluate it against --reference when given, and write DIR/index.html: an interactive "
+        "3D view (raw, smoothed, reference and fly-through, camera frusta, a time slider), what "
+        "the smoothing did in words, APE/RPE tables, position and orientation over time with the "
+        "rejected frames marked, and preview renders. The page works offline. An existing DIR "
+        "is replaced only if camsmooth wrote it (or with --force).",
+    )
+    g = p.add_argument_group("main options")
+    add_help(g)
+    g.add_argument("input", metavar="INPUT", help="the trajectory: TUM, EuRoC, KITTI, COLMAP, ...")
+    g.add_argument("--reference", metavar="GT", help="ground truth to evaluate against (optional)")
+    g.add_argument("-o", "--output", default="report-out", metavar="DIR", help="output folder")
+    g.add_argument("--align", choices=("none", "se3", "sim3", "scale"), default="none",
+                   help="Umeyama alignment onto the reference, as camsmooth eval --align (se3 for "
+                   "SLAM against motion capture)")
+    g.add_argument("--max-diff", type=nonnegative_float, default=0.01, metavar="S",
+                   help="largest time difference (s) of a matched pose pair")
+    g = p.add_argument_group("pictures")
+    g.add_argument("--points", metavar="PLY|MODEL",
+                   help="scene points to draw (default: the input's own, for a COLMAP model)")
+    g.add_argument("--frustum-every", type=positive_int, default=None, metavar="K",
+                   help="a camera frustum every K-th frame in the 3D view (default: about 40 in all)")
+    g.add_argument("--size", type=image_size, default=(960, 540), metavar="WxH",
+                   help="preview size in pixels")
+    g.add_argument("--fps", type=positive_float, default=30.0, metavar="F",
+                   help="frames per second of the fly-through and the videos")
+    g.add_argument("--no-video", action="store_true", help="render stills only (faster)")
+    g.add_argument("--no-progress", action="store_true", help=NO_PROGRESS_HELP)
+    add_force(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from camsmooth.report import build_report
+
+    claim_outputs(args.force, ("-o",), **{"-o": args.output})
+    res = build_report(
+        args.input, args.output, reference=args.reference, points=args.points, alignment=args.align,
+        max_diff=args.max_diff, fps=args.fps, size=args.size, frustum_every=args.frustum_every,
+        video=not args.no_video, progress=not args.no_progress, force=args.force,
+    )
+    print()
+    for line in res.summary:
+        print(line)
+    print(f"\ndone in {res.timings_s['total']:.1f} s; open {res.index_html} in a browser")
+    return 0
