@@ -94,15 +94,13 @@ def test_write_options_by_format():
     assert write_options("colmap", keys, ExportOptions(colmap_text=True)) == {"text": True, "force": False}
 
 
-def test_shaped_keys_are_the_viewer_keys_of_the_shaped_path():
-    from camsmooth.io.nerfstudio import viewer_keys
-
+def test_shaped_keys_are_the_retimed_keys_of_the_shaped_path():
     keys = _rolled_keys()
     path = camsmooth.fit(keys)
     shaped = Flythrough.for_path(path, source=keys, level=True, fov=50.0, resolution=(800, 600))
     timing = path.retiming(duration=4.0, constant_speed="both", ease=0.2)
     out = shaped.keys(path, timing)
-    plain = viewer_keys(path, duration=4.0, constant_speed="both", ease=0.2)
+    plain = path.retimed_keys(timing)
     np.testing.assert_array_equal(out.times, plain.times)
     np.testing.assert_array_equal(out.quaternions, shaped.shape(path.sample(path.knots)).quaternions)
     assert out.cameras[0] == shaped.camera

@@ -370,10 +370,9 @@ def test_broken_configs_are_one_line_naming_the_file_and_key(tmp_path, capsys, c
 
 
 def test_key_times_are_where_the_retimed_samples_pass_the_keys():
-    """viewer_keys inverts the re-timing: sampling with the same options at the keys' times
-    lands on the keys."""
+    """The viewer's keys invert the re-timing: sampling with the same options at the keys'
+    times lands on the keys."""
     import camsmooth
-    from camsmooth.io.nerfstudio import viewer_keys
 
     R, C = poses(9)
     C = C * np.linspace(1.0, 2.0, 9)[:, None]  # uneven speed, so constant speed moves the keys
@@ -381,7 +380,7 @@ def test_key_times_are_where_the_retimed_samples_pass_the_keys():
     path = camsmooth.fit(camsmooth.Trajectory(np.arange(9) * 0.5, q, C))
     for opts in ({"duration": 7.0, "constant_speed": "both", "ease": 0.2}, {"constant_speed": "position"},
                  {"ease": 0.3}, {}):
-        keys = viewer_keys(path, **opts)
+        keys = path.retimed_keys(path.retiming(**opts))
         at = path.sample(keys.times, **opts, exact=True)
         np.testing.assert_allclose(at.positions, path.keys.positions, atol=1e-6)
         if opts.get("constant_speed"):

@@ -20,7 +20,6 @@ if TYPE_CHECKING:
     from camsmooth.io.nerfstudio.ns_cameras import read_ns_cameras
     from camsmooth.io.nerfstudio.training import NerfstudioRun, read_ns_config
     from camsmooth.io.nerfstudio.transforms import read_transforms, transforms_dict, write_transforms
-    from camsmooth.io.nerfstudio.viewer import viewer_keys
     from camsmooth.io.nerfstudio.world import (
         GL_FROM_CV,
         NS_PROCESS_DATA_TRANSFORM,
@@ -36,7 +35,6 @@ __all__ = [
     "nerfstudio_world",
     "NerfstudioRun",
     "read_ns_config",
-    "viewer_keys",
     "load_applied_transform",
     "load_dataparser_transform",
     "gl_camera_to_world",
@@ -54,7 +52,6 @@ _LAZY = {
     "load_applied_transform": "world", "load_dataparser_transform": "world",
     "gl_camera_to_world": "world",
     "NerfstudioRun": "training", "read_ns_config": "training",
-    "viewer_keys": "viewer",
     "camera_path_dict": "camera_path", "write_nerfstudio": "camera_path", "read_camera_path": "camera_path",
     "read_ns_cameras": "ns_cameras",
     "transforms_dict": "transforms", "write_transforms": "transforms", "read_transforms": "transforms",

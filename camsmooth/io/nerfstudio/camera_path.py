@@ -75,13 +75,14 @@ def camera_path_dict(
     ``frames / fps``, which is how ns-render times the video.
 
     ``keyframes``: key poses (COLMAP world, OpenCV cameras, times on ``traj``'s clock, as
-    :func:`viewer_keys` gives them) for nerfstudio's viewer, whose "Load Path" rebuilds a
-    path from ``keyframes`` alone (ns-render reads only ``camera_path``). Each is written as
-    the viewer writes one (nerfstudio/viewer/render_panel.py): ``matrix``, the row-major
-    OpenGL camera_to_world in the same world and scale as ``camera_to_world`` (the viewer
-    multiplies the translation by its scene scale, 10, on loading and divides on saving);
-    ``fov`` in degrees; ``aspect``; and the time from the key before as an overridden
-    transition, so that the viewer's spline passes the keys when this video does.
+    :meth:`~camsmooth.curves.path.PosePath.retimed_keys` gives them) for nerfstudio's viewer,
+    whose "Load Path" rebuilds a path from ``keyframes`` alone (ns-render reads only
+    ``camera_path``). Each is written as the viewer writes one
+    (nerfstudio/viewer/render_panel.py): ``matrix``, the row-major OpenGL camera_to_world in
+    the same world and scale as ``camera_to_world`` (the viewer multiplies the translation by
+    its scene scale, 10, on loading and divides on saving); ``fov`` in degrees; ``aspect``;
+    and the time from the key before as an overridden transition, so that the viewer's spline
+    passes the keys when this video does.
     ``default_fov`` is the viewer's starting 75 degrees: the viewer overrides a key's field of
     view with its own only where the two differ, as it writes keys whose FOV was overridden.
     """

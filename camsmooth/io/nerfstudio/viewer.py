@@ -1,9 +1,9 @@
 """The keyframes of nerfstudio's viewer, written beside a camera path.
 
 nerfstudio's viewer rebuilds a path from ``keyframes`` alone on "Load Path" (ns-render reads
-only ``camera_path``). :func:`viewer_keys` times a fitted path's keys where its samples pass
-them, on the output clock; :func:`viewer_keyframes` writes them as the viewer writes its own
-(nerfstudio/viewer/render_panel.py).
+only ``camera_path``). :func:`viewer_keyframes` writes key poses as the viewer writes its own
+(nerfstudio/viewer/render_panel.py); the keys, timed where the output passes them, come from
+:meth:`camsmooth.curves.path.PosePath.retimed_keys` (io knows nothing of curves).
 """
 
 from __future__ import annotations
@@ -17,51 +17,11 @@ from camsmooth.errors import CamsmoothError
 from camsmooth.io.nerfstudio.world import gl_camera_to_world
 from camsmooth.trajectory import Trajectory
 
-__all__ = ["VIEWER_DEFAULT_FOV_DEG", "viewer_keys", "viewer_keyframes"]
+__all__ = ["VIEWER_DEFAULT_FOV_DEG", "viewer_keyframes"]
 
 
 VIEWER_DEFAULT_FOV_DEG = 75.0
 """The viewer's "Default FOV" slider at start (nerfstudio/viewer/render_panel.py)."""
-
-
-def viewer_keys(
-    path: Any,
-    *,
-    duration: float | None = None,
-    constant_speed: str | None = None,
-    length_scale: float | None = None,
-    ease: float = 0.0,
-    exact: bool = False,
-) -> Trajectory:
-    """The key poses of a fitted ``path`` (a :class:`~camsmooth.curves.path.PosePath`, or a
-    fly-through wrapping one), at the times the samples of ``path.sample(...)`` with the same
-    ``duration`` / ``constant_speed`` / ``length_scale`` / ``ease`` pass them (seconds, on
-    that output clock): what :func:`camera_path_dict` writes as the viewer's keyframes.
-
-    A key the re-timed clock passes at the same instant as the one before (a rest under
-    constant speed) is left out. ``exact`` is accepted for the same options and unused (the
-    keys are evaluated exactly).
-    """
-    del exact
-    keys = path.sample(np.asarray(path.knots, dtype=np.float64))
-    if constant_speed is None and not ease > 0 and duration is None:
-        return keys
-    from camsmooth.curves.arclength import ease_profile
-
-    local = np.asarray(path.orientation_curve.times, dtype=np.float64)
-    if constant_speed is not None:
-        table = path.arc_length(constant_speed, length_scale)
-        if table.length <= 0:
-            raise CamsmoothError(f"the path does not move in {constant_speed}: constant speed is undefined")
-        done = np.interp(local, table.t, table.s) / table.length  # knots are cell boundaries
-    else:
-        done = (local - local[0]) / (local[-1] - local[0])
-    # the time fraction whose eased progress is `done` (ease_profile is increasing)
-    grid = np.linspace(0.0, 1.0, 20001)
-    frac = np.interp(done, ease_profile(grid, ease), grid) if ease > 0 else done
-    t = frac * float(duration) if duration is not None else path.t_start + frac * path.duration
-    keep = np.flatnonzero(np.diff(t, prepend=-np.inf) > 0)
-    return keys.select(keep).replace(times=t[keep])
 
 
 def viewer_keyframes(
