@@ -62,17 +62,20 @@ def _requirement_name(req: str) -> str:
 def test_core_modules_import_and_run_without_the_extras(tmp_path):
     proc = _run("""
         import importlib, json, pkgutil, sys
-        import camsmooth
+        import camsmooth, camsmooth.cli
         from camsmooth.lazy import MissingExtra
 
         need_opencv = set(json.loads(sys.argv[2]))
         loaded, refused = [], {}
-        for info in pkgutil.walk_packages(camsmooth.__path__, "camsmooth."):
+        # camsmooth.cli lives in cli/ (installed under camsmooth): walked on its own path too
+        names = {info.name for package in (camsmooth, camsmooth.cli)
+                 for info in pkgutil.walk_packages(package.__path__, package.__name__ + ".")}
+        for name in sorted(names):
             try:
-                importlib.import_module(info.name)
-                loaded.append(info.name)
+                importlib.import_module(name)
+                loaded.append(name)
             except MissingExtra as exc:
-                refused[info.name] = str(exc)
+                refused[name] = str(exc)
         # the core chain, end to end, on the embedded samples
         traj = camsmooth.read(sys.argv[3])
         colmap = camsmooth.read(sys.argv[4])
