@@ -37,7 +37,7 @@ from camsmooth.preview.frames import render_frames  # noqa: E402
 from camsmooth.preview.overlay import Overlay  # noqa: E402
 from camsmooth.preview.renderer import _o3d_mesh, import_open3d  # noqa: E402
 from camsmooth.preview.scene import build_scene  # noqa: E402
-from camsmooth.preview.views import look_at  # noqa: E402
+from camsmooth.preview.views import view_matrices  # noqa: E402
 
 W, H = 1280, 720
 
@@ -46,7 +46,7 @@ def scene_inputs(n_points: int = 100_000, n_poses: int = 200):
     rng = np.random.default_rng(0)
     a = np.linspace(0, 2 * np.pi, n_poses, endpoint=False)
     eye = np.stack([4 * np.cos(a), 4 * np.sin(a), 1.5 + 0.3 * np.sin(3 * a)], axis=1)
-    m = look_at(eye, np.zeros(3), [0, 0, 1])
+    m = view_matrices(eye, np.zeros(3), [0, 0, 1])
     traj = Trajectory(np.arange(n_poses) / 30.0, rt.quat_from_matrix(m[:, :3, :3]), eye,
                       cameras=Camera.from_fov(W, H, 50.0))
     xyz = rng.uniform([-5, -5, -0.5], [5, 5, 2.5], size=(n_points, 3))

@@ -27,7 +27,7 @@ from camsmooth.preview.geometry import dashed_tube, frustum_segments, polyline_t
 from camsmooth.preview.output import contact_sheet
 from camsmooth.preview.overlay import LegendEntry, Overlay, draw_overlay, legend_box
 from camsmooth.preview.scene import COLORS
-from camsmooth.preview.views import fit_camera, interpolate_poses, look_at, orbit_poses, side_view
+from camsmooth.preview.views import fit_camera, interpolate_poses, orbit_poses, side_view, view_matrices
 
 W, H = 320, 240
 
@@ -36,7 +36,7 @@ def circle_path(n: int = 60, radius: float = 2.0, z: float = 1.0, offset=(0.0, 0
     """Cameras on a horizontal circle (world z up) looking at the origin."""
     a = np.linspace(0.0, 1.5 * np.pi, n)
     eye = np.stack([radius * np.cos(a), radius * np.sin(a), np.full(n, z)], axis=1) + offset
-    m = look_at(eye, np.zeros(3), [0.0, 0.0, 1.0])
+    m = view_matrices(eye, np.zeros(3), [0.0, 0.0, 1.0])
     return Trajectory(np.linspace(0.0, 3.0, n), rt.quat_from_matrix(m[:, :3, :3]), eye,
                       cameras=Camera.from_fov(640, 480, 50.0))
 
@@ -173,13 +173,13 @@ def test_frustum_corners_project_to_the_image_corners():
     eye=st.lists(st.floats(-10, 10), min_size=3, max_size=3),
     target=st.lists(st.floats(-10, 10), min_size=3, max_size=3),
 )
-def test_look_at_points_the_camera_at_the_target(eye, target):
+def test_view_matrices_point_the_camera_at_the_target(eye, target):
     eye, target = np.array(eye), np.array(target)
     d = target - eye
     up = np.array([0.0, 0.0, 1.0])
     if np.linalg.norm(d) < 1e-3 or np.linalg.norm(np.cross(d / np.linalg.norm(d), up)) < 1e-3:
         return
-    m = look_at(eye, target, up)
+    m = view_matrices(eye, target, up)
     R = m[:3, :3]
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
     assert np.linalg.det(R) == pytest.approx(1.0)
@@ -339,7 +339,7 @@ def test_side_view_sees_every_position_inside_the_margin():
     cam = Camera.from_fov(960, 270, 50.0)
     up = np.array([0.0, 0.0, 1.0])
     eye, target = side_view(pos, [0.0, 1.0, 0.0], up, cam, elevation_deg=25.0, margin=1.15)
-    m = look_at(eye, target, up)
+    m = view_matrices(eye, target, up)
     # projected with scipy's rotation, not the module's own helpers
     xc = Rotation.from_matrix(m[:3, :3]).inv().apply(pos - eye)
     uv = (xc @ cam.K.T)[:, :2] / xc[:, 2:3]
