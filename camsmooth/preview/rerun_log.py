@@ -49,7 +49,7 @@ __all__ = ["RecordResult", "record", "find_images", "TIMELINE"]
 TIMELINE = "time"
 RRD_MAGIC = b"RRF"  # how every .rrd file starts
 ENCODED_IMAGES = (".png", ".jpg", ".jpeg")  # logged as their file bytes; others are decoded
-DEFAULT_CAMERA = Camera.from_fov(640, 480, 50.0)  # the frustum shape of a path without intrinsics
+FRUSTUM_CAMERA = Camera.from_fov(640, 480, 50.0)  # the frustum shape of a path without intrinsics
 
 
 @dataclass(frozen=True)
@@ -248,7 +248,7 @@ def record(
     _, radius = scene_bounds(path.positions, *(t.positions for t in others))
     size = 0.05 * max(2.0 * radius, 1e-3)
     camera = next((t.camera for t in (path, raw, reference, keys) if t is not None and t.camera),
-                  DEFAULT_CAMERA)
+                  FRUSTUM_CAMERA)
     up_dir = guess_up(path.matrices()) if up is None else np.asarray(up, dtype=np.float64)
     image_folder = None if isinstance(images, bool) else Path(images)
     if image_folder is not None and not image_folder.is_dir():
