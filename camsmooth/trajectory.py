@@ -18,6 +18,10 @@ reads back: ``image_ids`` (the source's id of each pose's image), ``repeated_row
 dropped for a repeated stamp) and ``import_report`` (what a COLMAP import read and skipped).
 ``metadata`` is free-form source information (``source``, ``format``, ...) for people and
 files.
+
+One module of about 500 lines, on purpose: the data model (:class:`Camera`,
+:class:`PointCloud`, :class:`Trajectory`, :class:`RepeatedRows`) is read together, each class
+is small, and most of the length is the validation every constructor does.
 """
 
 from __future__ import annotations

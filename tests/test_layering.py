@@ -49,8 +49,8 @@ def _part(path: Path) -> str:
 
 
 def _runtime_nodes(tree: ast.AST):
-    """Every node except those under ``if TYPE_CHECKING:`` (an annotation may name the type
-    a higher layer hands down, such as the report a PosePath carries; nothing is imported)."""
+    """Every node except those under ``if TYPE_CHECKING:`` (an annotation may name a type
+    defined beside or above, such as the scene a demo step is handed; nothing is imported)."""
     todo = [tree]
     while todo:
         node = todo.pop()
@@ -109,3 +109,74 @@ def test_relative_imports_stay_inside_their_package():
             if isinstance(node, ast.ImportFrom) and node.level > 1:
                 found.append(f"{path.relative_to(REPO)}:{node.lineno}")
     assert not found, found
+
+
+def _module_name(path: Path) -> str:
+    """``camsmooth.a.b`` of a source file (``cli/x.py`` is ``camsmooth.cli.x``)."""
+    base, prefix = (CLI, ("camsmooth", "cli")) if path.is_relative_to(CLI) else (PACKAGE, ("camsmooth",))
+    parts = path.relative_to(base).with_suffix("").parts
+    return ".".join(prefix + (parts[:-1] if parts[-1] == "__init__" else parts))
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """Module -> the package's modules it imports at run time (lazy imports included, a
+    package's own front door naming its children left out)."""
+    names = {_module_name(p): p for p in _sources()}
+    graph = {}
+    for name, path in names.items():
+        deps = set()
+        for node in _runtime_nodes(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                deps |= {m for m in [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
+                         if m in names}
+            elif isinstance(node, ast.Import):
+                deps |= {a.name for a in node.names if a.name in names}
+        graph[name] = {d for d in deps if d != name and not d.startswith(name + ".")}
+    return graph
+
+
+def test_no_module_imports_itself_through_a_circle():
+    """The import graph is a hierarchy inside the layers too: no two modules need each other,
+    directly or around a loop (Tarjan's strongly connected components)."""
+    graph = _module_graph()
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    circles = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                circles.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    assert not circles, circles
+
+
+LONG_MODULE = 500  # lines; a longer module says why in its docstring ("... lines, on purpose")
+
+
+def test_a_long_module_says_why():
+    long = []
+    for path in _sources():
+        text = path.read_text(encoding="utf-8")
+        doc = ast.get_docstring(ast.parse(text)) or ""
+        if text.count("\n") > LONG_MODULE and "lines, on purpose" not in " ".join(doc.split()):
+            long.append(f"{path.relative_to(REPO)}: {text.count(chr(10))} lines")
+    assert not long, long

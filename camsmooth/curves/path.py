@@ -4,6 +4,11 @@ A :class:`PosePath` is immutable: its curves, camera, clock and report are fixed
 is made (``with_curves`` and ``with_report`` give new paths); what it caches (the fast
 table, arc-length tables) is derived from those and never changes what it answers.
 Times are seconds, rotations radians, positions in the keys' units (metres).
+
+One module of about 550 lines, on purpose: :class:`PosePath` is the core object, and its
+evaluators, fast table, arc length and sampling share its private state and caches, so the
+class is kept whole; what stands alone lives beside it (:mod:`.retiming`, :mod:`.speed`,
+:mod:`.arclength`, :mod:`.polyfast`).
 """
 
 from __future__ import annotations
@@ -327,15 +332,11 @@ class PosePath:
 
     # -- arc length ---------------------------------------------------------------------
 
-    def angular_speed_fast(self, t: ArrayLike) -> Array:
-        """``|omega|`` (rad/s) from the polynomial table: ``2 |vec(P' P*)| / |P|^2``.
-
-        Agrees with the exact jets to about 1e-8 relative, at a hundred times the speed;
-        used for arc-length tables.
-        """
-        return self._angular_speed_fast_local(self._local(t).reshape(-1))
-
     def _angular_speed_fast_local(self, t: Array) -> Array:
+        """``|omega|`` (rad/s) at path-local times from the polynomial table:
+        ``2 |vec(P' P*)| / |P|^2``; agrees with the exact jets to about 1e-8 relative, at a
+        hundred times the speed (what the arc-length tables integrate; users ask
+        :meth:`speed`)."""
         t = np.clip(t, self.orientation_curve.t_start, self.orientation_curve.t_end)
         table = self.fast_table()
         if table is None:

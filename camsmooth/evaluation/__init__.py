@@ -12,6 +12,10 @@ against which it is cross-checked, one step of the evaluation a module:
 ``plots``        the figures of ``camsmooth eval --plot`` and the demo (matplotlib)
 
 Radians, metres and seconds in the arrays; reports (``to_dict``) state their units in every key.
+
+Unlike the other front doors this one imports its names eagerly: the function
+:func:`smoothness` shares its name with its module, and a lazy name would lose to the module
+once anything imports ``camsmooth.evaluation.smoothness``.
 """
 
 from camsmooth.evaluation.alignment import Alignment, align, umeyama

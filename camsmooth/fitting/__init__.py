@@ -9,8 +9,15 @@
 ``reports``        :class:`FitReport` and its parts: what a fit did (``path.report``)
 """
 
-from camsmooth.fitting.interpolate import clock_offset, close_loop, fit, select_keys
-from camsmooth.fitting.reports import FitReport, KeyframeReport, NoHarmCheck, RelaxReport, SmoothingReport
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from camsmooth.lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from camsmooth.fitting.interpolate import clock_offset, close_loop, fit, select_keys
+    from camsmooth.fitting.reports import FitReport, KeyframeReport, NoHarmCheck, RelaxReport, SmoothingReport
 
 __all__ = [
     "FitReport",
@@ -23,3 +30,18 @@ __all__ = [
     "fit",
     "select_keys",
 ]
+
+# Loaded on first use, as the package's own front door (camsmooth) does.
+_LAZY = {
+    "clock_offset": "interpolate",
+    "close_loop": "interpolate",
+    "fit": "interpolate",
+    "select_keys": "interpolate",
+    "FitReport": "reports",
+    "KeyframeReport": "reports",
+    "NoHarmCheck": "reports",
+    "RelaxReport": "reports",
+    "SmoothingReport": "reports",
+}
+
+__getattr__ = lazy_attributes(__name__, _LAZY)

@@ -48,10 +48,6 @@ class ImportReport:
         """How many images were skipped for having no pose."""
         return len(self.skipped_unregistered_names)
 
-    @property
-    def num_skipped(self) -> int:
-        return self.num_images - self.num_imported
-
     def to_dict(self) -> dict[str, Any]:
         """The record's keys (JSON values), in the order camsmooth JSON files have always
         held them; unknown fields (``None``) are left out."""

@@ -15,10 +15,15 @@ Modules: :mod:`.geometry` (tube and frustum meshes, NumPy), :mod:`.views` (view 
 
 from __future__ import annotations
 
-from camsmooth.preview.api import PreviewResult, preview
-from camsmooth.preview.renderer import DEBIAN_PACKAGES, Points, Renderer, RenderError, Scene
-from camsmooth.preview.rerun_log import RecordResult, record
-from camsmooth.preview.sources import load_points
+from typing import TYPE_CHECKING
+
+from camsmooth.lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from camsmooth.preview.api import PreviewResult, preview
+    from camsmooth.preview.renderer import DEBIAN_PACKAGES, Points, Renderer, RenderError, Scene
+    from camsmooth.preview.rerun_log import RecordResult, record
+    from camsmooth.preview.sources import load_points
 
 __all__ = [
     "DEBIAN_PACKAGES",
@@ -32,3 +37,19 @@ __all__ = [
     "preview",
     "record",
 ]
+
+# Loaded on first use, as the package's own front door (camsmooth) does.
+_LAZY = {
+    "PreviewResult": "api",
+    "preview": "api",
+    "DEBIAN_PACKAGES": "renderer",
+    "Points": "renderer",
+    "Renderer": "renderer",
+    "RenderError": "renderer",
+    "Scene": "renderer",
+    "RecordResult": "rerun_log",
+    "record": "rerun_log",
+    "load_points": "sources",
+}
+
+__getattr__ = lazy_attributes(__name__, _LAZY)
