@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation, Slerp
 import camsmooth.synth as synth
 from camsmooth import evaluation as ev
 from camsmooth.errors import CamsmoothError
-from camsmooth.evaluation.association import _nearest_indices
+from camsmooth.evaluation.association import _nearest_indices, distinct_count
 from camsmooth.evaluation.errors import _chain
 from camsmooth.geometry.rotations import quat_from_xyzw, xyzw_from_quat
 from camsmooth.io import read_tum, write_tum
@@ -447,3 +447,11 @@ def test_evo_pose_relation_orders_the_table_and_unknown_ones_are_one_line(pair, 
     assert main(["eval", str(gt), str(est), "-r", "rot_part"]) == 1
     err = capsys.readouterr().err.strip()
     assert "-r rot_part" in err and "\n" not in err
+
+
+@given(st.lists(st.integers(-5, 40), max_size=60), st.booleans())
+def test_distinct_count_is_the_number_of_unique_values(values, sort):
+    """The one-pass count on sorted pairs (and np.unique's otherwise) is the count of distinct
+    values, for sorted and unsorted index arrays alike."""
+    x = np.array(sorted(values) if sort else values, dtype=np.intp)
+    assert distinct_count(x) == len(set(values))

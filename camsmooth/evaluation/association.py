@@ -126,6 +126,18 @@ def _evo_ties(idx: NDArray[np.intp], diff_ub: Array, diff_lb: Array, max_diff: f
     return _Ties(np.array(index, dtype=np.intp), np.array(up, dtype=bool))
 
 
+def distinct_count(x: NDArray[np.intp]) -> int:
+    """How many distinct values ``x`` holds: by one pass where it is sorted (the pairs of a
+    nearest association are), since ``np.unique``'s hashing grows faster than linearly at
+    millions of values; ``np.unique`` otherwise."""
+    if len(x) == 0:
+        return 0
+    steps = np.diff(x)
+    if np.all(steps >= 0):
+        return 1 + int(np.count_nonzero(steps))
+    return len(np.unique(x))
+
+
 def _check_overlap(est_t: Array, ref_t: Array, slack: float, origin: TimeOrigin) -> None:
     if est_t[0] > ref_t[-1] + slack or est_t[-1] < ref_t[0] - slack:
         def span(t: Array) -> str:
@@ -193,8 +205,8 @@ def associate(
         m = Matched(
             "nearest", estimate.times[pairs.ie], pairs.eq, pairs.ep, pairs.rq, pairs.rp,
             pairs.ie, pairs.ir,
-            unmatched_estimate=len(estimate) - len(np.unique(ie)),
-            unmatched_reference=len(reference) - len(np.unique(ir)),
+            unmatched_estimate=len(estimate) - distinct_count(ie),
+            unmatched_reference=len(reference) - distinct_count(ir),
             params={"max_diff_s": float(max_diff), "offset_s": float(offset),
                     **({"repeated_stamp_pairs": extra} if extra else {})},
         )

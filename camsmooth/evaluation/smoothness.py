@@ -136,7 +136,11 @@ def matched_smoothness(times: Array, quaternions: Array, positions: Array) -> di
     """:func:`smoothness` of matched poses, where a time may repeat (nearest association pairs
     a reference pose with more than one estimate pose, and a repeated stamp counts twice): the
     first pose at each time is used. ``{}`` (nothing to report) when fewer than 4 times remain."""
-    t, first = np.unique(times, return_index=True)
+    if np.all(np.diff(times) >= 0):  # sorted (as matched poses are): the first of each run, in one pass
+        first = np.flatnonzero(np.diff(times, prepend=-np.inf) > 0)
+        t = times[first]
+    else:
+        t, first = np.unique(times, return_index=True)
     if len(t) < 4:
         return {}
     return _profile_dict(motion_profile(t, quaternions[first], positions[first]), len(t))
