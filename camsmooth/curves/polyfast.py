@@ -38,6 +38,11 @@ DEFAULT_TOL_RAD = 1e-10
 # stays in cache; measured fastest among 4k to 64k (1M samples, 786 pieces).
 CHUNK = 1 << 14
 _MIN_RUN = 40  # below this mean run length per piece, gathering beats per-piece products
+# OpenBLAS runs a gemm on one thread while m n k stays under 4 x 65536 (its
+# GEMM_MULTITHREAD_THRESHOLD x SMP_THRESHOLD_MIN); a piece's (C x D+1) @ (D+1 x run) product
+# past that wakes its threads for every chunk, which measured 3 M samples/s against 22 on one
+# thread at 8e6 samples over 200 keys. Products are cut to stay under it.
+BLAS_ONE_THREAD = 4 * 65536
 _FIT_BATCH = 2048  # pieces whose nodes and check points are evaluated together while fitting
 _FIT_BLOCK = 1 << 15  # segments fitted together (their pieces come out in order)
 
@@ -190,9 +195,10 @@ class PiecewisePolynomial:
         # (k, C, D+1): this chunk's pieces as contiguous matrices, for BLAS.
         mats = np.ascontiguousarray(self._coef[:, :, first : last + 1].transpose(2, 1, 0))
         values = work.values[:, :m]
+        run = max(64, (BLAS_ONE_THREAD - 1) // (self.components * (self.degree + 1)))
         for k in range(last - first + 1):
-            a, b = start[k], start[k + 1]
-            if b > a:
+            for a in range(start[k], start[k + 1], run):
+                b = min(a + run, start[k + 1])
                 np.matmul(mats[k], v[:, a:b], out=values[:, a:b])
         return values
 
