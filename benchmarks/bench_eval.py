@@ -13,6 +13,12 @@ transformed estimate with dropped frames as TUM files, then times, side by side 
 
 Prints a markdown table (best of ``--repeat`` runs for camsmooth, one run for evo) and the
 largest difference between the two tools' statistics.
+
+``--cli`` times instead what a user runs, each command in its own process, start-up included:
+``evo_ape tum GT EST -a -s`` and ``evo_rpe tum GT EST -a -s`` (translation, as evo's defaults;
+one relation each) against one ``camsmooth eval EST --reference GT --align sim3 -q`` (which
+reports translation, rotation and smoothness at once). The API comparison above has evo
+computing rotation too, so its ratio is lower than what a user sees on the command line.
 """
 
 from __future__ import annotations
@@ -84,11 +90,49 @@ def run_ours(gt: Path, es: Path) -> tuple[dict[str, float], dict]:
     return {"read": t1 - t0, "evaluate": t2 - t1}, rep
 
 
+def run_cli(gt: Path, es: Path, repeat: int) -> None:
+    """The command lines as a user runs them: best of ``repeat`` wall times each."""
+    import shutil
+    import subprocess
+    import sys
+
+    bin_dir = Path(sys.executable).parent
+    evo_ape, evo_rpe = (shutil.which(n, path=str(bin_dir)) or n for n in ("evo_ape", "evo_rpe"))
+    commands = {
+        "evo_ape tum GT EST -a -s": [evo_ape, "tum", str(gt), str(es), "-a", "-s"],
+        "evo_rpe tum GT EST -a -s": [evo_rpe, "tum", str(gt), str(es), "-a", "-s"],
+        "camsmooth eval EST --reference GT --align sim3": [sys.executable, "-m", "camsmooth", "eval", str(es),
+                                                           "--reference", str(gt), "--align", "sim3", "-q"],
+    }
+    best = {}
+    for label, cmd in commands.items():
+        runs = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True)
+            runs.append(time.perf_counter() - t0)
+        best[label] = min(runs)
+    print("| command (a fresh process each) | wall s |")
+    print("|---|---:|")
+    for label, seconds in best.items():
+        print(f"| `{label}` | {seconds:.2f} |")
+    evo = best["evo_ape tum GT EST -a -s"] + best["evo_rpe tum GT EST -a -s"]
+    ours = best["camsmooth eval EST --reference GT --align sim3"]
+    print(f"| **evo_ape + evo_rpe vs camsmooth eval** | **{ours / evo:.3f}x** |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--poses", type=int, default=100_000)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--cli", action="store_true", help="time the command lines instead of the APIs")
     args = ap.parse_args()
+    if args.cli:
+        with tempfile.TemporaryDirectory() as d:
+            gt, es = make_files(Path(d), args.poses)
+            print(f"{args.poses} reference poses\n")
+            run_cli(gt, es, args.repeat)
+        return
     with tempfile.TemporaryDirectory() as d:
         gt, es = make_files(Path(d), args.poses)
         ours = [run_ours(gt, es) for _ in range(args.repeat)]
