@@ -5,12 +5,15 @@ from __future__ import annotations
 import argparse
 
 from camsmooth.cli.common import (
-    NO_PROGRESS_HELP,
+    add_fps,
     add_help,
+    add_no_progress,
     add_parser,
-    image_size,
+    add_quiet,
+    add_size,
     positive_float,
     positive_int,
+    progress,
 )
 
 
@@ -32,15 +35,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("--duration", type=positive_float, default=8.0, metavar="SEC",
                    help="length of the motion in seconds (default 8)")
-    p.add_argument("--fps", type=positive_float, default=30.0, metavar="F",
-                   help="frames per second of the scene and the videos (default 30)")
-    p.add_argument("--size", type=image_size, default=(960, 540), metavar="WxH",
-                   help="video size in pixels (default 960x540)")
+    add_fps(p, "of the scene and the videos", default=30.0)
+    add_size(p, "video size", default=(960, 540))
     p.add_argument("--orbit-frames", type=positive_int, default=150, metavar="N",
                    help="frames of the orbit video (default 150)")
     p.add_argument("--scene-points", type=positive_int, default=30000, metavar="N",
                    help="points in the synthetic scene (default 30000)")
-    p.add_argument("--no-progress", action="store_true", help=NO_PROGRESS_HELP)
+    add_no_progress(p)
+    add_quiet(p)
     p.set_defaults(func=run)
 
 
@@ -50,8 +52,10 @@ def run(args: argparse.Namespace) -> int:
     res = run_demo(
         args.output, scene=args.scene, seed=args.seed, duration_s=args.duration, fps=args.fps,
         size=args.size, orbit_frames=args.orbit_frames, n_points=args.scene_points,
-        progress=not args.no_progress,
+        progress=progress(args),
     )
+    if args.quiet:
+        return 0
     print()
     print(f"{'':<20}{'APE transl. RMSE':>18}{'APE rot. RMSE':>15}{'ang. jerk RMS':>16}")
     def num(v: float | None, fmt: str, unit: str, width: int) -> str:

@@ -13,14 +13,17 @@ import sys
 from pathlib import Path
 
 from camsmooth.cli.common import (
-    NO_PROGRESS_HELP,
     add_force,
     add_help,
+    add_input_fps,
+    add_no_progress,
     add_parser,
+    add_quiet,
+    add_workers,
     claim_outputs,
     nonnegative_float,
     positive_float,
-    positive_int,
+    progress,
 )
 from camsmooth.errors import CamsmoothError
 from camsmooth.lazy import optional_import
@@ -60,13 +63,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "wins over it)")
     g.add_argument("--format", default=None,
                    help="output format: tum, euroc, kitti, json, ... (default: from OUTPUT's extension)")
-    g.add_argument("--fps", type=positive_float, default=None, metavar="F",
-                   help="frames per second: image times are index / F (default 30); for a video, "
-                   "times index / F instead of its own timestamps")
+    add_input_fps(g, "default 30; a video given it is timed so instead of by its own timestamps",
+                  old=("--fps",))
     g.add_argument("--time-from-name", action="store_true",
                    help="image times from the last number in each file name (seconds; "
                    ">= 16 digits: nanoseconds)")
     add_force(g)
+    add_quiet(g)
     g = p.add_argument_group("detection")
     g.add_argument("--detector", choices=("opencv", "pupil"), default="opencv",
                    help="opencv aruco (default) or pupil-apriltags (optional extra)")
@@ -105,12 +108,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     g = p.add_argument_group("output details and performance")
     g.add_argument("--diagnostics", default=None, metavar="FILE",
                    help="per-frame diagnostics JSON (default: OUTPUT with .diagnostics.json)")
-    g.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                   help="worker processes (default: all cores)")
+    add_workers(g, "detection", "one per core")
     g.add_argument("--executor", default=None, metavar="SPEC",
                    help="where detection runs: process (default: local processes) or "
                    "dask://HOST:PORT (a dask.distributed scheduler)")
-    g.add_argument("--no-progress", action="store_true", help=NO_PROGRESS_HELP)
+    add_no_progress(g)
     p.set_defaults(func=run)
 
 
@@ -182,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
         # with auto, the id is a placeholder: detection picks the tag seen most
         layout = layouts.Layout.single(0 if args.tag_id == "auto" else args.tag_id, args.tag_size,
                                        detector.family)
-    source = open_source(args.input, fps=args.fps, time_from_name=args.time_from_name)
+    source = open_source(args.input, fps=args.input_fps, time_from_name=args.time_from_name)
     try:
         camera = read_intrinsics(args.intrinsics)
     except CamsmoothError as exc:
@@ -192,10 +194,11 @@ def run(args: argparse.Namespace) -> int:
         if size is None:
             raise CamsmoothError(f"{args.input}: no readable image") from None
         camera = read_intrinsics(args.intrinsics, image_size=size)
-    with executor_from_spec(args.executor, args.workers) as ex:
+    workers = None if args.workers == "auto" else args.workers  # None: one per core
+    with executor_from_spec(args.executor, workers) as ex:
         result = detect_trajectory(
             source, camera, layout, detector=detector, executor=ex,
-            workers=args.workers if ex is None else None, progress=not args.no_progress,
+            workers=workers if ex is None else None, progress=progress(args),
             total=len(source) or None, disambiguation=args.disambiguation,
             rotation_rate=math.radians(args.rotation_rate), speed=args.speed,
             sigma_px=args.sigma_px or None, reject_px=args.reject_px,
@@ -203,6 +206,7 @@ def run(args: argparse.Namespace) -> int:
     s = result.summary
     if "tag_id" in s:
         layout = layouts.Layout.single(s["tag_id"], args.tag_size, detector.family)
+    if "tag_id" in s and not args.quiet:
         print(f"--tag-id auto: tag {s['tag_id']}, the one seen in the most frames", file=sys.stderr)
     header = (f"camsmooth detect {args.input}: {s['posed']} of {s['frames']} frames posed, "
               f"{s['gaps']} gaps; layout {layout.name}; world_from_cam")
@@ -210,7 +214,7 @@ def run(args: argparse.Namespace) -> int:
         write(result.trajectory, args.output, format=fmt, header=header)
     else:
         write(result.trajectory, args.output, format=fmt)
-    if "intrinsics" in s:
+    if "intrinsics" in s and not args.quiet:
         print(_calibration_line(s["intrinsics"], camera), file=sys.stderr)
     if args.intrinsics_out:
         write_intrinsics(result.trajectory.cameras[0], args.intrinsics_out)

@@ -11,6 +11,7 @@ from camsmooth.cli.common import (
     add_force,
     add_help,
     add_parser,
+    add_quiet,
     claim_outputs,
     nonnegative_float,
     positive_float,
@@ -57,6 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "trajectory map coloured by the APE (FILE.map.png) and the APE/RPE "
                    "statistics (FILE.stats.png)")
     add_force(g)
+    add_quiet(g, shows_progress=False, has_json=True)
     g = p.add_argument_group("association")
     g.add_argument("--max-diff", "--t_max_diff", type=nonnegative_float, default=0.01, metavar="S",
                    help="seconds: largest time difference for nearest association")
@@ -138,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
         plot_stats(report, plots["stats"], relation=args.relation)
     if args.json:
         print(json.dumps(d, indent=2))
-    else:
+    elif not args.quiet:
         _print_table(d, args.relation)
     return 0
 

@@ -9,12 +9,17 @@ from typing import TYPE_CHECKING
 import camsmooth
 from camsmooth.cli.common import (
     add_force,
+    add_fps,
     add_help,
+    add_no_progress,
     add_parser,
+    add_quiet,
+    add_workers,
     claim_outputs,
     nonnegative_float,
     positive_float,
     positive_int,
+    progress,
 )
 from camsmooth.cli.input_options import add_input_arguments, input_format, input_options
 from camsmooth.errors import CamsmoothError
@@ -26,6 +31,9 @@ if TYPE_CHECKING:
     from camsmooth.flythrough import Flythrough
 
 MAX_LEVEL_S = 1e6  # a smoothing time scale beyond eleven days smooths nothing more
+# --workers auto: one process below this many inputs. A spawned worker takes about a second
+# to start (numpy, scipy); a smoothing fit of a few hundred poses takes less.
+AUTO_BATCH_MIN = 8
 
 DESCRIPTION = """\
 Fit a smooth camera path to the poses in INPUT and write it, sampled, to OUTPUT.
@@ -76,8 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     when.add_argument("--frames", type=positive_int, metavar="N",
                       help="N frames evenly from the first to the last key time, both included "
                       "(default: one frame per input pose, at its time)")
-    when.add_argument("--fps", type=positive_float, metavar="F",
-                      help="F frames per second: one every 1/F seconds (default: the input's own times)")
+    add_fps(when, "of the output: a frame every 1/F seconds (default: the input's own times)")
     g.add_argument("--duration", type=positive_float, metavar="S",
                    help="seconds: the output clock runs from 0 to S over the whole path, with --fps "
                    "or --frames (default: the input's own clock)")
@@ -92,8 +99,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="re-time the frames to constant speed along the path: of the rotation, the "
                    "position, or both weighed by --length-scale (default: off; given alone: both)")
     add_force(g)
-    g.add_argument("-q", "--quiet", action="store_true",
-                   help="print nothing but errors (no summary, no progress)")
+    add_quiet(g)
 
     g = p.add_argument_group("sampling")
     g.add_argument("--length-scale", type=positive_float, metavar="M",
@@ -130,11 +136,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_input_arguments(p)
     _add_extension_options(p)
     g = p.add_argument_group("many trajectories (INPUT a glob or a folder)")
-    g.add_argument("--workers", type=positive_int, default=1, metavar="N",
-                   help="processes fitting at once (default 1: all in this one)")
+    add_workers(g, "fitting", f"one below {AUTO_BATCH_MIN} inputs, else one per core")
     g.add_argument("--executor", default=None, metavar="SPEC",
                    help="where the fits run: process (default: local processes) or dask://HOST:PORT "
                    "(a dask.distributed scheduler)")
+    add_no_progress(g)
     p.set_defaults(func=run)
 
 
@@ -182,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
     batch = camsmooth.io.batch_inputs(args.input)
     if batch is not None:
         return _run_batch(args, batch, fit_options)
-    if args.workers != 1 or args.executor is not None:
+    if args.workers != "auto" or args.executor is not None:
         raise CamsmoothError("--workers and --executor are for many trajectories (INPUT a glob or a folder)")
     fmt = args.format or camsmooth.io.guess_write_format(args.output)
     claim_outputs(args.force, ("-o",) if fmt == "colmap" else (), **{"-o": args.output})  # before the work
@@ -292,7 +298,7 @@ def _run_batch(args: argparse.Namespace, inputs: list, fit_options: dict) -> int
     from pathlib import Path
 
     from camsmooth.io.atomic import atomic_dir
-    from camsmooth.parallel import executor_from_spec
+    from camsmooth.parallel import default_workers, executor_from_spec
 
     fmt = args.format or "tum"
     if fmt not in BATCH_SUFFIXES:
@@ -308,9 +314,12 @@ def _run_batch(args: argparse.Namespace, inputs: list, fit_options: dict) -> int
     claim_outputs(args.force, ("-o",), **{"-o": args.output})
     # all read first: a bad file is one line before any work
     trajectories = [camsmooth.read(f, format=args.input_format, **_read_options(args, f)) for f in inputs]
-    with executor_from_spec(args.executor, args.workers) as executor:
-        paths = camsmooth.fit_many(trajectories, executor=executor, workers=args.workers,
-                                   progress=not args.quiet, **fit_options)
+    workers = args.workers
+    if workers == "auto":
+        workers = 1 if len(inputs) < AUTO_BATCH_MIN else min(default_workers(), len(inputs))
+    with executor_from_spec(args.executor, workers) as executor:
+        paths = camsmooth.fit_many(trajectories, executor=executor, workers=workers,
+                                   progress=progress(args), **fit_options)
     with atomic_dir(args.output, force=args.force) as tmp:
         for name, traj, path in zip(names, trajectories, paths):
             out = _sample(path, traj, args)

@@ -7,15 +7,18 @@ import argparse
 from pathlib import Path
 
 from camsmooth.cli.common import (
-    NO_PROGRESS_HELP,
     add_force,
+    add_fps,
     add_help,
+    add_no_progress,
     add_parser,
+    add_quiet,
+    add_size,
+    add_workers,
     bounded_int,
     claim_outputs,
-    image_size,
     positive_float,
-    positive_int,
+    progress,
     vec3,
 )
 from camsmooth.errors import CamsmoothError
@@ -25,12 +28,6 @@ VIEW_HELP = (
     "follow: through the path's own cameras (the fly-through; needs points); "
     "fixed: from --eye towards --target"
 )
-
-
-def workers(text: str) -> int | str:
-    if text == "auto":
-        return text
-    return positive_int(text)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -55,15 +52,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--points", metavar="POINTS",
                    help="scene points: a .ply file or a COLMAP model folder (default: PATH's "
                    "own points when PATH is a COLMAP model)")
-    g.add_argument("--size", type=image_size, metavar="WxH",
-                   help="output size in pixels (default 1280x720; follow: the path's camera)")
+    add_size(g, "output size", unless_given="1280x720; follow: the path's camera")
     g.add_argument("--frames", type=bounded_int(100_000, "frames"), metavar="N",
                    help="frames to render (default: orbit/top/fixed 120, follow every pose)")
-    g.add_argument("--fps", type=positive_float, default=30.0, metavar="F",
-                   help="video frames per second (default 30)")
+    add_fps(g, "of the video", default=30.0)
     g.add_argument("--time", type=float, metavar="SEC",
                    help="for a PNG still: seconds after the path's start (default: the middle)")
     add_force(g)
+    add_quiet(g)
     g = p.add_argument_group("the view")
     g.add_argument("--eye", type=vec3, metavar="X,Y,Z",
                    help="camera position for --view fixed, world metres (needed there)")
@@ -87,10 +83,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--title", help="text at the top right of every frame (default: the view; "
                    "'' for none)")
     g = p.add_argument_group("performance")
-    g.add_argument("--workers", type=workers, default="auto", metavar="N|auto",
-                   help="render processes (default auto: 1 below 4 cores, where a second "
-                   "process was measured not to help; else one per two cores, at most 4)")
-    g.add_argument("--no-progress", action="store_true", help=NO_PROGRESS_HELP)
+    add_workers(g, "render", "1 below 4 cores or 60 frames, where a second process was measured "
+                "not to help; else one per two cores, at most 4")
+    add_no_progress(g)
     p.set_defaults(func=run)
 
 
@@ -117,9 +112,11 @@ def run(args: argparse.Namespace) -> int:
     if args.output.lower().endswith(".rrd"):  # a rerun recording instead of a render
         from camsmooth.preview import record
 
-        print(record(traj, args.output, reference=_read(args.reference), raw=_read(args.raw),
-                     keys=_read(args.keys), points=points, up=args.up, frustum_every=args.frustum_every,
-                     point_size=args.point_size).summary())
+        recorded = record(traj, args.output, reference=_read(args.reference), raw=_read(args.raw),
+                          keys=_read(args.keys), points=points, up=args.up,
+                          frustum_every=args.frustum_every, point_size=args.point_size)
+        if not args.quiet:
+            print(recorded.summary())
         return 0
     w, h = args.size if args.size else (None, None)
     result = preview(
@@ -145,8 +142,10 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         point_size=args.point_size,
         title=args.title,
-        progress=not args.no_progress,
+        progress=progress(args),
     )
+    if args.quiet:
+        return 0
     print(
         f"wrote {result.path} ({result.frames} frame{'s' if result.frames != 1 else ''}, "
         f"{result.width}x{result.height}, {result.seconds:.1f} s, {result.workers} process"

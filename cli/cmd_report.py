@@ -5,15 +5,17 @@ from __future__ import annotations
 import argparse
 
 from camsmooth.cli.common import (
-    NO_PROGRESS_HELP,
     add_force,
+    add_fps,
     add_help,
+    add_no_progress,
     add_parser,
+    add_quiet,
+    add_size,
     claim_outputs,
-    image_size,
     nonnegative_float,
-    positive_float,
     positive_int,
+    progress,
 )
 
 
@@ -43,13 +45,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="scene points to draw (default: the input's own, for a COLMAP model)")
     g.add_argument("--frustum-every", type=positive_int, default=None, metavar="K",
                    help="a camera frustum every K-th frame in the 3D view (default: about 40 in all)")
-    g.add_argument("--size", type=image_size, default=(960, 540), metavar="WxH",
-                   help="preview size in pixels")
-    g.add_argument("--fps", type=positive_float, default=30.0, metavar="F",
-                   help="frames per second of the fly-through and the videos")
+    add_size(g, "preview size", default=(960, 540))
+    add_fps(g, "of the fly-through and the videos", default=30.0)
     g.add_argument("--no-video", action="store_true", help="render stills only (faster)")
-    g.add_argument("--no-progress", action="store_true", help=NO_PROGRESS_HELP)
+    add_no_progress(g)
     add_force(p)
+    add_quiet(p)
     p.set_defaults(func=run)
 
 
@@ -60,8 +61,10 @@ def run(args: argparse.Namespace) -> int:
     res = build_report(
         args.input, args.output, reference=args.reference, points=args.points, alignment=args.align,
         max_diff=args.max_diff, fps=args.fps, size=args.size, frustum_every=args.frustum_every,
-        video=not args.no_video, progress=not args.no_progress, force=args.force,
+        video=not args.no_video, progress=progress(args), force=args.force,
     )
+    if args.quiet:
+        return 0
     print()
     for line in res.summary:
         print(line)

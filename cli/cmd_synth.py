@@ -6,13 +6,19 @@ import argparse
 import json
 
 from camsmooth.cli.common import (
-    NO_PROGRESS_HELP,
+    add_fps,
     add_help,
+    add_no_progress,
     add_parser,
+    add_quiet,
+    add_size,
+    add_size_sides,
     bounded_int,
     nonnegative_float,
     positive_float,
     positive_int,
+    progress,
+    size_of,
 )
 from camsmooth.errors import CamsmoothError
 from camsmooth.vocabulary import SCENE_NAMES
@@ -71,7 +77,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help="number of frames (default: --duration times --fps)")
     length.add_argument("--duration", type=positive_float, metavar="S",
                         help="length in seconds (default 10 when --frames is not given)")
-    g.add_argument("--fps", type=positive_float, default=30.0, metavar="F", help="frames per second")
+    add_fps(g, "of the scene", default=30.0)
     g.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (scene and noise)")
     noise = {flag: (field, default, text) for flag, field, default, text in NOISE_FLAGS}
     for flag in MAIN_NOISE:
@@ -81,9 +87,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--no-colmap", action="store_true", help="skip the COLMAP model sparse/0")
     g.add_argument("--force", action="store_true",
                    help="replace DIR even when it is a non-empty folder without scene.json")
+    add_quiet(g, has_json=True)
     c = p.add_argument_group("camera")
-    c.add_argument("--width", type=positive_int, default=1280, metavar="PX", help="image width in pixels")
-    c.add_argument("--height", type=positive_int, default=720, metavar="PX", help="image height in pixels")
+    add_size(c, "image size", default=(1280, 720))
+    add_size_sides(c)  # the old --width PX, --height PX
     c.add_argument("--fov", type=positive_float, default=60.0, metavar="DEG",
                    help="vertical field of view in degrees (below 180)")
     c.add_argument("--points", type=bounded_int(10_000_000, "points"), default=20000, metavar="N",
@@ -110,7 +117,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     o = p.add_argument_group("output details")
     o.add_argument("--json", action="store_true",
                    help="print scene.json to stdout (instead of the one-line summary)")
-    o.add_argument("--no-progress", action="store_true", help=NO_PROGRESS_HELP)
+    add_no_progress(o)
     p.set_defaults(func=run)
 
 
@@ -134,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         raise CamsmoothError(f"--gaps must be >= 0, got {args.gaps}")
     if not args.fov < 180:
         raise CamsmoothError(f"--fov must be below 180 degrees, got {args.fov}")
-    camera = Camera.from_fov(args.width, args.height, args.fov)
+    camera = Camera.from_fov(*size_of(args), args.fov)
     scene = make_scene(args.scene, fps=args.fps, frames=args.frames, duration=args.duration,
                        seed=args.seed, camera=camera, n_points=args.points)
     model = NoiseModel(gaps=args.gaps, **{field: getattr(args, flag.lstrip("-").replace("-", "_"))
@@ -144,14 +151,14 @@ def run(args: argparse.Namespace) -> int:
     images = None
     if args.images:
         images = {"layout_path": args.layout, "blur_px": args.blur, "noise_std": args.image_noise,
-                  "progress": not args.no_progress}
+                  "progress": progress(args)}
     info = write_scene_dir(args.output, scene, noisy, colmap=not args.no_colmap,
                            max_observations=args.max_observations,
                            pixel_noise_px=args.pixel_noise, images=images, force=args.force,
-                           progress=not args.no_progress)
+                           progress=progress(args))
     if args.json:
         print(json.dumps(info, indent=2))
-    else:
+    elif not args.quiet:
         c = info["counts"]
         print(f"{args.output}: {scene.name}, {c['frames']} frames at {args.fps:g} fps "
               f"({c['kept']} observed, {c['dropped']} dropped, {c['outliers']} outliers, "

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from camsmooth.cli.common import positive_float, positive_int
+from camsmooth.cli.common import add_input_fps, positive_float, positive_int
 from camsmooth.errors import CamsmoothError
 
 __all__ = ["add_import_arguments", "import_options"]
@@ -25,8 +25,7 @@ def add_import_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--time-from-name", action="store_true",
                    help="times in seconds from the last number in each image name "
                    "(e.g. 5.106.png)")
-    g.add_argument("--input-fps", type=positive_float, default=None, metavar="F",
-                   help="key times index / F seconds when the input has no times (default 30; KITTI: 10)")
+    add_input_fps(g, "COLMAP, transforms.json, ns-export cameras: default 30; KITTI: 10")
     g.add_argument("--camera", type=positive_int, default=None, metavar="ID",
                    help="import the images of this COLMAP camera id (default: each rig's "
                    "first sensor)")

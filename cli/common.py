@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import copy
 import math
-from typing import Any
+from typing import Any, NoReturn
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -29,6 +30,30 @@ class HelpFormatter(argparse.HelpFormatter):
         if "\n" in text:
             return "".join(indent + line for line in text.splitlines(keepends=True))
         return super()._fill_text(text, width, indent)
+
+
+class Parser(argparse.ArgumentParser):
+    """The parser of ``camsmooth`` and, through ``add_subparsers``, of every subcommand.
+
+    A mistake on the command line is one line and a hint, ``camsmooth fit: error: argument
+    --fps: expected a positive number, got 'x'; see camsmooth fit --help``, exit status 2,
+    instead of argparse's usage block. An unknown option is reported by the subcommand it was
+    given to (argparse's own check runs on the top-level parser, which knows no options)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}; see {self.prog} --help\n")
+
+    def parse_args(self, args: Any = None, namespace: Any = None) -> argparse.Namespace:  # type: ignore[override]
+        ns, extras = self.parse_known_args(args, namespace)
+        if extras:
+            (self._chosen_subcommand(ns) or self).error(f"unrecognized arguments: {' '.join(extras)}")
+        return ns
+
+    def _chosen_subcommand(self, ns: argparse.Namespace) -> argparse.ArgumentParser | None:
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                return action.choices.get(getattr(ns, action.dest, None) or "")
+        return None
 
 
 def _shown(value: object) -> str:
@@ -146,8 +171,9 @@ def add_force(parser: argparse.ArgumentParser) -> None:
 
 def claim_outputs(force: bool, folders: tuple[str, ...] = (), **paths: object) -> None:
     """Before any work: refuse outputs that collide (see :func:`distinct_outputs`) and outputs
-    that would replace what camsmooth did not write, unless ``force``. ``paths`` maps each
-    flag to its file; the flags in ``folders`` name folder outputs."""
+    that would replace what camsmooth did not write, unless ``force`` (ownership is per file,
+    a folder is camsmooth's only when every file in it is: :mod:`camsmooth.io.ownership`).
+    ``paths`` maps each flag to its file; the flags in ``folders`` name folder outputs."""
     from camsmooth.io.atomic import check_dir_target, check_file_target
 
     distinct_outputs(**paths)
@@ -166,3 +192,124 @@ def bounded_int(high: int, what: str):  # noqa: ANN201 - an argparse type
         return v
 
     return parse
+
+
+# -- one vocabulary: the options several commands share, each defined once here -------------
+# One name means one thing in every command (tests/test_cli_vocabulary.py checks every
+# subcommand's actions against these definitions):
+#   --size WxH         pixel size of an image the command makes (renders, videos, a synthetic camera)
+#   --fps F            frames per second of what is written (output frames, videos, a synthetic scene)
+#   --input-fps F      frames per second assumed for input without times: frame i at i / F seconds
+#   -q, --quiet        nothing but errors: no summary, no progress, no warnings (--json, where a
+#                      command has it, still prints what it was asked for)
+#   --no-progress      no progress, the rest as usual
+#   --workers N|auto   processes; auto (the default in every command) as many as help, which
+#                      each command's help says
+# Older spellings (fit's --resolution, synth's --width/--height, detect's --fps for its input
+# rate) still parse, as hidden actions on the same destination: an error names the flag the
+# user typed, and --help shows one name.
+
+SHARED = "camsmooth_shared"  # set on an action made here: the shared option it is (e.g. "--size")
+HIDDEN_ALIAS = "camsmooth_alias_of"  # set on a hidden action: the shown flag it is an old name of
+
+
+def _shared(action: argparse.Action, name: str) -> argparse.Action:
+    setattr(action, SHARED, name)
+    return action
+
+
+def add_alias(group: argparse._ActionsContainer, action: argparse.Action, *flags: str) -> None:
+    """``flags``: old spellings of ``action``, parsed the same way into the same destination
+    and not shown in ``--help`` (the copy keeps the action's marks, :data:`SHARED`)."""
+    alias = copy.copy(action)
+    alias.option_strings = list(flags)
+    alias.help = argparse.SUPPRESS
+    alias.default = argparse.SUPPRESS  # the shown action sets the default
+    alias.required = False
+    setattr(alias, HIDDEN_ALIAS, action.option_strings[-1])
+    group._add_action(alias)
+
+
+def add_size(group: argparse._ActionsContainer, what: str, default: tuple[int, int] | None = None,
+             unless_given: str | None = None, old: tuple[str, ...] = ()) -> argparse.Action:
+    """``--size WxH``: the pixel size of ``what``, ``default`` (or, where that is ``None``,
+    ``unless_given`` says in words what is used); ``old``: hidden old names."""
+    action = group.add_argument("--size", type=image_size, default=default, metavar="WxH",
+                                help=f"{what} in pixels, WIDTHxHEIGHT"
+                                + (f" (default: {unless_given})" if unless_given else ""))
+    _shared(action, "--size")
+    if old:
+        add_alias(group, action, *old)
+    return action
+
+
+def add_size_sides(group: argparse._ActionsContainer) -> None:
+    """The hidden ``--width PX`` and ``--height PX`` that set one side of ``--size``
+    (:func:`size_of` puts them together)."""
+    for side in ("width", "height"):
+        action = group.add_argument(f"--{side}", type=bounded_int(MAX_IMAGE_SIDE, "pixels"), default=None,
+                                    help=argparse.SUPPRESS)
+        setattr(action, HIDDEN_ALIAS, "--size")
+        _shared(action, "--size")
+
+
+def size_of(args: argparse.Namespace) -> tuple[int, int]:
+    """``--size``, with a side given by the old ``--width`` or ``--height`` in its place."""
+    w, h = args.size
+    width, height = getattr(args, "width", None), getattr(args, "height", None)
+    return (width or w, height or h)
+
+
+def add_fps(group: argparse._ActionsContainer, what: str, default: float | None = None) -> argparse.Action:
+    """``--fps F``: frames per second of what the command writes (``what``)."""
+    action = group.add_argument("--fps", type=positive_float, default=default, metavar="F",
+                                help=f"frames per second {what}")
+    return _shared(action, "--fps")
+
+
+def add_input_fps(group: argparse._ActionsContainer, what: str, old: tuple[str, ...] = ()) -> argparse.Action:
+    """``--input-fps F``: the rate of an input without times, frame ``i`` at ``i / F`` seconds."""
+    action = group.add_argument("--input-fps", type=positive_float, default=None, metavar="F",
+                                help=f"input frames per second, for input without times: frame i at "
+                                f"i / F seconds ({what})")
+    _shared(action, "--input-fps")
+    if old:
+        add_alias(group, action, *old)
+    return action
+
+
+def add_quiet(group: argparse._ActionsContainer, shows_progress: bool = True,
+              has_json: bool = False) -> argparse.Action:
+    """``-q, --quiet``: nothing but errors (``shows_progress``: the command has progress to
+    silence; ``has_json``: its ``--json`` output is still printed, it was asked for).
+    ``camsmooth.cli.main`` silences the warnings."""
+    silenced = ("no summary", *(("no progress",) if shows_progress else ()), "no warnings")
+    text = f"print nothing but errors: {', '.join(silenced)}"
+    action = group.add_argument("-q", "--quiet", action="store_true",
+                                help=text + ("; --json still prints its JSON" if has_json else ""))
+    return _shared(action, "--quiet")
+
+
+def add_no_progress(group: argparse._ActionsContainer) -> argparse.Action:
+    """``--no-progress`` (see :data:`NO_PROGRESS_HELP`)."""
+    return _shared(group.add_argument("--no-progress", action="store_true", help=NO_PROGRESS_HELP),
+                   "--no-progress")
+
+
+def progress(args: argparse.Namespace) -> bool:
+    """Whether the command shows progress: neither ``--quiet`` nor ``--no-progress``."""
+    return not (getattr(args, "quiet", False) or getattr(args, "no_progress", False))
+
+
+def workers(text: str) -> int | str:
+    """``N`` (a positive integer) or ``auto``, for argparse ``type=``."""
+    if text == "auto":
+        return text
+    return positive_int(text)
+
+
+def add_workers(group: argparse._ActionsContainer, what: str, auto: str) -> argparse.Action:
+    """``--workers N|auto``: ``what`` processes; ``auto`` (the default) says how many auto is."""
+    action = group.add_argument("--workers", type=workers, default="auto", metavar="N|auto",
+                                help=f"{what} processes (default auto: {auto})")
+    return _shared(action, "--workers")

@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING, Any
 
-from camsmooth.cli.common import positive_float, vec3
+from camsmooth.cli.common import add_size, positive_float, vec3
 from camsmooth.errors import CamsmoothError
 
 if TYPE_CHECKING:
@@ -24,18 +24,6 @@ if TYPE_CHECKING:
     from camsmooth.trajectory import Trajectory
 
 __all__ = ["add_export_arguments", "export_options"]
-
-
-def resolution(text: str) -> tuple[int, int]:
-    """``'1920x1080'`` -> ``(1920, 1080)``, for argparse ``type=``."""
-    try:
-        w, h = (int(v) for v in text.lower().replace(",", "x").split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected WIDTHxHEIGHT, e.g. 1920x1080, got {text!r}") from None
-    if w <= 0 or h <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive WIDTHxHEIGHT, got {text!r}")
-    return w, h
 
 
 def fov_degrees(text: str) -> float:
@@ -56,8 +44,7 @@ def add_export_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--fov", type=fov_degrees, default=None, metavar="DEG",
                    help="render camera vertical field of view in degrees (default: the input "
                    "camera's)")
-    g.add_argument("--resolution", type=resolution, default=None, metavar="WxH",
-                   help="render size in pixels (default: the input camera's)")
+    add_size(g, "render size", unless_given="the input camera's", old=("--resolution",))
     g = parser.add_argument_group("nerfstudio / COLMAP output")
     g.add_argument("--transforms", default=None, metavar="FILE",
                    help="the transforms.json the model was trained from (its applied_transform "
@@ -89,7 +76,7 @@ def export_options(
 
     fmt = args.format or guess_write_format(args.output)
     shaping = Flythrough.for_path(path, source=source, level=args.level_horizon, up=args.up,
-                                  fov=args.fov, resolution=args.resolution)
+                                  fov=args.fov, resolution=args.size)
     if args.up is not None and not args.level_horizon:
         raise CamsmoothError("--up applies to --level-horizon")
     chain = args.nerfstudio_chain

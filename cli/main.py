@@ -9,6 +9,7 @@ import warnings
 from collections.abc import Sequence
 
 from camsmooth.cli import cmd_demo, cmd_detect, cmd_eval, cmd_fit, cmd_preview, cmd_report, cmd_synth
+from camsmooth.cli.common import Parser
 from camsmooth.errors import CamsmoothError
 
 SUBCOMMANDS = (cmd_fit, cmd_detect, cmd_synth, cmd_eval, cmd_preview, cmd_report, cmd_demo)
@@ -20,7 +21,7 @@ on the command line.  Run 'camsmooth COMMAND --help' for each command."""
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(  # every subcommand's parser is one too: a mistake is one line and a hint
         prog="camsmooth",
         description="Smooth camera trajectories: import COLMAP or AprilTag poses, fit Shoemake "
         "spherical Bezier paths, sample fly-throughs, evaluate and preview them.",
@@ -115,7 +116,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     warnings.showwarning = _show_warning
     saved = _install_signal_handlers()
     try:
-        result = args.func(args)
+        with warnings.catch_warnings():
+            if getattr(args, "quiet", False):  # -q: nothing but errors
+                warnings.simplefilter("ignore")
+            result = args.func(args)
     except CamsmoothError as exc:
         print(f"camsmooth {args.command}: error: {as_flags(str(exc))}", file=sys.stderr)
         return 1

@@ -8,7 +8,7 @@ import re
 
 import pytest
 
-from camsmooth.cli.common import HelpFormatter
+from camsmooth.cli.common import HIDDEN_ALIAS, HelpFormatter
 from camsmooth.cli.main import build_parser
 
 # The option names of each command before its options were grouped: scripts use them.
@@ -17,21 +17,25 @@ OPTIONS = {
     "--duration --ease --end --exact --executor --force --format --fov --fps --frames --input-format "
     "--input-fps --keys --length-scale --level-horizon --nerfstudio-chain --ns-config --order --output "
     "--position-tangents --quiet --resolution --smooth --smooth-frame --strict --tf --time-from-name "
-    "--times --tolerance --topic --tour-angle-weight --transforms --up --workers -o -q",
+    "--times --tolerance --topic --tour-angle-weight --transforms --up --workers -o -q "
+    "--size --no-progress",
     "detect": "--decimate --detector --diagnostics --disambiguation --executor --family --force --format "
     "--fps --intrinsics --intrinsics-out --layout --no-progress --output --refine --refine-intrinsics "
-    "--reject-px --rotation-rate --sigma-px --speed --tag-id --tag-size --time-from-name --workers -o",
+    "--reject-px --rotation-rate --sigma-px --speed --tag-id --tag-size --time-from-name --workers -o "
+    "--input-fps --quiet -q",
     "synth": "--blur --drop --duration --force --fov --fps --frames --gap-length --gaps --height "
     "--image-noise --images --json --layout --max-observations --no-colmap --noise-seed --outlier-pos "
     "--outlier-rot --outliers --output --pixel-noise --planar-flip-angle --planar-flips --points "
-    "--pos-noise --rot-noise --seed --sign-flips --time-jitter --width -o",
+    "--pos-noise --rot-noise --seed --sign-flips --time-jitter --width -o "
+    "--size --no-progress --quiet -q",
     "eval": "--align --align_origin_umeyama --all-pairs --associate --correct_scale --delta --delta-unit "
     "--delta_unit --duplicates --force --json --keys --max-diff --max-gap --offset --output --plot "
-    "--plot-mode --plot_mode --reference --strict --t_max_diff --t_offset -a -o -r -s",
+    "--plot-mode --plot_mode --reference --strict --t_max_diff --t_offset -a -o -r -s --quiet -q",
     "preview": "--color-by --elevation --eye --force --fps --frames --frustum-every --keys --no-progress "
     "--output --point-size --points --raw --reference --sheet --size --target --time --title --up "
-    "--view --workers -o",
-    "demo": "--duration --fps --no-progress --orbit-frames --output --scene --scene-points --seed --size -o",
+    "--view --workers -o --quiet -q",
+    "demo": "--duration --fps --no-progress --orbit-frames --output --scene --scene-points --seed --size -o "
+    "--quiet -q",
 }
 GROUPED = ("fit", "synth", "detect", "eval", "preview")
 
@@ -79,8 +83,20 @@ def test_no_help_shows_an_empty_default(commands):
 def test_every_option_and_argument_is_explained(commands):
     missing = [f"{name} {'/'.join(a.option_strings) or a.dest}"
                for name, parser in commands.items() for a in parser._actions
-               if not (a.help or "").strip() or a.help == argparse.SUPPRESS]
+               if not hasattr(a, HIDDEN_ALIAS)
+               and (not (a.help or "").strip() or a.help == argparse.SUPPRESS)]
     assert not missing, missing
+
+
+def test_hidden_aliases_are_hidden_and_name_a_shown_option(commands):
+    for name, parser in commands.items():
+        shown = {o for a in parser._actions if a.help != argparse.SUPPRESS for o in a.option_strings}
+        text = parser.format_help()
+        for a in parser._actions:
+            if hasattr(a, HIDDEN_ALIAS):
+                assert a.help == argparse.SUPPRESS and getattr(a, HIDDEN_ALIAS) in shown, (name, a)
+                assert not any(re.search(rf"(^|[\s\[,]){re.escape(o)}\b", text) for o in a.option_strings), \
+                    (name, a.option_strings)
 
 
 @pytest.mark.parametrize("name", sorted(OPTIONS))
@@ -96,7 +112,8 @@ def test_the_options_that_matter_come_first(commands, name):
     assert first.title == "main options"
     flags = {o for a in first._group_actions for o in a.option_strings}
     assert {"-h", "-o"} <= flags
-    assert 8 <= len(first._group_actions) <= 14, [a.dest for a in first._group_actions]
+    shown = [a for a in first._group_actions if a.help != argparse.SUPPRESS]
+    assert 8 <= len(shown) <= 14, [a.dest for a in shown]
     assert len(groups) >= 3, [g.title for g in groups]
     help_text = parser.format_help()
     assert help_text.index("main options:") < min(help_text.index(f"\n{g.title}:") for g in groups[1:])
@@ -111,7 +128,7 @@ def test_the_reported_options(commands):
                      r"unit of --delta", ev)
     assert "(default: frames)" in ev
     synth = _flat(commands["synth"].format_help())
-    assert "--fps F frames per second (default: 30)" in synth
+    assert "--fps F frames per second of the scene (default: 30)" in synth
     assert "--duration S length in seconds (default 10 when --frames is not given)" in synth
     assert "(default: None)" not in synth
 
