@@ -264,6 +264,69 @@ class Trajectory:
     ``repeated_rows`` (:class:`RepeatedRows`, the rows dropped for a repeated stamp) and
     ``import_report`` (a :class:`camsmooth.io.reports.ImportReport`): both describe the file
     as read, so :meth:`select` and :meth:`replace` keep them as they are.
+
+    Parameters
+    ----------
+    times : array_like of float, shape (N,)
+        Seconds after ``time_origin``, strictly increasing.
+    quaternions : array_like of float, shape (N, 4)
+        World_from_cam rotations ``(w, x, y, z)``, Hamilton product; normalised here.
+    positions : array_like of float, shape (N, 3)
+        Camera centres in the world (metres, or the source's unit).
+    names : sequence of str, optional
+        One name per pose (an image file name, for instance).
+    cameras : Camera or sequence of Camera, optional
+        The intrinsics: one for every pose, or one per pose.
+    metadata : dict, optional
+        Free-form, JSON-serialisable facts (``source``, ``format``, ...).
+    time_origin : TimeOrigin, optional
+        The absolute time of ``t = 0``; default zero (``times`` are absolute).
+    points : PointCloud, optional
+        The scene's points in the poses' world.
+    image_ids : sequence of int, optional
+        The source's image id per pose.
+    repeated_rows : RepeatedRows, optional
+        The rows a reader dropped for a repeated stamp.
+    import_report : ImportReport, optional
+        What an import found in the file.
+
+    Raises
+    ------
+    CamsmoothError
+        Lengths that disagree; a NaN or infinite value; times that do not increase
+        strictly; a zero quaternion; ``names``, ``cameras`` or ``image_ids`` not one per pose.
+
+    Examples
+    --------
+    Three poses 0.1 s apart: the camera turns a quarter turn about z by the last one (the
+    first quaternion is given unnormalised):
+
+    >>> import numpy as np
+    >>> from camsmooth import Camera, Trajectory
+    >>> s = np.sqrt(0.5)
+    >>> traj = Trajectory([0.0, 0.1, 0.2],
+    ...                   [[2.0, 0, 0, 0], [np.cos(np.pi / 8), 0, 0, np.sin(np.pi / 8)], [s, 0, 0, s]],
+    ...                   [[0.0, 0, 0], [0.5, 0, 0], [1.0, 0, 0]],
+    ...                   cameras=Camera(640, 480, 500.0, 500.0, 319.5, 239.5))
+    >>> traj
+    Trajectory(3 poses, t=[0, 0.2] s, cameras=yes)
+    >>> traj.quaternions[0].tolist()
+    [1.0, 0.0, 0.0, 0.0]
+    >>> (traj.rotation_matrices()[2].round(6) + 0.0).tolist()  # R_wc: camera x is world y
+    [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    >>> traj.select([0, 2]).times.tolist()
+    [0.0, 0.2]
+
+    Times on an absolute clock stay small beside an exact origin:
+
+    >>> from camsmooth import TimeOrigin
+    >>> stamped = traj.replace(time_origin=TimeOrigin(nanoseconds=1403636579763555584))
+    >>> stamped.time_origin.absolute_nanoseconds(stamped.times).tolist()
+    [1403636579763555584, 1403636579863555584, 1403636579963555584]
+    >>> Trajectory([0.0, 0.1, 0.1], np.tile([1.0, 0, 0, 0], (3, 1)), np.zeros((3, 3)))
+    Traceback (most recent call last):
+    ...
+    camsmooth.errors.CamsmoothError: times must increase strictly: frame 2 has t=0.1 after t=0.1
     """
 
     times: NDArray[np.float64]

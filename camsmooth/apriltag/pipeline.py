@@ -159,6 +159,79 @@ def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *
     trajectory and the summary's ``intrinsics``, the given one stays where the views do not
     constrain it. Unreadable frames are warned about and counted; raises
     :class:`CamsmoothError` when no frame has a known tag.
+
+    Parameters
+    ----------
+    frames : iterable of Frame
+        The images in order, each with its index, name, time (seconds) and pixels (encoded
+        bytes or a grey or colour array); read lazily (:mod:`.sources` makes them from a
+        folder, a glob or a video).
+    camera : Camera
+        The intrinsics the images were taken with (their size must match).
+    layout : Layout
+        Where each tag is in the world (metres), and their family.
+    detector : TagDetector, optional
+        Default: OpenCV's detector for the layout's family.
+    executor : concurrent.futures.Executor, optional
+        Where the frames are processed; ``None``: ``workers`` processes.
+    workers : int, optional
+        Processes without an ``executor`` (default: all cores; 1: all in this one).
+    progress : bool, default True
+        Show a progress bar (on stderr).
+    total : int, optional
+        The number of frames, for the progress bar.
+    disambiguation : {"path", "frame"}, default "path"
+        How each frame's two planar solutions are chosen, as above.
+    rotation_rate : float, default 1.0
+        Radians per second of expected rotation (``path``).
+    speed : float, default 1.0
+        Metres per second of expected motion (``path``).
+    sigma_px : float, optional
+        The corner noise (pixels) the path weighs against motion; default from the data.
+    reject_px : float, default 4.0
+        The per-tag RMS corner error (pixels) above which a tag disagrees with a pose and
+        is rejected.
+    refine_intrinsics : {"none", "focal", "pinhole", "radial"}, default "none"
+        What to refine of ``camera`` from the sequence, as above.
+    single_tag : bool, default False
+        Take the most seen tag as the world, as above.
+
+    Returns
+    -------
+    DetectionResult
+        The ``trajectory`` (world_from_cam in the layout's world, one pose per frame with a
+        known tag), one diagnostics record per input frame (``frames``) and a ``summary``.
+
+    Raises
+    ------
+    CamsmoothError
+        No frames; no known tag in any frame; an image size that is not the intrinsics';
+        an unknown ``disambiguation`` or ``refine_intrinsics``.
+
+    Examples
+    --------
+    Three rendered images of a 10 cm tag36h11 (id 0) 0.5 to 2 m away, from the synthetic
+    ``tags`` scene; the camera is found within a few millimetres of where it was:
+
+    >>> import numpy as np
+    >>> from camsmooth import Camera
+    >>> from camsmooth.apriltag import detect_trajectory
+    >>> from camsmooth.apriltag.sources import Frame
+    >>> from camsmooth.synth.tag_images import render_sequence
+    >>> from camsmooth.synth.tags import tag_trajectory, wall_layout
+    >>> camera = Camera(640, 360, 500.0, 500.0, 319.5, 179.5)
+    >>> truth = tag_trajectory(3, camera=camera)
+    >>> layout = wall_layout()
+    >>> images = [image for image, _ in render_sequence(truth, camera, layout)]
+    >>> frames = [Frame(i, f"frame_{i}.png", t, image)
+    ...           for i, (t, image) in enumerate(zip(truth.times, images))]
+    >>> result = detect_trajectory(frames, camera, layout, workers=1, progress=False)
+    >>> result.summary["posed"], result.summary["gaps"]
+    (3, 0)
+    >>> bool(np.abs(result.trajectory.positions - truth.positions).max() < 0.005)
+    True
+    >>> result.frames[0]["status"], result.frames[0]["tags_used"]
+    ('pose', [0])
     """
     from camsmooth.apriltag.detect import single_threaded_opencv
     from camsmooth.parallel import ordered_map

@@ -440,6 +440,76 @@ class PosePath:
         instead of the polynomial table (same result within 1e-10 rad); so does sampling
         with fewer than ``TABLE_SAMPLES_PER_SEGMENT`` (64) samples per key segment, where
         building the table would cost more than it saves.
+
+        Parameters
+        ----------
+        times : array_like of float, optional
+            Sample times (seconds on the path's clock, within ``[t_start, t_end]``).
+        n : int, optional
+            Frames evenly over the path (or over ``duration``), both ends included.
+        fps : float, optional
+            Frames per second, from the path's start (or from 0 with ``duration``).
+        duration : float, optional
+            Seconds of the output clock, which then runs from 0 over the whole path.
+        constant_speed : {"rotation", "position", "both"}, optional
+            Re-time for equal arc length per output step; ``None``: the speed as fitted.
+        length_scale : float, optional
+            Metres per radian weighing rotation against translation for ``both``; default
+            :meth:`length_scale`.
+        ease : float, default 0.0
+            Fraction of the output clock (0 to 0.5) at each end spent speeding up from rest
+            and slowing down to it.
+        clamp : bool, default False
+            Hold the end poses for ``times`` outside the path instead of refusing them.
+        exact : bool, default False
+            Evaluate De Casteljau directly instead of the polynomial table.
+
+        Returns
+        -------
+        Trajectory
+            The sampled poses with the path's camera; on the path's clock (its
+            ``time_origin``), or with ``duration`` on the output clock from 0 s.
+
+        Raises
+        ------
+        CamsmoothError
+            More than one of ``times``, ``n`` and ``fps``; a ``duration`` or ``fps`` that
+            is not positive; ``times`` outside the path without ``clamp``; a path that does
+            not move in the ``constant_speed`` mode.
+
+        Examples
+        --------
+        A camera accelerating along x (``x = t**2`` metres at the keys, no rotation):
+
+        >>> import numpy as np
+        >>> import camsmooth
+        >>> t = np.linspace(0.0, 2.0, 5)
+        >>> q = np.tile([1.0, 0.0, 0.0, 0.0], (5, 1))
+        >>> p = np.stack([t**2, 0 * t, 0 * t], axis=1)
+        >>> path = camsmooth.fit(camsmooth.Trajectory(t, q, p))
+        >>> frames = path.sample(n=5)
+        >>> frames.times.tolist()
+        [0.0, 0.5, 1.0, 1.5, 2.0]
+        >>> frames.positions[:, 0].round(6).tolist()
+        [0.0, 0.25, 1.0, 2.25, 4.0]
+
+        At constant speed the same five frames are evenly spaced along the 4 m:
+
+        >>> frames = path.sample(n=5, constant_speed="position")
+        >>> frames.positions[:, 0].round(6).tolist()
+        [0.0, 1.0, 2.0, 3.0, 4.0]
+
+        A 4 s output clock at 2 frames per second, as a fly-through is written:
+
+        >>> video = path.sample(fps=2, duration=4.0, constant_speed="position")
+        >>> len(video), video.times[-1].item()
+        (9, 4.0)
+        >>> path.sample([2.5])
+        Traceback (most recent call last):
+        ...
+        camsmooth.errors.CamsmoothError: time 2.5 s is outside the path [0, 2] s (pass clamp=True ...)
+        >>> path.sample([2.5], clamp=True).positions[0, 0].round(6).item()
+        4.0
         """
         given = sum(x is not None for x in (times, n, fps))
         if given > 1:
@@ -510,9 +580,58 @@ class PosePath:
         length_scale: float | None = None,
         ease: float = 0.0,
     ) -> Retiming:
-        """How the output clock of :meth:`sample` with these options runs along this path
-        (see :class:`~camsmooth.curves.retiming.Retiming`): ``duration`` (seconds; ``None``:
-        the path's own clock), ``constant_speed`` with ``length_scale``, ``ease``."""
+        """How the output clock of :meth:`sample` with these options runs along this path.
+
+        See :class:`~camsmooth.curves.retiming.Retiming`: ``duration`` (seconds; ``None``:
+        the path's own clock), ``constant_speed`` with ``length_scale``, ``ease``.
+
+        Parameters
+        ----------
+        duration : float, optional
+            Seconds of the output clock; ``None``: the path's own clock.
+        constant_speed : {"rotation", "position", "both"}, optional
+            Equal arc length per output step; ``None``: the speed as fitted.
+        length_scale : float, optional
+            Metres per radian for ``both``; default :meth:`length_scale`.
+        ease : float, default 0.0
+            Fraction of the output clock (0 to 0.5) at each end spent speeding up from rest
+            and slowing down to it.
+
+        Returns
+        -------
+        Retiming
+            Maps output time (seconds from the output's start) to path time (the curves'
+            local clock, seconds, ``t - clock_offset``) with :meth:`Retiming.path_time`, and
+            back with :meth:`Retiming.output_time`.
+
+        Raises
+        ------
+        CamsmoothError
+            A ``duration`` that is not positive; a path that does not move in the
+            ``constant_speed`` mode.
+
+        Examples
+        --------
+        A path moving ``x = t**2`` metres: at constant speed over a 4 s output, the camera
+        is at ``x`` metres after ``x`` seconds, at path time ``sqrt(x)``:
+
+        >>> import numpy as np
+        >>> import camsmooth
+        >>> t = np.linspace(0.0, 2.0, 5)
+        >>> q = np.tile([1.0, 0.0, 0.0, 0.0], (5, 1))
+        >>> p = np.stack([t**2, 0 * t, 0 * t], axis=1)
+        >>> path = camsmooth.fit(camsmooth.Trajectory(t, q, p))
+        >>> timing = path.retiming(duration=4.0, constant_speed="position")
+        >>> timing.path_time([0.0, 1.0, 2.0]).round(6).tolist()
+        [0.0, 1.0, 1.414214]
+        >>> timing.output_time([0.0, 1.0]).round(6).tolist()
+        [0.0, 1.0]
+
+        Without options the output runs on the path's own clock:
+
+        >>> path.retiming().identity
+        True
+        """
         if duration is not None:
             duration = float(duration)
             if not (np.isfinite(duration) and duration > 0):

@@ -307,6 +307,66 @@ def run_demo(
     ``scene``: a :mod:`camsmooth.synth` scene name; ``duration_s`` seconds of motion at
     ``fps``; videos at ``size`` (width, height; even numbers) pixels; ``say`` prints each
     step's time.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike, default "demo-out"
+        The demo's folder (new, or an earlier demo's, unchanged).
+    scene : str, default "orbit"
+        One of :data:`camsmooth.synth.SCENES`.
+    seed : int, default 0
+        Seed of the scene and its noise.
+    duration_s : float, default 8.0
+        Seconds of motion.
+    fps : float, default 30.0
+        Frames per second of the scene and the videos.
+    size : (int, int), default (960, 540)
+        The videos' width and height in pixels, both even.
+    orbit_frames : int, default 150
+        Frames of the orbit video.
+    n_points : int, default 30000
+        Scene points.
+    workers : int or "auto", default "auto"
+        Render processes.
+    progress : bool, default True
+        Show progress bars (on stderr).
+    say : callable, default print
+        Called with one line per step (its time).
+
+    Returns
+    -------
+    DemoResult
+        The ``out_dir``, its ``index_html``, its ``files`` by role, the error table's
+        ``rows`` (:class:`MetricsRow`: metres and degrees), the ``metrics`` of
+        ``report.json``, each step's ``timings_s`` and ``notes``.
+
+    Raises
+    ------
+    CamsmoothError
+        An ``out_dir`` that is a file or holds files camsmooth did not write; an odd
+        ``size``; open3d missing; an unknown ``scene``.
+
+    Examples
+    --------
+    A short demo (skipped here: it renders videos with open3d's offscreen renderer, no GPU,
+    for a minute or more):
+
+    >>> import os, tempfile
+    >>> from camsmooth.demo import run_demo
+    >>> folder = tempfile.mkdtemp()
+    >>> result = run_demo(os.path.join(folder, "demo"), duration_s=2.0, size=(480, 270),
+    ...                   say=lambda line: None)  # doctest: +SKIP
+    >>> result.index_html.name, [row.trajectory for row in result.rows]  # doctest: +SKIP
+    ('index.html', [...])
+
+    Mistakes are found before anything is written:
+
+    >>> run_demo(os.path.join(folder, "demo"), size=(961, 540))
+    Traceback (most recent call last):
+    ...
+    camsmooth.errors.CamsmoothError: demo video size must be even, got 961x540
+    >>> os.listdir(folder)
+    []
     """
     from camsmooth.demo.page import render_page
     from camsmooth.demo.stills import real_sample

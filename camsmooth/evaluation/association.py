@@ -172,6 +172,61 @@ def associate(
     ``--t_offset``). ``max_gap`` (seconds, interpolate/path only): reference intervals longer
     than this are gaps, not bridged; by default 5 times the median reference interval.
     Raises when the time ranges do not overlap or fewer than 3 pairs are found.
+
+    Parameters
+    ----------
+    estimate, reference : Trajectory
+        The poses to pair; each on its own clock (``time_origin``), compared exactly.
+    method : {"nearest", "interpolate", "path"}, default "nearest"
+        How a reference pose is found for each estimate pose (see the module docstring).
+    max_diff : float, default 0.01
+        Seconds; the largest time difference of a ``nearest`` pair (evo's ``--t_max_diff``).
+    offset : float, default 0.0
+        Seconds added to the estimate's times.
+    max_gap : float, optional
+        Seconds; reference intervals longer than this are not bridged (``interpolate`` and
+        ``path``).
+    duplicates : {"all", "first"}, default "all"
+        How rows dropped for a repeated stamp count (``nearest``).
+
+    Returns
+    -------
+    Matched
+        The pairs, row ``k`` of the estimate's with row ``k`` of the reference's, at the
+        estimate's times (seconds), with the indices of both and the unmatched counts.
+
+    Raises
+    ------
+    CamsmoothError
+        An empty trajectory; a negative ``max_diff``; an unknown ``method`` or
+        ``duplicates``; time ranges that do not overlap; fewer than 3 pairs.
+
+    Examples
+    --------
+    A reference at 10 Hz and an estimate stamped 2 ms late: every pose finds its twin.
+
+    >>> import numpy as np
+    >>> from camsmooth import Trajectory
+    >>> from camsmooth.evaluation import associate
+    >>> t = np.arange(10) * 0.1
+    >>> ref = Trajectory(t, np.tile([1.0, 0, 0, 0], (10, 1)),
+    ...                  np.stack([np.cos(t), np.sin(t), 0 * t], axis=1))
+    >>> est = Trajectory(t + 0.002, ref.quaternions, ref.positions)
+    >>> matched = associate(est, ref)
+    >>> len(matched), matched.ref_index.tolist() == list(range(10))
+    (10, True)
+
+    Stamps halfway between the reference's are 50 ms from any reference pose; interpolating
+    the reference gives the pose halfway (slerp, and the chord for positions):
+
+    >>> halfway = Trajectory(t[:-1] + 0.05, ref.quaternions[:-1], ref.positions[:-1])
+    >>> matched = associate(halfway, ref, method="interpolate")
+    >>> bool(np.allclose(matched.ref_positions, 0.5 * (ref.positions[:-1] + ref.positions[1:])))
+    True
+    >>> associate(halfway, ref)
+    Traceback (most recent call last):
+    ...
+    camsmooth.errors.CamsmoothError: only 0 poses associated by nearest (need at least 3); ...
     """
     if len(estimate) == 0 or len(reference) == 0:
         raise CamsmoothError("cannot evaluate an empty trajectory")

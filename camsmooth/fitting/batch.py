@@ -38,6 +38,54 @@ def fit_many(trajectories: Iterable[Trajectory], *, executor: Executor | None = 
     so a generator that reads files keeps only the ones in flight in memory. Each warning of
     a fit is raised here, in input order, as ``"NAME: message"`` where NAME is the
     trajectory's ``metadata["source"]`` or ``trajectory K`` (K counted from 0).
+
+    Parameters
+    ----------
+    trajectories : iterable of Trajectory
+        The inputs, each fitted on its own; a generator is read lazily.
+    executor : concurrent.futures.Executor, optional
+        Where the fits run; ``None``: ``workers`` processes.
+    workers : int, default 1
+        Processes when no ``executor`` is given (1: every fit in this process).
+    progress : bool, default False
+        Show a progress bar (on stderr).
+    **options
+        The options of :func:`camsmooth.fit` (``keys``, ``end``, ``smooth``, ...), the same
+        for every trajectory.
+
+    Returns
+    -------
+    list of PosePath
+        One path per input, in input order.
+
+    Raises
+    ------
+    CamsmoothError
+        The first input that :func:`camsmooth.fit` refuses, with fit's message.
+
+    Examples
+    --------
+    Three synthetic scenes, keys on every fifth frame; each path passes through its keys:
+
+    >>> import numpy as np
+    >>> import camsmooth
+    >>> from camsmooth.synth import make_scene
+    >>> scenes = [make_scene(name, duration=1.0, n_points=10).trajectory
+    ...           for name in ("orbit", "handheld", "turntable")]
+    >>> paths = camsmooth.fit_many(scenes, keys="every:5")
+    >>> [len(path.keys) for path in paths]
+    [7, 7, 7]
+    >>> [bool(np.allclose(path.position(s.times[::5]), s.positions[::5]))
+    ...  for path, s in zip(paths, scenes)]
+    [True, True, True]
+
+    With ``workers=4`` (or a process pool as ``executor``) the same fits run in four
+    processes; the answer is the same list.
+
+    >>> camsmooth.fit_many(scenes, end="loop")
+    Traceback (most recent call last):
+    ...
+    camsmooth.errors.CamsmoothError: unknown end condition 'loop'; choose one of natural, clamped, closed
     """
     fitter = functools.partial(_fit_noting_warnings, options=options)
     total = len(trajectories) if hasattr(trajectories, "__len__") else None

@@ -99,6 +99,84 @@ def fit(
 
     With ``smooth`` (a level >= 0 or ``"auto"``) the path approximates noisy poses instead
     (see :mod:`camsmooth.fitting.smoothing`); ``smooth_options`` go there.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The poses (world_from_cam, quaternions ``(w, x, y, z)``, metres) at strictly
+        increasing times (seconds), at least 2.
+    keys : str or array_like of int, default "all"
+        ``"all"``, ``"every:K"``, key indices into ``traj``, or ``"auto"`` (keyframes chosen
+        by the smoothing; needs ``smooth``).
+    end : {"natural", "clamped", "closed"}, default "natural"
+        The end conditions, as above.
+    position : {"bessel", "pchip", "spline"}, optional
+        The position tangents; ``None``: ``bessel`` for ``bezier``, ``spline`` for ``c2``.
+    smooth : float or "auto", optional
+        ``None`` interpolates; a smoothing level (seconds, >= 0) or ``"auto"`` approximates.
+    camera : Camera, optional
+        The intrinsics the path's samples carry; default ``traj.camera``.
+    curve : {"bezier", "c2"}, default "bezier"
+        The orientation curve, as above.
+    gaps : {"split", "bridge"}, default "split"
+        How the path crosses a gap in time, as above.
+    **smooth_options
+        Options of the smoothing (:func:`camsmooth.fitting.smoothing.smooth_fit`); only
+        with ``smooth``.
+
+    Returns
+    -------
+    PosePath
+        The path, answering on ``traj``'s own clock (its times and ``time_origin``);
+        ``path.report`` is a :class:`~camsmooth.fitting.reports.FitReport`.
+
+    Raises
+    ------
+    CamsmoothError
+        An unknown ``end``, ``curve``, ``position`` or ``gaps``; fewer than 2 poses or keys;
+        ``keys`` out of range; ``smooth_options`` or ``keys="auto"`` without ``smooth``.
+
+    Examples
+    --------
+    Five poses turning steadily about z (0.2 rad/s) while moving along x (1 m/s):
+
+    >>> import numpy as np
+    >>> import camsmooth
+    >>> t = np.arange(5) * 0.5
+    >>> half = 0.1 * t  # half the rotation angle
+    >>> q = np.stack([np.cos(half), 0 * t, 0 * t, np.sin(half)], axis=1)
+    >>> p = np.stack([t, 0 * t, 0 * t + 1.5], axis=1)
+    >>> path = camsmooth.fit(camsmooth.Trajectory(t, q, p))
+    >>> path
+    PosePath(5 keys, t=[0, 2] s, end='natural')
+
+    The interpolating path keeps a steady turn and a straight line between the keys: at
+    0.75 s the camera has turned 0.15 rad and moved 0.75 m.
+
+    >>> bool(np.allclose(path.orientation(0.75), [np.cos(0.075), 0, 0, np.sin(0.075)]))
+    True
+    >>> [round(float(v), 6) for v in path.position(0.75)[0]]
+    [0.75, 0.0, 1.5]
+
+    Smoothing a noisy orbit (1 cm of position noise per axis) comes closer to the truth
+    than the noisy poses themselves:
+
+    >>> from camsmooth.synth import make_scene
+    >>> from camsmooth.synth.noise import NoiseModel, apply_noise
+    >>> truth = make_scene("orbit", duration=2.0, n_points=10).trajectory
+    >>> noisy = apply_noise(truth, NoiseModel(position_m=0.01), seed=0).trajectory
+    >>> smoothed = camsmooth.fit(noisy, smooth="auto")
+    >>> def mean_error(positions):
+    ...     return np.linalg.norm(positions - truth.positions, axis=1).mean()
+    >>> bool(mean_error(smoothed.position(truth.times)) < 0.5 * mean_error(noisy.positions))
+    True
+
+    A user mistake is one line:
+
+    >>> camsmooth.fit(camsmooth.Trajectory(t, q, p), end="loop")
+    Traceback (most recent call last):
+    ...
+    camsmooth.errors.CamsmoothError: unknown end condition 'loop'; choose one of natural, clamped, closed
     """
     if gaps not in GAP_MODES:
         raise CamsmoothError(f"unknown gap mode {gaps!r}; choose one of {', '.join(GAP_MODES)}")

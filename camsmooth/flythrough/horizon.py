@@ -357,6 +357,51 @@ def level_horizon(
     how many views were within ``min_tilt`` of vertical (``undefined``), and the relaxed
     stretches (``relaxed``: ``[first, last]`` frame ranges) and their frame count. The
     warning leaves out stretches that kept less than 0.1 degree of roll.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The cameras (world_from_cam; camera x right, y down, z forward).
+    up : array_like of float, shape (3,), optional
+        The world's up direction (any length); ``None``: estimated from the cameras
+        (:func:`estimate_up`).
+    min_tilt : float, default ``radians(5)``
+        Radians from straight up or down within which the horizon is undefined.
+    blend : float, default ``radians(10)``
+        Radians beyond ``min_tilt`` over which levelling fades in.
+
+    Returns
+    -------
+    Trajectory
+        ``traj`` with new quaternions and ``metadata["level_horizon"]``; everything else as
+        it was.
+
+    Raises
+    ------
+    CamsmoothError
+        An ``up`` that is zero or not finite.
+
+    Examples
+    --------
+    Cameras looking along world x (z up) with 10 degrees of roll about their optical axis:
+
+    >>> import numpy as np
+    >>> from camsmooth import Trajectory
+    >>> from camsmooth.geometry.aim import look_at
+    >>> from camsmooth.flythrough.horizon import level_horizon
+    >>> t = np.arange(4) * 0.1
+    >>> eye = np.stack([0 * t, t, 0 * t + 1.5], axis=1)
+    >>> rolled = Trajectory(t, look_at(eye, eye + [5.0, 0, 0], np.radians(10.0)), eye)
+    >>> level = level_horizon(rolled, up=[0, 0, 1])
+    >>> round(level.metadata["level_horizon"]["max_roll_removed_deg"], 6)
+    10.0
+
+    Levelled, each camera's x axis is horizontal again (it points along world -y):
+
+    >>> (level.rotation_matrices()[0].round(6) + 0.0).tolist()
+    [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
+    >>> bool(np.array_equal(level.positions, rolled.positions))
+    True
     """
     if len(traj) == 0:
         return traj

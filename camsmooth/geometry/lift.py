@@ -96,6 +96,50 @@ def lift(
     The first quaternion keeps its sign; each next one takes the sign with the non-negative
     dot product with its (already lifted) predecessor (:func:`hemisphere_signs`). Returns the
     lifted array and a :class:`LiftReport`.
+
+    Parameters
+    ----------
+    quaternions : array_like, shape (N, 4)
+        Unit quaternions ``(w, x, y, z)``, in order.
+    times : array_like of float, shape (N,), optional
+        Their times (seconds), only to report large gaps; ``None``: no gap report.
+    ambiguous_deg : float, default 10.0
+        A step within this many degrees of a half turn is reported as ambiguous (either sign
+        is about as near).
+    gap_factor : float, default 5.0
+        A time step longer than this many median steps is reported as a gap.
+
+    Returns
+    -------
+    lifted : ndarray, shape (N, 4)
+        The same rotations, each quaternion's sign chosen as above (a new array).
+    report : LiftReport
+        The indices flipped, the ambiguous steps, the gaps and every step's angle (degrees).
+
+    Raises
+    ------
+    ValueError
+        ``quaternions`` is not an ``(N, 4)`` array.
+
+    Examples
+    --------
+    Three steps of 0.2 rad about z, the second quaternion with the other sign (the same
+    rotation, as a matrix-to-quaternion converter may give it):
+
+    >>> import numpy as np
+    >>> import camsmooth
+    >>> half = 0.1 * np.arange(3)
+    >>> q = np.stack([np.cos(half), 0 * half, 0 * half, np.sin(half)], axis=1)
+    >>> q[1] *= -1
+    >>> lifted, report = camsmooth.lift(q)
+    >>> report.flipped.tolist()
+    [1]
+    >>> bool(np.allclose(lifted[1], -q[1]))
+    True
+    >>> report.step_deg.round(4).tolist()  # 0.2 rad = 11.4592 deg
+    [11.4592, 11.4592]
+    >>> report.ambiguous.tolist(), report.gaps.tolist()  # no step near a half turn, no times
+    ([], [])
     """
     q = qt.asquat(quaternions)
     if q.ndim != 2:

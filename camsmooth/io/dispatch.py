@@ -182,6 +182,54 @@ def read(path: str | os.PathLike[str], format: str | None = None, **options: Any
     ``fps`` for KITTI; ``topic``, ``parent_frame``, ``child_frame`` for bags; ``order``,
     ``time_from_name``, ``fps``, ``camera`` for COLMAP (see
     :func:`camsmooth.io.colmap.read_colmap`). An option the format does not take is an error.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A trajectory file, a COLMAP model folder (or one of its files) or a bag.
+    format : str, optional
+        One of :data:`READ_FORMATS`; ``None``: chosen from the kind of path, its extension
+        and its first lines (a format that the content contradicts is warned about).
+    **options
+        The reader's own options, as above.
+
+    Returns
+    -------
+    Trajectory
+        The poses (world_from_cam, quaternions ``(w, x, y, z)``), times in seconds from the
+        first stamp with the absolute time of that stamp in ``time_origin``;
+        ``metadata["source"]`` and ``metadata["format"]`` say what was read.
+
+    Raises
+    ------
+    CamsmoothError
+        A missing or malformed file (an :class:`~camsmooth.errors.InputError` naming the
+        file and line), an unknown ``format``, an option the format does not take.
+
+    Examples
+    --------
+    A TUM file (``timestamp tx ty tz qx qy qz qw``) at Unix times, 50 ms apart:
+
+    >>> import os, tempfile
+    >>> import camsmooth
+    >>> path = os.path.join(tempfile.mkdtemp(), "poses.txt")
+    >>> with open(path, "w") as f:
+    ...     _ = f.write("1403636579.763555 0.0 0 0 0 0 0 1\\n"
+    ...                 "1403636579.813555 0.1 0 0 0 0 0 1\\n"
+    ...                 "1403636579.863555 0.2 0 0 0 0 0 1\\n")
+    >>> traj = camsmooth.read(path)
+    >>> len(traj), traj.metadata["format"]
+    (3, 'tum')
+    >>> print(traj.time_origin)
+    1403636579.763555 s
+    >>> traj.times.round(6).tolist()  # seconds after the first stamp
+    [0.0, 0.05, 0.1]
+    >>> traj.quaternions[0].tolist()  # (w, x, y, z): TUM's qw comes first here
+    [1.0, 0.0, 0.0, 0.0]
+    >>> camsmooth.read(path, fps=30)
+    Traceback (most recent call last):
+    ...
+    camsmooth.errors.CamsmoothError: ...poses.txt: option fps does not apply to tum input
     """
     p = Path(path)
     fmt = format or guess_read_format(p)
@@ -210,7 +258,59 @@ def read(path: str | os.PathLike[str], format: str | None = None, **options: Any
 
 
 def write(traj: Trajectory, path: str | os.PathLike[str], format: str | None = None, **options: Any) -> None:
-    """Write ``traj`` to ``path`` atomically; the format comes from ``format`` or the extension."""
+    """Write ``traj`` to ``path`` atomically; the format comes from ``format`` or the extension.
+
+    The file (or folder) appears whole or not at all, and is recorded as camsmooth's: a
+    file camsmooth wrote is replaced as ``open(path, "w")`` would; a folder camsmooth did
+    not write is refused unless the writer is given ``force=True``. Times are written as
+    ``time_origin`` plus ``times`` (the input's own stamps when it was read).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The poses to write (at least one).
+    path : str or os.PathLike
+        The output file, or folder for folder formats (COLMAP, nerfstudio transforms).
+    format : str, optional
+        One of :data:`~camsmooth.io.formats.WRITE_FORMATS`; ``None``: from the extension
+        (``.tum``, ``.csv``, ``.json``, ``.py``, or a folder).
+    **options
+        The format's writer's own options.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    CamsmoothError
+        An empty ``traj``; a format that is unknown or not told by the extension; an output
+        that is not camsmooth's to replace.
+
+    Examples
+    --------
+    Three poses (at rest, a third of a turn about (1, 1, 1), a half turn about z), written
+    as TUM and read back:
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> import camsmooth
+    >>> traj = camsmooth.Trajectory([0.0, 0.5, 1.0],
+    ...                             [[1, 0, 0, 0], [0.5, 0.5, 0.5, 0.5], [0, 0, 0, 1]],
+    ...                             [[0, 0, 0], [1, 0, 0], [2, 0, 0]])
+    >>> path = os.path.join(tempfile.mkdtemp(), "path.tum")
+    >>> camsmooth.write(traj, path)
+    >>> np.loadtxt(path).tolist()  # timestamp tx ty tz qx qy qz qw: TUM puts qw last
+    [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+     [0.5, 1.0, 0.0, 0.0, 0.5, 0.5, 0.5, 0.5],
+     [1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]]
+    >>> camsmooth.read(path).quaternions[2].tolist()  # (w, x, y, z) again
+    [0.0, 0.0, 0.0, 1.0]
+    >>> camsmooth.write(traj, path[:-4] + ".xyz")
+    Traceback (most recent call last):
+    ...
+    camsmooth.errors.CamsmoothError: ...path.xyz: cannot tell the output format from '.xyz'; ...
+    """
     fmt = format or guess_write_format(path)
     if len(traj) == 0:
         raise CamsmoothError(f"{path}: refusing to write an empty trajectory")

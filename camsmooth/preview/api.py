@@ -168,7 +168,9 @@ def preview(
     frame: str = "scene",
     raw_frustum_every: int = 0,
 ) -> PreviewResult:
-    """Render ``path`` (with optional reference, raw input, keys and scene points) to
+    """Render a path to a video or a still with open3d's offscreen renderer.
+
+    Render ``path`` (with optional reference, raw input, keys and scene points) to
     ``output``: ``.mp4`` (H.264, ``frames`` at ``fps``) or ``.png`` (one still ``at_time``
     seconds after the path's start, default mid-path, or a ``sheet`` "COLSxROWS" contact
     sheet).
@@ -181,6 +183,91 @@ def preview(
     paths' and cameras' box, not the cloud); ``raw_frustum_every``: a frustum at every k-th raw
     pose (0: none; see :func:`~camsmooth.preview.scene.build_scene`).
     Raises :class:`CamsmoothError` on bad input, before writing anything.
+
+    Parameters
+    ----------
+    path : Trajectory
+        The poses to show (at least 2), such as ``PosePath.sample(fps=30)``.
+    output : str or os.PathLike
+        ``.mp4`` or ``.png``, in an existing folder.
+    reference, raw, keys : Trajectory, optional
+        Ground truth, the raw input and the keys, drawn beside ``path``.
+    points : Points, PointCloud, str or os.PathLike, optional
+        Scene points, as above.
+    view : {"orbit", "top", "follow", "fixed"}, default "orbit"
+        The camera: around the scene, from above, through ``path``'s own cameras (needs
+        ``points``), or fixed at ``eye`` looking at ``target``.
+    frames : int, optional
+        Video frames (default 120; ``follow``: one per pose of ``path``).
+    fps : float, default 30.0
+        Frames per second of the video.
+    width, height : int, optional
+        Pixels (default 1280x720; ``follow``: the path's camera); even for ``.mp4``.
+    eye, target, up : array_like of float, shape (3,), optional
+        World points (metres) and the world's up direction, as above.
+    elevation_deg : float, default 30.0
+        Degrees above the horizon of the ``orbit`` camera.
+    color_by : {"speed"}, optional
+        Colour the path by its speed instead of one colour.
+    frustum_every : int, optional
+        A camera frustum every k-th pose of ``path`` (default: a few spread evenly).
+    sheet : str or (int, int), optional
+        A ``"COLSxROWS"`` contact sheet of the video's frames, as one PNG.
+    at_time : float, optional
+        Seconds after the path's start of a single still.
+    workers : int or "auto", default "auto"
+        Render processes.
+    point_size : float, default 2.0
+        Pixels per scene point.
+    title : str, optional
+        The top-right text, as above.
+    labels : dict of str to str, optional
+        The legend's words per layer (keys ``estimate``, ``reference``, ``raw``, ``keys``).
+    progress : bool, default True
+        Show a progress bar (on stderr).
+    frame : {"scene", "paths"}, default "scene"
+        What the view is framed on, as above.
+    raw_frustum_every : int, default 0
+        A frustum at every k-th raw pose (0: none).
+
+    Returns
+    -------
+    PreviewResult
+        The ``path`` written, the ``frames`` rendered, ``width`` and ``height`` (pixels),
+        the ``seconds`` taken and the ``workers`` used.
+
+    Raises
+    ------
+    CamsmoothError
+        A path of fewer than 2 poses; an output that is not ``.mp4`` or ``.png`` or whose
+        folder is missing or not writable; an odd video size; a contact sheet that is not a
+        PNG; ``follow`` without ``points``; ``at_time`` outside the path.
+
+    Examples
+    --------
+    A still from above the middle of a synthetic orbit, 320x180 pixels (skipped here: the
+    offscreen renderer takes seconds to start; it needs open3d and no GPU):
+
+    >>> import os, tempfile
+    >>> import camsmooth
+    >>> from camsmooth.preview import preview
+    >>> from camsmooth.synth import make_scene
+    >>> scene = make_scene("orbit", duration=2.0, n_points=500)
+    >>> path = camsmooth.fit(scene.trajectory).sample(fps=10)
+    >>> folder = tempfile.mkdtemp()
+    >>> result = preview(path, os.path.join(folder, "still.png"), view="top",
+    ...                  width=320, height=180, progress=False)  # doctest: +SKIP
+    >>> result.frames, result.width, result.height  # doctest: +SKIP
+    (1, 320, 180)
+
+    Mistakes are found before anything is rendered or written:
+
+    >>> preview(path, os.path.join(folder, "sheet.mp4"), sheet="3x2")
+    Traceback (most recent call last):
+    ...
+    camsmooth.errors.CamsmoothError: a contact sheet is a PNG: give an output ending in .png
+    >>> os.listdir(folder)
+    []
     """
     started = time.perf_counter()
     out = Path(output)

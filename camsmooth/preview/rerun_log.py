@@ -221,7 +221,9 @@ def record(
     frustum_every: int | None = None,
     point_size: float = 2.0,
 ) -> RecordResult:
-    """Write ``path`` (with optional reference, raw input, keys and scene points) as a rerun
+    """Write a path as a rerun recording, to scrub through in the rerun viewer.
+
+    Write ``path`` (with optional reference, raw input, keys and scene points) as a rerun
     recording ``output`` (``.rrd``; see the module docstring for its entities).
 
     ``points``: as :func:`camsmooth.preview.preview` takes them. ``images``: True looks for
@@ -232,6 +234,60 @@ def record(
     viewer's UI points. The recording is written to a temporary beside ``output`` and renamed.
     Raises :class:`CamsmoothError` on bad input, before writing anything, and when rerun-sdk
     is missing.
+
+    Parameters
+    ----------
+    path : Trajectory
+        The poses to log (at least 2), on the recording's ``time`` timeline (seconds).
+    output : str or os.PathLike
+        The recording, ending in ``.rrd``.
+    reference, raw, keys : Trajectory, optional
+        Ground truth, the raw input and the keys, logged beside ``path``.
+    points : Points, PointCloud, str or os.PathLike, optional
+        Scene points, as :func:`camsmooth.preview.preview` takes them.
+    images : bool, str or os.PathLike, default True
+        Where to find the input images, as above.
+    up : array_like of float, shape (3,), optional
+        The world's up direction.
+    frustum_every : int, optional
+        A static frustum every k-th pose (0: none).
+    point_size : float, default 2.0
+        The scene points' size in the viewer's UI points.
+
+    Returns
+    -------
+    RecordResult
+        The recording's ``path``, the ``poses`` and ``duration`` (seconds) logged, the
+        ``points`` and ``images`` counts, the ``entities`` and the ``seconds`` it took;
+        :meth:`RecordResult.summary` says it in one line.
+
+    Raises
+    ------
+    CamsmoothError
+        An output not ending in ``.rrd``; a path of fewer than 2 poses; rerun-sdk missing.
+
+    Examples
+    --------
+    A fitted path beside its raw keys, without images; open the file with ``rerun path.rrd``:
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> import camsmooth
+    >>> from camsmooth.preview import record
+    >>> t = np.arange(5) * 0.5
+    >>> q = np.stack([np.cos(0.1 * t), 0 * t, 0 * t, np.sin(0.1 * t)], axis=1)
+    >>> raw = camsmooth.Trajectory(t, q, np.stack([t, 0 * t, 0 * t + 1.5], axis=1))
+    >>> smooth = camsmooth.fit(raw).sample(n=20)
+    >>> output = os.path.join(tempfile.mkdtemp(), "path.rrd")
+    >>> result = record(smooth, output, raw=raw, images=False)
+    >>> result.poses, round(result.duration, 6), result.images
+    (20, 2.0, 0)
+    >>> open(output, "rb").read(3)  # every .rrd file starts so
+    b'RRF'
+    >>> record(smooth, output[:-4] + ".mp4", images=False)
+    Traceback (most recent call last):
+    ...
+    camsmooth.errors.CamsmoothError: ...path.mp4: a rerun recording's name ends in .rrd
     """
     started = time.perf_counter()
     out = Path(output)

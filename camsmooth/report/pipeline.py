@@ -99,14 +99,87 @@ def build_report(
     force: bool = False,
     say: Callable[[str], None] = print,
 ) -> ReportResult:
-    """Write the report of ``input_path`` (any format :func:`camsmooth.read` reads) into
+    """Write the report page of a trajectory file: its smoothing, errors and previews.
+
+    Write the report of ``input_path`` (any format :func:`camsmooth.read` reads) into
     ``out_dir``; see the module docstring. ``reference``: ground truth to evaluate against
     (``alignment`` one of :data:`ALIGNMENTS`, nearest association within ``max_diff`` s);
     ``points``: a PLY file or COLMAP model to draw (default: the input's own points, a COLMAP
     model's); ``frustum_every``: a camera frustum every k-th input frame in the 3D view
     (default about 40 in all); ``video``: render the orbit (and follow) videos at ``fps`` and
     ``size`` (width, height; even). Raises :class:`CamsmoothError` on a user mistake, before
-    writing anything."""
+    writing anything.
+
+    Parameters
+    ----------
+    input_path : str or os.PathLike
+        The trajectory to report on.
+    out_dir : str or os.PathLike, default "report-out"
+        The report's folder (new, or one camsmooth wrote; else ``force``).
+    reference : str or os.PathLike, optional
+        A ground-truth trajectory file to evaluate against.
+    points : str or os.PathLike, optional
+        A PLY file or COLMAP model to draw.
+    alignment : {"none", "se3", "sim3", "scale"}, default "none"
+        How the input is aligned onto the reference before it is scored and shown.
+    max_diff : float, default 0.01
+        Seconds; the largest time difference of an associated pair.
+    fps : float, default 30.0
+        Frames per second of the fly-through and the videos.
+    size : (int, int), default (960, 540)
+        The videos' and stills' width and height in pixels, both even.
+    frustum_every : int, optional
+        A frustum every k-th input frame in the 3D view.
+    video : bool, default True
+        Render the videos (stills and plots are always made).
+    workers : int or "auto", default "auto"
+        Render processes.
+    progress : bool, default True
+        Show progress bars (on stderr).
+    force : bool, default False
+        Replace an ``out_dir`` that camsmooth did not write.
+    say : callable, default print
+        Called with one line per step (its time).
+
+    Returns
+    -------
+    ReportResult
+        The ``out_dir``, its ``index_html``, its ``files`` by role (relative names), each
+        step's ``timings_s`` and the page's ``summary`` lines.
+
+    Raises
+    ------
+    CamsmoothError
+        A missing input, reference or points file; an unknown ``alignment``; an odd
+        ``size``; an ``out_dir`` that is not camsmooth's or whose parent is missing; open3d
+        missing; what :func:`camsmooth.read` and :func:`camsmooth.evaluation.evaluate` refuse.
+
+    Examples
+    --------
+    A report on a synthetic handheld path (skipped here: the stills and videos need
+    open3d's offscreen renderer, no GPU, and take seconds to minutes):
+
+    >>> import os, tempfile
+    >>> import camsmooth
+    >>> from camsmooth.report import build_report
+    >>> from camsmooth.synth import make_scene
+    >>> folder = tempfile.mkdtemp()
+    >>> source = os.path.join(folder, "handheld.tum")
+    >>> camsmooth.write(make_scene("handheld", duration=2.0, n_points=10).trajectory, source)
+    >>> result = build_report(source, os.path.join(folder, "report"), video=False,
+    ...                       say=lambda line: None)  # doctest: +SKIP
+    >>> result.index_html.name, result.files["smoothed"]  # doctest: +SKIP
+    ('index.html', 'smoothed.tum')
+
+    Mistakes are found before anything is written:
+
+    >>> build_report(source, os.path.join(folder, "report"), size=(961, 540))
+    Traceback (most recent call last):
+    ...
+    camsmooth.errors.CamsmoothError: `size` must be even for H.264, got 961x540
+    >>> sorted(os.listdir(folder))
+    ['handheld.tum']
+    """
     from camsmooth.io.atomic import atomic_dir, check_dir_target
 
     out = Path(out_dir)

@@ -137,6 +137,55 @@ def apply_noise(
     ``pivots (N, 3)``: the world point each camera looks at (a tag, a scene target), used as
     the centre of planar flips; by default the point ``model.flip_depth_m`` ahead on the
     optical axis. Names and cameras of surviving frames are kept.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The ground truth (world_from_cam, seconds, metres).
+    model : NoiseModel
+        What to do to it (angles in degrees; see the module docstring for each step).
+    seed : int, default 0
+        Seed of the random draws; every draw is made whatever the model, so changing one
+        parameter leaves the others' draws as they were.
+    pivots : array_like of float, shape (N, 3), optional
+        The point each camera looks at (world, metres), the centre of its planar flip.
+
+    Returns
+    -------
+    NoisyTrajectory
+        The noisy ``trajectory`` of the surviving frames, their indices ``kept`` in
+        ``traj``, and masks over ``traj``'s frames of what was done to each.
+
+    Raises
+    ------
+    CamsmoothError
+        An empty ``traj``; ``pivots`` of the wrong shape. (:class:`NoiseModel` refuses
+        negative values and fractions above 1 when it is made.)
+
+    Examples
+    --------
+    One centimetre of noise per axis on a 31-frame orbit, and a tenth of the frames dropped
+    (exactly ``round(0.1 * 31)`` = 3):
+
+    >>> import numpy as np
+    >>> from camsmooth.synth import make_scene
+    >>> from camsmooth.synth.noise import NoiseModel, apply_noise
+    >>> truth = make_scene("orbit", duration=1.0, n_points=10).trajectory
+    >>> noisy = apply_noise(truth, NoiseModel(position_m=0.01, drop_fraction=0.1), seed=1)
+    >>> len(noisy.trajectory), int(noisy.dropped.sum())
+    (28, 3)
+    >>> error = noisy.trajectory.positions - truth.positions[noisy.kept]
+    >>> bool(0.005 < error.std() < 0.02)
+    True
+
+    Sign flips change the quaternions, not the rotations:
+
+    >>> flipped = apply_noise(truth, NoiseModel(sign_flip_fraction=0.2), seed=1)
+    >>> int(flipped.sign_flips.sum())
+    6
+    >>> dots = np.sum(flipped.trajectory.quaternions * truth.quaternions, axis=1)
+    >>> bool(np.allclose(np.abs(dots), 1.0)), bool((dots[flipped.sign_flips] < 0).all())
+    (True, True)
     """
     n = len(traj)
     if n == 0:

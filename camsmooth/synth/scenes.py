@@ -123,6 +123,56 @@ def make_scene(
 
     The trajectory's times start at 0 s; every pose carries ``camera`` (default
     :data:`SCENE_CAMERA`). Quaternions are lifted onto one hemisphere.
+
+    Parameters
+    ----------
+    name : str
+        A scene of :data:`SCENES` (``orbit``, ``flythrough``, ``handheld``, ``turntable``,
+        ``gimbal``, ``tags``).
+    fps : float, default 30.0
+        Frames per second.
+    frames : int, optional
+        The number of frames (at least 2); or give ``duration``.
+    duration : float, optional
+        Seconds of motion (default 10 s when ``frames`` is not given either).
+    seed : int, default 0
+        The random draws of the scene (its motion's phases, its points).
+    camera : Camera, optional
+        The intrinsics of every pose; default :data:`SCENE_CAMERA`.
+    n_points : int, default 20000
+        Scene points to draw.
+
+    Returns
+    -------
+    Scene
+        The ground truth ``trajectory`` (world_from_cam, z up, metres; poses named
+        ``frame_000000.png``, ...), the ``points`` ``(n_points, 3)`` with their ``colors``,
+        the ``targets`` looked at, and ``params`` (what ``scene.json`` records).
+
+    Raises
+    ------
+    CamsmoothError
+        An unknown ``name``; both ``frames`` and ``duration``; fewer than 2 frames; a
+        ``duration`` or ``n_points`` that is not positive.
+
+    Examples
+    --------
+    >>> from camsmooth.synth import make_scene
+    >>> scene = make_scene("orbit", duration=1.0, n_points=100)
+    >>> scene.trajectory
+    Trajectory(31 poses, t=[0, 1] s, cameras=yes)
+    >>> scene.points.shape, scene.trajectory.names[0]
+    ((100, 3), 'frame_000000.png')
+
+    The same seed gives the same scene:
+
+    >>> again = make_scene("orbit", duration=1.0, n_points=100)
+    >>> bool((again.trajectory.positions == scene.trajectory.positions).all())
+    True
+    >>> make_scene("spiral")
+    Traceback (most recent call last):
+    ...
+    camsmooth.errors.CamsmoothError: unknown scene 'spiral'; available: flythrough, gimbal, ...
     """
     if name not in SCENES:
         raise CamsmoothError(f"unknown scene {name!r}; available: {', '.join(sorted(SCENES))}")
