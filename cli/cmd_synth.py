@@ -6,6 +6,7 @@ import argparse
 import json
 
 from camsmooth.cli.common import (
+    FORCE_HELP,
     add_fps,
     add_help,
     add_no_progress,
@@ -14,6 +15,7 @@ from camsmooth.cli.common import (
     add_size,
     add_size_sides,
     bounded_int,
+    claim_outputs,
     nonnegative_float,
     positive_float,
     positive_int,
@@ -71,7 +73,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_help(g)
     g.add_argument("scene", metavar="SCENE", help=f"one of: {', '.join(SCENE_NAMES)}")
     g.add_argument("-o", "--output", required=True, metavar="DIR",
-                   help="output folder (replaced if an earlier synth wrote it)")
+                   help="output folder (replaced when everything in it is camsmooth's, unchanged)")
     length = g.add_mutually_exclusive_group()
     length.add_argument("--frames", type=bounded_int(10_000_000, "frames"), metavar="N",
                         help="number of frames (default: --duration times --fps)")
@@ -85,8 +87,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--images", action="store_true",
                    help="also render AprilTag images of the ground truth into DIR/images")
     g.add_argument("--no-colmap", action="store_true", help="skip the COLMAP model sparse/0")
-    g.add_argument("--force", action="store_true",
-                   help="replace DIR even when it is a non-empty folder without scene.json")
+    g.add_argument("--force", action="store_true", help=FORCE_HELP.replace("OUTPUT", "DIR"))
     add_quiet(g, has_json=True)
     c = p.add_argument_group("camera")
     add_size(c, "image size", default=(1280, 720))
@@ -135,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
     from camsmooth.synth.scenes import make_scene
     from camsmooth.trajectory import Camera
 
+    claim_outputs(args.force, ("-o",), **{"-o": args.output})  # before any work
     if (args.layout or args.blur != 0.5 or args.image_noise != 2.0) and not args.images:
         raise CamsmoothError("--layout, --blur and --image-noise need --images")
     if args.gaps < 0:

@@ -157,7 +157,8 @@ def distinct_outputs(**paths: object) -> None:
 
 
 FORCE_HELP = ("replace OUTPUT even when camsmooth did not write it (by default only its own "
-              "outputs are replaced: folders with its .camsmooth marker, files it noted writing)")
+              "outputs are replaced: files it noted writing that have not changed since and are "
+              "not read-only, and folders holding nothing else)")
 
 
 NO_PROGRESS_HELP = ("show no progress (default: a bar on a terminal; in a pipe or a log, a line "

@@ -179,7 +179,7 @@ def test_synth_bad_input_leaves_nothing(tmp_path: Path, capsys: pytest.CaptureFi
     busy = tmp_path / "busy"
     busy.mkdir()
     (busy / "keep.txt").write_text("mine")
-    _fails(["synth", "orbit", "-o", str(busy)], capsys, "not empty")
+    _fails(["synth", "orbit", "-o", str(busy)], capsys, "keep.txt, which camsmooth did not write")
     assert (busy / "keep.txt").read_text() == "mine"
     # a failure half way (here: the COLMAP writer) leaves no folder behind
     import camsmooth.io.colmap as colmap

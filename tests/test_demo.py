@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from camsmooth.demo import MARKER_FILE
+from camsmooth.errors import CamsmoothError
 
 ARGS = ["--duration", "2", "--size", "320x180", "--orbit-frames", "12", "--scene-points",
         "4000", "--no-progress"]
@@ -99,10 +100,12 @@ def test_demo_folder_can_be_written_again(tmp_path):
     kw = dict(duration_s=1.0, size=(160, 90), orbit_frames=4, n_points=1000, progress=False,
               say=lambda s: None)
     run_demo(out, **kw)
-    (out / "stale.txt").write_text("old")
-    res = run_demo(out, **kw)
-    assert res.index_html.exists() and not (out / "stale.txt").exists()
-    assert Path(res.out_dir) == out
+    res = run_demo(out, **kw)  # every file its own and unchanged: replaced
+    assert res.index_html.exists() and Path(res.out_dir) == out
+    (out / "notes.txt").write_text("mine")  # a file of the user's in it: the folder is kept
+    with pytest.raises(CamsmoothError, match="not written by 'camsmooth demo'"):
+        run_demo(out, **kw)
+    assert (out / "notes.txt").read_text() == "mine" and res.index_html.exists()
 
 
 def test_page_opens_with_the_close_up_and_explains_the_acceleration_plot(demo_dir):

@@ -19,6 +19,7 @@ import pytest
 import camsmooth as cs
 from camsmooth.cli.main import main
 from camsmooth.io.atomic import MARKER
+from camsmooth.io.ownership import note_partial
 
 SAMPLE_MODEL = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
 SAMPLE_TUM = Path(__file__).resolve().parents[1] / "samples" / "handheld.tum"
@@ -82,18 +83,25 @@ def test_camsmooth_replaces_its_own_files_until_the_user_changes_them(tmp_path, 
     assert main(["fit", str(SAMPLE_TUM), "-o", str(empty), "-q"]) == 0
     folder = tmp_path / "model"
     assert main(["fit", str(SAMPLE_MODEL), "-o", str(folder), "-q", "--frames", "5"]) == 0
-    (folder / "extra.tum").write_text("made inside camsmooth's own folder\n")
-    assert main(["fit", str(SAMPLE_TUM), "-o", str(folder / "extra.tum"), "-q"]) == 0
+    (folder / "extra.tum").write_text("made inside camsmooth's own folder\n")  # still the user's
+    assert main(["fit", str(SAMPLE_TUM), "-o", str(folder / "extra.tum"), "-q"]) == 1
+    _one_line_error(capsys, "camsmooth did not write it")
+    assert main(["fit", str(SAMPLE_TUM), "-o", str(folder / "extra.tum"), "-q", "--force"]) == 0
+    assert main(["fit", str(SAMPLE_MODEL), "-o", str(folder), "-q", "--frames", "6"]) == 0  # all its own
 
 
 def test_a_killed_runs_temporaries_are_removed_and_a_moved_aside_output_put_back(tmp_path, capsys):
+    """What a run killed outright leaves: its temporaries, noted in flight under its process id
+    (a file that merely has such a name is the user's: tests/test_ownership_per_file.py)."""
     dead = _dead_pid()
     out = tmp_path / "path.tum"
     stale = tmp_path / f".path.tum.camsmooth-{dead}-x1y2z3.tum"
     stale.write_text("half a file from a run that was killed\n")
+    note_partial(stale, dead)
     alive = tmp_path / f".path.tum.camsmooth-{os.getpid()}-inflight.tum"  # a live run's: kept
     alive.write_text("being written\n")
-    assert main(["fit", str(SAMPLE_TUM), "-o", str(out), "-q"]) == 0
+    note_partial(alive)
+    assert main(["fit", str(SAMPLE_TUM), "-o", str(out)]) == 0  # not -q: it says what it removed
     err = capsys.readouterr().err
     assert "removed .path.tum.camsmooth-" in err and "partial output left by an interrupted run" in err
     assert not stale.exists() and alive.exists()
@@ -103,11 +111,13 @@ def test_a_killed_runs_temporaries_are_removed_and_a_moved_aside_output_put_back
     assert main(["fit", str(SAMPLE_MODEL), "-o", str(model), "-q", "--frames", "7"]) == 0
     aside = tmp_path / f".model.camsmooth-{dead}-old-abc"
     aside.mkdir()
+    note_partial(aside, dead)
     model.rename(aside / "content")
     partial = tmp_path / f".model.camsmooth-{dead}-def"
     partial.mkdir()
+    note_partial(partial, dead)
     (partial / "images.bin").write_bytes(b"\0" * 10)
-    assert main(["fit", str(SAMPLE_MODEL), "-o", str(model), "-q", "--frames", "8"]) == 0
+    assert main(["fit", str(SAMPLE_MODEL), "-o", str(model), "--frames", "8"]) == 0
     assert "put back the previous output" in capsys.readouterr().err
     assert len(cs.read(model)) == 8
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model", "path.tum"]

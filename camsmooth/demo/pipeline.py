@@ -13,7 +13,8 @@
 
 :func:`run_demo` runs them in order. The output folder is built in a temporary folder beside
 it and renamed at the end, so a failed demo leaves nothing half-written; an existing folder is
-replaced only when it holds an earlier demo (its :data:`MARKER_FILE`).
+replaced only when every file in it is one camsmooth wrote and that has not changed since
+(:mod:`camsmooth.io.ownership`; its :data:`MARKER_FILE` alone proves nothing).
 """
 
 from __future__ import annotations
@@ -107,7 +108,11 @@ def check_target(out: Path) -> None:
     if out.exists():
         if not out.is_dir():
             raise CamsmoothError(f"{out}: exists and is not a folder")
-        if any(out.iterdir()) and not (out / MARKER_FILE).exists():
+        from camsmooth.io.ownership import foreign_entry
+
+        # every file camsmooth's and unchanged: its marker alone proves nothing (a user's file
+        # added to an earlier demo is the user's)
+        if foreign_entry(out) is not None:
             raise CamsmoothError(
                 f"{out}: folder exists and was not written by 'camsmooth demo'; "
                 "choose another -o or remove it"

@@ -1,17 +1,22 @@
-"""Write files whole or not at all: a temporary file in the target folder, then a rename.
+"""Write files whole or not at all: write beside the destination, verify, rename.
 
-Nothing of the user's is lost: a folder is replaced only when camsmooth wrote it (it holds
-the :data:`MARKER` file that every folder written here gets) or when ``force`` says so; a
-file name that is a folder is refused; an existing file keeps its permissions; writing
-through a symbolic link replaces the file it points to, not the link. On any failure
-(including SIGTERM and SIGHUP, which the command line turns into an exception like SIGINT)
-the old destination is intact and the temporaries are gone.
+Every output of camsmooth takes this one path: a temporary file (or folder) in the target
+folder, written; checked whole (:mod:`camsmooth.io.whole`: a PNG up to ``IEND``, an MP4 whose
+boxes tile the file, the byte count of bytes written here); renamed onto the destination; noted
+in the ledger of written files (:mod:`camsmooth.io.ownership`). On any failure (a full disk, a
+file-size limit, SIGTERM and SIGHUP, which the command line turns into an exception like SIGINT)
+the old destination is intact and the temporaries are gone, and the error is one line.
 
-Temporaries are named ``.NAME.camsmooth-PID-...`` beside the destination ``NAME``. A run
-killed outright (SIGKILL, a power cut) cannot remove its own; the next write to the same
-destination removes those whose process is gone, and says so. Two camsmooth processes
-writing one destination at once are serialised at the final swap (a lock on the folder), so
-the result is one of the two outputs, whole.
+A folder is replaced only when everything in it is camsmooth's (:func:`check_dir_target`) or
+``force`` says so; a file name that is a folder is refused; an existing file keeps its
+permissions; writing through a symbolic link replaces the file it points to, not the link.
+
+Temporaries are named ``.NAME.camsmooth-PID-...`` beside the destination ``NAME`` and noted as
+in flight. A run killed outright (SIGKILL, a power cut) cannot remove its own; the next write
+to the same destination removes those it noted whose process is gone, and says so (a file of
+the user's with such a name is left alone). Two camsmooth processes writing one destination
+at once are serialised at the final swap (a lock on the folder), so the result is one of the
+two outputs, whole.
 """
 
 from __future__ import annotations
@@ -26,13 +31,30 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.io.ownership import MARKER, check_file_target, record_written
+from camsmooth.io.ownership import (
+    MARKER,
+    check_file_target,
+    foreign_entry,
+    forget_partial,
+    note_partial,
+    record_tree,
+    record_written,
+    stale_partial,
+)
+from camsmooth.io.whole import check_whole
 
-__all__ = ["MARKER", "atomic_dir", "atomic_path", "check_dir_target", "check_file_target", "write_text"]
+__all__ = ["MARKER", "atomic_dir", "atomic_path", "check_dir_target", "check_file_target", "write_bytes",
+           "write_text"]
+
+# The temporary folders of the folder outputs this process is building: a file written into
+# one is part of that output (noted with it when it is swapped in), not an output of its own.
+_BUILDING: set[Path] = set()
 
 
 def _write_error(path: Path, exc: OSError) -> CamsmoothError:
-    return CamsmoothError(f"{path}: could not write ({exc.strerror or exc}); nothing was replaced")
+    why = str(exc.strerror or exc).strip().splitlines()
+    return CamsmoothError(f"{path}: could not write ({why[0] if why else type(exc).__name__}); "
+                          "nothing was replaced")
 
 
 def _umask() -> int:
@@ -41,28 +63,33 @@ def _umask() -> int:
     return mask
 
 
+def _stem(name: str) -> str:
+    """``name`` as its temporaries carry it: whole up to 100 bytes, else its first 60
+    characters and a hash of the whole (a 241-byte name plus ``.camsmooth-PID-XXXXXXXX.tmp``
+    passes the 255 bytes a file name may have; the hash keeps two long names apart)."""
+    if len(os.fsencode(name)) <= 100:
+        return name
+    import hashlib
+
+    return name[:60] + "~" + hashlib.sha1(os.fsencode(name)).hexdigest()[:12]
+
+
 def _partial_prefix(name: str) -> str:
     """The name start of this process's temporaries for the destination ``name``."""
-    return f".{name}.camsmooth-{os.getpid()}-"
+    return f".{_stem(name)}.camsmooth-{os.getpid()}-"
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True  # another user's process: alive
-    return True
+def _in_build(path: Path) -> bool:
+    return any(path.is_relative_to(d) for d in _BUILDING)
 
 
 def _remove_stale(parent: Path, name: str) -> None:
-    """Remove the temporaries a killed run left for ``name`` (their process is gone)."""
-    start = f".{name}.camsmooth-"
+    """Remove the temporaries a killed run left for ``name`` (noted in flight, their process
+    gone); a killed swap's old folder is put back first where the destination is missing."""
+    start = f".{_stem(name)}.camsmooth-"
     with contextlib.suppress(OSError):
         for entry in parent.iterdir():
-            pid_text = entry.name[len(start):].split("-", 1)[0] if entry.name.startswith(start) else ""
-            if not pid_text.isdigit() or _alive(int(pid_text)):
+            if not entry.name.startswith(start) or not stale_partial(entry):
                 continue
             moved_aside = entry / "content"
             if entry.is_dir() and moved_aside.exists() and not (parent / name).exists():
@@ -73,6 +100,7 @@ def _remove_stale(parent: Path, name: str) -> None:
                 shutil.rmtree(entry, ignore_errors=True)
             else:
                 entry.unlink(missing_ok=True)
+            forget_partial(entry)
             warnings.warn(f"{parent / name}: removed {entry.name}, a partial output left by an "
                           "interrupted run", stacklevel=3)
 
@@ -96,16 +124,19 @@ def _writable_parent(path: Path) -> Path:
         raise CamsmoothError(f"{path}: folder {parent} does not exist")
     if not os.access(parent, os.W_OK):
         raise CamsmoothError(f"{path}: folder {parent} is not writable")
-    _remove_stale(parent, path.name)
+    if not _in_build(parent):
+        _remove_stale(parent, path.name)
     return parent
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iterator[Path]:
-    """Yield a temporary file path beside ``path``; rename it onto ``path`` on success.
+    """Yield a temporary file path beside ``path``; verify it and rename it onto ``path`` on
+    success.
 
     On any exception the temporary file is removed and ``path`` is left as it was.
-    ``suffix`` (default: the target's) matters to writers that pick a format by extension.
+    ``suffix`` (default: the target's) matters to writers that pick a format by extension; it
+    also names the kind checked whole (:func:`camsmooth.io.whole.check_whole`).
     """
     path = Path(path)
     if path.is_symlink():  # replace what the link points to, keep the link
@@ -113,86 +144,148 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
     if path.is_dir():
         raise CamsmoothError(f"{path} is a folder: give a file name to write")
     parent = _writable_parent(path)
+    part_of_folder = _in_build(parent.resolve())
     mode = path.stat().st_mode & 0o7777 if path.exists() else 0o666 & ~_umask()
-    fd, tmp = tempfile.mkstemp(
-        prefix=_partial_prefix(path.name), suffix=suffix if suffix is not None else path.suffix, dir=parent
-    )
+    kind = suffix if suffix is not None else path.suffix
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=_partial_prefix(path.name), suffix=kind, dir=parent)
+    except OSError as exc:
+        raise _write_error(path, exc) from None
     os.close(fd)
     tmp_path = Path(tmp)
     try:
+        if not part_of_folder:
+            note_partial(tmp_path)
         yield tmp_path
-        # mkstemp makes the file private (0600): give it the old file's permissions, or the
-        # usual ones for a new file.
         if tmp_path.exists():
+            check_whole(tmp_path, kind, path)
+            # mkstemp makes the file private (0600): give it the old file's permissions, or the
+            # usual ones for a new file.
             os.chmod(tmp_path, mode)
         with _folder_lock(parent):
             os.replace(tmp_path, path)
-            record_written(path)
     except OSError as exc:  # a full disk, a quota, a vanished folder: one line, nothing replaced
-        tmp_path.unlink(missing_ok=True)
+        _discard(tmp_path, part_of_folder)
         raise _write_error(path, exc) from None
     except BaseException:
-        tmp_path.unlink(missing_ok=True)
+        _discard(tmp_path, part_of_folder)
         raise
+    if not part_of_folder:
+        record_written([path], temporaries=[tmp_path])
+
+
+def _discard(tmp: Path, part_of_folder: bool) -> None:
+    tmp.unlink(missing_ok=True)
+    if not part_of_folder:
+        forget_partial(tmp)
 
 
 def check_dir_target(path: str | os.PathLike[str], force: bool = False) -> None:
-    """Refuse to replace ``path`` unless it is missing, an empty folder, or a folder
-    camsmooth wrote (:data:`MARKER`); ``force`` allows any folder, never a file or a link."""
+    """Refuse to replace ``path`` unless it is missing or everything in it may be replaced (a
+    file camsmooth wrote and that has not changed since, an empty file, folders of those: see
+    :mod:`camsmooth.io.ownership`); ``force`` allows any folder, never a file or a link."""
     path = Path(path)
     if path.is_symlink() or (path.exists() and not path.is_dir()):
         raise CamsmoothError(f"{path} is a file or a link, not a folder: give another output")
-    if path.is_dir() and not force and not (path / MARKER).exists() and any(path.iterdir()):
-        raise CamsmoothError(
-            f"{path} is a folder camsmooth did not write (it has no {MARKER} marker); "
-            "give another output, or `force` to replace it and everything in it"
-        )
+    if force or not path.is_dir():
+        return
+    found = foreign_entry(path)
+    if found is None:
+        return
+    rel, why = found
+    tail = "give another output, or `force` to replace the folder and everything in it"
+    if why == "read-only":
+        raise CamsmoothError(f"{path}: {rel} is read-only: {tail}")
+    what = {"link": "a link", "special": "not a plain file"}.get(why)
+    raise CamsmoothError(f"{path} holds {rel}, which camsmooth did not write"
+                         f"{f' ({what})' if what else ' (or it changed since)'}: {tail}")
 
 
 @contextlib.contextmanager
 def atomic_dir(path: str | os.PathLike[str], *, force: bool = False) -> Iterator[Path]:
     """Yield a temporary folder beside ``path``; it replaces ``path`` on success (see
-    :func:`check_dir_target` for which folders may be replaced). The new folder holds the
-    :data:`MARKER` file."""
+    :func:`check_dir_target` for which folders may be replaced), and every file in it is noted
+    in the ledger. The new folder holds the :data:`MARKER` note."""
     path = Path(path)
     check_dir_target(path, force)
     parent = _writable_parent(path)
-    tmp = Path(tempfile.mkdtemp(prefix=_partial_prefix(path.name), dir=parent))
+    nested = _in_build(parent.resolve())  # a folder inside a folder output: part of that one
     try:
-        # marked from the start: the files written into it are camsmooth's by their folder,
-        # so the ledger of single files is not written once per file of a folder output
-        (tmp / MARKER).write_text("written by camsmooth; it may replace this folder\n", encoding="utf-8")
+        tmp = Path(tempfile.mkdtemp(prefix=_partial_prefix(path.name), dir=parent))
+    except OSError as exc:
+        raise _write_error(path, exc) from None
+    temporaries = [tmp]
+    _BUILDING.add(tmp.resolve())
+    try:
+        if not nested:
+            note_partial(tmp)
+        (tmp / MARKER).write_text("written by camsmooth (its ledger of written files says which files "
+                                  "it may replace)\n", encoding="utf-8")
         yield tmp
+        _check_tree_whole(tmp, path)
         os.chmod(tmp, 0o777 & ~_umask())
         with _folder_lock(parent):
             check_dir_target(path, force)  # again: another run may have swapped in meanwhile
-            _swap_in(tmp, path, parent)
+            temporaries += _swap_in(tmp, path, parent, nested)
     except OSError as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
+        _discard_dir(tmp, temporaries, nested)
         raise _write_error(path, exc) from None
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        _discard_dir(tmp, temporaries, nested)
         raise
+    finally:
+        _BUILDING.discard(tmp.resolve())
+    if not nested:
+        record_tree(path, temporaries=temporaries)
 
 
-def _swap_in(new: Path, path: Path, parent: Path) -> None:
-    """Put the folder ``new`` at ``path``; an old folder there is moved aside first and put
-    back when the swap fails, then removed."""
+def _discard_dir(tmp: Path, temporaries: list[Path], nested: bool) -> None:
+    shutil.rmtree(tmp, ignore_errors=True)
+    if not nested:
+        forget_partial(*temporaries)
+
+
+def _check_tree_whole(tmp: Path, path: Path) -> None:
+    """Every file of a folder output checked whole (some were written straight into it)."""
+    for root, _, names in os.walk(tmp):
+        for name in names:
+            f = Path(root, name)
+            check_whole(f, f.suffix, path / f.relative_to(tmp))
+
+
+def _swap_in(new: Path, path: Path, parent: Path, nested: bool) -> list[Path]:
+    """Put the folder ``new`` at ``path``; an old folder there is moved aside first (noted in
+    flight, so that a run killed between the renames gets it back) and put back when the swap
+    fails, then removed. Returns the temporaries made here."""
     if not path.exists():
         os.replace(new, path)
-        return
+        return []
     old = Path(tempfile.mkdtemp(prefix=_partial_prefix(path.name) + "old-", dir=parent))
+    if not nested:
+        note_partial(old)
     os.replace(path, old / "content")
     try:
         os.replace(new, path)
     except BaseException:
         os.replace(old / "content", path)  # put the old folder back
         shutil.rmtree(old, ignore_errors=True)
+        if not nested:
+            forget_partial(old)
         raise
     shutil.rmtree(old, ignore_errors=True)
+    return [old]
+
+
+def write_bytes(path: str | os.PathLike[str], data: bytes, suffix: str | None = None) -> None:
+    """Write ``data`` to ``path`` atomically; the file on disk is checked to hold every byte."""
+    with atomic_path(path, suffix=suffix) as tmp:
+        with tmp.open("wb") as f:
+            f.write(data)
+        if tmp.stat().st_size != len(data):
+            raise CamsmoothError(f"{path}: {tmp.stat().st_size} of {len(data)} bytes reached the disk; "
+                                 "nothing was replaced")
 
 
 def write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` to ``path`` atomically (UTF-8)."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+    write_bytes(path, text.encode("utf-8"))

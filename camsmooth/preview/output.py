@@ -1,7 +1,9 @@
 """Writing rendered frames: H.264 MP4 (imageio-ffmpeg), PNG, and PNG contact sheets.
 
-Every writer is atomic (a temporary file beside the target, renamed on success), so a failed
-or interrupted render never leaves a half-written file.
+Every writer takes camsmooth's one output path (:mod:`camsmooth.io.atomic`: a temporary file
+beside the target, checked whole, renamed on success), so a failed or interrupted render never
+leaves a half-written file, and a video that ffmpeg cut short (a full disk, a file-size limit)
+never replaces the old one.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.io.atomic import atomic_path
+from camsmooth.io.atomic import atomic_path, write_bytes
 from camsmooth.lazy import optional_import
 
 __all__ = ["write_mp4", "write_png", "contact_sheet", "check_output"]
@@ -88,11 +90,11 @@ def write_mp4(
 
 
 def write_png(image: NDArray[np.uint8], path: str | os.PathLike[str]) -> None:
-    """Write one RGB image as PNG, atomically."""
+    """Write one RGB image as PNG, atomically. Encoded in memory first: imageio writing to a
+    file reports a failed write from the file's ``__del__`` (a traceback, not an exception)."""
     iio = optional_import("imageio.v3", "writing PNG images", "preview")
 
-    with atomic_path(path, suffix=".png") as tmp:
-        iio.imwrite(tmp, np.ascontiguousarray(image), extension=".png")
+    write_bytes(path, iio.imwrite("<bytes>", np.ascontiguousarray(image), extension=".png"), suffix=".png")
 
 
 def contact_sheet(images: Sequence[NDArray[np.uint8]], cols: int, gap: int = 4,

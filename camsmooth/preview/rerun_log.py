@@ -24,6 +24,7 @@ rerun-sdk is the optional ``rerun`` extra and is imported only here, when a reco
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 import warnings
@@ -35,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.errors import CamsmoothError
-from camsmooth.io.atomic import atomic_path
+from camsmooth.io.atomic import write_bytes
 from camsmooth.lazy import optional_import
 from camsmooth.preview.geometry import frustum_segments
 from camsmooth.preview.renderer import Points
@@ -48,6 +49,7 @@ __all__ = ["RecordResult", "record", "find_images", "TIMELINE"]
 
 TIMELINE = "time"
 RRD_MAGIC = b"RRF"  # how every .rrd file starts
+ENCODE_TIMEOUT_S = 300.0  # rerun's in-memory encoder finishing; no disk is involved
 ENCODED_IMAGES = (".png", ".jpg", ".jpeg")  # logged as their file bytes; others are decoded
 FRUSTUM_CAMERA = Camera.from_fov(640, 480, 50.0)  # the frustum shape of a path without intrinsics
 
@@ -151,6 +153,7 @@ class _Log:
 
     def __init__(self, rr: Any, rec: Any) -> None:
         self.rr, self.rec, self.entities = rr, rec, []
+        self.images = 0  # input images logged
 
     def static(self, entity: str, *archetypes: Any) -> None:
         for a in archetypes:
@@ -231,7 +234,9 @@ def record(
     folder looks there first; False logs none. ``up``: the world up direction (default:
     guessed from the cameras), used for the viewer's world axes. ``frustum_every``: a static
     frustum every k-th pose (default: about 24 in all; 0: none). ``point_size``: in the
-    viewer's UI points. The recording is written to a temporary beside ``output`` and renamed.
+    viewer's UI points. The recording is encoded in memory (about the size of the file: the
+    images' own bytes, the points, a few hundred bytes per pose), then written beside
+    ``output``, checked and renamed (:func:`camsmooth.io.atomic.write_bytes`).
     Raises :class:`CamsmoothError` on bad input, before writing anything, and when rerun-sdk
     is missing.
 
@@ -312,21 +317,38 @@ def record(
     errors = None
     if reference is not None and len(reference):
         errors = _errors(path, reference)
-    with atomic_path(out, suffix=".rrd") as tmp:
-        rec = rr.RecordingStream("camsmooth")  # a fresh recording id: two files never merge
-        rec.save(tmp)
-        try:
-            log = _Log(rr, rec)
-            n_images = _log_all(log, path, t_path, reference, raw, keys, pts, camera, size, up_dir,
-                                frustum_every, point_size, images, image_folder, errors)
-            rec.flush()
-        finally:
-            rec.disconnect()
-        with tmp.open("rb") as f:  # rerun reports a failed write in its log, not by raising
-            if f.read(3) != RRD_MAGIC:
-                raise CamsmoothError(f"{out}: rerun did not write the recording; nothing was replaced")
+    rec = rr.RecordingStream("camsmooth")  # a fresh recording id: two files never merge
+    log = _Log(rr, rec)
+    data = _encoded(rec, lambda: _log_all(log, path, t_path, reference, raw, keys, pts, camera, size,
+                                          up_dir, frustum_every, point_size, images, image_folder, errors))
+    n_images = log.images
+    if not data.startswith(RRD_MAGIC):
+        raise CamsmoothError(f"{out}: rerun encoded no recording; nothing was written")
+    write_bytes(out, data, suffix=".rrd")
     return RecordResult(out, len(path), path.duration, 0 if pts is None else len(pts.xyz), n_images,
                         tuple(dict.fromkeys(log.entities)), time.perf_counter() - started)
+
+
+def _encoded(rec: Any, log_everything: Any) -> bytes:
+    """The recording's bytes: ``log_everything()`` run on ``rec`` with rerun's in-memory sink.
+
+    rerun's own file sink reports a failed write (a full disk, a file-size limit) in its log,
+    not by raising, leaves a cut file behind and can block its flush for minutes, deaf to
+    SIGTERM; so rerun only encodes here, and :func:`camsmooth.io.atomic.write_bytes` writes,
+    checks and renames like every other output. One read at the end: each read is a complete
+    stream of its own (header and footer), and rerun's reader does not take them end to end."""
+    stream = rec.binary_stream()
+    try:
+        log_everything()
+        try:
+            data = stream.read(flush=True, flush_timeout_sec=ENCODE_TIMEOUT_S)
+        except RuntimeError as exc:  # rerun's flush timeout
+            raise CamsmoothError(f"rerun did not finish encoding the recording ({exc})") from None
+    finally:
+        with contextlib.suppress(Exception):  # what is left unread: dropped without rerun's warning
+            stream.read(flush=False)
+        rec.disconnect()
+    return data or b""
 
 
 def _errors(path: Trajectory, reference: Trajectory) -> tuple[NDArray, NDArray, NDArray] | None:
@@ -347,7 +369,7 @@ def _log_all(log: _Log, path: Trajectory, t_path: NDArray, reference: Trajectory
              raw: Trajectory | None, keys: Trajectory | None, pts: Points | None, camera: Camera,
              size: float, up: NDArray, frustum_every: int | None, point_size: float,
              images: bool | str | os.PathLike[str], image_folder: Path | None,
-             errors: tuple[NDArray, NDArray, NDArray] | None) -> int:
+             errors: tuple[NDArray, NDArray, NDArray] | None) -> None:
     rr = log.rr
     view = _view_coordinates(rr, up)
     if view is not None:
@@ -367,9 +389,8 @@ def _log_all(log: _Log, path: Trajectory, t_path: NDArray, reference: Trajectory
     # the images go with the trajectory that names them: the path, else the raw input
     named = path if path.names is not None else raw if raw is not None and raw.names is not None else None
     found = find_images(named, image_folder) if named is not None and images is not False else None
-    n_images = 0
     path_images = found if named is path and found is not None else [None] * len(path)
-    n_images += log.camera("world/path/camera", path, t_path, path.camera or camera, size, path_images)
+    log.images += log.camera("world/path/camera", path, t_path, path.camera or camera, size, path_images)
     for name, traj in (("reference", reference), ("raw", raw)):
         if traj is None or not len(traj):
             continue
@@ -381,7 +402,7 @@ def _log_all(log: _Log, path: Trajectory, t_path: NDArray, reference: Trajectory
         log.static(f"world/{name}/current", rr.Points3D.from_fields(
             colors=[col], radii=rr.Radius.ui_points(5.0)))
         if traj is named and found is not None and any(f is not None for f in found):
-            n_images += log.camera(f"world/{name}/camera", traj, t, traj.camera or camera, size, found)
+            log.images += log.camera(f"world/{name}/camera", traj, t, traj.camera or camera, size, found)
     if keys is not None and len(keys):
         log.static("world/keys", rr.LineStrips3D(_frustum_strips(keys, size, camera),
                                                  colors=[_rgb8(COLORS["keys"])],
@@ -392,4 +413,3 @@ def _log_all(log: _Log, path: Trajectory, t_path: NDArray, reference: Trajectory
                                       ("errors/position_m", trans, "position error (m)")):
             log.static(entity, rr.SeriesLines(names=label))
             log.columns(entity, t, rr.Scalars.columns(scalars=values))
-    return n_images

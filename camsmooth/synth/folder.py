@@ -21,8 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from camsmooth.errors import CamsmoothError
-from camsmooth.io.atomic import atomic_dir
+from camsmooth.io.atomic import atomic_dir, check_dir_target
 from camsmooth.io.points import write_ply
 from camsmooth.io.tum import write_tum
 from camsmooth.synth.noise import NoisyTrajectory
@@ -32,16 +31,6 @@ from camsmooth.synth.scenes import Scene
 __all__ = ["write_scene_dir", "SCENE_FILES"]
 
 SCENE_FILES = ("gt.tum", "noisy.tum", "points.ply", "scene.json")
-
-
-def _check_target(out: Path, force: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise CamsmoothError(f"{out}: exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not (out / "scene.json").is_file() and not force:
-        raise CamsmoothError(
-            f"{out}: folder is not empty and holds no scene.json; it would be replaced "
-            "(use `force` to replace it)"
-        )
 
 
 def write_scene_dir(
@@ -62,12 +51,14 @@ def write_scene_dir(
     ``pixel_noise_px``: Gaussian noise (pixels, per axis) added to the COLMAP observations.
     ``images``: options for :func:`camsmooth.synth.tag_images.write_tag_sequence`
     (``layout_path``, ``blur_px``, ``noise_std``), or ``None`` for no images. An existing
-    non-empty folder is replaced only when it holds a ``scene.json`` (an earlier scene) or
-    ``force`` is set. ``progress``: a progress bar while computing the observations.
+    folder is replaced only when every file in it is one camsmooth wrote and that has not
+    changed since (:func:`camsmooth.io.atomic.check_dir_target`; a ``scene.json`` proves
+    nothing), or ``force`` is set. ``progress``: a progress bar while computing the
+    observations.
     Returns what was written (the ``scene.json`` content).
     """
     out = Path(out_dir)
-    _check_target(out, force)
+    check_dir_target(out, force)  # before any work; atomic_dir checks again at the swap
     info: dict[str, Any] = {
         "format": "camsmooth-synth",
         "version": 1,
@@ -87,7 +78,7 @@ def write_scene_dir(
         "files": list(SCENE_FILES),
         **(params or {}),
     }
-    with atomic_dir(out, force=True) as tmp:  # _check_target decided
+    with atomic_dir(out, force=force) as tmp:
         if images is not None:
             from camsmooth.synth.tag_images import write_tag_sequence
 
