@@ -39,6 +39,7 @@ from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
 from camsmooth.timebase import TimeOrigin
+from camsmooth.wording import count
 
 if TYPE_CHECKING:  # the io layer builds these reports on this module: no import at run time
     from camsmooth.io.reports import ImportReport
@@ -179,7 +180,7 @@ class PointCloud:
         if ids is not None:
             i = np.array(ids, dtype=np.int64).reshape(-1)
             if len(i) != len(p):
-                raise CamsmoothError(f"point ids: {len(i)} given for {len(p)} points")
+                raise CamsmoothError(f"point ids: {len(i)} given for {count(len(p), 'point')}")
             i.setflags(write=False)
         p.setflags(write=False)
         c.setflags(write=False)
@@ -375,14 +376,14 @@ class Trajectory:
         if names is not None:
             names = tuple(str(s) for s in names)
             if len(names) != n:
-                raise CamsmoothError(f"names: {len(names)} given for {n} poses")
+                raise CamsmoothError(f"names: {len(names)} given for {count(n, 'pose')}")
         if image_ids is not None:
             try:
                 image_ids = tuple(int(i) for i in image_ids)
             except (TypeError, ValueError):
                 raise CamsmoothError(f"image_ids must be whole numbers, got {image_ids!r}") from None
             if len(image_ids) != n:
-                raise CamsmoothError(f"image_ids: {len(image_ids)} given for {n} poses")
+                raise CamsmoothError(f"image_ids: {len(image_ids)} given for {count(n, 'pose')}")
         if repeated_rows is not None and not isinstance(repeated_rows, RepeatedRows):
             raise CamsmoothError(f"repeated_rows must be RepeatedRows, got {type(repeated_rows).__name__}")
         if isinstance(cameras, Camera):
@@ -390,7 +391,7 @@ class Trajectory:
         elif cameras is not None:
             cameras = tuple(cameras)
             if len(cameras) != n:
-                raise CamsmoothError(f"cameras: {len(cameras)} given for {n} poses")
+                raise CamsmoothError(f"cameras: {len(cameras)} given for {count(n, 'pose')}")
         for a in (t, q, p):
             a.setflags(write=False)
         object.__setattr__(self, "times", t)

@@ -16,6 +16,11 @@ from camsmooth.cli.common import (
     progress,
 )
 
+EXAMPLES = """\
+examples:
+  camsmooth demo -o demo/
+  camsmooth demo --scene handheld --seed 2 -o handheld-demo/ --size 1280x720"""
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_parser(
@@ -25,6 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and noisy observations, fit and smooth it, evaluate it, render an orbit preview and a "
         "follow-cam fly-through, plot motion and errors, and write DIR/index.html showing it "
         "all. An existing DIR is replaced only if an earlier demo wrote it.",
+        epilog=EXAMPLES,
     )
     add_help(p)
     p.add_argument("-o", "--output", default="demo-out", metavar="DIR",

@@ -27,6 +27,13 @@ from camsmooth.cli.common import (
 )
 from camsmooth.errors import CamsmoothError
 from camsmooth.lazy import optional_import
+from camsmooth.wording import count
+
+EXAMPLES = """\
+examples:
+  camsmooth detect frames/ --intrinsics camera.yaml --tag-id 0 --tag-size 0.165 -o poses.tum
+  camsmooth detect match.mp4 --intrinsics photonvision.json --layout 2024-crescendo.json -o poses.tum
+  camsmooth detect 'photos/*.jpg' --intrinsics calib.json --layout field.json --family 16h5 -o poses.json"""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -38,6 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "x right, y up, z out of the face) or a layout (--layout: WPILib field JSON, camsmooth "
         "layout JSON or an OpenCV grid board JSON). Single-tag flips are settled by a shortest "
         "path over time. Frames without a pose are gaps, listed in the diagnostics file.",
+        epilog=EXAMPLES,
     )
     g = p.add_argument_group("main options")
     add_help(g)
@@ -150,7 +158,7 @@ def _calibration_line(record: dict, given) -> str:  # noqa: ANN001
     r = record["refined"]
     moved = ", ".join(f"{k} {getattr(given, k):.2f} -> {r[k]:.2f}" for k in ("fx", "fy", "cx", "cy")
                       if r[k] != getattr(given, k))
-    return (f"intrinsics refined from {record['views']} views: {moved}; reprojection "
+    return (f"intrinsics refined from {count(record['views'], 'view')}: {moved}; reprojection "
             f"{record['rms_before_px']:.3f} -> {record['rms_after_px']:.3f} px")
 
 
@@ -208,8 +216,8 @@ def run(args: argparse.Namespace) -> int:
         layout = layouts.Layout.single(s["tag_id"], args.tag_size, detector.family)
     if "tag_id" in s and not args.quiet:
         print(f"--tag-id auto: tag {s['tag_id']}, the one seen in the most frames", file=sys.stderr)
-    header = (f"camsmooth detect {args.input}: {s['posed']} of {s['frames']} frames posed, "
-              f"{s['gaps']} gaps; layout {layout.name}; world_from_cam")
+    header = (f"camsmooth detect {args.input}: {s['posed']} of {count(s['frames'], 'frame')} posed, "
+              f"{count(s['gaps'], 'gap')}; layout {layout.name}; world_from_cam")
     if fmt == "tum":
         write(result.trajectory, args.output, format=fmt, header=header)
     else:
@@ -220,10 +228,10 @@ def run(args: argparse.Namespace) -> int:
         write_intrinsics(result.trajectory.cameras[0], args.intrinsics_out)
     frames = ",\n  ".join(json.dumps(f, separators=(",", ":")) for f in result.frames)
     write_text(diag, '{"summary": ' + json.dumps(s) + ',\n "frames": [\n  ' + frames + "\n ]}\n")
-    print(f"{s['posed']} of {s['frames']} frames posed, {s['gaps']} gaps"
+    print(f"{s['posed']} of {count(s['frames'], 'frame')} posed, {count(s['gaps'], 'gap')}"
           f"{' (' + str(s['unreadable']) + ' unreadable)' if s['unreadable'] else ''}; "
           f"median reprojection {s['median_reprojection_px']:.3f} px; "
-          f"{s['changed_by_path']} flips settled by the path; "
+          f"{count(s['changed_by_path'], 'flip')} settled by the path; "
           f"{s['rejected_tags']} tag observations rejected -> {args.output} (diagnostics: {diag})",
           file=sys.stderr)
     if args.tag_id is not None:

@@ -17,6 +17,7 @@ from camsmooth.cli.common import (
     positive_float,
 )
 from camsmooth.vocabulary import PLOT_MODES, POSE_RELATIONS
+from camsmooth.wording import count
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -243,7 +244,7 @@ def _print_table(d: dict[str, Any], relation: str = "trans_part") -> None:
     console.print(t)
     if d.get("key_hit"):
         k = d["key_hit"]
-        console.print(f"key-hit error over {k['keys']} keys ({k['keys_outside']} outside): "
+        console.print(f"key-hit error over {count(k['keys'], 'key')} ({k['keys_outside']} outside): "
                       f"rotation max {k['rotation_max_deg']:.4g} deg, RMS "
                       f"{k['rotation_rms_deg']:.4g} deg; position max {k['position_max_m']:.4g} m, "
                       f"RMS {k['position_rms_m']:.4g} m", highlight=False, markup=False)

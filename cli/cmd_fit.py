@@ -25,15 +25,29 @@ from camsmooth.cli.input_options import add_input_arguments, input_format, input
 from camsmooth.errors import CamsmoothError
 from camsmooth.io.formats import BATCH_SUFFIXES, FORMATS
 from camsmooth.vocabulary import CURVES, END_CONDITIONS, GAP_MODES, SMOOTH_FRAMES, SPEED_MODES, TANGENTS
+from camsmooth.wording import count
 
 if TYPE_CHECKING:
     from camsmooth.curves.retiming import Retiming
     from camsmooth.flythrough import Flythrough
 
 MAX_LEVEL_S = 1e6  # a smoothing time scale beyond eleven days smooths nothing more
+
+# --constant-speed MODE in the summary's words ("constant both speed" read as a typo)
+SPEED_WORDS = {"rotation": "constant rotation speed", "position": "constant position speed",
+               "both": "constant speed (rotation and position)"}
+
 # --workers auto: one process below this many inputs. A spawned worker takes about a second
 # to start (numpy, scipy); a smoothing fit of a few hundred poses takes less.
 AUTO_BATCH_MIN = 8
+
+# One rule for which frames are written, the same in every format (said in --help).
+FRAMES_RULE = """\
+Frames, the same in every format: --fps F puts one at 0, 1/F, 2/F, ... up to and including
+the end (--duration, or the path's last time); --frames N spreads N from start to end, both
+included. So --duration 10 --fps 30 is 301 frames, the path's first and last pose among them;
+camera_path.json plays them at 30 fps (frame i at i/30 s, 10.03 s). A closed path (--end
+closed) ends on its first pose again: camera_path.json, a loop, leaves that frame out (300)."""
 
 DESCRIPTION = """\
 Fit a smooth camera path to the poses in INPUT and write it, sampled, to OUTPUT.
@@ -56,7 +70,9 @@ named after it, in --format (default tum); --workers / --executor spread the fit
 Without --smooth the path passes through every key (Shoemake's spherical Bezier for the
 orientation, C1 cubics for the positions, both aware of uneven key times; --curve c2 makes
 both C2, with continuous angular acceleration). Without --frames,
---fps or --duration the path is sampled at the input's own times."""
+--fps or --duration the path is sampled at the input's own times.
+
+""" + FRAMES_RULE
 
 EXAMPLES = """\
 examples:
@@ -195,6 +211,7 @@ def run(args: argparse.Namespace) -> int:
     from camsmooth.cli import flythrough_options
 
     traj = camsmooth.read(args.input, format=input_format(args), **_read_options(args))
+    _say_output_format(traj, fmt, args)
     path = camsmooth.fit(traj, **fit_options)
     shaping, export_options = flythrough_options.export_options(args, path, traj)
     if fmt == "nerfstudio":
@@ -206,6 +223,16 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(_summary(traj, path, out, args), file=sys.stderr)
     return 0
+
+
+def _say_output_format(traj: camsmooth.Trajectory, fmt: str, args: argparse.Namespace) -> None:
+    """One warning when the output's name turns KITTI poses into another format: a ``.txt``
+    is TUM by its name, and KITTI input written there would change format without a word."""
+    if args.format is None and traj.metadata.get("format") == "kitti" and fmt != "kitti":
+        import warnings
+
+        warnings.warn(f"{args.output} is written as {fmt.upper()} (its name says so); give --format kitti "
+                      "to keep KITTI poses", stacklevel=2)
 
 
 def _read_options(args: argparse.Namespace, source: object = None) -> dict:
@@ -268,29 +295,21 @@ def _camera_path_frames(path: camsmooth.PosePath, shaping: Flythrough, traj: cam
                         args: argparse.Namespace):
     """The frames of a nerfstudio camera path and the writer's ``fps`` / ``is_cycle``.
 
-    ns-render plays N frames at ``fps`` for ``seconds = N / fps``: ``--duration D --fps F``
-    gives exactly ``N = D F`` frames. An open path's frames run from its start to its end; a
-    closed one (``--end closed``) is one lap of N frames without the repeated first pose,
-    written with ``is_cycle`` true, as nerfstudio's viewer writes loops. The path's keys go
+    The frames are the ones every format gets (:data:`FRAMES_RULE`): ``--duration 10 --fps
+    30`` is 301 frames, at 0, 1/30, ..., 10 s. ns-render plays frame ``i`` at ``i / fps``
+    (``seconds = N / fps``), so with ``fps`` one over the frames' step (``--fps``, else the
+    writer's median step) each frame is on screen at its own time, the last (the path's
+    end) for one step. A closed path (``--end closed``) is a loop whose end is its first pose
+    again: the frame there is left out (one lap, 300 frames, the first pose not repeated)
+    and the file says ``is_cycle``, as nerfstudio's viewer writes loops. The path's keys go
     with them, timed as the frames pass them, for the viewer's keyframes."""
+    frames = _sample(path, traj, args, shaping)
     closed = args.end == "closed"
-    if args.duration is not None and args.fps is not None:
-        n = max(int(round(args.duration * args.fps)), 1)
-    elif args.frames is not None:
-        n = args.frames
-    else:
-        frames = _sample(path, traj, args, shaping)
-        keys = shaping.keys(path, _timing(path, args, None))
-        return frames, {"fps": args.fps, "is_cycle": False, "keyframes": keys}
-    rate = args.fps if args.fps is not None else (n / args.duration if args.duration else None)
-    # A lap of n frames: n + 1 sampled over the loop (the last is the first again), then dropped.
-    count = n + 1 if closed else n
-    clock = args.duration if not closed or args.duration is None else args.duration * count / n
-    frames = shaping.sample(path, None, n=count, duration=clock, **_retiming(args))
-    if closed:
-        frames = frames.select(list(range(n)))
-    keys = shaping.keys(path, _timing(path, args, clock))
-    return frames, {"fps": rate, "is_cycle": closed, "keyframes": keys}
+    end = float(args.duration if args.duration is not None else path.t_end)
+    if closed and len(frames) > 1 and abs(float(frames.times[-1]) - end) <= 1e-9 * max(1.0, abs(end)):
+        frames = frames.select(list(range(len(frames) - 1)))
+    keys = shaping.keys(path, _timing(path, args, args.duration))
+    return frames, {"fps": args.fps, "is_cycle": closed, "keyframes": keys}
 
 
 def _run_batch(args: argparse.Namespace, inputs: list, fit_options: dict) -> int:
@@ -327,9 +346,10 @@ def _run_batch(args: argparse.Namespace, inputs: list, fit_options: dict) -> int
             if not args.quiet:
                 sm = path.report.smoothing if path.report is not None else None
                 how = f", smoothing level {sm.rotation_level_s:.3g} s" if sm is not None else ""
-                print(f"{names[name]}: {len(traj)} poses -> {len(out)} frames{how}", file=sys.stderr)
+                print(f"{names[name]}: {count(len(traj), 'pose')} -> {count(len(out), 'frame')}{how}",
+                      file=sys.stderr)
     if not args.quiet:
-        print(f"wrote {len(inputs)} trajectories into {args.output}", file=sys.stderr)
+        print(f"wrote {count(len(inputs), 'trajectory')} into {args.output}", file=sys.stderr)
     return 0
 
 
@@ -339,7 +359,7 @@ def _summary(
     """What was read, fitted and written, for the terminal."""
     from camsmooth.timebase import describe_span
 
-    lines = [f"read {len(traj)} poses from {args.input} "
+    lines = [f"read {count(len(traj), 'pose')} from {args.input} "
              f"({describe_span(traj.times[0], traj.times[-1], traj.time_origin)})"]
     # COLMAP inputs: what was imported, what was skipped and why (a JSON file written from a
     # COLMAP read carries the same report, but that is not what this run read)
@@ -349,9 +369,9 @@ def _summary(
     if path.report is not None:  # lift, smoothing, keyframes
         lines += path.report.summary_lines()
     lines.append(
-        f"path: {len(path.knots)} keys, end={args.end}, "
+        f"path: {count(len(path.knots), 'key')}, end={args.end}, "
         f"{describe_span(path.t_start, path.t_end, path.time_origin)}"
     )
-    how = f", constant {args.constant_speed} speed" if args.constant_speed else ""
-    lines.append(f"wrote {len(out)} frames{how} to {args.output}")
+    how = f", {SPEED_WORDS[args.constant_speed]}" if args.constant_speed else ""
+    lines.append(f"wrote {count(len(out), 'frame')}{how} to {args.output}")
     return "\n".join(lines)

@@ -22,12 +22,20 @@ from camsmooth.cli.common import (
     vec3,
 )
 from camsmooth.errors import CamsmoothError
+from camsmooth.wording import count
 
 VIEW_HELP = (
     "orbit: a camera circling the scene while a marker rides the path; top: from above; "
     "follow: through the path's own cameras (the fly-through; needs points); "
     "fixed: from --eye towards --target"
 )
+
+
+EXAMPLES = """\
+examples:
+  camsmooth preview smooth.tum -o orbit.mp4 --raw noisy.tum --points scene/points.ply
+  camsmooth preview smooth.tum -o top.png --view top --reference gt.tum
+  camsmooth preview smooth.tum -o sheet.png --view follow --sheet 4x3"""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -37,6 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Render a camera path offscreen with open3d: the path as a thick tube with "
         "camera frustums, the reference and raw input in their own colours, the scene points, "
         "a legend. MP4 (H.264, plays in browsers) or PNG (one still, or a contact sheet).",
+        epilog=EXAMPLES,
     )
     g = p.add_argument_group("main options")
     add_help(g)
@@ -147,8 +156,7 @@ def run(args: argparse.Namespace) -> int:
     if args.quiet:
         return 0
     print(
-        f"wrote {result.path} ({result.frames} frame{'s' if result.frames != 1 else ''}, "
-        f"{result.width}x{result.height}, {result.seconds:.1f} s, {result.workers} process"
-        f"{'es' if result.workers != 1 else ''})"
+        f"wrote {result.path} ({count(result.frames, 'frame')}, "
+        f"{result.width}x{result.height}, {result.seconds:.1f} s, {count(result.workers, 'process')})"
     )
     return 0

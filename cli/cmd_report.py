@@ -18,6 +18,12 @@ from camsmooth.cli.common import (
     progress,
 )
 
+EXAMPLES = """\
+examples:
+  camsmooth report noisy.tum -o report/
+  camsmooth report estimate.tum --reference gt.tum -o report/ --no-video
+  camsmooth report sparse/0 --points sparse/0 -o model-report/"""
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_parser(
@@ -29,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "the smoothing did in words, APE/RPE tables, position and orientation over time with the "
         "rejected frames marked, and preview renders. The page works offline. An existing DIR "
         "is replaced only if camsmooth wrote it (or with --force).",
+        epilog=EXAMPLES,
     )
     g = p.add_argument_group("main options")
     add_help(g)

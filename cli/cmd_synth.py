@@ -24,6 +24,7 @@ from camsmooth.cli.common import (
 )
 from camsmooth.errors import CamsmoothError
 from camsmooth.vocabulary import SCENE_NAMES
+from camsmooth.wording import count
 
 NOISE_FLAGS = (
     # flag, NoiseModel field, default, help (unit first)
@@ -60,6 +61,13 @@ def fraction(text: str) -> float:
 MAIN_NOISE = ("--rot-noise", "--pos-noise")
 
 
+EXAMPLES = """\
+examples:
+  camsmooth synth handheld -o scene/ --duration 10 --fps 30
+  camsmooth synth orbit -o orbit/ --pos-noise 0.01 --outliers 0.05 --seed 3
+  camsmooth synth tags -o tags/ --images --frames 60"""
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = add_parser(
         sub, "synth",
@@ -68,6 +76,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(observations after the noise flags), points.ply (coloured geometry), scene.json "
         "(every parameter) and a COLMAP model sparse/0 (noisy poses, tracks of the points "
         "each camera sees). Deterministic in --seed.",
+        epilog=EXAMPLES,
     )
     g = p.add_argument_group("main options")
     add_help(g)
@@ -162,8 +171,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(info, indent=2))
     elif not args.quiet:
         c = info["counts"]
-        print(f"{args.output}: {scene.name}, {c['frames']} frames at {args.fps:g} fps "
-              f"({c['kept']} observed, {c['dropped']} dropped, {c['outliers']} outliers, "
-              f"{c['planar_flips']} planar flips, {c['sign_flips']} sign flips); "
+        print(f"{args.output}: {scene.name}, {count(c['frames'], 'frame')} at {args.fps:g} fps "
+              f"({c['kept']} observed, {c['dropped']} dropped, {count(c['outliers'], 'outlier')}, "
+              f"{count(c['planar_flips'], 'planar flip')}, {count(c['sign_flips'], 'sign flip')}); "
               f"files: {', '.join(info['files'])}")
     return 0

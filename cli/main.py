@@ -63,6 +63,7 @@ PARAMETER_FLAGS = {
     "at_time": "--time",
     "preview(width, height)": "--size",
     "read_bag(parent_frame, child_frame)": "--tf PARENT:CHILD",
+    "read_kitti(fps)": "--input-fps",
 }
 
 

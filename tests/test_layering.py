@@ -2,7 +2,8 @@
 
 Layers, lowest first; a module may import its own layer and the ones below, never above:
 
-0. ``errors``, ``timebase``, ``parallel``, ``lazy``, ``names``, ``vocabulary``: words every layer uses
+0. ``errors``, ``timebase``, ``parallel``, ``lazy``, ``names``, ``vocabulary``, ``wording``: words
+   every layer uses
 1. ``geometry``: quaternions, rotations, the hemisphere lift, view ordering
 2. ``trajectory``: the data model (``Trajectory``, ``Camera``)
 3. ``curves``: spherical Bezier and Hermite curves, jets, the fast table, arc length, ``PosePath``
@@ -23,7 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / "camsmooth"
 CLI = REPO / "cli"  # installed as camsmooth.cli
 LAYERS = {
-    "errors": 0, "timebase": 0, "parallel": 0, "lazy": 0, "names": 0, "vocabulary": 0,
+    "errors": 0, "timebase": 0, "parallel": 0, "lazy": 0, "names": 0, "vocabulary": 0, "wording": 0,
     "geometry": 1,
     "trajectory": 2,
     "curves": 3,

@@ -275,10 +275,11 @@ def test_bad_files(tmp_path):
                                                           "t2.json"]
 
 
-def test_fit_duration_and_fps_give_exactly_that_many_frames_and_a_lap_is_a_cycle(tmp_path):
+def test_fit_duration_and_fps_give_every_formats_frames_and_a_lap_is_a_cycle(tmp_path):
     """ns-render plays len(camera_path) frames over ``seconds`` (its fps is frames / seconds):
-    --duration 10 --fps 30 must be 300 frames, fps 30, seconds 10; a closed path is one lap
-    without its first pose repeated, flagged ``is_cycle`` as the viewer writes loops."""
+    --duration 10 --fps 30 is the 301 frames of every format (0, 1/30, ..., 10 s), fps 30,
+    seconds 301/30, so frame i plays at i/30; a closed path's end is its first pose again, so
+    its lap is 300 frames without the repeat, flagged ``is_cycle`` as the viewer writes loops."""
     from camsmooth.cli.main import main
 
     model = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
@@ -288,7 +289,8 @@ def test_fit_duration_and_fps_give_exactly_that_many_frames_and_a_lap_is_a_cycle
                      "--end", end, "-q"]) == 0
         d = json.loads(out.read_text())
         frames = np.array([f["camera_to_world"] for f in d["camera_path"]]).reshape(-1, 4, 4)
-        assert (len(frames), d["fps"], d["seconds"]) == (300, 30.0, 10.0)
+        n = 300 if end == "closed" else 301
+        assert (len(frames), d["fps"], d["seconds"]) == (n, 30.0, n / 30)
         assert len(frames) / d["seconds"] == d["fps"]
         assert d["is_cycle"] is (end == "closed")
         centres = frames[:, :3, 3]

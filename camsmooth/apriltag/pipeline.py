@@ -32,6 +32,7 @@ from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import rotations as rt
 from camsmooth.lazy import optional_import
 from camsmooth.trajectory import Camera, Trajectory
+from camsmooth.wording import count
 
 cv2 = optional_import("cv2", "AprilTag detection")
 
@@ -80,7 +81,7 @@ def _seen_counts(results: list[FrameResult], family: str) -> str:
     seen = _frames_per_tag(results)
     if not seen:
         return f"no tag was detected in any frame: {_other_families(family)}"
-    listed = ", ".join(f"{i} in {c} frame{'s' if c > 1 else ''}" for i, c in seen[:8])
+    listed = ", ".join(f"{i} in {count(c, 'frame')}" for i, c in seen[:8])
     return f"tags seen: {listed}{', ...' if len(seen) > 8 else ''}"
 
 

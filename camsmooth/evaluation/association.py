@@ -32,6 +32,7 @@ from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
 from camsmooth.timebase import TimeOrigin, format_seconds
 from camsmooth.trajectory import RepeatedRows, Trajectory
+from camsmooth.wording import count
 
 __all__ = ["Matched", "associate", "AssociationMethod", "Duplicates"]
 
@@ -301,7 +302,7 @@ def associate(
         raise CamsmoothError(f"unknown association {method!r} (nearest, interpolate, path)")
     if len(m) < 3:
         raise CamsmoothError(
-            f"only {len(m)} poses associated by {method} (need at least 3); check the time "
+            f"only {count(len(m), 'pose')} associated by {method} (need at least 3); check the time "
             f"ranges, `max_diff` ({max_diff} s) or `offset`"
         )
     return m

@@ -17,16 +17,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.geometry.lift import LiftReport
 from camsmooth.vocabulary import LevelChoice, Part, SmoothFrame
+from camsmooth.wording import count
 
 IntArray = NDArray[np.intp]
 FloatArray = NDArray[np.float64]
 
 SHOWN_FRAMES = 10  # frame indices a summary line lists before "..."
-
-
-def _count(n: int, word: str) -> str:
-    """``1 frame``, ``2 frames``."""
-    return f"{n} {word}" if n == 1 else f"{n} {word}s"
 
 
 def frozen_array(values: ArrayLike, dtype: Any) -> NDArray[Any]:
@@ -99,7 +95,9 @@ class SmoothingReport:
     the fit was split at (each side smoothed on its own). ``relaxed`` and ``checks``:
     :class:`RelaxReport` and :class:`NoHarmCheck` (``None`` for a given level) per part;
     ``*_held_back``: ``auto`` found no evidence that smoothing that part does no harm and
-    kept its frames (level 0).
+    kept its frames (level 0). ``length_unit``: what the positions (and every ``*_m``
+    field) are measured in: ``"m"``, or ``"model units"`` for an SfM model without metric
+    scale (a COLMAP import), whose noise is then not said in centimetres.
     """
 
     rotation_level_s: float
@@ -123,6 +121,7 @@ class SmoothingReport:
     rotation_held_back: bool = False
     position_held_back: bool = False
     split_at: IntArray = field(default_factory=lambda: frozen_array([], np.intp))
+    length_unit: str = "m"
 
     def level(self, part: Part) -> float:
         """The level (s) of ``part``."""
@@ -132,15 +131,15 @@ class SmoothingReport:
         lines = [
             f"smoothing ({self.chosen_by}): rotation level {self.rotation_level_s:.3g} s, position level "
             f"{self.position_level_s:.3g} s; residual noise about {self.rotation_noise_deg:.3g} deg and "
-            f"{self.position_noise_m * 100:.3g} cm per axis; {self.knots} knots"
+            f"{self.length_words(self.position_noise_m)} per axis; {count(self.knots, 'knot')}"
         ]
         rejected = self.rejected_frames
         if len(rejected):
             shown = ", ".join(str(int(i)) for i in rejected[:SHOWN_FRAMES])
             more = ", ..." if len(rejected) > SHOWN_FRAMES else ""
-            lines.append(f"outliers: {len(rejected)} frames rejected (indices {shown}{more})")
+            lines.append(f"outliers: {count(len(rejected), 'frame')} rejected (indices {shown}{more})")
         if len(self.split_at):
-            lines.append(f"gaps: split before {_count(len(self.split_at), 'frame')} "
+            lines.append(f"gaps: split before {count(len(self.split_at), 'frame')} "
                          f"{self.split_at[:SHOWN_FRAMES].tolist()}; each side smoothed on its own")
         held = [(name, check) for name, check, back in
                 (("rotation", self.rotation_check, self.rotation_held_back),
@@ -151,6 +150,12 @@ class SmoothingReport:
             lines.append(f"held back {' and '.join(n for n, _ in held)} smoothing, the input is kept "
                          f"(no evidence it would do no harm: {why})")
         return lines
+
+    def length_words(self, metres: float) -> str:
+        """A position noise in words: centimetres, or the model's own units."""
+        if self.length_unit == "m":
+            return f"{metres * 100:.3g} cm"
+        return f"{metres:.3g} {self.length_unit}"
 
     def summary(self) -> str:
         return "\n".join(self.summary_lines())
@@ -178,6 +183,7 @@ class SmoothingReport:
             "held_back": {"rotation": bool(self.rotation_held_back),
                           "position": bool(self.position_held_back)},
             "split_at": self.split_at.tolist(),
+            "length_unit": self.length_unit,
         }
 
 

@@ -63,6 +63,7 @@ from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
 from camsmooth.trajectory import Trajectory
+from camsmooth.wording import count
 
 __all__ = [
     "POLE_TILT",
@@ -434,7 +435,7 @@ def _relaxed_message(stretches: tuple[Stretch, ...], times: NDArray[np.float64],
                 else f"t={times[s.first]:.3f}-{times[s.last]:.3f} s")
         kept = "" if math.isnan(s.max_roll) else f", up to {math.degrees(s.max_roll):.1f} deg of roll kept"
         parts.append(f"{frames} ({when}, nearest {math.degrees(s.closest):.1f} deg{kept})")
-    more = f" and {len(stretches) - shown} more stretches" if len(stretches) > shown else ""
+    more = f" and {count(len(stretches) - shown, 'more stretch')}" if len(stretches) > shown else ""
     where = (f"the view comes within {math.degrees(zone):g} deg of straight up or down, where the "
              f"horizon is undefined, at {', '.join(parts)}{more}")
     if stretches[0].anchors == 0:

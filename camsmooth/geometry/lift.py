@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.quaternion import QuatArray
+from camsmooth.wording import count, plural
 
 
 @dataclass(frozen=True)
@@ -36,21 +37,23 @@ class LiftReport:
     step_deg: NDArray[np.float64]
 
     def summary(self) -> str:
-        parts = [f"{len(self.flipped)} sign flips corrected"]
+        parts = [f"{count(len(self.flipped), 'sign flip')} corrected"]
         if len(self.ambiguous):
-            parts.append(f"{len(self.ambiguous)} steps near 180 deg (ambiguous) at {_few(self.ambiguous)}")
+            parts.append(f"{count(len(self.ambiguous), 'step')} near 180 deg (ambiguous) at "
+                         f"{_few(self.ambiguous)}")
         if len(self.gaps):
-            parts.append(f"{len(self.gaps)} large time gaps before frames {_few(self.gaps)}")
+            parts.append(f"{count(len(self.gaps), 'large time gap')} before "
+                         f"{plural('frame', len(self.gaps))} {_few(self.gaps)}")
         return "; ".join(parts)
 
     def counts(self) -> str:
         """The counts alone, in one clause: ``"N quaternion signs corrected"``, then the
         ambiguous steps and the large time gaps when there are any."""
-        text = f"{len(self.flipped)} quaternion signs corrected"
+        text = f"{count(len(self.flipped), 'quaternion sign')} corrected"
         if len(self.ambiguous):
-            text += f", {len(self.ambiguous)} steps near 180 deg (ambiguous)"
+            text += f", {count(len(self.ambiguous), 'step')} near 180 deg (ambiguous)"
         if len(self.gaps):
-            text += f", {len(self.gaps)} large time gaps"
+            text += f", {count(len(self.gaps), 'large time gap')}"
         return text
 
     def to_dict(self) -> dict[str, Any]:

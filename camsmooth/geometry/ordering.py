@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
+from camsmooth.wording import count
 
 __all__ = ["pose_embedding", "pose_distance", "tour", "tour_length"]
 
@@ -223,7 +224,7 @@ def tour(
     order = _two_opt(e, order, neighbours, max_passes)
     ref = 0 if start is None else int(start)
     if not 0 <= ref < n:
-        raise CamsmoothError(f"start view {ref} out of range for {n} views")
+        raise CamsmoothError(f"start view {ref} out of range for {count(n, 'view')}")
     p = int(np.flatnonzero(order == ref)[0])
     if p > n - 1 - p:
         order = order[::-1].copy()

@@ -27,6 +27,7 @@ from camsmooth.io.stamps import order_stamps
 from camsmooth.io.text import is_number, read_text
 from camsmooth.timebase import rebase_seconds
 from camsmooth.trajectory import Trajectory
+from camsmooth.wording import count
 
 __all__ = ["read_kitti", "write_kitti", "looks_like_kitti", "KITTI_FPS", "ORTHONORMAL_TOL"]
 
@@ -111,7 +112,7 @@ def read_kitti(
     off = err > ORTHONORMAL_TOL
     if off.any():
         i = int(np.argmax(off))
-        more = f" (and {int(off.sum()) - 1} more lines)" if off.sum() > 1 else ""
+        more = f" (and {count(int(off.sum()) - 1, 'more line')})" if off.sum() > 1 else ""
         warnings.warn(
             f"{path}:{int(linenos[i])}: rotation far from orthonormal (max |R^T R - I| = "
             f"{float(err[i]):.3g}), replaced by the nearest rotation{more}", stacklevel=2,
@@ -122,7 +123,7 @@ def read_kitti(
         s, tlines = _numbers(tpath, "KITTI times file", 1, "time in seconds")
         s = s[:, 0]
         if len(s) != len(m):
-            raise InputError(f"{len(s)} times for the {len(m)} poses of {path}", tpath)
+            raise InputError(f"{count(len(s), 'time')} for the {count(len(m), 'pose')} of {path}", tpath)
         order = order_stamps(s, tpath, tlines, strict=strict)
         if order.changed:
             s, m = s[order.keep], m[order.keep]
@@ -132,6 +133,10 @@ def read_kitti(
         meta["times"] = str(tpath)
     else:
         rate = KITTI_FPS if fps is None else float(fps)
+        if fps is None:  # an assumed clock is said once: every time derived from it is a guess
+            warnings.warn(f"{path}: KITTI poses carry no times; assuming KITTI's {KITTI_FPS:g} Hz "
+                          f"(frame i at i / {KITTI_FPS:g} s): give the sequence's `times` file or "
+                          "`read_kitti(fps)`", stacklevel=2)
         t, origin = np.arange(len(m), dtype=np.float64) / rate, None
         meta["fps"] = rate
     return Trajectory.from_matrices(t, m, metadata=meta, time_origin=origin, check_rotations=False)

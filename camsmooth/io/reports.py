@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from camsmooth.wording import count
+
 __all__ = ["ImportReport"]
 
 SHOWN_NAMES = 3  # skipped image names a summary lists before "and N more"
@@ -92,7 +94,7 @@ class ImportReport:
         how = {"name": "ordered by name", "tour": "ordered by a tour over the views",
                "time_from_name": "timed by their names"}.get(self.order, f"order {self.order}")
         model = f"{self.layout} COLMAP model" if self.layout else "COLMAP reconstruction"
-        extra = [how, f"{self.num_cameras} camera{'s' if self.num_cameras != 1 else ''}"]
+        extra = [how, count(self.num_cameras, "camera")]
         if self.num_points3D is not None:
             extra.append(f"{self.num_points3D} 3D points")
         lines = [f"imported {self.num_imported} of {self.num_images} images from the {model} "

@@ -24,6 +24,7 @@ from camsmooth.io.stamps import order_stamps
 from camsmooth.io.text import is_number, read_text
 from camsmooth.timebase import rebase_seconds
 from camsmooth.trajectory import Trajectory
+from camsmooth.wording import count
 
 # Quaternions are normalised silently up to this distance from unit norm (files print 4 to
 # 9 decimals: 0.99995 is a rounded unit quaternion, not a mistake); beyond it, one warning.
@@ -36,7 +37,7 @@ def check_unit_norm(q: np.ndarray, path: object, lines: np.ndarray, tol: float =
     off = np.abs(qn - 1.0) > tol
     if off.any():
         i = int(np.argmax(off))
-        more = f" (and {int(off.sum()) - 1} more lines)" if off.sum() > 1 else ""
+        more = f" (and {count(int(off.sum()) - 1, 'more line')})" if off.sum() > 1 else ""
         warnings.warn(f"{path}:{int(lines[i])}: quaternion norm {float(qn[i]):.6g}, normalised{more}",
                       stacklevel=3)
 
@@ -102,15 +103,17 @@ def _locate_bad_line(path: Path, body: list[str], linenos: np.ndarray) -> None:
 
 
 def format_tum(traj: Trajectory, header: str | None = None) -> str:
-    """The TUM text of ``traj``: absolute stamps (origin added back, shortest round-trip
-    text), poses with full float64 precision (17 significant digits)."""
-    a = np.column_stack([traj.positions, traj.quaternions[:, 1:4], traj.quaternions[:, :1]])
+    """The TUM text of ``traj``: absolute stamps (origin added back: exact nanoseconds for a
+    nanosecond origin, else the shortest text of the float64), and each pose number as the
+    shortest decimal that reads back to the same float64 (``repr``: ``1.3563``, not
+    ``1.3563000000000001``; 17 significant digits only where a number needs them)."""
+    a = np.column_stack([traj.positions, traj.quaternions[:, 1:4], traj.quaternions[:, :1]]).tolist()
     stamps = traj.time_origin.format_seconds(traj.times)
     out = []
     if header:
         out.extend(f"# {h}" for h in header.splitlines())
     out.append("# timestamp tx ty tz qx qy qz qw (world_from_cam, seconds)")
-    body = "\n".join(t + " " + " ".join(f"{v:.17g}" for v in row) for t, row in zip(stamps, a))
+    body = "\n".join(t + " " + " ".join(map(repr, row)) for t, row in zip(stamps, a))
     return "\n".join(out) + "\n" + body + ("\n" if len(a) else "")
 
 

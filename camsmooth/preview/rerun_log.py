@@ -44,6 +44,7 @@ from camsmooth.preview.scene import COLORS
 from camsmooth.preview.sources import as_points, load_points
 from camsmooth.preview.views import guess_up, scene_bounds
 from camsmooth.trajectory import Camera, PointCloud, Trajectory
+from camsmooth.wording import count
 
 __all__ = ["RecordResult", "record", "find_images", "TIMELINE"]
 
@@ -69,8 +70,9 @@ class RecordResult:
     seconds: float
 
     def summary(self) -> str:
-        return (f"wrote {self.path} (rerun recording: {self.poses} poses over {self.duration:.2f} s, "
-                f"{self.points} points, {self.images} image{'s' if self.images != 1 else ''}, "
+        return (f"wrote {self.path} (rerun recording: {count(self.poses, 'pose')} over "
+                f"{self.duration:.2f} s, "
+                f"{count(self.points, 'point')}, {count(self.images, 'image')}, "
                 f"{self.seconds:.1f} s)")
 
 

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from camsmooth.errors import CamsmoothError
+from camsmooth.wording import count
 
 __all__ = ["ReportResult", "build_report", "ALIGNMENTS"]
 
@@ -212,7 +213,7 @@ def build_report(
         say(f"  {name:<12} {timings[name]:6.1f} s")
 
     raw, ref_full, pts = _read(src, ref_path, Path(points) if points is not None else None, alignment)
-    say(f"camsmooth report: {src} ({len(raw)} poses)" + (f" against {ref_path}" if ref_path else ""))
+    say(f"camsmooth report: {src} ({count(len(raw), 'pose')})" + (f" against {ref_path}" if ref_path else ""))
     step("read")
     from camsmooth import fit
 

@@ -3,12 +3,15 @@
 Read from the typed fields of :class:`~camsmooth.fitting.reports.SmoothingReport` (levels,
 noise, rejected frames, the no-harm checks and what ``auto`` held back), not from its
 summary strings, so that the page can say each thing once and in its own words. Levels in
-seconds, noise in degrees and centimetres, frames by their index in the input (0-based).
+seconds, noise in degrees and centimetres (an SfM model without scale: its own
+units), frames by their index in the input (0-based).
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
+
+from camsmooth.wording import count
 
 if TYPE_CHECKING:
     from camsmooth.fitting.reports import FitReport, NoHarmCheck, SmoothingReport
@@ -42,15 +45,15 @@ def smoothing_sentences(s: SmoothingReport) -> list[str]:
     """One sentence per fact: the levels and how they were chosen, the noise, the frames
     rejected as outliers, the gaps split at, and each part held back with its reason."""
     out = [f"Levels chosen by {s.chosen_by}. The noise the neighbour test measured: about "
-           f"{s.rotation_noise_deg:.3g} deg and {100 * s.position_noise_m:.3g} cm per axis."]
+           f"{s.rotation_noise_deg:.3g} deg and {s.length_words(s.position_noise_m)} per axis."]
     out.append(_part("rotation", s.rotation_level_s, s.rotation_held_back, s.rotation_check))
     out.append(_part("position", s.position_level_s, s.position_held_back, s.position_check))
     n = len(s.rejected_frames)
     if n:
         worst = max(float(s.rejected_rotation_deg.max(initial=0.0)), 0.0)
         worst_m = max(float(s.rejected_position_m.max(initial=0.0)), 0.0)
-        out.append(f"{n} frame{'s' if n != 1 else ''} rejected as outliers (frames "
-                   f"{_frames(s.rejected_frames)}; up to {worst:.3g} deg and {100 * worst_m:.3g} cm "
+        out.append(f"{count(n, 'frame')} rejected as outliers (frames "
+                   f"{_frames(s.rejected_frames)}; up to {worst:.3g} deg and {s.length_words(worst_m)} "
                    "from what their neighbours predict); the path follows the other frames there, "
                    "marked with red crosses in the plots.")
     else:
@@ -70,7 +73,7 @@ def fit_sentences(report: FitReport | None) -> list[str]:
     """The fit in words: poses read, keys, and the smoothing (when it was smoothed)."""
     if report is None:
         return []
-    out = [f"{report.input_poses} input poses, {report.keys} keys on the path."]
+    out = [f"{count(report.input_poses, 'input pose')}, {count(report.keys, 'key')} on the path."]
     if report.smoothing is not None:
         out += smoothing_sentences(report.smoothing)
     return out

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, cast
 
 import numpy as np
@@ -378,6 +378,8 @@ def _smooth(traj: Trajectory, opts: SmoothOptions, camera: Camera | None, curve:
     centres = -qt.rotate(orientation.keys, pos.fit.keys + centre) if in_camera else pos.fit.keys + centre
     positions = HermiteCurve(sm.knots, centres, opts.end, position, breaks=sm.breaks)
     smoothing = _smoothing_report(final_state, screen, opts, (rot, pos), lifted.gaps)
+    if traj.import_report is not None:  # an SfM model (COLMAP): positions have no metric scale
+        smoothing = replace(smoothing, length_unit="model units")
     report = FitReport(lift=lifted, input_poses=len(t), keys=len(sm.knots), smoothing=smoothing)
     path = PosePath(orientation, positions, camera, report)
     if opts.tolerance is not None:

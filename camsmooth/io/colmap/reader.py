@@ -26,6 +26,7 @@ from camsmooth.io.colmap.values import MAX_CENTRE_DISTANCE
 from camsmooth.io.reports import ImportReport
 from camsmooth.names import natural_key
 from camsmooth.trajectory import PointCloud, Trajectory
+from camsmooth.wording import count, plural
 
 __all__ = ["read_colmap", "import_report", "read_points", "from_reconstruction", "time_from_image_name"]
 
@@ -191,9 +192,10 @@ def from_reconstruction(
         quats.append(pose.rotation.quat)
         trans.append(pose.translation)
     if not names:
-        why = f"{total} images, none registered" if total else "no images"
+        why = f"{count(total, 'image')}, none registered" if total else "no images"
         if other_sensor and total:
-            why = f"{total} images, none registered for camera(s) {sorted(wanted)}"
+            why = (f"{count(total, 'image')}, none registered for {plural('camera', len(wanted))} "
+                   f"{', '.join(map(str, sorted(wanted)))}")
         raise InputError(f"no registered images to import ({why})", images_file)
     if len(set(names)) != len(names):
         seen: set[str] = set()

@@ -20,6 +20,7 @@ from camsmooth.geometry.rotations import xyzw_from_quat
 from camsmooth.io.atomic import atomic_dir
 from camsmooth.io.colmap.cameras import _pycolmap, colmap_camera
 from camsmooth.trajectory import Camera, Trajectory
+from camsmooth.wording import count
 
 __all__ = ["build_reconstruction", "write_colmap"]
 
@@ -30,7 +31,7 @@ def _observations_arrays(
     if observations is None:
         return None
     if len(observations) != n_poses:
-        raise CamsmoothError(f"observations: {len(observations)} given for {n_poses} poses")
+        raise CamsmoothError(f"observations: {len(observations)} given for {count(n_poses, 'pose')}")
     out = []
     for i, (idx, xy) in enumerate(observations):
         idx = np.asarray(idx, dtype=np.int64).reshape(-1)

@@ -20,6 +20,7 @@ from camsmooth.io.stamps import order_stamps
 from camsmooth.io.tum import check_unit_norm
 from camsmooth.timebase import rebase_nanoseconds
 from camsmooth.trajectory import Trajectory
+from camsmooth.wording import plural
 
 
 @dataclass
@@ -116,7 +117,8 @@ def _read_tf(
                 path,
             )
         warnings.warn(
-            f"{path}: {int((~keep).sum())} of {len(ns)} poses of {timing.name} lie outside the stamps "
+            f"{path}: {int((~keep).sum())} of {len(ns)} {plural('pose', len(ns))} of {timing.name} lie "
+            "outside the stamps "
             f"of another moving link on the way from {parent} to {child}; dropped them "
             "(tf does not extrapolate)",
             stacklevel=3,
