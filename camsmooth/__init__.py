@@ -19,6 +19,7 @@ from camsmooth.lazy import lazy_attributes
 
 if TYPE_CHECKING:
     from camsmooth.curves.path import PosePath
+    from camsmooth.evaluation import evaluate
     from camsmooth.fitting.batch import fit_many
     from camsmooth.fitting.interpolate import fit
     from camsmooth.fitting.reports import FitReport
@@ -38,6 +39,7 @@ __all__ = [
     "TimeOrigin",
     "LiftReport",
     "Trajectory",
+    "evaluate",
     "fit",
     "fit_many",
     "lift",
@@ -53,6 +55,7 @@ _LAZY = {
     "PosePath": "curves.path", "TimeOrigin": "timebase",
     "LiftReport": "geometry.lift", "lift": "geometry.lift", "fit": "fitting.interpolate",
     "fit_many": "fitting.batch", "read": "io", "write": "io", "FitReport": "fitting.reports",
+    "evaluate": "evaluation",
 }
 
 

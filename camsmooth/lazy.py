@@ -16,7 +16,17 @@ from camsmooth.errors import CamsmoothError
 def lazy_attributes(package: str, table: dict[str, str]) -> Callable[[str], Any]:
     """A module ``__getattr__`` for ``package``: ``table`` maps each attribute name to the
     submodule (relative to ``package``) that defines it; the value is cached in the package
-    once loaded."""
+    once loaded.
+
+    It also gives the package a ``__dir__`` (PEP 562) that lists the lazy names beside the
+    loaded ones, so ``dir(package)``, tab completion and ``help(package)`` show the whole API
+    before any of it is loaded (``help`` then loads what it documents)."""
+    module = sys.modules[package]
+
+    def __dir__() -> list[str]:
+        return sorted(set(vars(module)) | set(table))
+
+    module.__dir__ = __dir__  # type: ignore[method-assign]
 
     def __getattr__(name: str) -> Any:
         if name not in table:

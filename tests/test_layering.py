@@ -33,6 +33,7 @@ LAYERS = {
     "evaluation": 6, "flythrough": 6, "apriltag": 6, "preview": 6,
     "synth": 7,
     "demo": 8, "report": 8,
+    "summaries": 0,  # with the words of layer 0: how every report shows itself
     "cli": 9,
 }
 

@@ -138,6 +138,12 @@ class DetectionResult:
     frames: list[dict[str, Any]]
     summary: dict[str, Any] = field(default_factory=dict)
 
+    def __repr__(self) -> str:  # the counts, not every frame's record
+        s = self.summary
+        counts = (f"{s['posed']} of {s['frames']} frames posed, {s['gaps']} gaps"
+                  if {"posed", "frames", "gaps"} <= set(s) else f"{len(self.trajectory)} poses")
+        return f"<DetectionResult: {counts}>"
+
 
 def detect_trajectory(frames: Iterable[Frame], camera: Camera, layout: Layout, *,
                       detector: TagDetector | None = None, executor: Executor | None = None,

@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.curves.arclength import ArcLengthTable
 from camsmooth.curves.hermite import HermiteCurve
+from camsmooth.curves.kinds import curve_name
 from camsmooth.curves.polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached, fit_pieces
 from camsmooth.curves.retiming import Retiming
 from camsmooth.curves.sbezier import SphericalBezier, check_range, evaluate_located
@@ -204,9 +205,11 @@ class PosePath:
         return t + self.clock_offset if self.clock_offset else t
 
     def __repr__(self) -> str:
+        """The curve (``bezier`` or ``c2``), end condition, position tangents, keys and span."""
         return (
-            f"PosePath({len(self.knots)} keys, t=[{self.t_start:.6g}, {self.t_end:.6g}] s, "
-            f"end={self.orientation_curve.end!r})"
+            f"PosePath(curve={curve_name(self.orientation_curve)!r}, end={self.orientation_curve.end!r}, "
+            f"positions={self.position_curve.kind!r}, {len(self.knots)} keys, "
+            f"t=[{self.t_start:.6g}, {self.t_end:.6g}] s)"
         )
 
     # -- evaluation ---------------------------------------------------------------------

@@ -74,6 +74,9 @@ class DemoResult:
     timings_s: dict[str, float]
     notes: tuple[str, ...] = field(default_factory=tuple)
 
+    def __repr__(self) -> str:  # the page, not the metrics
+        return f"<DemoResult: {self.index_html}, {len(self.rows)} trajectories compared>"
+
 
 @dataclass(frozen=True)
 class Synthesised:

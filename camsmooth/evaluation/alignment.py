@@ -23,6 +23,7 @@ from camsmooth.evaluation.association import Matched
 from camsmooth.evaluation.errors import rotation_angle
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
+from camsmooth.summaries import summary_repr, summary_str
 from camsmooth.trajectory import Trajectory
 
 __all__ = ["Alignment", "umeyama", "align", "AlignKind"]
@@ -58,6 +59,20 @@ class Alignment:
         estimate, as evo's ``--save_as_tum`` after ``-a``); times, origin and metadata kept."""
         q, p = self.apply(traj.quaternions, traj.positions)
         return traj.replace(quaternions=q, positions=p)
+
+    def summary(self) -> str:
+        """The transform in one line: its kind, rotation angle (deg), translation (m), scale."""
+        if self.kind == "none":
+            return "none"
+        if self.kind == "scale":
+            return f"scale only, {self.scale:.6g}"
+        d = self.to_dict()
+        moved = ", ".join(f"{v:.4g}" for v in d["translation_m"])
+        return (f"{self.kind}, rotation {d['rotation_angle_deg']:.4g} deg, translation "
+                f"[{moved}] m, scale {self.scale:.6g}")
+
+    __repr__ = summary_repr
+    __str__ = summary_str
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
+from camsmooth.summaries import summary_repr, summary_str
 from camsmooth.timebase import TimeOrigin, format_seconds
 from camsmooth.trajectory import RepeatedRows, Trajectory
 from camsmooth.wording import count
@@ -61,6 +62,16 @@ class Matched:
 
     def __len__(self) -> int:
         return len(self.times)
+
+    def summary(self) -> str:
+        """The pairs in one line: how many, by which association, and what was left."""
+        unused = (f", {self.unmatched_reference} reference poses unused"
+                  if self.unmatched_reference is not None else "")
+        return (f"{len(self)} poses matched ({self.method}); {self.unmatched_estimate} estimate "
+                f"poses unmatched{unused}")
+
+    __repr__ = summary_repr
+    __str__ = summary_str
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"method": self.method, "matched": len(self),

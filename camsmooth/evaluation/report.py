@@ -13,12 +13,15 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from camsmooth.curves.path import PosePath
 from camsmooth.errors import CamsmoothError
 from camsmooth.evaluation.alignment import AlignKind, Alignment, align
 from camsmooth.evaluation.association import AssociationMethod, Duplicates, Matched, associate
 from camsmooth.evaluation.errors import ape, full_error, key_hit_error_samples, rpe, rpe_pairs
+from camsmooth.evaluation.path_estimate import PathSampling, accepts_paths
 from camsmooth.evaluation.smoothness import matched_smoothness
 from camsmooth.evaluation.statistics import stats
+from camsmooth.summaries import summary_repr, summary_str
 from camsmooth.trajectory import Trajectory
 from camsmooth.vocabulary import POSE_RELATIONS
 
@@ -48,6 +51,7 @@ class Report:
     smoothness: dict[str, dict[str, float | int]]
     sources: dict[str, str] = field(default_factory=dict)
     key_hit: dict[str, float | int] | None = None
+    sampled_path: PathSampling | None = None  # the estimate was a fitted path, sampled so
 
     def errors(self, which: Literal["ape", "rpe"], relation: str = "trans_part") -> tuple[Array, str]:
         """``(per-pose values, unit)`` of the APE or RPE for one of :data:`POSE_RELATIONS`:
@@ -66,6 +70,19 @@ class Report:
             return full_error(tr, rot), "none"
         raise CamsmoothError(f"unknown pose relation {relation!r} ({', '.join(POSE_RELATIONS)})")
 
+    def summary(self) -> str:
+        """What was matched and aligned, and the APE and RPE RMSE, in a few lines."""
+        lines = [self.sampled_path.summary()] if self.sampled_path is not None else []
+        lines += [self.matched.summary(), f"alignment: {self.alignment.summary()}"]
+        for name, (tr, rot) in (("APE", (self.ape_translation, self.ape_rotation)),
+                                ("RPE", (self.rpe_translation, self.rpe_rotation))):
+            lines.append(f"{name} RMSE: translation {stats(tr).rmse:.4g} m, rotation "
+                         f"{stats(np.degrees(rot)).rmse:.4g} deg")
+        return "\n".join(lines)
+
+    __repr__ = summary_repr
+    __str__ = summary_str
+
     def to_dict(self) -> dict[str, Any]:
         def pair(tr: Array, rot: Array) -> dict[str, Any]:
             return {"translation": {"unit": "m", **stats(tr).to_dict()},
@@ -81,11 +98,13 @@ class Report:
             "rpe": {**self.rpe_params, **pair(self.rpe_translation, self.rpe_rotation)},
             "smoothness": self.smoothness,
             **({"key_hit": self.key_hit} if self.key_hit is not None else {}),
+            **({"estimate_from_path": self.sampled_path.to_dict()} if self.sampled_path is not None else {}),
         }
 
 
+@accepts_paths
 def evaluate(
-    estimate: Trajectory,
+    estimate: Trajectory | PosePath,
     reference: Trajectory,
     *,
     association: AssociationMethod = "nearest",
@@ -101,6 +120,10 @@ def evaluate(
     duplicates: Duplicates = "all",
 ) -> Report:
     """Associate, align, then APE, RPE and smoothness of ``estimate`` against ``reference``.
+
+    ``estimate`` may be a fitted :class:`~camsmooth.curves.path.PosePath`: it is evaluated at
+    the reference's times inside its span (:mod:`camsmooth.evaluation.path_estimate`), and the
+    report's ``sampled_path`` says so.
 
     Smoothness is measured on the estimate's matched poses and on the reference at the same
     times (so both are sampled alike). ``keys``: the keys an interpolating estimate was

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.geometry.lift import LiftReport
+from camsmooth.summaries import summary_repr, summary_str
 from camsmooth.vocabulary import LevelChoice, Part, SmoothFrame
 from camsmooth.wording import count
 
@@ -160,6 +161,9 @@ class SmoothingReport:
     def summary(self) -> str:
         return "\n".join(self.summary_lines())
 
+    __repr__ = summary_repr  # the summary on one line, never the arrays
+    __str__ = summary_str
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "rotation_level_s": float(self.rotation_level_s),
@@ -201,6 +205,9 @@ class KeyframeReport:
         return (f"keyframes: {self.keys} of {self.candidates} keys keep the path within "
                 f"{self.tolerance_deg} deg and {self.tolerance_m} m")
 
+    __repr__ = summary_repr  # the summary on one line, never the arrays
+    __str__ = summary_str
+
     def to_dict(self) -> dict[str, Any]:
         return {"keys": int(self.keys), "candidates": int(self.candidates),
                 "tolerance_deg": float(self.tolerance_deg), "tolerance_m": float(self.tolerance_m)}
@@ -238,6 +245,9 @@ class FitReport:
 
     def summary(self) -> str:
         return "\n".join(self.summary_lines())
+
+    __repr__ = summary_repr  # the summary on one line, never the arrays
+    __str__ = summary_str
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.quaternion import QuatArray
+from camsmooth.summaries import summary_repr, summary_str
 from camsmooth.wording import count, plural
 
 
@@ -45,6 +46,9 @@ class LiftReport:
             parts.append(f"{count(len(self.gaps), 'large time gap')} before "
                          f"{plural('frame', len(self.gaps))} {_few(self.gaps)}")
         return "; ".join(parts)
+
+    __repr__ = summary_repr  # the summary on one line, never the arrays
+    __str__ = summary_str
 
     def counts(self) -> str:
         """The counts alone, in one clause: ``"N quaternion signs corrected"``, then the

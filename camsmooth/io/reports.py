@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from camsmooth.summaries import summary_repr, summary_str
 from camsmooth.wording import count
 
 __all__ = ["ImportReport"]
@@ -110,3 +111,6 @@ class ImportReport:
         if skipped:
             lines.append("skipped " + "; ".join(skipped))
         return "\n".join(lines)
+
+    __repr__ = summary_repr  # the summary on one line, never the names
+    __str__ = summary_str

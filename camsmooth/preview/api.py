@@ -31,6 +31,7 @@ from camsmooth.preview.renderer import Points
 from camsmooth.preview.scene import SceneLayout, build_scene
 from camsmooth.preview.sources import as_points, load_points
 from camsmooth.preview.views import VIEWS, fit_camera, interpolate_poses, orbit_poses, top_pose, view_matrices
+from camsmooth.summaries import summary_repr
 from camsmooth.trajectory import PointCloud, Trajectory
 
 __all__ = ["preview", "PreviewResult", "plan_view"]
@@ -50,6 +51,13 @@ class PreviewResult:
     height: int
     seconds: float
     workers: int
+
+    def summary(self) -> str:
+        frames = f"{self.frames} frame{'s' if self.frames != 1 else ''}"
+        workers = f"{self.workers} process{'es' if self.workers != 1 else ''}"
+        return f"wrote {self.path} ({frames}, {self.width}x{self.height}, {self.seconds:.1f} s, {workers})"
+
+    __repr__ = summary_repr
 
 
 MAX_SHEET = 400  # frames in one contact sheet (a 20x20 grid)

@@ -46,6 +46,9 @@ class ReportResult:
     timings_s: dict[str, float]
     summary: tuple[str, ...]
 
+    def __repr__(self) -> str:  # the page and what it says, not every file
+        return f"<ReportResult: {self.index_html}; {'; '.join(self.summary)}>"
+
 
 @dataclass(frozen=True)
 class _Inputs:
