@@ -228,6 +228,8 @@ def run(args: argparse.Namespace) -> int:
         write_intrinsics(result.trajectory.cameras[0], args.intrinsics_out)
     frames = ",\n  ".join(json.dumps(f, separators=(",", ":")) for f in result.frames)
     write_text(diag, '{"summary": ' + json.dumps(s) + ',\n "frames": [\n  ' + frames + "\n ]}\n")
+    if args.quiet:
+        return 0
     print(f"{s['posed']} of {count(s['frames'], 'frame')} posed, {count(s['gaps'], 'gap')}"
           f"{' (' + str(s['unreadable']) + ' unreadable)' if s['unreadable'] else ''}; "
           f"median reprojection {s['median_reprojection_px']:.3f} px; "
