@@ -13,9 +13,9 @@ from __future__ import annotations
 from typing import Literal, get_args
 
 __all__ = [
-    "CURVES", "END_CONDITIONS", "GAP_MODES", "LEVEL_CHOICES", "PARTS", "PLOT_MODES",
+    "CURVES", "DELTA_UNITS", "END_CONDITIONS", "GAP_MODES", "LEVEL_CHOICES", "PARTS", "PLOT_MODES",
     "POSE_RELATIONS", "SCENE_NAMES", "SMOOTH_END_CONDITIONS", "SMOOTH_FRAMES", "SPEED_MODES",
-    "TANGENTS", "Curve", "EndCondition", "GapMode", "LevelChoice", "Part", "PlotMode",
+    "TANGENTS", "Curve", "DeltaUnit", "EndCondition", "GapMode", "LevelChoice", "Part", "PlotMode",
     "PoseRelation", "SceneName", "SmoothEnd", "SmoothFrame", "SpeedMode", "PositionTangents",
 ]
 
@@ -61,6 +61,11 @@ PoseRelation = Literal["trans_part", "angle_deg", "angle_rad", "full"]
 PlotMode = Literal["xy", "xz", "yx", "yz", "zx", "zy", "xyz"]
 """evo's plot modes: the two axes drawn (first horizontal), or ``xyz`` in 3D."""
 
+DeltaUnit = Literal["frames", "meters", "degrees", "radians", "seconds"]
+"""What an RPE ``delta`` counts between the two poses of a pair, evo's ``Unit`` names: poses
+(``frames``), metres travelled (``meters``), the angle turned (``degrees``, ``radians``); and
+camsmooth's own ``seconds`` (evo has no time delta)."""
+
 # -- synthetic scenes -----------------------------------------------------------------------
 
 SceneName = Literal["flythrough", "gimbal", "handheld", "orbit", "tags", "turntable"]
@@ -77,4 +82,5 @@ PARTS: tuple[str, ...] = get_args(Part)
 LEVEL_CHOICES: tuple[str, ...] = get_args(LevelChoice)
 POSE_RELATIONS: tuple[str, ...] = get_args(PoseRelation)
 PLOT_MODES: tuple[str, ...] = get_args(PlotMode)
+DELTA_UNITS: tuple[str, ...] = get_args(DeltaUnit)
 SCENE_NAMES: tuple[str, ...] = get_args(SceneName)

@@ -16,8 +16,13 @@ from camsmooth.cli.common import (
     nonnegative_float,
     positive_float,
 )
-from camsmooth.vocabulary import PLOT_MODES, POSE_RELATIONS
+from camsmooth.cli.input_options import add_bag_arguments, read_trajectory
+from camsmooth.vocabulary import DELTA_UNITS, PLOT_MODES, POSE_RELATIONS
 from camsmooth.wording import count
+
+# evo_rpe's letters for the delta units, beside the library's words
+DELTA_LETTERS = {"f": "frames", "m": "meters", "d": "degrees", "r": "radians", "s": "seconds"}
+DELTA_UNIT_WORDS = (*DELTA_LETTERS, *DELTA_UNITS)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,13 +35,21 @@ def register(sub: argparse._SubParsersAction) -> None:
         "definitions as evo_ape/evo_rpe) and "
         "smoothness (angular speed, acceleration, jerk). Inputs: TUM, EuRoC csv, KITTI poses, "
         "ROS bags, camsmooth JSON or a COLMAP model, told apart by content; absolute stamps "
-        "(Unix seconds, nanoseconds) are matched exactly across formats.",
+        "(Unix seconds, nanoseconds) are matched exactly across formats. Two trajectories of one "
+        "ROS bag as evo takes them: camsmooth eval bag BAG REF_TOPIC EST_TOPIC (bag2 for ROS 2; "
+        "camsmooth reads either by content), topics or evo's tf ids /tf:PARENT.CHILD.",
+        epilog="examples:\n"
+        "  camsmooth eval groundtruth.txt estimate.txt -a\n"
+        "  camsmooth eval bag ROS_example.bag groundtruth S-PTAM -a\n"
+        "  camsmooth eval bag2 run/ /tf:map.base_link /orb/pose -as -d 100 -u m\n"
+        "  camsmooth eval est.bag --topic /orb/pose --reference gt.bag --ref-tf world:vicon",
     )
     g = p.add_argument_group("main options")
     add_help(g)
     g.add_argument("paths", nargs="+", metavar="PATH",
                    help="ESTIMATE with --reference GT; or, as evo_ape/evo_rpe take them, "
-                   "[tum|euroc|kitti|bag] GT ESTIMATE (reference first)")
+                   "[tum|euroc|kitti|bag] GT ESTIMATE (reference first), or bag|bag2 BAG "
+                   "REF_TOPIC EST_TOPIC (topics or tf ids of one bag)")
     g.add_argument("--reference", metavar="GT",
                    help="the ground truth (a pose file or COLMAP model; or give it with -r, or as "
                    "the first of two PATHs)")
@@ -72,15 +85,25 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="rows that repeat a stamp exactly: all counts every row of the files, as "
                    "evo does (nearest association); first uses the first row of each stamp only")
     g.add_argument("--strict", action="store_true",
-                   help="refuse duplicate or unordered timestamps (default: keep the first of a "
-                   "repeated stamp and sort, with a warning, as evo reads such files)")
+                   help="refuse duplicate or unordered timestamps (default: sort unordered rows "
+                   "and use repeated ones as --duplicates says, with a warning, as evo reads such "
+                   "files)")
+    g = p.add_argument_group("ROS bags")
+    add_bag_arguments(g, "", "ESTIMATE")
+    add_bag_arguments(g, "ref_", "reference")
     g = p.add_argument_group("relative pose error (RPE)")
-    g.add_argument("--delta", type=positive_float, default=1.0, metavar="D",
-                   help="RPE pose distance, in --delta-unit")
-    g.add_argument("--delta-unit", "--delta_unit", choices=("frames", "seconds", "f", "s"),
-                   default="frames",
-                   help="unit of --delta: frames or seconds (evo's f and s)")
-    g.add_argument("--all-pairs", action="store_true",
+    g.add_argument("-d", "--delta", type=positive_float, default=1.0, metavar="D",
+                   help="RPE pose distance, in --delta-unit (default 1)")
+    g.add_argument("-u", "--delta-unit", "--delta_unit", choices=DELTA_UNIT_WORDS, default="f",
+                   metavar="{f,m,d,r,s}",
+                   help="unit of --delta, as evo_rpe's: f frames (the default), m metres travelled "
+                   "(KITTI's per 100 m: -d 100 -u m), d degrees or r radians turned (pairs picked "
+                   "on the aligned estimate, as evo); and camsmooth's own s, seconds (evo has none). "
+                   "The words frames, meters, degrees, radians, seconds are taken too")
+    g.add_argument("-t", "--delta-tol", "--delta_tol", type=nonnegative_float, default=0.1, metavar="TOL",
+                   help="with --all-pairs (and -u s), how far a pair may be from --delta, as a "
+                   "fraction of it (default 0.1, evo's)")
+    g.add_argument("--all-pairs", "--all_pairs", action="store_true",
                    help="RPE over all pairs (i, i+delta) instead of consecutive ones")
     g = p.add_argument_group("evo's spellings")
     g.add_argument("-a", "--align_origin_umeyama", dest="evo_align", action="store_true",
@@ -101,15 +124,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from camsmooth.errors import CamsmoothError
     from camsmooth.evaluation import evaluate
-    from camsmooth.io import guess_read_format, read
+    from camsmooth.io.stamps import KEPT_FIRST
 
     _evo_habits(args)
     if args.delta_unit == "frames" and args.delta != int(args.delta):
         raise CamsmoothError(f"--delta in frames must be a whole number, got {args.delta:g}")
-    def load(path: str):
-        timed = guess_read_format(path) in ("tum", "euroc", "kitti", "bag")
-        return read(path, **({"strict": True} if args.strict and timed else {}))
-
     plots: dict[str, Any] = {}
     if args.plot:
         from camsmooth.evaluation.plots import check_plot_path, evaluation_plot_paths
@@ -119,20 +138,29 @@ def run(args: argparse.Namespace) -> int:
     claim_outputs(args.force, **{"-o": args.output, "--plot": plots.get("errors"),
                                  "--plot (map)": plots.get("map"),
                                  "--plot (statistics)": plots.get("stats")})
-    est = load(args.estimate)
-    ref = load(args.reference)
-    keys = load(args.keys) if args.keys else None
-    report = evaluate(est, ref, association=args.associate, max_diff=args.max_diff,
-                      offset=args.offset, max_gap=args.max_gap, alignment=args.align,
-                      delta=int(args.delta) if args.delta_unit == "frames" else args.delta,
-                      delta_unit=args.delta_unit, all_pairs=args.all_pairs, keys=keys,
-                      duplicates=args.duplicates)
+    held = _HeldRepeats()
+    try:
+        est = held.read(read_trajectory, args, args.estimate, "", strict=args.strict)
+        ref = held.read(read_trajectory, args, args.reference, "ref_", strict=args.strict)
+        # the keys are interpolated (one row a stamp): their reader's own warning is right
+        keys = read_trajectory(args, args.keys, None, strict=args.strict) if args.keys else None
+        report = evaluate(est, ref, association=args.associate, max_diff=args.max_diff,
+                          offset=args.offset, max_gap=args.max_gap, alignment=args.align,
+                          delta=int(args.delta) if args.delta_unit == "frames" else args.delta,
+                          delta_unit=args.delta_unit, all_pairs=args.all_pairs,
+                          delta_tol=args.delta_tol, keys=keys, duplicates=args.duplicates)
+    except BaseException:
+        held.say(KEPT_FIRST)
+        raise
+    held.say(_repeats_used(args))
     d = report.to_dict()
     d["sources"] = {"estimate": str(args.estimate), "reference": str(args.reference)}
+    if args.output or args.json:
+        d = _finite_report(d)
     if args.output:
         from camsmooth.io.atomic import write_text
 
-        write_text(args.output, json.dumps(d, indent=2) + "\n")
+        write_text(args.output, json.dumps(d, indent=2, allow_nan=False) + "\n")
     if args.plot:
         from camsmooth.evaluation.plots import plot_evaluation, plot_map, plot_stats
 
@@ -140,13 +168,73 @@ def run(args: argparse.Namespace) -> int:
         plot_map(report, plots["map"], plot_mode=args.plot_mode, relation=args.relation)
         plot_stats(report, plots["stats"], relation=args.relation)
     if args.json:
-        print(json.dumps(d, indent=2))
+        print(json.dumps(d, indent=2, allow_nan=False))
     elif not args.quiet:
         _print_table(d, args.relation)
     return 0
 
 
+def _finite_report(d: dict[str, Any]) -> dict[str, Any]:
+    """The report with NaN and infinities as ``null``, said once: Python's ``json`` would
+    write them as ``NaN`` / ``Infinity``, which no JSON reader takes."""
+    import warnings
+
+    from camsmooth.io.text import finite_json
+
+    d, keys = finite_json(d)
+    if keys:
+        more = f" and {len(keys) - 1} more" if len(keys) > 1 else ""
+        warnings.warn(f"{keys[0]}{more} of the report are not finite numbers (float64 overflowed "
+                      "computing them: stamps or coordinates of extreme size); written as null", stacklevel=2)
+    return d
+
+
 READ_FORMAT_WORDS = ("tum", "euroc", "kitti", "bag")
+BAG_WORDS = ("bag", "bag2")  # evo's subcommands for ROS 1 and ROS 2 bags: BAG REF_TOPIC EST_TOPIC
+
+
+class _HeldRepeats:
+    """The inputs' duplicate-stamp warnings, held until the evaluation has used the rows, so
+    that they say what was used (every row, as evo, or the first of each stamp); every other
+    warning of a reader passes on at once."""
+
+    def __init__(self) -> None:
+        self.found: list[Any] = []
+
+    def read(self, fn: Any, *args: Any, **kwargs: Any) -> Any:
+        import warnings
+
+        from camsmooth.io.stamps import RepeatedStampWarning
+
+        caught: list[warnings.WarningMessage] = []
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                return fn(*args, **kwargs)
+        finally:
+            for w in caught:
+                if isinstance(w.message, RepeatedStampWarning):
+                    self.found.append(w.message.found)
+                else:  # through the filters again (-q silences them)
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+    def say(self, used: str) -> None:
+        import warnings
+
+        from camsmooth.io.stamps import RepeatedStampWarning
+
+        for found in self.found:
+            warnings.warn(RepeatedStampWarning(found, used), stacklevel=2)
+        self.found.clear()
+
+
+def _repeats_used(args: argparse.Namespace) -> str:
+    """What the evaluation did with the rows that repeat a stamp, for their warning."""
+    if args.associate != "nearest":
+        return f"used the first (--associate {args.associate} takes one pose a stamp)"
+    if args.duplicates == "all":
+        return "counted every row, as evo does (--duplicates first uses the first only)"
+    return "used the first (--duplicates first)"
 
 
 def _evo_habits(args: argparse.Namespace) -> None:
@@ -155,7 +243,18 @@ def _evo_habits(args: argparse.Namespace) -> None:
     from camsmooth.errors import CamsmoothError
 
     paths = list(args.paths)
-    if paths[0] in READ_FORMAT_WORDS and len(paths) == 3:
+    if paths[0] in BAG_WORDS and len(paths) == 4:
+        # evo's `evo_ape bag BAG REF_TOPIC EST_TOPIC`: both trajectories from one bag
+        for flag, value in (("--topic", args.topic), ("--ref-topic", args.ref_topic),
+                            ("--tf", args.tf), ("--ref-tf", args.ref_tf), ("--reference", args.reference)):
+            if value is not None:
+                raise CamsmoothError(f"{paths[0]} BAG REF_TOPIC EST_TOPIC names both trajectories; "
+                                     f"{flag} is for ESTIMATE --reference GT")
+        args.ref_topic, args.topic = paths[2], paths[3]
+        paths = [paths[1], paths[1]]
+    elif paths[0] in BAG_WORDS and len(paths) == 2:
+        raise CamsmoothError(f"{paths[0]} BAG REF_TOPIC EST_TOPIC, as evo takes them: give both topics")
+    elif paths[0] in READ_FORMAT_WORDS + BAG_WORDS and len(paths) == 3:
         paths = paths[1:]  # the format word: camsmooth tells formats by content
     args.relation = "trans_part"
     reference = args.reference
@@ -185,7 +284,7 @@ def _evo_habits(args: argparse.Namespace) -> None:
             raise CamsmoothError(f"--align and {flag} both align: give one")
         # as evo: -a SE(3), -as Sim(3), -s alone the Sim(3) scale only
         args.align = ("sim3" if args.evo_scale else "se3") if args.evo_align else "scale"
-    args.delta_unit = {"f": "frames", "s": "seconds"}.get(args.delta_unit, args.delta_unit)
+    args.delta_unit = DELTA_LETTERS.get(args.delta_unit, args.delta_unit)
 
 
 def _fmt(v: Any) -> str:
@@ -223,7 +322,9 @@ def _print_table(d: dict[str, Any], relation: str = "trans_part") -> None:
     for line in lines:
         console.print(line, highlight=False, markup=False)
     r = d["rpe"]
-    console.print(f"RPE over {_fmt(r['delta'])} {r['delta_unit']}, {r['pairs']} pairs "
+    from camsmooth.evaluation.pairs import delta_words
+
+    console.print(f"RPE over {delta_words(r['delta'], r['delta_unit'])}, {r['pairs']} pairs "
                   "(std and min in --json)", highlight=False, markup=False)
     cols = ("rmse", "mean", "median", "max", "count")
     t = Table()

@@ -17,10 +17,12 @@ from camsmooth.cli.common import (
     add_workers,
     bounded_int,
     claim_outputs,
+    finite_float,
     positive_float,
     progress,
     vec3,
 )
+from camsmooth.cli.input_options import add_bag_arguments, read_trajectory
 from camsmooth.errors import CamsmoothError
 from camsmooth.wording import count
 
@@ -65,7 +67,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--frames", type=bounded_int(100_000, "frames"), metavar="N",
                    help="frames to render (default: orbit/top/fixed 120, follow every pose)")
     add_fps(g, "of the video", default=30.0)
-    g.add_argument("--time", type=float, metavar="SEC",
+    g.add_argument("--time", type=finite_float, metavar="SEC",
                    help="for a PNG still: seconds after the path's start (default: the middle)")
     add_force(g)
     add_quiet(g)
@@ -76,7 +78,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="point looked at for --view fixed, world metres (default: the scene centre)")
     g.add_argument("--up", type=vec3, metavar="X,Y,Z",
                    help="world up direction (default: guessed from the cameras' image-up)")
-    g.add_argument("--elevation", type=float, default=30.0, metavar="DEG",
+    g.add_argument("--elevation", type=finite_float, default=30.0, metavar="DEG",
                    help="orbit height above the horizon in degrees (default 30)")
     g = p.add_argument_group("what is drawn")
     g.add_argument("--keys", metavar="KEYS", help="key poses: drawn as darker frustums")
@@ -91,6 +93,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="point size in pixels (default 2)")
     g.add_argument("--title", help="text at the top right of every frame (default: the view; "
                    "'' for none)")
+    g.add_argument("--allow-outside", action="store_true",
+                   help="for a .rrd: also read input images whose names in the file point outside "
+                   "the dataset folder (absolute or with '..'; refused by default)")
+    g = p.add_argument_group("ROS bags")
+    add_bag_arguments(g, "", "PATH")
+    add_bag_arguments(g, "ref_", "--reference")
     g = p.add_argument_group("performance")
     add_workers(g, "render", "1 below 4 cores or 60 frames, where a second process was measured "
                 "not to help; else one per two cores, at most 4")
@@ -98,9 +106,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _read(path: str | None):  # noqa: ANN202
+def _read(path: str | None, args: argparse.Namespace | None = None, prefix: str | None = None):  # noqa: ANN202
+    """``path`` read; with ``args``, with the bag flags of ``prefix`` (``""``: --topic/--tf of
+    PATH, ``"ref_"``: --ref-topic/--ref-tf of --reference)."""
     if path is None:
         return None
+    if args is not None:
+        return read_trajectory(args, path, prefix)
     from camsmooth.io import read
 
     return read(path)
@@ -110,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     from camsmooth.preview import preview
 
     claim_outputs(args.force, **{"-o": args.output})
-    traj = _read(args.path)
+    traj = _read(args.path, args, "")
     if args.frustum_every is not None and args.frustum_every < 0:
         raise CamsmoothError(f"--frustum-every must be 0 or more, got {args.frustum_every}")
     if args.view != "fixed" and args.eye is not None:
@@ -121,9 +133,10 @@ def run(args: argparse.Namespace) -> int:
     if args.output.lower().endswith(".rrd"):  # a rerun recording instead of a render
         from camsmooth.preview import record
 
-        recorded = record(traj, args.output, reference=_read(args.reference), raw=_read(args.raw),
-                          keys=_read(args.keys), points=points, up=args.up,
-                          frustum_every=args.frustum_every, point_size=args.point_size)
+        recorded = record(traj, args.output, reference=_read(args.reference, args, "ref_"),
+                          raw=_read(args.raw), keys=_read(args.keys), points=points, up=args.up,
+                          frustum_every=args.frustum_every, point_size=args.point_size,
+                          allow_outside=args.allow_outside)
         if not args.quiet:
             print(recorded.summary())
         return 0
@@ -131,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
     result = preview(
         traj,
         args.output,
-        reference=_read(args.reference),
+        reference=_read(args.reference, args, "ref_"),
         raw=_read(args.raw),
         keys=_read(args.keys),
         points=points,

@@ -124,9 +124,8 @@ def test_the_reported_options(commands):
     assert re.search(r"--smooth LEVEL\|auto [^-]*seconds", fit)
     assert re.search(r"--end \{natural,clamped,closed\} [^-]*natural \(zero acceleration; default\)", fit)
     ev = _flat(commands["eval"].format_help())
-    assert re.search(r"--delta-unit \{frames,seconds,f,s\}, --delta_unit \{frames,seconds,f,s\} "
-                     r"unit of --delta", ev)
-    assert "(default: frames)" in ev
+    assert re.search(r"-u \{f,m,d,r,s\}, --delta-unit \{f,m,d,r,s\}, --delta_unit \{f,m,d,r,s\} "
+                     r"unit of --delta, as evo_rpe's: f frames \(the default\)", ev)
     synth = _flat(commands["synth"].format_help())
     assert "--fps F frames per second of the scene (default: 30)" in synth
     assert "--duration S length in seconds (default 10 when --frames is not given)" in synth

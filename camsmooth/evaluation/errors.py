@@ -9,7 +9,9 @@ can be compared:
   ``sqrt(|t_E|^2 + 8 sin^2(theta / 2))`` with ``theta`` the rotation error (no unit: metres
   and the rotation part mixed, as evo).
 * **RPE** over ``delta`` frames (evo: consecutive pairs ``(0, d), (d, 2d), ...`` or all pairs
-  ``(i, i + d)``) or seconds (pairs whose time step is within ``rel_tol`` of ``delta``):
+  ``(i, i + d)``), metres travelled or degrees / radians turned (evo's ``m``, ``d``, ``r``:
+  :mod:`camsmooth.evaluation.pairs`), or seconds (camsmooth's own: pairs whose time step is
+  within ``rel_tol`` of ``delta``):
   ``E = (Q_i^-1 Q_j)^-1 (P_i^-1 P_j)`` with ``Q`` the reference and ``P`` the estimate;
   translation ``|t_E|``, rotation the angle of ``R_E``, full ``|E - I|`` as for the APE.
 * **key-hit error**: how far an interpolating path is from the keys it was fitted to
@@ -21,15 +23,17 @@ seconds in the arrays; quaternions ``(w, x, y, z)``. Vectorised over poses.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.errors import CamsmoothError
 from camsmooth.evaluation.association import associate
+from camsmooth.evaluation.pairs import pairs_by_angle, pairs_by_path
 from camsmooth.geometry import quaternion as qt
 from camsmooth.trajectory import Trajectory
+from camsmooth.vocabulary import DELTA_UNITS, DeltaUnit
 
 __all__ = ["rotation_angle", "full_error", "ape", "rpe_pairs", "rpe",
            "key_hit_error", "key_hit_error_samples"]
@@ -77,11 +81,28 @@ def _chain(nxt: NDArray[np.intp], start: int = 0) -> NDArray[np.intp]:
 
 
 def rpe_pairs(
-    times: Array, delta: float, unit: Literal["frames", "seconds"] = "frames", *,
+    times: Array, delta: float, unit: DeltaUnit = "frames", *,
     all_pairs: bool = False, rel_tol: float = 0.1,
+    quaternions: Array | None = None, positions: Array | None = None,
 ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """Index pairs ``(i, j)`` for the RPE (see the module docstring)."""
+    """Index pairs ``(i, j)`` for the RPE (see the module docstring).
+
+    ``unit``: one of :data:`camsmooth.vocabulary.DELTA_UNITS`. ``meters`` needs the poses'
+    ``positions``, ``degrees`` and ``radians`` their ``quaternions`` (evo: the aligned
+    estimate's); ``rel_tol``: the tolerance of all pairs, relative to ``delta`` (evo's
+    ``rel_delta_tol``).
+    """
     n = len(times)
+    if unit not in DELTA_UNITS:
+        raise CamsmoothError(f"RPE delta unit must be one of {', '.join(DELTA_UNITS)}, got {unit!r}")
+    if unit in ("meters", "degrees", "radians"):
+        poses = positions if unit == "meters" else quaternions
+        if poses is None or len(poses) != n:
+            need = "positions" if unit == "meters" else "quaternions"
+            raise CamsmoothError(f"RPE delta in {unit}: give the {len(times)} poses' {need}")
+        if unit == "meters":
+            return pairs_by_path(poses, delta, delta * rel_tol, all_pairs)
+        return pairs_by_angle(poses, delta, delta * rel_tol, unit == "degrees", all_pairs)
     if unit == "frames":
         if delta < 1 or int(delta) != delta:
             raise CamsmoothError(f"RPE delta in frames must be a positive integer, got {delta}")
@@ -91,8 +112,6 @@ def rpe_pairs(
             return i, i + d
         ids = np.arange(0, n, d)
         return ids[:-1], ids[1:]
-    if unit != "seconds":
-        raise CamsmoothError(f"RPE delta unit must be frames or seconds, got {unit!r}")
     if not delta > 0:
         raise CamsmoothError(f"RPE delta in seconds must be positive, got {delta}")
     target = times + delta

@@ -7,7 +7,9 @@ each is reported once, with a count and the first line. ``strict=True`` refuses 
 
 The dropped rows are not thrown away: :class:`RepeatedRows` (the trajectory's ``repeated_rows``)
 keeps their poses beside the index of the row they repeat, so that an evaluation can count
-every row of the file as evo does (:func:`camsmooth.evaluation.associate`).
+every row of the file as evo does (:func:`camsmooth.evaluation.associate`). The duplicate
+warning is a :class:`RepeatedStampWarning` carrying where the repeats are, so that a caller that
+counts every row can say so instead of "kept the first" (``camsmooth eval`` does).
 """
 
 from __future__ import annotations
@@ -21,7 +23,37 @@ from numpy.typing import NDArray
 from camsmooth.errors import InputError
 from camsmooth.trajectory import RepeatedRows
 
-__all__ = ["StampOrder", "order_stamps"]
+__all__ = ["RepeatedStamps", "RepeatedStampWarning", "StampOrder", "order_stamps"]
+
+KEPT_FIRST = "kept the first"  # the rows after it are in Trajectory.repeated_rows
+
+
+@dataclass(frozen=True)
+class RepeatedStamps:
+    """Where a file repeats a stamp exactly: the first repeat (``line``, the same stamp as
+    ``first_line``) and how many rows repeat an earlier one (``rows``)."""
+
+    source: str
+    line: int
+    stamp: str
+    first_line: int
+    rows: int
+
+    def message(self, used: str = KEPT_FIRST) -> str:
+        """The warning's text, ending in what was done with the rows (``used``)."""
+        more = f" ({self.rows} rows in all)" if self.rows > 1 else ""
+        return (f"{self.source}:{self.line}: duplicate timestamp {self.stamp}, the same as line "
+                f"{self.first_line}: {used}{more}")
+
+
+class RepeatedStampWarning(UserWarning):
+    """A file repeats stamps exactly (the reader keeps the first row of each, the others in
+    ``Trajectory.repeated_rows``). ``found`` says where; a caller that goes on to use every row
+    (an evaluation counting them as evo does) can catch this and say that instead."""
+
+    def __init__(self, found: RepeatedStamps, used: str = KEPT_FIRST) -> None:
+        super().__init__(found.message(used))
+        self.found = found
 
 
 @dataclass(frozen=True)
@@ -87,12 +119,8 @@ def order_stamps(
     if len(repeat):
         i = int(order[repeat[0]])
         first = int(order[repeat[0] - 1])
-        more = f" ({len(repeat)} rows in all)" if len(repeat) > 1 else ""
-        warnings.warn(
-            f"{path}:{int(where[i])}: duplicate timestamp {_stamp(stamps[i])}, the same as line "
-            f"{int(where[first])}: kept the first{more}",
-            stacklevel=3,
-        )
+        found = RepeatedStamps(str(path), int(where[i]), _stamp(stamps[i]), int(where[first]), len(repeat))
+        warnings.warn(RepeatedStampWarning(found), stacklevel=3)
     if len(back):
         i = int(back[0])
         more = f" ({len(back)} places in all)" if len(back) > 1 else ""

@@ -27,8 +27,9 @@ they are converted here. In messages and warnings ``file:N`` names the N-th mess
 the topic, in the bag's record order.
 
 One concern a module: :mod:`.reader` (``read_bag``, ``list_pose_topics``), :mod:`.bags`
-(opening bags, their topics and messages), :mod:`.poses` (pose messages) and :mod:`.tf`
-(composing the tf tree). This front door names the public API and loads it on first use.
+(opening bags, their topics and messages), :mod:`.poses` (pose messages), :mod:`.tf`
+(composing the tf tree) and :mod:`.ids` (evo's tf ids, ``/tf:map.camera``). This front door
+names the public API and loads it on first use.
 """
 
 from __future__ import annotations
@@ -39,10 +40,12 @@ from camsmooth.lazy import lazy_attributes
 
 if TYPE_CHECKING:
     from camsmooth.io.rosbag.bags import POSE_TYPES, TF_TYPES
+    from camsmooth.io.rosbag.ids import TfId, split_tf_id
     from camsmooth.io.rosbag.reader import list_pose_topics, read_bag
 
-__all__ = ["read_bag", "list_pose_topics", "POSE_TYPES", "TF_TYPES"]
+__all__ = ["read_bag", "list_pose_topics", "split_tf_id", "TfId", "POSE_TYPES", "TF_TYPES"]
 
-_LAZY = {"read_bag": "reader", "list_pose_topics": "reader", "POSE_TYPES": "bags", "TF_TYPES": "bags"}
+_LAZY = {"read_bag": "reader", "list_pose_topics": "reader", "split_tf_id": "ids", "TfId": "ids",
+         "POSE_TYPES": "bags", "TF_TYPES": "bags"}
 
 __getattr__ = lazy_attributes(__name__, _LAZY)
