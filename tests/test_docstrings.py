@@ -29,6 +29,7 @@ OBJECTS = [
     ("camsmooth.PosePath.retiming", None),
     ("camsmooth.lift", None),
     ("camsmooth.Trajectory", None),
+    ("camsmooth.evaluation.evaluate", None),
     ("camsmooth.evaluation.associate", None),
     ("camsmooth.preview.preview", "open3d"),
     ("camsmooth.preview.record", "rerun"),

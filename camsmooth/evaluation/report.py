@@ -136,6 +136,67 @@ def evaluate(
     frames, metres travelled, degrees or radians turned as evo's ``f``, ``m``, ``d``, ``r``, or
     seconds), picked on the aligned estimate as evo does; ``delta_tol``: all pairs' tolerance,
     relative to ``delta`` (evo's ``--delta_tol``).
+
+    Parameters
+    ----------
+    estimate, reference : Trajectory
+        The poses to score and the ground truth, each on its own clock.
+    association : {"nearest", "interpolate", "path"}, default "nearest"
+        How poses are paired (:func:`~camsmooth.evaluation.associate`).
+    max_diff, offset, max_gap, duplicates
+        As :func:`~camsmooth.evaluation.associate` takes them (seconds).
+    alignment : {"none", "se3", "sim3", "scale"}, default "none"
+        The Umeyama alignment of the estimate onto the reference before scoring.
+    delta : float, default 1
+        The RPE step, in ``delta_unit``.
+    delta_unit : str, default "frames"
+        One of :data:`camsmooth.vocabulary.DELTA_UNITS`.
+    all_pairs : bool, default False
+        Every pair ``delta`` apart (within ``delta_tol``), not only consecutive ones.
+    delta_tol : float, default 0.1
+        The pairs' tolerance with ``all_pairs``, relative to ``delta``.
+    with_smoothness : bool, default True
+        Measure the smoothness of both (at least 4 matched poses).
+    keys : Trajectory, optional
+        The keys the estimate was fitted to, for the key-hit error.
+
+    Returns
+    -------
+    Report
+        The pairs, the alignment, per-pose APE and RPE (metres and radians) and their
+        statistics; :meth:`Report.to_dict` is ``camsmooth eval --json`` (degrees).
+
+    Raises
+    ------
+    CamsmoothError
+        What :func:`~camsmooth.evaluation.associate` refuses; an alignment of degenerate
+        positions (one point or a line); no RPE pair ``delta`` apart.
+
+    Examples
+    --------
+    An estimate 5 cm above a reference circle, with the same orientations:
+
+    >>> import numpy as np
+    >>> from camsmooth import Trajectory
+    >>> from camsmooth.evaluation import evaluate
+    >>> t = np.arange(10) * 0.1
+    >>> ref = Trajectory(t, np.tile([1.0, 0, 0, 0], (10, 1)),
+    ...                  np.stack([np.cos(t), np.sin(t), 0 * t], axis=1))
+    >>> est = Trajectory(t, ref.quaternions, ref.positions + [0.0, 0.0, 0.05])
+    >>> report = evaluate(est, ref)
+    >>> ape = report.to_dict()["ape"]["translation"]
+    >>> ape["unit"], round(ape["rmse"], 6), round(ape["max"], 6)
+    ('m', 0.05, 0.05)
+    >>> round(report.to_dict()["rpe"]["translation"]["rmse"], 6)  # a constant offset
+    0.0
+
+    Aligned (rigidly, as ``evo_ape --align``), the offset is gone:
+
+    >>> aligned = evaluate(est, ref, alignment="se3")
+    >>> round(aligned.to_dict()["ape"]["translation"]["rmse"], 6)
+    0.0
+    >>> (aligned.alignment.translation.round(6) + 0.0).tolist()  # + 0.0: no -0.0
+    [0.0, 0.0, -0.05]
     """
     m = associate(estimate, reference, method=association, max_diff=max_diff, offset=offset,
                   max_gap=max_gap, duplicates=duplicates)
