@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
-__all__ = ["natural_key"]
+__all__ = ["natural_key", "outside_dataset"]
 
 _DIGITS = re.compile(r"(\d+)")
 
@@ -24,3 +24,19 @@ def natural_key(name: str) -> tuple[list[Any], str]:
     parts: list[Any] = _DIGITS.split(name.lower())
     parts[1::2] = [int(p) for p in parts[1::2]]
     return parts, name
+
+
+def outside_dataset(name: str) -> str | None:
+    """Why an image name taken from a file (transforms.json ``file_path``, a COLMAP image
+    name) would reach outside the dataset folder it is relative to, or ``None`` when it stays
+    inside: absolute (``/etc/hostname``, ``C:\\x``, ``\\\\server``), ``..`` among its parts, or
+    empty. Decided on the text alone (``\\`` counts as a separator, as Windows wrote it), so
+    a dataset's own links (``images -> /data/run3``) still work."""
+    if not name:
+        return "empty"
+    text = name.replace("\\", "/")
+    if text.startswith("/") or re.match(r"^[A-Za-z]:", text):
+        return "absolute"
+    if ".." in text.split("/"):
+        return "'..' in it"
+    return None

@@ -31,6 +31,7 @@ from camsmooth.errors import CamsmoothError
 __all__ = ["TimeOrigin", "rebase_seconds", "rebase_nanoseconds", "describe_span", "format_seconds"]
 
 NS_PER_S = 1_000_000_000
+INT64_MIN, INT64_MAX = -(1 << 63), (1 << 63) - 1  # the range of integer nanosecond stamps
 
 
 @dataclass(frozen=True)
@@ -88,16 +89,30 @@ class TimeOrigin:
 
     def absolute_nanoseconds(self, times: ArrayLike) -> NDArray[np.int64]:
         """Absolute integer nanoseconds: exact for times read from nanoseconds."""
+        ns = self._nanoseconds(times)
+        if ns and not INT64_MIN <= min(ns) <= max(ns) <= INT64_MAX:
+            # int64 arithmetic would wrap past 2^63 - 1 (year 2262) to negative stamps, silently
+            bad = max(ns) if max(ns) > INT64_MAX else min(ns)
+            raise CamsmoothError(f"stamp {bad} ns (origin {self}) is outside the int64 range of "
+                                 "nanoseconds: not written as nanoseconds")
+        return np.array(ns, dtype=np.int64)
+
+    def _nanoseconds(self, times: ArrayLike) -> list[int]:
+        """Absolute stamps as exact Python integers of nanoseconds (no int64 range)."""
         t = np.asarray(times, dtype=np.float64)
         origin_ns = self.nanoseconds if self.nanoseconds is not None else round(self.exact * NS_PER_S)
-        return np.int64(origin_ns) + np.rint(t * NS_PER_S).astype(np.int64)
+        with np.errstate(over="ignore"):
+            offsets = np.rint(t * NS_PER_S).ravel()
+        if not np.isfinite(offsets).all():
+            raise CamsmoothError(f"a time of {float(np.max(np.abs(t))):g} s has no nanosecond stamp")
+        return [origin_ns + int(v) for v in offsets.tolist()]
 
     def format_seconds(self, times: ArrayLike) -> list[str]:
-        """Absolute stamps as decimal text: exact nanoseconds for a nanosecond origin, else
-        the shortest text that reads back to the same float64 (the input's stamp)."""
+        """Absolute stamps as decimal text: exact nanoseconds for a nanosecond origin (as
+        integers of any size: text has no int64 range), else the shortest text that reads
+        back to the same float64 (the input's stamp)."""
         if self.nanoseconds is not None:
-            ns = self.absolute_nanoseconds(times)
-            return [_ns_text(int(v)) for v in ns]
+            return [_ns_text(v) for v in self._nanoseconds(times)]
         return [repr(float(v)) for v in self.absolute_seconds(times)]
 
     # -- text and JSON -------------------------------------------------------------------

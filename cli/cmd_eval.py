@@ -155,10 +155,12 @@ def run(args: argparse.Namespace) -> int:
     held.say(_repeats_used(args))
     d = report.to_dict()
     d["sources"] = {"estimate": str(args.estimate), "reference": str(args.reference)}
+    if args.output or args.json:
+        d = _finite_report(d)
     if args.output:
         from camsmooth.io.atomic import write_text
 
-        write_text(args.output, json.dumps(d, indent=2) + "\n")
+        write_text(args.output, json.dumps(d, indent=2, allow_nan=False) + "\n")
     if args.plot:
         from camsmooth.evaluation.plots import plot_evaluation, plot_map, plot_stats
 
@@ -166,10 +168,26 @@ def run(args: argparse.Namespace) -> int:
         plot_map(report, plots["map"], plot_mode=args.plot_mode, relation=args.relation)
         plot_stats(report, plots["stats"], relation=args.relation)
     if args.json:
-        print(json.dumps(d, indent=2))
+        print(json.dumps(d, indent=2, allow_nan=False))
     elif not args.quiet:
         _print_table(d, args.relation)
     return 0
+
+
+def _finite_report(d: dict[str, Any]) -> dict[str, Any]:
+    """The report with NaN and infinities as ``null``, said once: Python's ``json`` would
+    write them as ``NaN`` / ``Infinity``, which no JSON reader takes."""
+    import warnings
+
+    from camsmooth.io.text import finite_json
+
+    d, keys = finite_json(d)
+    if keys:
+        more = f" and {len(keys) - 1} more" if len(keys) > 1 else ""
+        warnings.warn(f"{keys[0]}{more} of the report are not finite numbers (float64 overflowed "
+                      "computing them: stamps or coordinates of extreme size); written as null", stacklevel=2)
+    return d
+
 
 
 READ_FORMAT_WORDS = ("tum", "euroc", "kitti", "bag")

@@ -17,6 +17,7 @@ from camsmooth.cli.common import (
     add_workers,
     bounded_int,
     claim_outputs,
+    finite_float,
     positive_float,
     progress,
     vec3,
@@ -66,7 +67,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--frames", type=bounded_int(100_000, "frames"), metavar="N",
                    help="frames to render (default: orbit/top/fixed 120, follow every pose)")
     add_fps(g, "of the video", default=30.0)
-    g.add_argument("--time", type=float, metavar="SEC",
+    g.add_argument("--time", type=finite_float, metavar="SEC",
                    help="for a PNG still: seconds after the path's start (default: the middle)")
     add_force(g)
     add_quiet(g)
@@ -77,7 +78,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="point looked at for --view fixed, world metres (default: the scene centre)")
     g.add_argument("--up", type=vec3, metavar="X,Y,Z",
                    help="world up direction (default: guessed from the cameras' image-up)")
-    g.add_argument("--elevation", type=float, default=30.0, metavar="DEG",
+    g.add_argument("--elevation", type=finite_float, default=30.0, metavar="DEG",
                    help="orbit height above the horizon in degrees (default 30)")
     g = p.add_argument_group("what is drawn")
     g.add_argument("--keys", metavar="KEYS", help="key poses: drawn as darker frustums")
@@ -92,6 +93,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="point size in pixels (default 2)")
     g.add_argument("--title", help="text at the top right of every frame (default: the view; "
                    "'' for none)")
+    g.add_argument("--allow-outside", action="store_true",
+                   help="for a .rrd: also read input images whose names in the file point outside "
+                   "the dataset folder (absolute or with '..'; refused by default)")
     g = p.add_argument_group("ROS bags")
     add_bag_arguments(g, "", "PATH")
     add_bag_arguments(g, "ref_", "--reference")
@@ -131,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
 
         recorded = record(traj, args.output, reference=_read(args.reference, args, "ref_"),
                           raw=_read(args.raw), keys=_read(args.keys), points=points, up=args.up,
-                          frustum_every=args.frustum_every, point_size=args.point_size)
+                          frustum_every=args.frustum_every, point_size=args.point_size,
+                          allow_outside=args.allow_outside)
         if not args.quiet:
             print(recorded.summary())
         return 0

@@ -61,6 +61,7 @@ PARAMETER_FLAGS = {
     "alignment": "--align",
     "n": "--frames",
     "at_time": "--time",
+    "elevation_deg": "--elevation",
     "preview(width, height)": "--size",
     "read_bag(parent_frame, child_frame)": "--tf PARENT:CHILD",
     "read_kitti(fps)": "--input-fps",

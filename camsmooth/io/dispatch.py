@@ -15,7 +15,7 @@ import numpy as np
 
 from camsmooth.errors import CamsmoothError, InputError
 from camsmooth.io.formats import FORMATS, READ_FORMATS, by_name
-from camsmooth.io.text import read_json_object
+from camsmooth.io.text import read_json_object, stream_bytes
 from camsmooth.trajectory import Trajectory
 
 COLMAP_FILES = ("cameras", "images", "points3D", "rigs", "frames")
@@ -33,8 +33,11 @@ def sniff_text_format(path: str | os.PathLike[str]) -> tuple[str, str] | None:
     from camsmooth.io.kitti import looks_like_kitti
 
     try:
-        with open(path, "rb") as f:
-            head = f.read(_SNIFF_BYTES).decode("utf-8", errors="replace")
+        held = stream_bytes(path)  # a pipe: read whole once, so that the reader sees it all
+        if held is None:
+            with open(path, "rb") as f:
+                held = f.read(_SNIFF_BYTES)
+        head = held[:_SNIFF_BYTES].decode("utf-8", errors="replace")
     except OSError:
         return None
     for raw in head.splitlines()[:50]:
@@ -76,7 +79,7 @@ def guess_read_format(path: str | os.PathLike[str]) -> str:
         from camsmooth.io.text import read_text
 
         try:
-            d = json.loads(read_text(p, "JSON file"))
+            d = json.loads(read_text(p, "JSON file", keep=True))  # the reader reads it again
         except (json.JSONDecodeError, RecursionError):
             d = read_json_object(p)  # the reader's own one-line error
         if isinstance(d, list):

@@ -29,10 +29,10 @@ from typing import Any
 
 import numpy as np
 
-from camsmooth.errors import InputError
+from camsmooth.errors import CamsmoothError, InputError
 from camsmooth.io.atomic import atomic_path
 from camsmooth.io.reports import ImportReport
-from camsmooth.io.text import read_json_object
+from camsmooth.io.text import finite_json, read_json_object
 from camsmooth.timebase import TimeOrigin
 from camsmooth.trajectory import Camera, Trajectory
 
@@ -126,6 +126,10 @@ def _jsonable(obj: Any) -> Any:
 def from_json_dict(d: dict[str, Any], path: object = "<json>") -> Trajectory:
     if d.get("format") != FORMAT:
         raise InputError(f"not a camsmooth trajectory (format={d.get('format')!r})", path)
+    version = d.get("version", VERSION)  # a hand-made file may leave it out
+    if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= VERSION:
+        newer = " (written by a newer camsmooth?)" if isinstance(version, int) and version > VERSION else ""
+        raise InputError(f"'version' is {version!r}; this camsmooth reads version {VERSION}{newer}", path)
     try:
         cams = [Camera.from_dict(c) for c in d.get("cameras", [])]
         poses = d["poses"]
@@ -135,11 +139,16 @@ def from_json_dict(d: dict[str, Any], path: object = "<json>") -> Trajectory:
         quats = [p["q"] for p in poses]
         pos = [p["p"] for p in poses]
         names = [p["name"] for p in poses] if all("name" in p for p in poses) else None
-        cameras = [cams[p["camera"]] for p in poses] if cams and all("camera" in p for p in poses) else None
+        cameras = None
+        if cams and all("camera" in p for p in poses):
+            for i, p in enumerate(poses):  # Python takes -1 and True as indices; the file does not
+                k = p["camera"]
+                if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < len(cams):
+                    raise InputError(f"poses[{i}].camera: {k!r} is not the index of one of its "
+                                     f"{len(cams)} cameras (0 to {len(cams) - 1})", path)
+            cameras = [cams[p["camera"]] for p in poses]
     except (KeyError, IndexError, TypeError) as exc:
         raise InputError(f"malformed camsmooth JSON ({type(exc).__name__}: {exc})", path) from None
-    from camsmooth.errors import CamsmoothError
-
     try:
         origin = TimeOrigin.from_dict(d["time_origin"]) if "time_origin" in d else None
         meta, typed = _typed(d.get("metadata", {}), len(times))
@@ -155,6 +164,13 @@ def read_json(path: str | os.PathLike[str]) -> Trajectory:
 
 
 def write_json(traj: Trajectory, path: str | os.PathLike[str]) -> None:
-    text = json.dumps(to_json_dict(traj), indent=1)
+    """Write ``traj`` as camsmooth JSON, atomically; a NaN or infinity anywhere (in
+    ``metadata``, say) is refused, naming its key: JSON has no literal for it."""
+    d = to_json_dict(traj)
+    _, bad = finite_json(d)
+    if bad:
+        raise CamsmoothError(f"{path}: {bad[0]} is NaN or infinite, which JSON cannot hold"
+                             f"{f' ({len(bad)} such values)' if len(bad) > 1 else ''}: nothing was written")
+    text = json.dumps(d, indent=1, allow_nan=False)
     with atomic_path(path) as tmp:
         tmp.write_text(text + "\n", encoding="utf-8")

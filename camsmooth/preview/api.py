@@ -292,6 +292,8 @@ def preview(
         raise CamsmoothError(f"{out}: H.264 needs an even size; pass an even `preview(width, height)`")
     if not (math.isfinite(fps) and fps > 0):
         raise CamsmoothError(f"fps must be positive, got {fps}")
+    if not math.isfinite(elevation_deg):  # NaN would reach the view's rotation as NaN
+        raise CamsmoothError(f"`elevation_deg` must be a finite angle in degrees, got {elevation_deg}")
     if frames is not None and frames < 1:
         raise CamsmoothError(f"frames must be at least 1, got {frames}")
     grid = _parse_sheet(sheet)

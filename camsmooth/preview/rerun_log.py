@@ -38,6 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from camsmooth.errors import CamsmoothError
 from camsmooth.io.atomic import write_bytes
 from camsmooth.lazy import optional_import
+from camsmooth.names import outside_dataset
 from camsmooth.preview.geometry import frustum_segments
 from camsmooth.preview.renderer import Points
 from camsmooth.preview.scene import COLORS
@@ -108,19 +109,38 @@ def _image_roots(traj: Trajectory, extra: Path | None) -> list[Path]:
     return roots
 
 
-def find_images(traj: Trajectory, folder: str | os.PathLike[str] | None = None) -> list[Path | None]:
+def check_image_names(traj: Trajectory) -> None:
+    """Refuse (:class:`CamsmoothError`, one line) the first of ``traj``'s image names that
+    reaches outside the dataset folder (:func:`camsmooth.names.outside_dataset`)."""
+    for name in traj.names or ():
+        why = outside_dataset(name)
+        if why is not None and why != "empty":  # an empty name finds no file anyway
+            src = traj.metadata.get("source") or "the trajectory"
+            raise CamsmoothError(f"{src}: image name {name!r} points outside the dataset folder "
+                                 f"({why}); no image is read from there unless `allow_outside`")
+
+
+def find_images(traj: Trajectory, folder: str | os.PathLike[str] | None = None, *,
+                allow_outside: bool = False) -> list[Path | None]:
     """The image file of each pose of ``traj`` (by its ``names``), or None where none is found.
 
     A name is looked up under ``folder`` and the folders beside ``traj``'s source (see
-    :func:`_image_roots`), then as given (absolute, or relative to the working folder)."""
+    :func:`_image_roots`). The names come from the file read (transforms.json ``file_path``,
+    a COLMAP image name), so one that reaches outside those folders (absolute, or with
+    ``..``: :func:`camsmooth.names.outside_dataset`) is refused with a
+    :class:`CamsmoothError` before any image is read; ``allow_outside=True`` reads such names
+    too, and any name as given (absolute, or relative to the working folder) last."""
     if traj.names is None:
         return [None] * len(traj)
+    if not allow_outside:
+        check_image_names(traj)
     roots = _image_roots(traj, Path(folder) if folder is not None else None)
     found: list[Path | None] = []
     for name in traj.names:
         hit = None
         p = Path(name)
-        for cand in ([p] if p.is_absolute() else [*(r / p for r in roots), p]):
+        inside = [r / p for r in roots] if not p.is_absolute() else []
+        for cand in ([*inside, p] if allow_outside else inside):
             if cand.is_file():
                 hit = cand
                 break
@@ -222,6 +242,7 @@ def record(
     keys: Trajectory | None = None,
     points: Points | PointCloud | str | os.PathLike[str] | None = None,
     images: bool | str | os.PathLike[str] = True,
+    allow_outside: bool = False,
     up: ArrayLike | None = None,
     frustum_every: int | None = None,
     point_size: float = 2.0,
@@ -233,11 +254,12 @@ def record(
 
     ``points``: as :func:`camsmooth.preview.preview` takes them. ``images``: True looks for
     the input images by the poses' names beside the path's (or the raw input's) source; a
-    folder looks there first; False logs none. ``up``: the world up direction (default:
-    guessed from the cameras), used for the viewer's world axes. ``frustum_every``: a static
-    frustum every k-th pose (default: about 24 in all; 0: none). ``point_size``: in the
-    viewer's UI points. The recording is encoded in memory (about the size of the file: the
-    images' own bytes, the points, a few hundred bytes per pose), then written beside
+    folder looks there first; False logs none. ``allow_outside``: read images whose names
+    point outside the dataset folder (absolute, ``..``; see :func:`find_images`). ``up``: the
+    world up direction (default: guessed from the cameras), used for the viewer's world axes.
+    ``frustum_every``: a static frustum every k-th pose (default: about 24 in all; 0: none).
+    ``point_size``: in the viewer's UI points. The recording is encoded in memory (about the
+    size of the file: the images' own bytes, the points, a few hundred bytes per pose), then written beside
     ``output``, checked and renamed (:func:`camsmooth.io.atomic.write_bytes`).
     Raises :class:`CamsmoothError` on bad input, before writing anything, and when rerun-sdk
     is missing.
@@ -316,13 +338,17 @@ def record(
     image_folder = None if isinstance(images, bool) else Path(images)
     if image_folder is not None and not image_folder.is_dir():
         raise CamsmoothError(f"{image_folder}: `images` is not a folder")
+    named = path if path.names is not None else raw  # the trajectory whose images are logged
+    if images is not False and not allow_outside and named is not None:
+        check_image_names(named)  # before any work
     errors = None
     if reference is not None and len(reference):
         errors = _errors(path, reference)
     rec = rr.RecordingStream("camsmooth")  # a fresh recording id: two files never merge
     log = _Log(rr, rec)
     data = _encoded(rec, lambda: _log_all(log, path, t_path, reference, raw, keys, pts, camera, size,
-                                          up_dir, frustum_every, point_size, images, image_folder, errors))
+                                          up_dir, frustum_every, point_size, images, image_folder, errors,
+                                          allow_outside))
     n_images = log.images
     if not data.startswith(RRD_MAGIC):
         raise CamsmoothError(f"{out}: rerun encoded no recording; nothing was written")
@@ -371,7 +397,7 @@ def _log_all(log: _Log, path: Trajectory, t_path: NDArray, reference: Trajectory
              raw: Trajectory | None, keys: Trajectory | None, pts: Points | None, camera: Camera,
              size: float, up: NDArray, frustum_every: int | None, point_size: float,
              images: bool | str | os.PathLike[str], image_folder: Path | None,
-             errors: tuple[NDArray, NDArray, NDArray] | None) -> None:
+             errors: tuple[NDArray, NDArray, NDArray] | None, allow_outside: bool = False) -> None:
     rr = log.rr
     view = _view_coordinates(rr, up)
     if view is not None:
@@ -390,7 +416,8 @@ def _log_all(log: _Log, path: Trajectory, t_path: NDArray, reference: Trajectory
             radii=rr.Radius.ui_points(1.0)))
     # the images go with the trajectory that names them: the path, else the raw input
     named = path if path.names is not None else raw if raw is not None and raw.names is not None else None
-    found = find_images(named, image_folder) if named is not None and images is not False else None
+    found = (find_images(named, image_folder, allow_outside=allow_outside)
+             if named is not None and images is not False else None)
     path_images = found if named is path and found is not None else [None] * len(path)
     log.images += log.camera("world/path/camera", path, t_path, path.camera or camera, size, path_images)
     for name, traj in (("reference", reference), ("raw", raw)):

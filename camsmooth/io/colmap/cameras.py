@@ -38,6 +38,9 @@ def camera_from_colmap(cam: object) -> Camera:
     fi = list(cam.focal_length_idxs())
     pi = list(cam.principal_point_idxs())
     ei = list(cam.extra_params_idxs())
+    if not fi or len(pi) != 2:  # EQUIRECTANGULAR: no pinhole to read it as
+        raise CamsmoothError(f"camera {cam.camera_id}: model {cam.model.name} has no focal length and "
+                             "principal point; camsmooth models pinhole cameras (with distortion)")
     fx = float(params[fi[0]])
     fy = float(params[fi[1]]) if len(fi) > 1 else fx
     model = cam.model.name

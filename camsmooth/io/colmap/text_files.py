@@ -15,6 +15,7 @@ import numpy as np
 from camsmooth.errors import InputError
 from camsmooth.io.colmap.tables import FrameTable, ImageTable, PoseTable, RigTable, _rows
 from camsmooth.io.colmap.values import check_values
+from camsmooth.io.text import is_number
 
 _SENSOR_TYPES = {b"CAMERA": 0, b"IMU": 1}
 
@@ -44,9 +45,23 @@ def _text_cameras(path: Path) -> np.ndarray:
     return _rows(ids, np.int64)
 
 
+def _is_image_record(f: list[bytes]) -> bool:
+    """Whether the fields of a line are an image record (``IMAGE_ID QW QX QY QZ TX TY TZ
+    CAMERA_ID NAME``) that cannot be a 2D points line (``(X Y POINT3D_ID)*``, numbers in
+    threes): COLMAP writes its names with an extension, never as a number."""
+    if len(f) < 10 or (len(f) % 3 == 0 and all(is_number(x) for x in f)):
+        return False
+    try:
+        int(f[0]), [float(x) for x in f[1:8]], int(f[8])
+    except ValueError:
+        return False
+    return not is_number(f[9])
+
+
 def _text_images(path: Path) -> ImageTable:
     """images.txt: the record lines (each is followed by its 2D points line, whatever it holds,
-    as COLMAP reads them)."""
+    as COLMAP reads them; but an image record there is refused: a file written without the
+    points lines would lose every other image)."""
     ids, cams, vals, names, lines = [], [], [], [], []
     expected = "IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME"
     with open(path, "rb") as fh:
@@ -54,6 +69,11 @@ def _text_images(path: Path) -> ImageTable:
         for lineno, raw in enumerate(fh, start=1):
             if points_line:
                 points_line = False
+                if _is_image_record(raw.split()):
+                    # pycolmap would take it for points and drop every other image, silently
+                    raise InputError(f"an image record where the 2D points line of image {ids[-1]} "
+                                     f"(line {lines[-1]}) belongs: images.txt gives every image two "
+                                     "lines, the second empty when it has no points", path, lineno)
                 continue
             line = raw.strip()
             if not line or line.startswith(b"#"):

@@ -198,6 +198,10 @@ def read_camera_path(path: str | os.PathLike[str], *, world: ArrayLike | None = 
     frames = d.get("camera_path")
     if not isinstance(frames, list) or not frames:
         raise InputError("not a camera_path.json: 'camera_path' must be a non-empty list", path)
+    kind = d.get("camera_type", "perspective")
+    if kind != "perspective":  # 'fov' means another thing for fisheye and equirectangular renders
+        raise InputError(f"'camera_type' is {kind!r}: camsmooth reads perspective camera paths only "
+                         "(their 'fov' is a pinhole's vertical field of view)", path)
     try:
         c2w = np.array([np.asarray(f["camera_to_world"], dtype=np.float64).reshape(4, 4)
                         for f in frames])

@@ -28,13 +28,21 @@ from camsmooth.io.nerfstudio.world import (
     gl_camera_to_world,
     load_applied_transform,
 )
-from camsmooth.names import natural_key
+from camsmooth.names import natural_key, outside_dataset
 from camsmooth.trajectory import Camera, Trajectory
 
 __all__ = ["transforms_dict", "write_transforms", "read_transforms"]
 
 
 _FISHEYE = ("OPENCV_FISHEYE",)
+
+
+# COLMAP's camera models with a focal length and principal point (pycolmap 4's CameraModelId
+# but INVALID and EQUIRECTANGULAR): what a Camera holds, and what camsmooth writes here
+CENTRAL_MODELS = ("SIMPLE_PINHOLE", "PINHOLE", "SIMPLE_RADIAL", "SIMPLE_RADIAL_FISHEYE", "RADIAL",
+                  "RADIAL_FISHEYE", "OPENCV", "OPENCV_FISHEYE", "FULL_OPENCV", "FOV",
+                  "THIN_PRISM_FISHEYE", "RAD_TAN_THIN_PRISM_FISHEYE", "SIMPLE_DIVISION", "DIVISION",
+                  "SIMPLE_FISHEYE", "FISHEYE", "EUCM")
 
 
 _OPENCV_KEYS = ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6")
@@ -76,6 +84,12 @@ def _camera_from_fields(f: dict[str, Any], top: dict[str, Any], where: str,
         cx = float(get("cx")) if get("cx") is not None else w / 2.0
         cy = float(get("cy")) if get("cy") is not None else h / 2.0
         model = get("camera_model")
+        if model is not None and model not in CENTRAL_MODELS:
+            # nerfstudio's EQUIRECTANGULAR, VR180_L, ORTHOPHOTO, FISHEYE624 ...: read as a
+            # pinhole from fl_x they would draw and project wrongly without a word
+            raise InputError(f"{where}: 'camera_model' is {model!r}, not a camera camsmooth models "
+                             "(a pinhole with COLMAP's distortion models: PINHOLE, OPENCV, "
+                             "OPENCV_FISHEYE, ...)", path)
         keys = _FISHEYE_KEYS if model in _FISHEYE else _OPENCV_KEYS
         dist = [float(get(k)) if get(k) is not None else None for k in keys]
         while dist and dist[-1] is None:
@@ -153,8 +167,7 @@ def write_transforms(
     names must be relative paths inside the dataset (no absolute paths, no ``..``): a
     trainer opens them."""
     for i, name in enumerate(traj.names or ()):
-        parts = PurePosixPath(name.replace("\\", "/")).parts
-        if not name or name.startswith(("/", "\\")) or ".." in parts or "\n" in name:
+        if outside_dataset(name) or "\n" in name:
             raise CamsmoothError(f"frame {i}: image name {name!r} would point outside the dataset "
                                  "(absolute, '..' or empty): transforms.json is not written")
     text = json.dumps(transforms_dict(traj, applied_transform=applied_transform,
