@@ -148,7 +148,7 @@ def fit(
     >>> p = np.stack([t, 0 * t, 0 * t + 1.5], axis=1)
     >>> path = camsmooth.fit(camsmooth.Trajectory(t, q, p))
     >>> path
-    PosePath(5 keys, t=[0, 2] s, end='natural')
+    PosePath(curve='bezier', end='natural', positions='bessel', 5 keys, t=[0, 2] s)
 
     The interpolating path keeps a steady turn and a straight line between the keys: at
     0.75 s the camera has turned 0.15 rad and moved 0.75 m.
