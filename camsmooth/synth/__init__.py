@@ -11,6 +11,10 @@
 ``tag_images``    rendered AprilTag image sequences with their ground truth
 
 ``DEFAULT_CAMERA`` is the name this package has always given :data:`SCENE_CAMERA`.
+
+Unlike the lazy front doors of :mod:`camsmooth` and :mod:`camsmooth.io`, this one imports its
+modules at once: importing them registers the built-in scenes (and then ``tags``) in
+:data:`SCENES`, in the order the command line lists them.
 """
 
 from camsmooth.geometry.aim import look_at
