@@ -26,9 +26,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from camsmooth.errors import CamsmoothError
+from camsmooth.errors import CamsmoothError, shown
 
-__all__ = ["TimeOrigin", "rebase_seconds", "rebase_nanoseconds", "describe_span", "format_seconds"]
+__all__ = ["TimeOrigin", "rebase_seconds", "rebase_nanoseconds", "describe_span", "format_seconds",
+           "check_fittable"]
 
 NS_PER_S = 1_000_000_000
 INT64_MIN, INT64_MAX = -(1 << 63), (1 << 63) - 1  # the range of integer nanosecond stamps
@@ -45,7 +46,11 @@ class TimeOrigin:
 
     def __post_init__(self) -> None:
         if self.nanoseconds is not None:
-            object.__setattr__(self, "nanoseconds", int(self.nanoseconds))
+            ns = int(self.nanoseconds)
+            if not INT64_MIN <= ns <= INT64_MAX:  # the writers' int64 nanoseconds (292 years from 1970)
+                raise CamsmoothError(f"time origin: {shown(ns)} ns does not fit in 64 bits (292 years "
+                                     "either side of 1970)")
+            object.__setattr__(self, "nanoseconds", ns)
             object.__setattr__(self, "seconds", float(self.nanoseconds) / NS_PER_S)
         else:
             s = float(self.seconds)
@@ -174,9 +179,37 @@ def format_seconds(t: float) -> str:
     """A time for a message: nine significant digits, but never an exponent that hides the
     fraction of a Unix time (``1311868229.576``, not ``1.31187e+09``)."""
     t = float(t)
-    if abs(t) >= 1e5 and np.isfinite(t):
+    if 1e5 <= abs(t) < 1e12:  # beyond, microseconds are past float64's digits: no 300-digit text
         return f"{t:.6f}".rstrip("0").rstrip(".")
     return f"{t:.9g}"
+
+
+# What a fit can resolve (seconds). Stamps are at best nanoseconds, and a curve's tables,
+# penalties and knot grids square and cube its steps and span: steps of 1e-300 s underflow to
+# zero, a span of 1e300 s overflows (and a grid over it is never allocated).
+MIN_STEP_S = 1e-9
+MAX_SPAN_S = 1e10  # about 317 years
+
+
+def check_fittable(times: ArrayLike) -> None:
+    """Raise :class:`CamsmoothError` unless increasing ``times`` (seconds) span at most
+    :data:`MAX_SPAN_S` in steps of at least :data:`MIN_STEP_S`; the message names the frames."""
+    t = np.asarray(times, dtype=np.float64)
+    if len(t) < 2:
+        return
+    span = float(t[-1] - t[0])
+    steps = np.diff(t)
+    if not span <= MAX_SPAN_S:
+        j = int(np.argmax(steps))
+        raise CamsmoothError(
+            f"the times span {format_seconds(span)} s, more than {MAX_SPAN_S:g} s (317 years): a stamp in "
+            f"another unit or a corrupt one (frame {j + 1} comes {format_seconds(steps[j])} s after "
+            f"frame {j})")
+    i = int(np.argmin(steps))
+    if not steps[i] >= MIN_STEP_S:
+        raise CamsmoothError(
+            f"frames {i} and {i + 1} are {float(steps[i]):.3g} s apart, less than a nanosecond: "
+            "stamps in another unit, or one pose given twice")
 
 
 def describe_span(t_start: float, t_end: float, origin: TimeOrigin) -> str:

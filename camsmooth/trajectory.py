@@ -222,6 +222,14 @@ def _as_array(name: str, value: ArrayLike, shape_tail: tuple[int, ...]) -> NDArr
     return a
 
 
+# The farthest a position coordinate may lie from the origin (metres, or the source's unit).
+# Beyond it a float64 resolves less than 2e-4 of a unit, too coarse for camera motion, and the
+# squares of the fits, alignments and SVDs overflow (1e200 squared is inf, and LAPACK's SVD of
+# an inf matrix does not return): such a number is a corrupt value, not a reconstruction (ECEF
+# coordinates in metres stay below 1e7). The COLMAP reader refuses its centres by the same bound.
+MAX_COORDINATE = 1e12
+
+
 def check_times(times: NDArray[np.float64]) -> None:
     """Raise :class:`CamsmoothError` unless ``times (N,)`` are finite and strictly increasing,
     with the constructor's messages. One comparison pass when they are (the usual case)."""
@@ -369,10 +377,15 @@ class Trajectory:
             if bad.any():
                 raise CamsmoothError(f"{name}: NaN or infinite value at frame {int(np.argmax(bad))}")
         _require_increasing(t)
-        qn = np.linalg.norm(q, axis=1) if n else np.zeros(0)
-        if (qn == 0).any():
-            raise CamsmoothError(f"quaternions: zero quaternion at frame {int(np.argmax(qn == 0))}")
-        q = q / qn[:, None] if n else q
+        far = np.abs(p).max(axis=1) > MAX_COORDINATE if n else np.zeros(0, bool)
+        if far.any():
+            i = int(np.argmax(far))
+            raise CamsmoothError(f"positions: frame {i} lies {float(np.abs(p[i]).max()):.3g} from the "
+                                 f"origin, beyond {MAX_COORDINATE:g}: a corrupt value, not a camera centre")
+        zero = (q == 0).all(axis=1)
+        if zero.any():
+            raise CamsmoothError(f"quaternions: zero quaternion at frame {int(np.argmax(zero))}")
+        q = qt.normalize(q) if n else q  # scaled first: components of 1e160 normalise too
         if names is not None:
             names = tuple(str(s) for s in names)
             if len(names) != n:

@@ -11,6 +11,7 @@ from camsmooth.cli.common import (
     add_parser,
     add_quiet,
     add_size,
+    nonnegative_int,
     positive_float,
     positive_int,
     progress,
@@ -38,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scene", default="orbit", metavar="SCENE",
                    help="synthetic scene: orbit, flythrough, handheld, turntable, gimbal "
                    "(default orbit)")
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
+    p.add_argument("--seed", type=nonnegative_int, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("--duration", type=positive_float, default=8.0, metavar="SEC",
                    help="length of the motion in seconds (default 8)")
     add_fps(p, "of the scene and the videos", default=30.0)

@@ -132,8 +132,8 @@ def _tag_id(text: str) -> int | str:
         v = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a tag id or 'auto', got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"a tag id is 0 or more, got {text!r}")
+    if not 0 <= v <= 65535:  # camsmooth.apriltag.layouts.MAX_TAG_ID (not imported: --help stays light)
+        raise argparse.ArgumentTypeError(f"a tag id is 0 to 65535, got {text[:40]!r}")
     return v
 
 

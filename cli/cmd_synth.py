@@ -17,6 +17,7 @@ from camsmooth.cli.common import (
     bounded_int,
     claim_outputs,
     nonnegative_float,
+    nonnegative_int,
     positive_float,
     positive_int,
     progress,
@@ -89,7 +90,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     length.add_argument("--duration", type=positive_float, metavar="S",
                         help="length in seconds (default 10 when --frames is not given)")
     add_fps(g, "of the scene", default=30.0)
-    g.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (scene and noise)")
+    g.add_argument("--seed", type=nonnegative_int, default=0, metavar="N",
+                   help="random seed (scene and noise)")
     noise = {flag: (field, default, text) for flag, field, default, text in NOISE_FLAGS}
     for flag in MAIN_NOISE:
         _noise_flag(g, flag, *noise[flag])
@@ -110,7 +112,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         if flag not in MAIN_NOISE:
             _noise_flag(n, flag, field, default, text)
     n.add_argument("--gaps", type=int, default=0, metavar="N", help="number of gaps (dropped runs)")
-    n.add_argument("--noise-seed", type=int, default=None, metavar="N",
+    n.add_argument("--noise-seed", type=nonnegative_int, default=None, metavar="N",
                    help="seed of the noise (default: --seed)")
     o = p.add_argument_group("the COLMAP model")
     o.add_argument("--max-observations", type=positive_int, default=800, metavar="N",

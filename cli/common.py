@@ -79,14 +79,22 @@ def add_help(group: argparse._ActionsContainer) -> None:
                        help="show this help and exit")
 
 
+def _given(text: str) -> str:
+    """What the user typed, as an option's error quotes it: ``repr``, and a number of 300 digits
+    cut to its ends (``'99999...(302 characters)...9999'``), so the message stays one short line."""
+    from camsmooth.errors import shown
+
+    return shown(repr(text))
+
+
 def vec3(text: str) -> Any:
     """``'x,y,z'`` -> array of 3 floats, for argparse ``type=``."""
     try:
         vals = [float(v) for v in text.replace(" ", "").split(",")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected three numbers 'x,y,z', got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected three numbers 'x,y,z', got {_given(text)}") from None
     if len(vals) != 3 or not all(map(math.isfinite, vals)):
-        raise argparse.ArgumentTypeError(f"expected three finite numbers 'x,y,z', got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected three finite numbers 'x,y,z', got {_given(text)}")
     import numpy as np
 
     return np.array(vals)
@@ -101,10 +109,10 @@ def image_size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().replace(",", "x").split("x"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT like 1280x720, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT like 1280x720, got {_given(text)}") from None
     if not (16 <= w <= MAX_IMAGE_SIDE and 16 <= h <= MAX_IMAGE_SIDE):
         raise argparse.ArgumentTypeError(
-            f"each side must be 16 to {MAX_IMAGE_SIDE} pixels, got {text!r}")
+            f"each side must be 16 to {MAX_IMAGE_SIDE} pixels, got {_given(text)}")
     return w, h
 
 
@@ -112,9 +120,9 @@ def positive_float(text: str) -> float:
     try:
         v = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a number, got {_given(text)}") from None
     if not v > 0 or not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {_given(text)}")
     return v
 
 
@@ -133,9 +141,20 @@ def positive_int(text: str) -> int:
     try:
         v = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected an integer, got {_given(text)}") from None
     if v <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {_given(text)}")
+    return v
+
+
+def nonnegative_int(text: str) -> int:
+    """A whole number >= 0 (a random seed: numpy refuses -1 with a traceback of its own)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {_given(text)}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {_given(text)}")
     return v
 
 
@@ -143,9 +162,9 @@ def nonnegative_float(text: str) -> float:
     try:
         v = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a number, got {_given(text)}") from None
     if not v >= 0 or not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {_given(text)}")
     return v
 
 
@@ -200,7 +219,7 @@ def bounded_int(high: int, what: str):  # noqa: ANN201 - an argparse type
     def parse(text: str) -> int:
         v = positive_int(text)
         if v > high:
-            raise argparse.ArgumentTypeError(f"at most {high:,} {what}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"at most {high:,} {what}, got {_given(text)}")
         return v
 
     return parse

@@ -65,6 +65,7 @@ PARAMETER_FLAGS = {
     "preview(width, height)": "--size",
     "read_bag(parent_frame, child_frame)": "--tf PARENT:CHILD",
     "read_kitti(fps)": "--input-fps",
+    "blur_px": "--blur",
 }
 
 
@@ -76,8 +77,15 @@ def as_flags(message: str) -> str:
                   lambda m: PARAMETER_FLAGS.get(m[1], "--" + m[1].replace("_", "-")), message)
 
 
+def _one_line(text: str) -> str:
+    """``text`` with its line breaks escaped as ``repr`` writes them: a message is one line even
+    where it quotes a user's file name that holds a newline (the library quotes names it knows
+    are names, :func:`camsmooth.errors.shown_path`; this catches the rest)."""
+    return text.replace("\r", "\\r").replace("\n", "\\n")
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001
-    print(f"camsmooth: warning: {as_flags(str(message))}", file=sys.stderr)
+    print(f"camsmooth: warning: {_one_line(as_flags(str(message)))}", file=sys.stderr)
 
 
 class Stopped(BaseException):
@@ -123,7 +131,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 warnings.simplefilter("ignore")
             result = args.func(args)
     except CamsmoothError as exc:
-        print(f"camsmooth {args.command}: error: {as_flags(str(exc))}", file=sys.stderr)
+        print(f"camsmooth {args.command}: error: {_one_line(as_flags(str(exc)))}", file=sys.stderr)
+        return 1
+    except MemoryError:  # a bound that was missed: still one line, never numpy's traceback
+        print(f"camsmooth {args.command}: error: out of memory: the input or the options ask for more "
+              "than this machine has", file=sys.stderr)
         return 1
     except ImportError as exc:  # an optional package imported without camsmooth.lazy's check
         from camsmooth.lazy import OPTIONAL, is_missing, missing_extra

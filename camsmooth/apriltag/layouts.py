@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from camsmooth.apriltag.detect import family_name
-from camsmooth.errors import CamsmoothError, InputError
+from camsmooth.errors import CamsmoothError, InputError, shown
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
 from camsmooth.io.text import read_json_object
@@ -63,6 +63,16 @@ def tag_corners(size: float) -> NDArray[np.float64]:
     return TAG_CORNERS * (0.5 * float(size))
 
 
+MAX_TAG_ID = 65535  # tagStandard52h13, the largest AprilTag family, numbers 48714 tags
+
+
+def _whole(value: object, name: str) -> int:
+    """A JSON value that must be a whole number (``2.7`` markers is a mistake, not 2)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
+        raise ValueError(f"{name} must be a whole number, got {shown(value)}")
+    return int(value)
+
+
 @dataclass(frozen=True, eq=False)
 class Layout:
     """Tag poses in one world frame: ``ids (M,)``, ``world_from_tag (M, 4, 4)``, ``sizes (M,)``."""
@@ -74,6 +84,11 @@ class Layout:
     name: str = ""
 
     def __post_init__(self) -> None:
+        raw = np.asarray(self.ids, dtype=object).reshape(-1)
+        bad = [i for i in raw.tolist() if not 0 <= int(i) <= MAX_TAG_ID]
+        if bad:  # 10**30 would overflow int64; no family numbers tags that far
+            raise CamsmoothError(f"layout {self.name}: tag id {shown(bad[0])} is not one of 0 to "
+                                 f"{MAX_TAG_ID} (the largest tag family's)")
         ids = np.asarray(self.ids, dtype=np.int64).reshape(-1)
         if len(np.unique(ids)) != len(ids):
             dup = ids[np.argmax([np.sum(ids == i) > 1 for i in ids])]
@@ -210,9 +225,11 @@ def grid_board(markers_x: int, markers_y: int, marker_length: float, marker_sepa
 
     from camsmooth.apriltag.detect import OPENCV_CORNER_SHIFT, opencv_dictionary
 
-    if markers_x < 1 or markers_y < 1 or not marker_length > 0 or not marker_separation >= 0:
+    # OpenCV asserts each of these (a SystemError through its bindings), a gap of 0 included
+    if (markers_x < 1 or markers_y < 1 or not 0 < marker_length < 1e6 or not 0 < marker_separation < 1e6
+            or markers_x * markers_y > MAX_TAG_ID):
         raise CamsmoothError("grid board needs markers_x, markers_y >= 1, marker_length > 0 and "
-                             "marker_separation >= 0")
+                             "marker_separation > 0 (metres; OpenCV's boards have a gap between markers)")
     n = markers_x * markers_y
     dictionary = opencv_dictionary(family)
     available = len(dictionary.bytesList)
@@ -250,8 +267,9 @@ def read_layout(path: str | os.PathLike[str], tag_size: float | None = None) -> 
     if "grid_board" in doc:
         g = doc["grid_board"]
         try:
-            return grid_board(int(g["markers_x"]), int(g["markers_y"]), float(g["marker_length"]),
-                              float(g.get("marker_separation", 0.0)), int(g.get("first_id", 0)),
+            return grid_board(_whole(g["markers_x"], "markers_x"), _whole(g["markers_y"], "markers_y"),
+                              float(g["marker_length"]), float(g.get("marker_separation", 0.0)),
+                              _whole(g.get("first_id", 0), "first_id"),
                               str(g.get("family", "36h11")), bool(g.get("tags_rotated_180", False)))
         except (KeyError, TypeError, ValueError, OverflowError) as exc:
             raise InputError(f"grid_board: needs markers_x, markers_y, marker_length ({exc})",

@@ -666,11 +666,17 @@ class PosePath:
         return keys.select(keep).replace(times=t[keep])
 
 
-MAX_SAMPLES = 50_000_000  # about 10 GB of samples and temporaries: beyond it, refuse up front
+# About 2 GB of samples and temporaries (200 bytes a frame): beyond it, refuse up front. The
+# same 10 million as a synthetic scene's frames; 5e7 frames (10 GB) failed in numpy instead.
+MAX_SAMPLES = 10_000_000
 
 
 def _check_count(count: float) -> None:
     """Refuse, before allocating, a sample count that would not fit in memory."""
+    try:
+        count = float(count)
+    except OverflowError:  # an int of 30 digits is past float64 too
+        count = float("inf")
     if not count <= MAX_SAMPLES:
         gb = 200.0 * count / 1e9 if np.isfinite(count) else float("inf")
         raise CamsmoothError(

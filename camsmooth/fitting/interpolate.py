@@ -14,7 +14,7 @@ from camsmooth.curves.path import PosePath
 from camsmooth.errors import CamsmoothError
 from camsmooth.fitting.reports import FitReport
 from camsmooth.geometry.lift import lift
-from camsmooth.timebase import TimeOrigin
+from camsmooth.timebase import TimeOrigin, check_fittable
 from camsmooth.trajectory import Camera, Trajectory
 from camsmooth.vocabulary import (
     CURVES,
@@ -42,9 +42,9 @@ def select_keys(traj: Trajectory, keys: str | ArrayLike = "all") -> np.ndarray:
             try:
                 k = int(keys.split(":", 1)[1])
             except ValueError:
-                raise CamsmoothError(f"keys {keys!r}: expected every:K with an integer K") from None
+                raise CamsmoothError(f"`keys` {keys!r}: expected every:K with an integer K") from None
             if k < 1:
-                raise CamsmoothError(f"keys {keys!r}: K must be at least 1")
+                raise CamsmoothError(f"`keys` {keys!r}: K must be at least 1")
             idx = np.arange(0, n, k)
             return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
         raise CamsmoothError(f"keys {keys!r}: expected 'all', 'every:K', 'auto' or indices")
@@ -191,6 +191,7 @@ def fit(
         )
     if len(traj) < 2:
         raise CamsmoothError(f"a path needs at least 2 poses, got {len(traj)}")
+    check_fittable(traj.times)  # before any curve squares a step of 1e-300 s or a span of 1e300
     camera = camera if camera is not None else traj.camera
     # The curves run on local times that start near zero (Unix seconds would quantise every
     # table node to 0.24 us); the path maps its trajectory's clock onto them.

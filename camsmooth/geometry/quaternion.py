@@ -102,10 +102,21 @@ def conjugate(q: QuatLike) -> QuatArray:
     return xp.concat([q[..., :1], -q[..., 1:]], axis=-1)
 
 
+def _scaled(xp: ModuleType, a: QuatArray) -> tuple[QuatArray, QuatArray]:
+    """``(a / m, m)`` with ``m`` the largest ``|component|`` over the last axis (1 where all are
+    0): the squares of ``a / m`` neither overflow nor underflow (1e155 squared is past float64's
+    1.8e308, 1e-170 squared is zero), so ``m * |a / m|`` is the norm of any finite ``a``."""
+    big = xp.max(xp.abs(a), axis=-1, keepdims=True)
+    big = xp.where(big > 0, big, xp.ones_like(big))
+    return a / big, big
+
+
 def norm(q: QuatLike) -> QuatArray:
-    """Euclidean norm over the last axis."""
+    """Euclidean norm over the last axis, without overflow for huge components."""
     q = asquat(q)
-    return _norm(namespace(q), q)
+    xp = namespace(q)
+    s, big = _scaled(xp, q)
+    return _norm(xp, s) * big[..., 0]
 
 
 def inverse(q: QuatLike) -> QuatArray:
@@ -119,15 +130,16 @@ def inverse(q: QuatLike) -> QuatArray:
 
 
 def normalize(q: QuatLike) -> QuatArray:
-    """``q / |q|``; raises on a zero or non-finite quaternion."""
+    """``q / |q|``; raises on a zero or non-finite quaternion. Any finite components work
+    (``(0, 0, 1e160, 1e160)`` too): the largest is divided out before the squares."""
     q = asquat(q)
     xp = namespace(q)
     if not bool(xp.all(xp.isfinite(q))):
         raise ValueError("quaternion has NaN or infinite components")
-    n = _norm(xp, q, keepdims=True)
-    if bool(xp.any(n == 0)):
+    if bool(xp.any(xp.all(q == 0, axis=-1))):
         raise ValueError("the zero quaternion has no direction")
-    return q / n
+    s, _ = _scaled(xp, q)
+    return s / _norm(xp, s, keepdims=True)
 
 
 def dot(p: QuatLike, q: QuatLike) -> QuatArray:

@@ -164,7 +164,9 @@ def blender_script(
     cam = _intrinsics(traj)
     settings = blender_camera_settings(cam) if cam is not None else {}
     near, far = _clip(keys, cloud)
-    label = name.encode("utf-8")[:_NAME_BYTES].decode("utf-8", errors="ignore") or "camsmooth"
+    # errors="replace": a file name's bytes that are not UTF-8 (surrogates) become "?"
+    label = (name.encode("utf-8", errors="replace")[:_NAME_BYTES].decode("utf-8", errors="ignore")
+             or "camsmooth")
     n_points = 0 if cloud is None else len(cloud)
     colors = n_points and not bool(np.all(cloud.rgb == 255))
     lines = [

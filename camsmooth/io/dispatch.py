@@ -15,7 +15,7 @@ import numpy as np
 
 from camsmooth.errors import CamsmoothError, InputError
 from camsmooth.io.formats import FORMATS, READ_FORMATS, by_name
-from camsmooth.io.text import read_json_object, stream_bytes
+from camsmooth.io.text import stream_bytes
 from camsmooth.trajectory import Trajectory
 
 COLMAP_FILES = ("cameras", "images", "points3D", "rigs", "frames")
@@ -74,14 +74,9 @@ def guess_read_format(path: str | os.PathLike[str]) -> str:
     if ext == ".bin" or (ext == ".txt" and p.stem in COLMAP_FILES):
         return "colmap"
     if ext == ".json":
-        import json
+        from camsmooth.io.text import parse_json, read_text
 
-        from camsmooth.io.text import read_text
-
-        try:
-            d = json.loads(read_text(p, "JSON file", keep=True))  # the reader reads it again
-        except (json.JSONDecodeError, RecursionError):
-            d = read_json_object(p)  # the reader's own one-line error
+        d = parse_json(read_text(p, "JSON file", keep=True), p)  # the reader reads it again
         if isinstance(d, list):
             return "ns-cameras"
         if not isinstance(d, dict):

@@ -9,7 +9,7 @@ import stat
 from pathlib import Path
 from typing import Any
 
-from camsmooth.errors import InputError
+from camsmooth.errors import InputError, shown
 
 # A pipe (``cat f | camsmooth fit /dev/stdin``, the shell's ``<(...)``) or a device can be
 # read once only, and the format is told from the first lines before the reader parses the
@@ -66,17 +66,43 @@ def read_text(path: str | os.PathLike[str], what: str = "file", missing: str = "
         raise InputError("not a text file", p) from None
 
 
+MAX_JSON_INT_DIGITS = 400  # no value camsmooth reads has more (a nanosecond stamp has 19)
+
+
+class _HugeNumber(Exception):
+    def __init__(self, text: str) -> None:
+        super().__init__(text)
+        self.text = text
+
+
+def _json_int(text: str) -> int:
+    """An integer of a JSON text; refuses thousands of digits before ``int()`` does (Python
+    raises a ValueError past 4300 digits, and the conversion is quadratic below that)."""
+    if len(text) > MAX_JSON_INT_DIGITS:
+        raise _HugeNumber(text)
+    return int(text)
+
+
+def parse_json(text: str, path: object) -> Any:
+    """The value of the JSON ``text`` read from ``path``; bad JSON, nesting too deep and
+    integers of more than :data:`MAX_JSON_INT_DIGITS` digits are one :class:`InputError`."""
+    try:
+        return json.loads(text, parse_int=_json_int)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"invalid JSON: {exc.msg}", path, exc.lineno) from None
+    except RecursionError:
+        raise InputError("invalid JSON: nested too deeply", path) from None
+    except _HugeNumber as exc:
+        raise InputError(f"a number of {len(exc.text)} digits ({shown(exc.text)}): not a value of any "
+                         "field", path) from None
+
+
 def read_json_object(
     path: str | os.PathLike[str], what: str = "JSON file", missing: str = "no such file"
 ) -> dict[str, Any]:
     """The JSON object in ``path``; bad JSON names the line, a non-object top level is refused."""
     p = Path(path)
-    try:
-        d = json.loads(read_text(p, what, missing))
-    except json.JSONDecodeError as exc:
-        raise InputError(f"invalid JSON: {exc.msg}", p, exc.lineno) from None
-    except RecursionError:
-        raise InputError("invalid JSON: nested too deeply", p) from None
+    d = parse_json(read_text(p, what, missing), p)
     if not isinstance(d, dict):
         article = "an" if what[:1].lower() in "aeiou" else "a"
         raise InputError(f"{article} {what} must hold a JSON object at the top level", p)

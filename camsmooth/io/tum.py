@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from camsmooth.errors import InputError
+from camsmooth.geometry.quaternion import norm
 from camsmooth.io.atomic import atomic_path
 from camsmooth.io.stamps import order_stamps
 from camsmooth.io.text import is_number, read_text
@@ -33,7 +34,7 @@ UNIT_TOL = 1e-3
 
 def check_unit_norm(q: np.ndarray, path: object, lines: np.ndarray, tol: float = UNIT_TOL) -> None:
     """Warn once (first line, count) when quaternions are further than ``tol`` from unit norm."""
-    qn = np.linalg.norm(q, axis=1)
+    qn = norm(q)  # scaled: components of 1e160 have a norm, not an overflow
     off = np.abs(qn - 1.0) > tol
     if off.any():
         i = int(np.argmax(off))
@@ -70,9 +71,9 @@ def read_tum(path: str | os.PathLike[str], *, strict: bool = False) -> Trajector
     bad = ~np.isfinite(a).all(axis=1)
     if bad.any():
         raise InputError("NaN or infinite value", path, int(linenos[np.argmax(bad)]))
-    qn = np.linalg.norm(a[:, 4:8], axis=1)
-    if (qn == 0).any():
-        raise InputError("zero quaternion", path, int(linenos[np.argmax(qn == 0)]))
+    zero = (a[:, 4:8] == 0).all(axis=1)
+    if zero.any():
+        raise InputError("zero quaternion", path, int(linenos[np.argmax(zero)]))
     order = order_stamps(a[:, 0], path, linenos, strict=strict)
     raw = a
     if order.changed:

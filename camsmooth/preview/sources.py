@@ -55,6 +55,8 @@ def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
         detail = next((ln for ln in bad if ln.startswith("RPly")), bad[0])
         detail = re.sub(r"\x1b\[[0-9;]*m", "", detail).removeprefix("RPly: ")
         raise InputError(f"PLY does not parse: {detail}", path)
+    if isinstance(failure, InputError):  # it names the file already
+        raise failure
     if failure is not None:
         raise InputError(str(failure), path) from None
     return np.asarray(cloud.xyz), np.asarray(cloud.rgb)

@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry import rotations as rt
+from camsmooth.synth.scenes import random_generator
 from camsmooth.trajectory import Trajectory
 
 __all__ = ["NoiseModel", "NoisyTrajectory", "apply_noise", "random_unit_vectors"]
@@ -190,7 +191,7 @@ def apply_noise(
     n = len(traj)
     if n == 0:
         raise CamsmoothError("cannot add noise to an empty trajectory")
-    rng = np.random.default_rng(seed)
+    rng = random_generator(seed)
     q = traj.quaternions.copy()
     p = traj.positions.copy()
     # Every draw happens whatever the parameters, so one parameter's value does not change

@@ -24,7 +24,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from camsmooth.errors import CamsmoothError
+from camsmooth.errors import CamsmoothError, shown
 from camsmooth.geometry import quaternion as qt
 from camsmooth.geometry.lift import lift
 from camsmooth.io.points import PointCloud
@@ -90,6 +90,17 @@ class Scene:
         return PointCloud(self.points, np.rint(np.clip(self.colors, 0, 1) * 255))
 
 
+MAX_FRAMES = 10_000_000  # a scene's frames: about 2 GB of poses, images and COLMAP records
+
+
+def random_generator(seed: int) -> np.random.Generator:
+    """NumPy's generator for ``seed``, a whole number >= 0 (numpy raises its own ValueError on
+    -1 and a TypeError on 1.5; here they are one line naming `seed`)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise CamsmoothError(f"`seed` must be a whole number >= 0, got {shown(seed)}")
+    return np.random.default_rng(int(seed))
+
+
 def scene_times(fps: float, frames: int | None = None, duration: float | None = None) -> Array:
     """Frame times ``i / fps`` in seconds: ``frames`` of them, or enough to span ``duration``.
 
@@ -103,7 +114,10 @@ def scene_times(fps: float, frames: int | None = None, duration: float | None = 
         duration = 10.0 if duration is None else float(duration)
         if not (np.isfinite(duration) and duration > 0):
             raise CamsmoothError(f"duration must be a positive number of seconds, got {duration}")
-        frames = int(round(duration * fps)) + 1
+        frames = round(duration * fps) + 1 if duration * fps < MAX_FRAMES else float(duration * fps)
+    if not frames <= MAX_FRAMES:  # before numpy is asked for 1e9 times (or inf of them)
+        raise CamsmoothError(f"a scene of {shown(f'{frames:.3g}')} frames is more than {MAX_FRAMES:,}: "
+                             "a shorter `duration`, a lower `fps` or fewer `frames`")
     if frames < 2:
         raise CamsmoothError(f"a scene needs at least 2 frames, got {frames}")
     return np.arange(frames, dtype=np.float64) / fps
@@ -180,7 +194,7 @@ def make_scene(
         raise CamsmoothError(f"n_points must be positive, got {n_points}")
     times = scene_times(fps, frames, duration)
     camera = camera or SCENE_CAMERA
-    rng = np.random.default_rng(seed)
+    rng = random_generator(seed)
     m = SCENES[name](times, rng, int(n_points))
     q, _ = lift(qt.normalize(m.quaternions))
     params = {

@@ -116,6 +116,10 @@ def render_frame(world_from_cam: NDArray[np.float64], camera: Camera, layout: La
     return out
 
 
+MAX_BLUR_PX = 100.0  # a blur's sigma; wider, a tag is gone and OpenCV's kernel takes minutes
+MAX_RENDER_SIDE = 8192  # pixels; the command line's largest image side too
+
+
 def _finish(img: NDArray[np.float32], blur_px: float, noise_std: float,
             rng: np.random.Generator) -> NDArray[np.uint8]:
     if blur_px > 0:
@@ -168,8 +172,14 @@ def write_tag_sequence(trajectory: Trajectory, out_dir: str | os.PathLike[str], 
         raise CamsmoothError("cannot render an empty trajectory")
     if blur_px < 0 or noise_std < 0:
         raise CamsmoothError("blur_px and noise_std must be >= 0")
+    if not blur_px <= MAX_BLUR_PX:  # OpenCV's kernel grows with sigma, in C code no signal stops
+        raise CamsmoothError(f"`blur_px` {blur_px:g} is more than {MAX_BLUR_PX:g} pixels: the "
+                             "renders would be flat grey")
     layout = read_layout(layout_path, tag_size) if layout_path is not None else default_layout()
     cam = camera or trajectory.camera or TAG_CAMERA
+    if max(cam.width, cam.height) > MAX_RENDER_SIDE:  # rendered 3x supersampled in float32
+        raise CamsmoothError(f"a {cam.width}x{cam.height} camera is larger than {MAX_RENDER_SIDE} "
+                             "pixels a side: too large to render")
     traj = trajectory.replace(cameras=[cam] * len(trajectory))
     names = []
     visible = 0

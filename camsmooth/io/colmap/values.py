@@ -20,6 +20,7 @@ import numpy as np
 
 from camsmooth.errors import InputError
 from camsmooth.io.colmap.tables import _CAMERA, FrameTable, ImageTable, PoseTable, RigTable
+from camsmooth.trajectory import MAX_COORDINATE
 
 __all__ = ["MAX_CENTRE_DISTANCE", "check_values"]
 
@@ -33,8 +34,9 @@ _QUAT_NORM = (1e-6, 1e6)
 # in model units. Beyond it a double resolves less than 2e-4 of a unit (relative precision
 # 2.2e-16), too coarse for camera motion, and the fit's squares and cubes of coordinates
 # overflow near 1e308: such a centre is a corrupt value (a tvec of 1e308), not a
-# reconstruction (ECEF coordinates in metres stay below 1e7).
-MAX_CENTRE_DISTANCE = 1e12
+# reconstruction (ECEF coordinates in metres stay below 1e7). The same bound as every
+# trajectory's coordinates (camsmooth.trajectory.MAX_COORDINATE).
+MAX_CENTRE_DISTANCE = MAX_COORDINATE
 
 
 def _fmt(v: np.ndarray) -> str:

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import os
 
@@ -27,14 +26,9 @@ def read_ns_cameras(path: str | os.PathLike[str], *, fps: float = 30.0,
     stay in nerfstudio's world). The list has no times: frame ``i`` is at ``i / fps``.
     Names are the image file names.
     """
-    from camsmooth.io.text import read_text
+    from camsmooth.io.text import parse_json, read_text
 
-    try:
-        d = json.loads(read_text(path, "JSON file"))
-    except json.JSONDecodeError as exc:
-        raise InputError(f"invalid JSON: {exc.msg}", path, exc.lineno) from None
-    except RecursionError:
-        raise InputError("JSON nested too deeply", path) from None
+    d = parse_json(read_text(path, "JSON file"), path)
     if not isinstance(d, list) or not d:
         raise InputError("an ns-export camera list must be a non-empty JSON list", path)
     mats, names = [], []
