@@ -22,7 +22,6 @@ two outputs, whole.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import shutil
 import tempfile
@@ -34,6 +33,7 @@ from camsmooth.errors import CamsmoothError
 from camsmooth.io.ownership import (
     MARKER,
     check_file_target,
+    folder_lock,
     foreign_entry,
     forget_partial,
     note_partial,
@@ -105,17 +105,6 @@ def _remove_stale(parent: Path, name: str) -> None:
                           "interrupted run", stacklevel=3)
 
 
-@contextlib.contextmanager
-def _folder_lock(folder: Path) -> Iterator[None]:
-    """Hold an exclusive lock on ``folder`` (camsmooth processes swap outputs one at a time)."""
-    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(fd)  # closing releases the lock
-
-
 def _writable_parent(path: Path) -> Path:
     """The folder ``path`` is written in, checked writable and cleared of the temporaries a
     killed run left for ``path``."""
@@ -162,16 +151,16 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
             # mkstemp makes the file private (0600): give it the old file's permissions, or the
             # usual ones for a new file.
             os.chmod(tmp_path, mode)
-        with _folder_lock(parent):
+        with folder_lock(parent):
             os.replace(tmp_path, path)
+            if not part_of_folder:
+                record_written([path], temporaries=[tmp_path])
     except OSError as exc:  # a full disk, a quota, a vanished folder: one line, nothing replaced
         _discard(tmp_path, part_of_folder)
         raise _write_error(path, exc) from None
     except BaseException:
         _discard(tmp_path, part_of_folder)
         raise
-    if not part_of_folder:
-        record_written([path], temporaries=[tmp_path])
 
 
 def _discard(tmp: Path, part_of_folder: bool) -> None:
@@ -189,6 +178,11 @@ def check_dir_target(path: str | os.PathLike[str], force: bool = False) -> None:
         raise CamsmoothError(f"{path} is a file or a link, not a folder: give another output")
     if force or not path.is_dir():
         return
+    with folder_lock(path.parent):  # not while another run swaps in and notes its files
+        _refuse_foreign(path)
+
+
+def _refuse_foreign(path: Path) -> None:
     found = foreign_entry(path)
     if found is None:
         return
@@ -224,9 +218,12 @@ def atomic_dir(path: str | os.PathLike[str], *, force: bool = False) -> Iterator
         yield tmp
         _check_tree_whole(tmp, path)
         os.chmod(tmp, 0o777 & ~_umask())
-        with _folder_lock(parent):
-            check_dir_target(path, force)  # again: another run may have swapped in meanwhile
+        with folder_lock(parent):
+            if not force and path.is_dir():  # again: another run may have swapped in meanwhile
+                _refuse_foreign(path)
             temporaries += _swap_in(tmp, path, parent, nested)
+            if not nested:  # under the lock: the next writer's check must find these files noted
+                record_tree(path, temporaries=temporaries)
     except OSError as exc:
         _discard_dir(tmp, temporaries, nested)
         raise _write_error(path, exc) from None
@@ -235,8 +232,6 @@ def atomic_dir(path: str | os.PathLike[str], *, force: bool = False) -> Iterator
         raise
     finally:
         _BUILDING.discard(tmp.resolve())
-    if not nested:
-        record_tree(path, temporaries=temporaries)
 
 
 def _discard_dir(tmp: Path, temporaries: list[Path], nested: bool) -> None:

@@ -232,6 +232,22 @@ def stale_partial(path: Path) -> bool:
     return same and not _alive(row[1])
 
 
+@contextlib.contextmanager
+def folder_lock(folder: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``folder``: camsmooth processes swap outputs into it, and note
+    them in the ledger, one at a time, and check what is there between the swaps."""
+    try:
+        fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    except OSError:  # a folder that cannot be opened for reading: its writers go unserialised
+        yield
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock
+
+
 def check_file_target(path: str | os.PathLike[str], force: bool = False) -> None:
     """Refuse to replace an existing file camsmooth may not replace (module docstring), unless
     ``force``; refuse a folder where a file is to go (``--force`` does not make a folder a file)."""
@@ -240,7 +256,9 @@ def check_file_target(path: str | os.PathLike[str], force: bool = False) -> None
         raise CamsmoothError(f"{path} is a folder: give a file name to write")
     if force or not path.exists():
         return
-    why = Ledger.read().refusal(path.resolve())
+    real = path.resolve()
+    with folder_lock(real.parent):  # not while another run renames in and notes its file
+        why = Ledger.read().refusal(real)
     if why == "read-only":
         raise CamsmoothError(f"{path} is read-only: give another output, or `force` to replace it")
     if why is not None:
