@@ -2,9 +2,9 @@
 
 Every report type (a fit's, an import's, an evaluation's, a detection's, ...) has
 ``summary()``, the lines a terminal shows. Its ``repr`` is that summary on one line,
-``<FitReport: lift: 89 quaternion signs corrected; smoothing (cross-validation): ...>``, and ``str`` the summary as lines, so a
-report printed or echoed in a REPL is read, not a screen of numbers. A plain-Python layer-0
-helper: reports of every layer take it.
+``<FitReport: lift: 89 quaternion signs corrected; smoothing (cross-validation): ...>``, and
+``str`` the summary as lines, so a report printed or echoed in a REPL is read, not a screen of
+numbers. A plain-Python layer-0 helper: reports of every layer take it.
 """
 
 from __future__ import annotations

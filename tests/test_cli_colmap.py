@@ -89,7 +89,8 @@ def test_level_horizon_fov_resolution_and_colmap_output(scene, tmp_path):
 def test_a_camera_path_in_the_colmap_world_is_warned_about(scene, tmp_path, capsys):
     assert run("fit", scene / "sparse/0", "-o", tmp_path / "camera_path.json", "--input-fps", "10") == 0
     warned = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
-    assert len(warned) == 1 and "camsmooth: warning: camera_path.json in the COLMAP model's own world" in warned[0]
+    assert len(warned) == 1
+    assert "camsmooth: warning: camera_path.json in the COLMAP model's own world" in warned[0]
     assert "--dataparser-transforms" in warned[0]
     # from a TUM file there is no COLMAP world to speak of: no warning
     assert run("fit", scene / "noisy.tum", "-o", tmp_path / "camera_path_tum.json", "--fov", "60",

@@ -76,8 +76,9 @@ def test_the_wheel_holds_the_command_line_under_camsmooth_and_the_package_data(w
     names = zipfile.ZipFile(wheel).namelist()
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
     assert tops == {"camsmooth"}, tops  # no bare `cli` or `samples` in site-packages
-    for need in ("camsmooth/py.typed", "camsmooth/cli/main.py", "camsmooth/__main__.py", "camsmooth/demo/index.html",
-                 "camsmooth/samples/handheld.tum", "camsmooth/samples/colmap-splatam/sparse/0/images.bin"):
+    for need in ("camsmooth/py.typed", "camsmooth/cli/main.py", "camsmooth/__main__.py",
+                 "camsmooth/demo/index.html", "camsmooth/samples/handheld.tum",
+                 "camsmooth/samples/colmap-splatam/sparse/0/images.bin"):
         assert need in names, need
     assert "camsmooth/cli/__main__.py" not in names  # one __main__: python -m camsmooth
 
