@@ -189,7 +189,6 @@ def _finite_report(d: dict[str, Any]) -> dict[str, Any]:
     return d
 
 
-
 READ_FORMAT_WORDS = ("tum", "euroc", "kitti", "bag")
 BAG_WORDS = ("bag", "bag2")  # evo's subcommands for ROS 1 and ROS 2 bags: BAG REF_TOPIC EST_TOPIC
 
