@@ -102,5 +102,6 @@ def test_shaped_keys_are_the_retimed_keys_of_the_shaped_path():
     out = shaped.keys(path, timing)
     plain = path.retimed_keys(timing)
     np.testing.assert_array_equal(out.times, plain.times)
-    np.testing.assert_array_equal(out.quaternions, shaped.shape(path.sample(path.knots)).quaternions)
+    # the same poses, levelled in another order of operations: equal to rounding
+    np.testing.assert_allclose(out.quaternions, shaped.shape(path.sample(path.knots)).quaternions, atol=1e-15)
     assert out.cameras[0] == shaped.camera
