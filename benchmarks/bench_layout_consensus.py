@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_layout_consensus.py [--frames 40] [--seed 0]
 
-Scenes are the tests' (``tests/test_apriltag_layout_consensus.py``): 6.5 in tag36h11 tags,
+Scenes are the tests' (``tests/apriltag/test_apriltag_layout_consensus.py``): 6.5 in tag36h11 tags,
 1280x720, f = 1000 px, rendered from the true tag poses (blur 0.5 px, noise 2 grey levels),
 detected with the default detector and solved with the surveyed layout, ``reject_px = 4``:
 
@@ -40,6 +40,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "tests" / "apriltag"))  # where the tests' scenes live
 
 from test_apriltag_layout_consensus import (  # noqa: E402  (the tests' scenes)
     CAM,

@@ -226,7 +226,7 @@ def bounded_int(high: int, what: str):  # noqa: ANN201 - an argparse type
 
 
 # -- one vocabulary: the options several commands share, each defined once here -------------
-# One name means one thing in every command (tests/test_cli_vocabulary.py checks every
+# One name means one thing in every command (tests/cli/test_cli_vocabulary.py checks every
 # subcommand's actions against these definitions):
 #   --size WxH         pixel size of an image the command makes (renders, videos, a synthetic camera)
 #   --fps F            frames per second of what is written (output frames, videos, a synthetic scene)

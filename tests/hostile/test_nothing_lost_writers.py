@@ -19,7 +19,7 @@ import pytest
 
 from camsmooth.cli.main import main
 
-SAMPLE_TUM = Path(__file__).resolve().parents[1] / "samples" / "handheld.tum"
+SAMPLE_TUM = Path(__file__).resolve().parents[2] / "samples" / "handheld.tum"
 CLI = [sys.executable, "-m", "camsmooth"]
 needs_rerun = pytest.mark.skipif(importlib.util.find_spec("rerun") is None,
                                  reason="rerun-sdk (the 'rerun' extra) is not installed")

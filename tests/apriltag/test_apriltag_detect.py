@@ -146,7 +146,7 @@ def test_pupil_backend_agrees_with_opencv(tmp_path, family):
     # pupil-apriltags and OpenCV's AprilTag code share C symbols: one process each
     from pathlib import Path
 
-    root = str(Path(__file__).resolve().parents[1])
+    root = str(Path(__file__).resolve().parents[2])
     script = _PUPIL_SCRIPT.format(root=root, path=str(tmp_path / "img.npy"),
                                   out=str(tmp_path / "out.npy"), family=family)
     subprocess.run([sys.executable, "-c", script], check=True, timeout=120)

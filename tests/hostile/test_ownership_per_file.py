@@ -18,8 +18,8 @@ from pathlib import Path
 import camsmooth as cs
 from camsmooth.cli.main import main
 
-SAMPLE_MODEL = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
-SAMPLE_TUM = Path(__file__).resolve().parents[1] / "samples" / "handheld.tum"
+SAMPLE_MODEL = Path(__file__).resolve().parents[2] / "samples" / "colmap-splatam" / "sparse" / "0"
+SAMPLE_TUM = Path(__file__).resolve().parents[2] / "samples" / "handheld.tum"
 SYNTH = ["synth", "orbit", "--frames", "5", "--points", "10", "--no-progress"]
 
 

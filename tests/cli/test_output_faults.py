@@ -21,8 +21,8 @@ from camsmooth.cli.main import main
 from camsmooth.io.atomic import MARKER
 from camsmooth.io.ownership import note_partial
 
-SAMPLE_MODEL = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
-SAMPLE_TUM = Path(__file__).resolve().parents[1] / "samples" / "handheld.tum"
+SAMPLE_MODEL = Path(__file__).resolve().parents[2] / "samples" / "colmap-splatam" / "sparse" / "0"
+SAMPLE_TUM = Path(__file__).resolve().parents[2] / "samples" / "handheld.tum"
 CLI = [sys.executable, "-m", "camsmooth"]
 
 
@@ -92,7 +92,7 @@ def test_camsmooth_replaces_its_own_files_until_the_user_changes_them(tmp_path, 
 
 def test_a_killed_runs_temporaries_are_removed_and_a_moved_aside_output_put_back(tmp_path, capsys):
     """What a run killed outright leaves: its temporaries, noted in flight under its process id
-    (a file that merely has such a name is the user's: tests/test_ownership_per_file.py)."""
+    (a file that merely has such a name is the user's: tests/hostile/test_ownership_per_file.py)."""
     dead = _dead_pid()
     out = tmp_path / "path.tum"
     stale = tmp_path / f".path.tum.camsmooth-{dead}-x1y2z3.tum"

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 HANDHELD = REPO / "samples" / "handheld.tum"
 EUROC = REPO.parent / "shared" / "data" / "trajectories" / "euroc-v1_02-vislam"
 ARGS = ["--size", "320x180", "--no-progress"]

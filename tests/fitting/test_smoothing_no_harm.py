@@ -25,7 +25,7 @@ from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.evaluation import evaluate
 from camsmooth.geometry import quaternion as qt
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 EUROC = REPO.parent / "shared" / "data" / "trajectories" / "euroc-v1_02-vislam"
 SPLATAM = REPO / "samples" / "colmap-splatam" / "sparse" / "0"
 

@@ -11,7 +11,7 @@ import camsmooth as cs
 from camsmooth.cli.main import main
 from camsmooth.geometry import quaternion as qt
 
-SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "handheld.tum"
+SAMPLE = Path(__file__).resolve().parents[2] / "samples" / "handheld.tum"
 
 
 def run(*args, capsys=None):

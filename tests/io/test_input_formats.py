@@ -16,7 +16,7 @@ from camsmooth.cli.main import main
 from camsmooth.io import guess_read_format
 from camsmooth.io.nerfstudio import gl_camera_to_world
 
-SAMPLE_MODEL = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
+SAMPLE_MODEL = Path(__file__).resolve().parents[2] / "samples" / "colmap-splatam" / "sparse" / "0"
 EUROC_HEADER = ("#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], "
                 "q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
                 "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "

@@ -15,8 +15,8 @@ import camsmooth as cs
 from camsmooth.cli.main import main
 from camsmooth.io.atomic import MARKER
 
-SAMPLE_MODEL = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
-SAMPLE_TUM = Path(__file__).resolve().parents[1] / "samples" / "handheld.tum"
+SAMPLE_MODEL = Path(__file__).resolve().parents[2] / "samples" / "colmap-splatam" / "sparse" / "0"
+SAMPLE_TUM = Path(__file__).resolve().parents[2] / "samples" / "handheld.tum"
 
 
 def _one_line_error(capsys, text: str) -> None:

@@ -18,7 +18,7 @@ import pytest
 
 from camsmooth.lazy import OPTIONAL
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "samples"
 # Modules that need OpenCV as soon as they load (the AprilTag solvers, the tag renderer).
 NEED_OPENCV = {

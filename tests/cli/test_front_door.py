@@ -16,7 +16,7 @@ import camsmooth as cs
 from camsmooth.evaluation import evaluate
 from camsmooth.io.reports import ImportReport
 
-SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "handheld.tum"
+SAMPLE = Path(__file__).resolve().parents[2] / "samples" / "handheld.tum"
 LAZY_DOORS = ("camsmooth", "camsmooth.io", "camsmooth.fitting", "camsmooth.preview", "camsmooth.flythrough",
               "camsmooth.report", "camsmooth.demo", "camsmooth.apriltag", "camsmooth.io.colmap")
 

@@ -16,7 +16,7 @@ from camsmooth.geometry import quaternion as qt
 from camsmooth.io.kitti import format_kitti
 from camsmooth.wording import count, plural
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SAMPLE = REPO / "samples" / "handheld.tum"
 MODEL = REPO / "samples" / "colmap-splatam" / "sparse" / "0"
 CAMERA = ["--fov", "60", "--size", "640x480"]  # a TUM input has no intrinsics for the viewers

@@ -282,7 +282,7 @@ def test_fit_duration_and_fps_give_every_formats_frames_and_a_lap_is_a_cycle(tmp
     its lap is 300 frames without the repeat, flagged ``is_cycle`` as the viewer writes loops."""
     from camsmooth.cli.main import main
 
-    model = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
+    model = Path(__file__).resolve().parents[2] / "samples" / "colmap-splatam" / "sparse" / "0"
     for end, name in (("natural", "camera_path.json"), ("closed", "camera_path_loop.json")):
         out = tmp_path / name
         assert main(["fit", str(model), "-o", str(out), "--duration", "10", "--fps", "30",
@@ -310,7 +310,7 @@ def test_fit_to_transforms_json_keeps_the_input_images_names_and_ids(tmp_path):
 
     from camsmooth.cli.main import main
 
-    model = Path(__file__).resolve().parents[1] / "samples" / "colmap-splatam" / "sparse" / "0"
+    model = Path(__file__).resolve().parents[2] / "samples" / "colmap-splatam" / "sparse" / "0"
     out = tmp_path / "transforms.json"
     assert main(["fit", str(model), "-o", str(out), "--smooth", "auto", "-q"]) == 0
     frames = json.loads(out.read_text())["frames"]

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from camsmooth.cli.main import as_flags
 
-PACKAGE = Path(__file__).resolve().parents[1] / "camsmooth"  # the command line (cli/) names its own flags
+PACKAGE = Path(__file__).resolve().parents[2] / "camsmooth"  # the command line (cli/) names its own flags
 FLAG = re.compile(r"(^|[\s(])--[a-z]")
 
 

@@ -22,7 +22,7 @@ from hostile_checks import refused
 import camsmooth as cs
 from camsmooth.cli.main import main
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _tum_lines(n: int) -> list[str]:

@@ -26,7 +26,7 @@ import pytest
 import test_demo
 import test_report
 
-demo_dir = test_demo.demo_dir  # the same small demo run as tests/test_demo.py (a fixture)
+demo_dir = test_demo.demo_dir  # the same small demo run as tests/report/test_demo.py (a fixture)
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 pytestmark = pytest.mark.skipif(
