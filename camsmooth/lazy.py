@@ -87,3 +87,23 @@ def optional_import(module: str, needed_for: str, extra: str | None = None) -> A
         if not is_missing(exc, module):
             raise
         raise missing_extra(module.split(".")[0], needed_for, extra) from None
+
+
+def import_pycolmap() -> Any:
+    """``import pycolmap``, keeping Python's own SIGTERM handler.
+
+    pycolmap installs glog's failure signal handler when it is first imported, and glog takes
+    SIGTERM too: a ``kill`` then prints a stack dump and ends the process before Python's
+    handler runs, so the command line could not remove its temporaries. The handler Python had
+    (the command line's, a caller's, or the default) is put back at once, in the main thread,
+    where signal handlers live. Crash signals (SIGSEGV, SIGABRT, ...) stay with glog."""
+    import signal
+    import threading
+
+    first = "pycolmap" not in sys.modules
+    module = import_module("pycolmap")
+    if first and threading.current_thread() is threading.main_thread():
+        handler = signal.getsignal(signal.SIGTERM)
+        if handler is not None:
+            signal.signal(signal.SIGTERM, handler)
+    return module

@@ -53,7 +53,9 @@ def _colmap_binary(path: Path) -> Camera:
     padded file is refused by name)."""
     import struct
 
-    import pycolmap
+    from camsmooth.lazy import import_pycolmap
+
+    pycolmap = import_pycolmap()
 
     from camsmooth.io.colmap.binary import check_cameras_file
 

@@ -111,7 +111,9 @@ class _Reader:
 
 
 def _num_params() -> dict[int, int]:
-    import pycolmap
+    from camsmooth.lazy import import_pycolmap
+
+    pycolmap = import_pycolmap()
 
     out = {}
     for name, mid in pycolmap.CameraModelId.__members__.items():

@@ -27,7 +27,9 @@ _TWO_FOCAL = {"SIMPLE_PINHOLE": "PINHOLE", "SIMPLE_RADIAL": "OPENCV", "RADIAL": 
 
 
 def _pycolmap():
-    import pycolmap
+    from camsmooth.lazy import import_pycolmap
+
+    pycolmap = import_pycolmap()
 
     return pycolmap
 

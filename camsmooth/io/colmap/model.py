@@ -97,7 +97,9 @@ def load_reconstruction(folder: Path, ext: str) -> tuple[object, np.ndarray | No
     points; binary models without 2D points), and the observation counts of
     :func:`check_binary_model` (binary only). The files are checked first (structure and
     :func:`check_values`)."""
-    import pycolmap
+    from camsmooth.lazy import import_pycolmap
+
+    pycolmap = import_pycolmap()
 
     hint = images_bin = None
     if ext == ".bin":

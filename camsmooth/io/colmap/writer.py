@@ -196,7 +196,9 @@ def _verify_written(rec: Any, folder: Path, path: Path, text: bool) -> None:
     """Read the written model back: pycolmap does not report a full disk (it leaves empty or
     short files), so the image and point counts must come back before anything is replaced.
     A binary model is walked first (numpy, fast): pycolmap reads a truncated file slowly."""
-    import pycolmap
+    from camsmooth.lazy import import_pycolmap
+
+    pycolmap = import_pycolmap()
 
     from camsmooth.io.colmap.binary import check_binary_model
     from camsmooth.io.colmap.points3d import read_points3d
