@@ -214,22 +214,27 @@ def run(args: argparse.Namespace) -> int:
     s = result.summary
     if "tag_id" in s:
         layout = layouts.Layout.single(s["tag_id"], args.tag_size, detector.family)
-    if "tag_id" in s and not args.quiet:
-        print(f"--tag-id auto: tag {s['tag_id']}, the one seen in the most frames", file=sys.stderr)
+    # what is said on stderr comes after every output is written: a write that fails is the
+    # only line then, never after a line that reads as success
+    said = []
+    if "tag_id" in s:
+        said.append(f"--tag-id auto: tag {s['tag_id']}, the one seen in the most frames")
     header = (f"camsmooth detect {args.input}: {s['posed']} of {count(s['frames'], 'frame')} posed, "
               f"{count(s['gaps'], 'gap')}; layout {layout.name}; world_from_cam")
     if fmt == "tum":
         write(result.trajectory, args.output, format=fmt, header=header)
     else:
         write(result.trajectory, args.output, format=fmt)
-    if "intrinsics" in s and not args.quiet:
-        print(_calibration_line(s["intrinsics"], camera), file=sys.stderr)
+    if "intrinsics" in s:
+        said.append(_calibration_line(s["intrinsics"], camera))
     if args.intrinsics_out:
         write_intrinsics(result.trajectory.cameras[0], args.intrinsics_out)
     frames = ",\n  ".join(json.dumps(f, separators=(",", ":")) for f in result.frames)
     write_text(diag, '{"summary": ' + json.dumps(s) + ',\n "frames": [\n  ' + frames + "\n ]}\n")
     if args.quiet:
         return 0
+    for line in said:
+        print(line, file=sys.stderr)
     print(f"{s['posed']} of {count(s['frames'], 'frame')} posed, {count(s['gaps'], 'gap')}"
           f"{' (' + str(s['unreadable']) + ' unreadable)' if s['unreadable'] else ''}; "
           f"median reprojection {s['median_reprojection_px']:.3f} px; "

@@ -434,3 +434,22 @@ def test_the_tag_seen_in_the_most_frames_wins_and_ties_take_the_lower_id():
         _most_seen_tag(frames([], []), placeholder, 2, "16h5")
     with pytest.raises(CamsmoothError, match="no tag was detected in the 1 frame"):
         _most_seen_tag(frames([]), placeholder, 1, "36h11")
+
+
+def test_a_failed_write_is_the_only_line_detect_says(sequence, tmp_path, capsys, monkeypatch):
+    """detect speaks after its outputs are written: when the last write fails (a full disk,
+    simulated), its error is the one line on stderr, with no success line before it."""
+    from camsmooth.cli.main import main
+    from camsmooth.io import atomic
+
+    out, _ = sequence
+
+    def full_disk(path, text, *args, **kwargs):
+        raise CamsmoothError(f"{path}: no space left on the device")
+
+    monkeypatch.setattr(atomic, "write_text", full_disk)
+    rc = main(["detect", str(out / "images"), "-o", str(tmp_path / "auto.tum"), "--intrinsics",
+               str(out / "intrinsics.yaml"), "--tag-id", "auto", "--tag-size", "0.1", "--input-fps", "4",
+               "--workers", "1", "--no-progress"])
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert rc == 1 and len(lines) == 1 and "no space left" in lines[0], lines
