@@ -95,11 +95,25 @@ class ImageSource:
 
     def __iter__(self) -> Iterator[Frame]:
         for i, (p, t) in enumerate(zip(self.paths, self.times, strict=True)):
-            try:
-                data: bytes | None = p.read_bytes()
-            except OSError:
-                data = None
-            yield Frame(i, p.name, float(t), data)
+            yield Frame(i, p.name, float(t), image_bytes(p))
+
+
+MAX_IMAGE_BYTES = 1 << 29  # 512 MiB: more than any camera frame; a stray file is not read whole
+
+
+def image_bytes(path: Path) -> bytes | None:
+    """An image file's bytes, or ``None`` (an unreadable frame, skipped and counted) for what
+    cannot be one: not a regular file (``/dev/zero``, a pipe, a folder named like an image)
+    or larger than :data:`MAX_IMAGE_BYTES`, which would otherwise be read whole."""
+    import stat
+
+    try:
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_IMAGE_BYTES:
+            return None
+        return path.read_bytes()
+    except OSError:
+        return None
 
 
 class VideoSource:

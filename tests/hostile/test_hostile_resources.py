@@ -106,3 +106,19 @@ def test_a_ply_header_line_over_1kb_is_refused_before_open3d_aborts(tmp_path, go
                    "property float y\nproperty float z\nend_header\n0 0 0\n")
     _refused(tmp_path, ["preview", str(good), "-o", "p.rrd", "--points", str(ply)],
              "long.ply", "header line 3")
+
+
+def test_an_endless_device_named_like_an_image_is_skipped_not_read(tmp_path):
+    """A frame of a detect folder that links to /dev/zero is an unreadable frame (skipped and
+    said), not a read that takes all the memory there is."""
+    pytest.importorskip("cv2")
+    (tmp_path / "imgs").mkdir()
+    (tmp_path / "imgs" / "a.png").symlink_to("/dev/zero")
+    (tmp_path / "k.json").write_text('{"camera_matrix": [50, 0, 32, 0, 50, 24, 0, 0, 1], '
+                                     '"distortion_coefficients": [0, 0, 0, 0, 0], '
+                                     '"image_width": 64, "image_height": 48}')
+    r = _run(["detect", "imgs", "--intrinsics", "k.json", "--tag-id", "0", "--tag-size", "0.1",
+              "-o", "o.tum", "--workers", "1", "--no-progress"], tmp_path)
+    assert "Traceback" not in r.stderr and "out of memory" not in r.stderr, r.stderr
+    assert r.returncode == 1 and "a.png: unreadable image, skipped" in r.stderr, r.stderr
+    assert not (tmp_path / "o.tum").exists()
