@@ -77,10 +77,21 @@ def is_missing(exc: ImportError, package: str) -> bool:
     return isinstance(exc, ModuleNotFoundError) and name.split(".")[0] == package.split(".")[0]
 
 
+# OpenCV prints its own warnings on stderr (``[ WARN:0@0.19] global grfmt_png.cpp:792 ...`` for a
+# damaged image), ahead of camsmooth's one line about the same frame; its errors still show.
+# The variable is read when cv2 loads, here and in worker processes (they inherit it).
+OPENCV_LOG_LEVEL = ("OPENCV_LOG_LEVEL", "ERROR")
+
+
 def optional_import(module: str, needed_for: str, extra: str | None = None) -> Any:
     """``import module`` for an optional package, or raise :func:`missing_extra`'s one-line
     error naming the extra to install. A package that is there but fails to load (a missing
-    system library) raises as it did."""
+    system library) raises as it did. OpenCV is loaded with its warnings off
+    (:data:`OPENCV_LOG_LEVEL`, unless the environment sets its own)."""
+    if module.split(".")[0] == "cv2":
+        import os
+
+        os.environ.setdefault(*OPENCV_LOG_LEVEL)
     try:
         return import_module(module)
     except ModuleNotFoundError as exc:

@@ -122,3 +122,29 @@ def test_an_endless_device_named_like_an_image_is_skipped_not_read(tmp_path):
     assert "Traceback" not in r.stderr and "out of memory" not in r.stderr, r.stderr
     assert r.returncode == 1 and "a.png: unreadable image, skipped" in r.stderr, r.stderr
     assert not (tmp_path / "o.tum").exists()
+
+
+def test_opencv_says_nothing_ahead_of_camsmooth_about_a_damaged_image(tmp_path):
+    """A damaged PNG: camsmooth's own warning names the frame; OpenCV's "[ WARN:...]
+    grfmt_png.cpp" line no longer comes before it."""
+    cv2 = pytest.importorskip("cv2")
+    import numpy as np
+
+    (tmp_path / "imgs").mkdir()
+    ok, buf = cv2.imencode(".png", np.zeros((48, 64), np.uint8))
+    damaged = bytearray(buf.tobytes())
+    damaged[40:60] = b"x" * 20
+    (tmp_path / "imgs" / "a.png").write_bytes(bytes(damaged))
+    (tmp_path / "k.json").write_text('{"camera_matrix": [50, 0, 32, 0, 50, 24, 0, 0, 1], '
+                                     '"distortion_coefficients": [0, 0, 0, 0, 0], '
+                                     '"image_width": 64, "image_height": 48}')
+    env_free = {k: v for k, v in os.environ.items() if k != "OPENCV_LOG_LEVEL"}
+    r = subprocess.run([sys.executable, "-m", "camsmooth", "detect", "imgs", "--intrinsics", "k.json",
+                        "--tag-id", "0", "--tag-size", "0.1", "-o", "o.tum", "--workers", "1",
+                        "--no-progress"], cwd=tmp_path, env={**env_free, "CAMSMOOTH_STATE_DIR":
+                                                             str(tmp_path / ".state")},
+                       capture_output=True, text=True, timeout=TIMEOUT)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 1 and len(lines) == 2, r.stderr
+    assert lines[0] == "camsmooth: warning: a.png: unreadable image, skipped"
+    assert lines[1].startswith("camsmooth detect: error:")
