@@ -32,6 +32,7 @@ from pathlib import Path
 from camsmooth.errors import CamsmoothError
 from camsmooth.io.ownership import (
     MARKER,
+    Ledger,
     check_file_target,
     folder_lock,
     foreign_entry,
@@ -136,6 +137,7 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
     part_of_folder = _in_build(parent.resolve())
     mode = path.stat().st_mode & 0o7777 if path.exists() else 0o666 & ~_umask()
     kind = suffix if suffix is not None else path.suffix
+    found = _fingerprint(path)  # what was there when the writing began
     try:
         fd, tmp = tempfile.mkstemp(prefix=_partial_prefix(path.name), suffix=kind, dir=parent)
     except OSError as exc:
@@ -152,6 +154,9 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
             # usual ones for a new file.
             os.chmod(tmp_path, mode)
         with folder_lock(parent):
+            if _changed_by_someone_else(path, found):
+                raise CamsmoothError(f"{path}: changed while camsmooth was writing it; nothing was "
+                                     "replaced (run again to write it)")
             os.replace(tmp_path, path)
             if not part_of_folder:
                 record_written([path], temporaries=[tmp_path])
@@ -161,6 +166,24 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
     except BaseException:
         _discard(tmp_path, part_of_folder)
         raise
+
+
+def _fingerprint(path: Path) -> tuple[int, int, int] | None:
+    """``(inode, size, modification ns)`` of what is at ``path``, ``None`` for nothing: enough
+    to tell that someone changed it during a run (the ownership check ran before the run)."""
+    try:
+        info = path.stat()
+    except FileNotFoundError:
+        return None
+    return info.st_ino, info.st_size, info.st_mtime_ns
+
+
+def _changed_by_someone_else(path: Path, found: tuple[int, int, int] | None) -> bool:
+    """Whether ``path`` was created or changed, since ``found`` was taken, into something
+    camsmooth may not replace: another camsmooth run's finished output may be (the last run
+    wins, as it would one after the other); a user's save during the run may not."""
+    now = _fingerprint(path)
+    return now is not None and now != found and Ledger.read().refusal(path) is not None
 
 
 def _discard(tmp: Path, part_of_folder: bool) -> None:

@@ -163,3 +163,29 @@ def test_a_users_file_added_to_an_earlier_demo_is_kept(tmp_path, capsys):
     assert main(["demo", "-o", str(out), "--duration", "2", "--no-progress"]) == 1
     _one_line_error(capsys, "not written by 'camsmooth demo'")
     assert _digest(tmp_path) == before
+
+
+def test_a_file_the_user_edits_while_camsmooth_writes_it_is_kept(tmp_path, capsys, monkeypatch):
+    """The output was camsmooth's when the run began; the user saves over it while the run
+    writes (simulated at the moment the new file is checked): the rename does not happen, the
+    user's text stays, and no temporary is left."""
+    from camsmooth.io import atomic
+
+    source = tmp_path / "in.tum"
+    source.write_text("0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 2 0 0 0 0 0 1\n")
+    out = tmp_path / "out.tum"
+    assert main(["fit", str(source), "-o", str(out), "-q"]) == 0
+    check = atomic.check_whole
+
+    def users_save(tmp, kind, target):
+        check(tmp, kind, target)
+        if Path(target) == out:
+            out.write_text("the user's edit\n")
+
+    monkeypatch.setattr(atomic, "check_whole", users_save)
+    capsys.readouterr()
+    assert main(["fit", str(source), "-o", str(out), "--fps", "10"]) == 1
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "changed while camsmooth was writing it" in lines[0], lines
+    assert out.read_text() == "the user's edit\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.tum", "out.tum"]
