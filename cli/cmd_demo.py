@@ -53,13 +53,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _silent(line: str) -> None:
+    """``-q``: the steps' lines are not shown."""
+
+
 def run(args: argparse.Namespace) -> int:
     from camsmooth.demo import run_demo
 
     res = run_demo(
         args.output, scene=args.scene, seed=args.seed, duration_s=args.duration, fps=args.fps,
         size=args.size, orbit_frames=args.orbit_frames, n_points=args.scene_points,
-        progress=progress(args),
+        progress=progress(args), say=_silent if args.quiet else print,
     )
     if args.quiet:
         return 0

@@ -61,6 +61,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _silent(line: str) -> None:
+    """``-q``: the steps' lines are not shown."""
+
+
 def run(args: argparse.Namespace) -> int:
     from camsmooth.report import build_report
 
@@ -69,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
         args.input, args.output, reference=args.reference, points=args.points, alignment=args.align,
         max_diff=args.max_diff, fps=args.fps, size=args.size, frustum_every=args.frustum_every,
         video=not args.no_video, progress=progress(args), force=args.force,
+        say=_silent if args.quiet else print,
     )
     if args.quiet:
         return 0

@@ -75,6 +75,8 @@ STYLES: dict[str, dict[str, Any]] = {
     "reference": _REFERENCE,
     "ground truth": _REFERENCE,
     "estimate": dict(color=hex_color("estimate"), lw=2.2, zorder=2),
+    "raw input": _RAW,  # the page's and previews' own words for the same roles
+    "camsmooth path": dict(color=hex_color("estimate"), lw=2.2, zorder=2),
     "fly-through": dict(color=hex_color("flythrough"), lw=1.2, zorder=4),
 }
 LOG_DECADES = 4  # a log axis shows at most this many decades below its largest value

@@ -56,8 +56,9 @@ def write_pictures(out: Path, data: Any, smoothed: Any, fly: Any, path: Any, rep
     from camsmooth.preview import preview
 
     est = path if path is not None else smoothed
-    motions = {"raw": data.raw, **({"reference": data.reference} if data.reference is not None else {}),
-               "estimate": est}
+    # the legend's words are the page's and the previews' (same colours: plots.STYLES)
+    motions = {"raw input": data.raw, **({"reference": data.reference} if data.reference is not None else {}),
+               "camsmooth path": est}
     plot_poses(motions, out / "poses.png", rejected=rejected,
                title="position and orientation over time")
     files = {"poses_plot": "poses.png"}

@@ -148,3 +148,11 @@ def test_previews_fill_the_frame_with_the_path(view):
         assert u.min() >= 0 and u.max() <= cam.width and v.min() >= 0 and v.max() <= cam.height
         fill = max(np.ptp(u) / cam.width, np.ptp(v) / cam.height)
         assert fill >= 0.7, fill
+
+
+def test_quiet_says_nothing(tmp_path, capfd):
+    """-q: nothing but errors, the steps' timings included."""
+    rc, so, err = _cli(["report", str(HANDHELD), "-o", str(tmp_path / "q"), "--no-video", "-q", *ARGS],
+                       capfd)
+    assert rc == 0 and so == "" and err == "", (so, err)
+    assert (tmp_path / "q" / "index.html").exists()
