@@ -37,7 +37,7 @@ from typing import Any, TypeVar
 
 from camsmooth.errors import CamsmoothError
 
-__all__ = ["ordered_map", "executor_from_spec", "default_workers", "ProgressReport",
+__all__ = ["ordered_map", "executor_from_spec", "default_workers", "ProgressReport", "StepClock",
            "progress_interval"]
 
 T = TypeVar("T")
@@ -284,3 +284,28 @@ def _is_terminal(stream: Any) -> bool:
     from rich.console import Console
 
     return Console(file=stream).is_jupyter
+
+
+class StepClock:
+    """The seconds each step of a long job took, said as each step ends.
+
+    ``clock.step("fit")`` when the fit is done records the time since the previous step (or
+    since the clock was made) and says it as ``"  fit            0.4 s"``; :attr:`timings`
+    maps each step to its seconds (rounded to milliseconds); :meth:`finish` adds ``total``.
+    """
+
+    def __init__(self, say: Callable[[str], None] = print) -> None:
+        self._say = say
+        self._start = self._last = time.perf_counter()
+        self.timings: dict[str, float] = {}
+
+    def step(self, name: str) -> None:
+        now = time.perf_counter()
+        self.timings[name] = round(now - self._last, 3)
+        self._last = now
+        self._say(f"  {name:<12} {self.timings[name]:6.1f} s")
+
+    def finish(self) -> dict[str, float]:
+        """The timings, with the whole job's seconds as ``total``."""
+        self.timings["total"] = round(time.perf_counter() - self._start, 3)
+        return self.timings

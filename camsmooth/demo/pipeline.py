@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import json
 import os
-import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from camsmooth.errors import CamsmoothError
+from camsmooth.parallel import StepClock
 
 if TYPE_CHECKING:
     from camsmooth.curves.path import PosePath
@@ -388,16 +388,9 @@ def run_demo(
     if w % 2 or h % 2:
         raise CamsmoothError(f"demo video size must be even, got {w}x{h}")
     import_open3d()  # fail early, with the package list, when previews cannot render
-    timings: dict[str, float] = {}
     notes: list[str] = []
-    started = last = time.perf_counter()
-
-    def step(name: str) -> None:
-        nonlocal last
-        now = time.perf_counter()
-        timings[name] = round(now - last, 3)
-        last = now
-        say(f"  {name:<12} {timings[name]:6.1f} s")
+    clock = StepClock(say)
+    timings, step = clock.timings, clock.step
 
     with atomic_dir(out, force=True) as tmp:  # ownership checked above by its own marker
         (tmp / MARKER_FILE).write_text("written by camsmooth demo; safe to replace\n")
@@ -419,7 +412,7 @@ def run_demo(
         if real is not None:
             step("real sample")
         files = {**FILES, **(real.files if real is not None else {})}
-        timings["total"] = round(time.perf_counter() - started, 3)
+        clock.finish()
         metrics = {
             "scene": scene,
             "seed": seed,

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import os
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from camsmooth.errors import CamsmoothError
+from camsmooth.parallel import StepClock
 from camsmooth.wording import count
 
 __all__ = ["ReportResult", "build_report", "ALIGNMENTS"]
@@ -205,15 +205,8 @@ def build_report(
     from camsmooth.preview.renderer import import_open3d
 
     import_open3d()  # fail early, with the package list, when previews cannot render
-    timings: dict[str, float] = {}
-    started = last = time.perf_counter()
-
-    def step(name: str) -> None:
-        nonlocal last
-        now = time.perf_counter()
-        timings[name] = round(now - last, 3)
-        last = now
-        say(f"  {name:<12} {timings[name]:6.1f} s")
+    clock = StepClock(say)
+    timings, step = clock.timings, clock.step
 
     raw, ref_full, pts = _read(src, ref_path, Path(points) if points is not None else None, alignment)
     say(f"camsmooth report: {src} ({count(len(raw), 'pose')})" + (f" against {ref_path}" if ref_path else ""))
@@ -263,7 +256,7 @@ def build_report(
                                     progress=progress, step=step))
         summary = write_page(tmp, src.name, data, shown_smoothed, shown_fly, path, reports, files,
                              frustum_every=frustum_every, timings=timings)
-        timings["total"] = round(time.perf_counter() - started, 3)
+        clock.finish()
         doc = {"input": str(src), "reference": str(ref_path) if ref_path else None,
                "alignment": alignment, "poses": len(raw), "keys": len(path.keys),
                "fit": path.report.to_dict() if path.report is not None else None,
