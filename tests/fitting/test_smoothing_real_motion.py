@@ -87,8 +87,9 @@ SLAM = [("car 10 Hz", seed) for seed in range(3)] + [("car 30 Hz", seed) for see
 
 @pytest.mark.parametrize("kind, seed", SLAM)
 def test_slam_like_estimates_are_never_made_worse(kind, seed):
-    """Frame-to-frame RPE (rotation and translation) never above the raw estimate's; APE,
-    which the drift dominates and no smoother can remove, not above it by more than 0.1 %."""
+    """Frame-to-frame RPE (rotation and translation) never above the raw estimate's (a part
+    held back gives the input back, to rounding); APE, which the drift dominates and no
+    smoother can remove, not above it by more than 0.1 %."""
     if kind.startswith("car"):
         gt = _car(10.0 if "10" in kind else 30.0, seed=seed)
         qe, pe = slam_errors(gt.times, gt.quaternions, gt.positions, seed)
@@ -98,8 +99,8 @@ def test_slam_like_estimates_are_never_made_worse(kind, seed):
     est = cs.Trajectory(gt.times, qe, pe)
     smooth = cs.fit(est, smooth="auto").sample(est.times)
     raw, fit = evaluate(est, gt, with_smoothness=False), evaluate(smooth, gt, with_smoothness=False)
-    assert _rms(fit.rpe_rotation) <= _rms(raw.rpe_rotation)
-    assert _rms(fit.rpe_translation) <= _rms(raw.rpe_translation)
+    assert _rms(fit.rpe_rotation) <= (1 + 1e-9) * _rms(raw.rpe_rotation)
+    assert _rms(fit.rpe_translation) <= (1 + 1e-9) * _rms(raw.rpe_translation)
     assert _rms(fit.ape_rotation) <= 1.001 * _rms(raw.ape_rotation)
     assert _rms(fit.ape_translation) <= 1.001 * _rms(raw.ape_translation)
 

@@ -35,7 +35,7 @@ from camsmooth.fitting.smoothing.smoother import FOLDS, FitResult, Smoother
 
 Array = NDArray[np.float64]
 
-HELD_OUT_MAX = 0.9  # smoothing must predict held-out frames this much better than interpolation
+HELD_OUT_MAX = 0.75  # smoothing must predict held-out frames this much better than interpolation (squared)
 HELD_OUT_Z = 2.0  # ... and at more frames than chance gives, by this many standard errors
 WHITENESS_MAX = 0.5  # lag-one autocorrelation of residuals beyond which they are motion
 NO_GAIN = "it predicts held-out frames no better than"  # the reason's words when nothing is gained
