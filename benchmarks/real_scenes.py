@@ -36,6 +36,7 @@ SPLATAM = (DATA / "colmap" / "splatam" / "sparse" / "0",
 
 sys.path.insert(0, str(REPO / "tests"))
 from strategies import car_drive, slam_errors  # noqa: E402  (the tests' realistic motion)
+from strategies import sparse_vehicle as vehicle_track  # noqa: E402
 
 import camsmooth as cs  # noqa: E402
 import camsmooth.synth as synth  # noqa: E402
@@ -189,21 +190,9 @@ def keyframes_with_gaps(seed: int = 0) -> Case:
 
 
 def sparse_vehicle(seed: int = 0, n: int = 60, step_s: float = 1.4) -> Case:
-    """(d) a vehicle track sampled every ``step_s`` s: straights (yaw change within +-2 deg)
-    and turns of 15-60 deg between samples, 3-12 m/s; accurate (the truth is the input)."""
-    rng = np.random.default_rng(seed)
-    turn = rng.random(n - 1) < 0.4
-    dyaw = np.where(turn, rng.uniform(15.0, 60.0, n - 1) * rng.choice([-1.0, 1.0], n - 1),
-                    rng.uniform(-2.0, 2.0, n - 1))
-    yaw = np.radians(np.concatenate([[0.0], np.cumsum(dyaw)]))
-    speed = rng.uniform(3.0, 12.0, n - 1)
-    # the chord of a constant-curvature arc points along the mean heading
-    mid = 0.5 * (yaw[1:] + yaw[:-1])
-    steps = (speed * step_s)[:, None] * np.c_[np.cos(mid), np.sin(mid)]
-    xy = np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
-    t = np.arange(n) * step_s
-    q = synth.camera_from_body_euler(yaw, np.radians(0.5) * rng.normal(size=n), np.zeros(n))
-    traj = cs.Trajectory(t, q, np.c_[xy, np.full(n, 1.4)])
+    """(d) a vehicle track sampled every ``step_s`` s (tests/strategies.py: turns of 15-60 deg
+    between samples, 3-12 m/s); accurate (the truth is the input)."""
+    traj = vehicle_track(seed, n, step_s)
     return Case("vehicle 1.4 s steps, <=60 deg turns", traj, traj, True)
 
 

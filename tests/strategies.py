@@ -122,3 +122,25 @@ def slam_errors(times: np.ndarray, q: np.ndarray, p: np.ndarray, seed: int, rot_
     noise = np.radians(rot_deg) * rng.normal(size=(n, 3))
     qe = qt.multiply(qt.exp(0.5 * dr), qt.multiply(q, qt.exp(0.5 * noise)))
     return qe, p + dp + pos_m * rng.normal(size=(n, 3))
+
+
+def sparse_vehicle(seed: int = 0, n: int = 60, step_s: float = 1.4):
+    """A vehicle track sampled every ``step_s`` s: straights (yaw change within +-2 deg) and
+    turns of 15-60 deg between samples, 3-12 m/s, camera 1.4 m up; exact (no noise), so a
+    smoother has nothing to remove and every move is harm. A :class:`~camsmooth.Trajectory`."""
+    import camsmooth as cs
+    from camsmooth import synth
+
+    rng = np.random.default_rng(seed)
+    turn = rng.random(n - 1) < 0.4
+    dyaw = np.where(turn, rng.uniform(15.0, 60.0, n - 1) * rng.choice([-1.0, 1.0], n - 1),
+                    rng.uniform(-2.0, 2.0, n - 1))
+    yaw = np.radians(np.concatenate([[0.0], np.cumsum(dyaw)]))
+    speed = rng.uniform(3.0, 12.0, n - 1)
+    # the chord of a constant-curvature arc points along the mean heading
+    mid = 0.5 * (yaw[1:] + yaw[:-1])
+    steps = (speed * step_s)[:, None] * np.c_[np.cos(mid), np.sin(mid)]
+    xy = np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+    t = np.arange(n) * step_s
+    q = synth.camera_from_body_euler(yaw, np.radians(0.5) * rng.normal(size=n), np.zeros(n))
+    return cs.Trajectory(t, q, np.c_[xy, np.full(n, 1.4)])

@@ -128,6 +128,22 @@ def test_orbslam_keyframe_file_comes_back_within_its_rounding(tmp_path):
 # -- synthetic motion that looks real ---------------------------------------------------------
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_a_sparse_accurate_vehicle_track_comes_back_as_it_was(seed):
+    """Sampled every 1.4 s with turns of up to 60 deg between samples and no noise: predicting
+    a left-out sample is hard for interpolation too, so a smoother can look better at held-out
+    frames while it moves the samples themselves by metres. Auto holds both parts back."""
+    from strategies import sparse_vehicle
+
+    track = sparse_vehicle(seed)
+    path = cs.fit(track, smooth="auto")
+    back = path.sample(track.times)
+    assert float(np.abs(back.positions - track.positions).max()) < 1e-6
+    assert float(np.degrees(qt.angle(back.quaternions, track.quaternions)).max()) < 1e-6
+    sm = path.report.smoothing
+    assert sm.rotation_held_back and sm.position_held_back
+
+
 def test_white_noise_is_still_smoothed():
     """Noisy 30 Hz frames of the handheld scene (1 deg, 1 cm): auto smooths both parts (no
     holding back) and more than halves the error against the truth."""
