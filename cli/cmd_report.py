@@ -17,6 +17,8 @@ from camsmooth.cli.common import (
     positive_int,
     progress,
 )
+from camsmooth.cli.input_options import add_bag_arguments, bag_options
+from camsmooth.errors import CamsmoothError
 
 EXAMPLES = """\
 examples:
@@ -56,6 +58,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_fps(g, "of the fly-through and the videos", default=30.0)
     g.add_argument("--no-video", action="store_true", help="render stills only (faster)")
     add_no_progress(g)
+    g = p.add_argument_group("ROS bags")
+    add_bag_arguments(g, "", "INPUT")
+    add_bag_arguments(g, "ref_", "--reference")
     add_force(p)
     add_quiet(p)
     p.set_defaults(func=run)
@@ -66,14 +71,23 @@ def _silent(line: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from camsmooth.io import guess_read_format
     from camsmooth.report import build_report
 
     claim_outputs(args.force, ("-o",), **{"-o": args.output})
+    read_options = bag_options(args, args.input, guess_read_format(args.input))
+    if args.reference is not None:
+        reference_options = bag_options(args, args.reference, guess_read_format(args.reference), "ref_")
+    elif args.ref_topic is not None or args.ref_tf is not None:
+        raise CamsmoothError("--ref-topic/--ref-tf: give --reference, the bag they read")
+    else:
+        reference_options = {}
     res = build_report(
         args.input, args.output, reference=args.reference, points=args.points, alignment=args.align,
         max_diff=args.max_diff, fps=args.fps, size=args.size, frustum_every=args.frustum_every,
         video=not args.no_video, progress=progress(args), force=args.force,
-        say=_silent if args.quiet else print,
+        say=_silent if args.quiet else print, read_options=read_options,
+        reference_options=reference_options,
     )
     if args.quiet:
         return 0

@@ -57,11 +57,12 @@ class _Inputs:
     points: Any | None  # Points, in the shown frame
 
 
-def _read(input_path: Path, reference: Path | None, points: Path | None, alignment: str):
+def _read(input_path: Path, reference: Path | None, points: Path | None, alignment: str,
+          read_options: dict[str, Any], reference_options: dict[str, Any]):
     from camsmooth import io as cio
 
-    raw = cio.read(input_path)
-    ref = cio.read(reference) if reference is not None else None
+    raw = cio.read(input_path, **read_options)
+    ref = cio.read(reference, **reference_options) if reference is not None else None
     pts = None
     if points is not None:
         from camsmooth.preview.sources import load_points
@@ -102,6 +103,8 @@ def build_report(
     progress: bool = True,
     force: bool = False,
     say: Callable[[str], None] = print,
+    read_options: dict[str, Any] | None = None,
+    reference_options: dict[str, Any] | None = None,
 ) -> ReportResult:
     """Write the report page of a trajectory file: its smoothing, errors and previews.
 
@@ -144,6 +147,9 @@ def build_report(
         Replace an ``out_dir`` that camsmooth did not write.
     say : callable, default print
         Called with one line per step (its time).
+    read_options, reference_options : dict, optional
+        Keyword options of :func:`camsmooth.read` for the input and the reference (a ROS
+        bag's ``topic``, ``parent_frame`` and ``child_frame``, say).
 
     Returns
     -------
@@ -208,7 +214,8 @@ def build_report(
     clock = StepClock(say)
     timings, step = clock.timings, clock.step
 
-    raw, ref_full, pts = _read(src, ref_path, Path(points) if points is not None else None, alignment)
+    raw, ref_full, pts = _read(src, ref_path, Path(points) if points is not None else None, alignment,
+                               read_options or {}, reference_options or {})
     say(f"camsmooth report: {src} ({count(len(raw), 'pose')})" + (f" against {ref_path}" if ref_path else ""))
     step("read")
     from camsmooth import fit

@@ -234,3 +234,23 @@ def test_fit_and_preview_take_the_tf_id_and_the_topic(tf_and_pose_bag, tmp_path,
     assert main(["preview", str(gt_tum), "-o", str(tmp_path / "p.png"), "--topic", "/orb/pose"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].endswith(f"--topic/--tf: only for ROS bags; {gt_tum} is tum"), err
+
+
+def test_report_takes_the_topics_of_its_input_and_reference(two_topic_bag, tmp_path, capsys):
+    """camsmooth report reads a trajectory, so it takes --topic/--tf (and --ref-topic/--ref-tf
+    for its reference) as fit, eval and preview do; the page then scores the estimate topic
+    against the ground-truth topic of the same bag."""
+    pytest.importorskip("open3d")
+    storage, bag = two_topic_bag
+    if storage != "bag":
+        pytest.skip("one storage is enough for the report")
+    out = tmp_path / "page"
+    assert main(["report", str(bag), "--topic", "S-PTAM", "--reference", str(bag), "--ref-topic",
+                 "groundtruth", "-o", str(out), "--no-video", "--size", "160x90", "-q"]) == 0
+    page = json.loads((out / "report.json").read_text())
+    assert page["poses"] == N and "camsmooth" in page["reports"]
+    assert main(["report", str(bag), "-o", str(tmp_path / "none"), "-q"]) == 1  # two pose topics
+    assert "S-PTAM" in capsys.readouterr().err
+    assert main(["report", str(bag), "--topic", "S-PTAM", "--ref-topic", "groundtruth",
+                 "-o", str(tmp_path / "x"), "-q"]) == 1
+    assert "give --reference" in capsys.readouterr().err
