@@ -4,9 +4,26 @@ count too) that names what was wrong, and the user's files byte-identical."""
 
 from __future__ import annotations
 
+import hashlib
+import subprocess
+import sys
 from pathlib import Path
 
 from camsmooth.cli.main import main
+
+
+def digest(folder: Path, skip: str | None = None) -> dict[str, str]:
+    """Every file under ``folder`` (hidden ones included) by its SHA-256; files under a
+    folder named ``skip`` (a run's own state, say) left out."""
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file() and (skip is None or skip not in p.parts)}
+
+
+def dead_pid() -> int:
+    """The id of a process that has exited (so no running process has it, for now)."""
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
 
 
 def snapshot(root: Path) -> dict[str, bytes]:

@@ -4,7 +4,6 @@ writers at once, and a disk that is really full (a small tmpfs, and a file-size 
 
 from __future__ import annotations
 
-import hashlib
 import os
 import resource
 import shutil
@@ -15,6 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
+from hostile_checks import dead_pid, digest
 
 import camsmooth as cs
 from camsmooth.cli.main import main
@@ -32,19 +32,6 @@ def _one_line_error(capsys, text: str) -> None:
     assert "Traceback" not in err and "\n" not in err, err
 
 
-def _digest(folder: Path) -> dict[str, str]:
-    """Every file under ``folder`` (hidden ones included) by its SHA-256."""
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
-def _dead_pid() -> int:
-    """The id of a process that has exited (so no running process has it, for now)."""
-    child = subprocess.Popen([sys.executable, "-c", "pass"])
-    child.wait()
-    return child.pid
-
-
 @pytest.mark.parametrize("command", [
     lambda out: ["fit", str(SAMPLE_TUM), "-o", str(out), "-q"],
     lambda out: ["eval", str(SAMPLE_TUM), "-r", str(SAMPLE_TUM), "-o", str(out)],
@@ -56,10 +43,10 @@ def test_a_file_of_the_users_is_replaced_only_with_force(tmp_path, capsys, comma
     out = tmp_path / "mine.tum"
     for target in (out, out.with_suffix(".png")):
         target.write_text("the user's own work\n")
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main(command(out)) == 1
     _one_line_error(capsys, "camsmooth did not write it")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
 
 
 def test_camsmooth_replaces_its_own_files_until_the_user_changes_them(tmp_path, capsys):
@@ -93,7 +80,7 @@ def test_camsmooth_replaces_its_own_files_until_the_user_changes_them(tmp_path, 
 def test_a_killed_runs_temporaries_are_removed_and_a_moved_aside_output_put_back(tmp_path, capsys):
     """What a run killed outright leaves: its temporaries, noted in flight under its process id
     (a file that merely has such a name is the user's: tests/hostile/test_ownership_per_file.py)."""
-    dead = _dead_pid()
+    dead = dead_pid()
     out = tmp_path / "path.tum"
     stale = tmp_path / f".path.tum.camsmooth-{dead}-x1y2z3.tum"
     stale.write_text("half a file from a run that was killed\n")
@@ -185,13 +172,13 @@ def test_a_write_the_file_size_limit_stops_is_one_line_and_replaces_nothing(tmp_
     source = SAMPLE_MODEL if name.endswith("model") else SAMPLE_TUM
     extra = ["--colmap-points", "none"] if source == SAMPLE_MODEL else []
     assert main(["fit", str(source), "-o", str(out), "-q", "--frames", "5", *extra]) == 0
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     done = subprocess.run([*CLI, "fit", str(source), "-o", str(out), "-q", "--frames", frames, *extra],
                           stderr=subprocess.PIPE, text=True, preexec_fn=_limit_file_size, timeout=120)
     assert done.returncode == 1, done.stderr
     assert "Traceback" not in done.stderr and done.stderr.count("\n") == 1, done.stderr
     assert "nothing was replaced" in done.stderr or "did not write whole" in done.stderr, done.stderr
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
 
 
 FULL_DISK_SCRIPT = r"""
@@ -242,7 +229,7 @@ def test_a_folder_named_as_a_file_output_is_refused_even_with_force(tmp_path, ca
     results = tmp_path / "results"
     results.mkdir()
     (results / "notes.txt").write_text("the user's notes\n")
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main(command(results)) == 1
     _one_line_error(capsys, "is a folder: give a file name")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before

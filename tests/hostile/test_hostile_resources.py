@@ -1,11 +1,9 @@
-"""Hostile inputs that asked for memory, hung or crashed in C (issue round 2, "Memory, hangs,
-crashes"): through ``python -m camsmooth`` in a subprocess under a memory cap and a timeout,
-each ends as one line on stderr and a non-zero exit (or a correct result) in seconds, with
-the user's files unchanged."""
+"""Hostile inputs that asked for memory, hung or crashed in C: through ``python -m camsmooth``
+in a subprocess under a memory cap and a timeout, each ends as one line on stderr and a
+non-zero exit (or a correct result) in seconds, with the user's files unchanged."""
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import resource
@@ -14,6 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from hostile_checks import digest
 
 MEMORY = 3 * 1024**3  # bytes of address space: the imports (numpy, scipy, OpenBLAS) need about 1.5 GB
 TIMEOUT = 60  # seconds; every case here ends in a few
@@ -29,19 +28,14 @@ def _run(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
                           text=True, timeout=TIMEOUT, preexec_fn=_capped)
 
 
-def _digest(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file() and ".state" not in p.parts}
-
-
 def _refused(folder: Path, args: list[str], *words: str, code: int = 1) -> str:
-    before = _digest(folder)
+    before = digest(folder, ".state")
     r = _run(args, folder)
     lines = r.stderr.strip().splitlines()
     assert "Traceback" not in r.stderr, r.stderr
     assert r.returncode == code and len(lines) == 1, (r.returncode, r.stderr)
     assert all(w in lines[0] for w in words), lines[0]
-    assert _digest(folder) == before
+    assert digest(folder, ".state") == before
     return lines[0]
 
 

@@ -1,15 +1,15 @@
-"""Hostile numbers and names that used to end in a traceback (issue round 2, "Tracebacks" and
-"Messy"): each is one line on stderr and a non-zero exit with the user's files unchanged, or,
-where the input is fine, a correct result."""
+"""Hostile numbers and names that used to end in a traceback, and messy messages: each is
+one line on stderr and a non-zero exit with the user's files unchanged, or, where the input
+is fine, a correct result."""
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from pathlib import Path
 
 import pytest
+from hostile_checks import digest
 
 from camsmooth.cli.main import main
 
@@ -24,15 +24,10 @@ def _tum(path: Path, times, q=(0.0, 0.0, 0.0, 1.0), scale: float = 1.0) -> Path:
     return path
 
 
-def _digest(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
 def _refused(capsys, folder: Path, argv: list[str], *words: str, code: int = 1) -> str:
     """Run ``argv``; assert one line on stderr naming ``words``, exit ``code`` and ``folder``
     byte-identical; return the line."""
-    before = _digest(folder)
+    before = digest(folder)
     if code == 2:  # argparse's own refusal of an option's value
         with pytest.raises(SystemExit) as exc:
             main(argv)
@@ -45,7 +40,7 @@ def _refused(capsys, folder: Path, argv: list[str], *words: str, code: int = 1) 
     assert got == code and len(lines) == 1, (got, err)
     assert all(w in lines[0] for w in words), lines[0]
     assert len(lines[0]) < 400, lines[0]  # no value quoted in full
-    assert _digest(folder) == before
+    assert digest(folder) == before
     return lines[0]
 
 

@@ -6,7 +6,6 @@ line and a non-zero exit, the previous output is byte-identical, and no temporar
 
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import os
 import resource
@@ -16,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from hostile_checks import digest
 
 from camsmooth.cli.main import main
 
@@ -23,11 +23,6 @@ SAMPLE_TUM = Path(__file__).resolve().parents[2] / "samples" / "handheld.tum"
 CLI = [sys.executable, "-m", "camsmooth"]
 needs_rerun = pytest.mark.skipif(importlib.util.find_spec("rerun") is None,
                                  reason="rerun-sdk (the 'rerun' extra) is not installed")
-
-
-def _digest(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
 def _limited(limit: int):  # noqa: ANN202 - a preexec_fn
@@ -61,13 +56,13 @@ def test_a_write_the_size_limit_stops_replaces_nothing(tmp_path, kind):
     args = [a.replace("OUT", str(tmp_path / "out")) for a in PREVIEWS[kind]]
     good = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=300)
     assert good.returncode == 0, good.stderr
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     size = min(p.stat().st_size for p in tmp_path.iterdir())  # --plot writes two figures
     done = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=300,
                           preexec_fn=_limited(size // 2))
     _assert_one_line(done, "nothing was replaced")
     assert "File too large" in done.stderr or "not whole" in done.stderr, done.stderr
-    assert _digest(tmp_path) == before  # the good output, and no temporary
+    assert digest(tmp_path) == before  # the good output, and no temporary
 
 
 @pytest.fixture
@@ -94,9 +89,9 @@ def test_a_recording_on_a_full_disk_is_one_line_quickly_and_leaves_nothing(tmp_p
     assert subprocess.run([*CLI, "preview", str(SAMPLE_TUM), "-o", str(out)], capture_output=True,
                           timeout=300).returncode == 0
     (small_disk / "keep.txt").write_text("the user's\n")
-    before = _digest(small_disk)
+    before = digest(small_disk)
     done = subprocess.run([*CLI, "preview", str(SAMPLE_TUM), "-o", str(out), "--points",
                            str(points / "points.ply")], capture_output=True, text=True, timeout=120)
     _assert_one_line(done, "No space left on device")
-    assert _digest(small_disk) == before
+    assert digest(small_disk) == before
     assert sorted(os.listdir(small_disk)) == ["keep.txt", "x.rrd"]

@@ -9,11 +9,10 @@ it refused, and the user's files byte-identical before and after.
 
 from __future__ import annotations
 
-import hashlib
 import os
-import subprocess
-import sys
 from pathlib import Path
+
+from hostile_checks import dead_pid, digest
 
 import camsmooth as cs
 from camsmooth.cli.main import main
@@ -30,27 +29,15 @@ def _one_line_error(capsys, text: str) -> str:
     return err
 
 
-def _digest(folder: Path) -> dict[str, str]:
-    """Every file under ``folder`` (hidden ones included) by its SHA-256."""
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
-def _dead_pid() -> int:
-    child = subprocess.Popen([sys.executable, "-c", "pass"])
-    child.wait()
-    return child.pid
-
-
 def test_synth_keeps_a_users_folder_that_merely_holds_a_scene_json(tmp_path, capsys):
     proj = tmp_path / "proj"
     proj.mkdir()
     (proj / "scene.json").write_text("{}\n")
     (proj / "thesis.tex").write_text("work\n")
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main([*SYNTH, "-o", str(proj)]) == 1
     _one_line_error(capsys, "camsmooth did not write")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
     assert main([*SYNTH, "-o", str(proj), "--force"]) == 0  # said so: replaced
     assert not (proj / "thesis.tex").exists() and (proj / "gt.tum").is_file()
 
@@ -60,19 +47,19 @@ def test_a_file_named_like_the_marker_claims_nothing(tmp_path, capsys):
     assert main(["fit", str(SAMPLE_TUM), "-o", str(tmp_path / ".camsmooth"), "--format", "tum", "-q"]) == 0
     mine = tmp_path / "mine.tum"
     mine.write_text("the user's own work\n")
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main(["fit", str(SAMPLE_TUM), "-o", str(mine), "-q"]) == 1
     _one_line_error(capsys, "camsmooth did not write it")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
     # nor does a marker the user made (or copied) in a folder of their own
     proj = tmp_path / "proj"
     proj.mkdir()
     (proj / ".camsmooth").write_text("written by camsmooth; it may replace this folder\n")
     (proj / "notes.txt").write_text("my notes\n")
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main(["fit", str(SAMPLE_MODEL), "-o", str(proj), "-q"]) == 1
     _one_line_error(capsys, "camsmooth did not write")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
 
 
 def test_a_users_file_added_to_a_synth_scene_is_kept(tmp_path, capsys):
@@ -80,10 +67,10 @@ def test_a_users_file_added_to_a_synth_scene_is_kept(tmp_path, capsys):
     assert main([*SYNTH, "-o", str(scene)]) == 0
     assert main([*SYNTH, "-o", str(scene), "--seed", "1"]) == 0  # its own folder: replaced freely
     (scene / "notes.txt").write_text("what I saw in this scene\n")
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main([*SYNTH, "-o", str(scene), "--seed", "2"]) == 1
     _one_line_error(capsys, "notes.txt, which camsmooth did not write")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
 
 
 def test_a_users_file_added_to_a_colmap_output_is_kept(tmp_path, capsys):
@@ -91,14 +78,14 @@ def test_a_users_file_added_to_a_colmap_output_is_kept(tmp_path, capsys):
     assert main(["fit", str(SAMPLE_MODEL), "-o", str(model), "-q", "--frames", "5"]) == 0
     (model / "sub").mkdir()
     (model / "sub" / "mine.txt").write_text("mine\n")
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main(["fit", str(SAMPLE_MODEL), "-o", str(model), "-q", "--frames", "6"]) == 1
     _one_line_error(capsys, "camsmooth did not write")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
     # a file of the user's in camsmooth's folder is the user's as a single output too
     assert main(["fit", str(SAMPLE_TUM), "-o", str(model / "sub" / "mine.txt"), "--format", "tum", "-q"]) == 1
     _one_line_error(capsys, "camsmooth did not write it")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
 
 
 def test_a_file_of_a_scene_the_user_edited_is_kept(tmp_path, capsys):
@@ -109,46 +96,46 @@ def test_a_file_of_a_scene_the_user_edited_is_kept(tmp_path, capsys):
     edited = gt.read_bytes().replace(b"0.", b"1.", 1)
     gt.write_bytes(edited)
     os.utime(gt, ns=(stat.st_atime_ns, stat.st_mtime_ns))  # even with its old time
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main([*SYNTH, "-o", str(scene)]) == 1
     _one_line_error(capsys, "gt.tum, which camsmooth did not write (or it changed since)")
     assert main(["fit", str(SAMPLE_TUM), "-o", str(gt), "-q"]) == 1
     _one_line_error(capsys, "camsmooth did not write it (or it changed since)")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
 
 
 def test_a_file_made_read_only_after_camsmooth_wrote_it_is_kept(tmp_path, capsys):
     out = tmp_path / "o.tum"
     assert main(["fit", str(SAMPLE_TUM), "-o", str(out), "-q", "--frames", "10"]) == 0
     out.chmod(0o444)
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main(["fit", str(SAMPLE_TUM), "-o", str(out), "-q"]) == 1
     _one_line_error(capsys, "is read-only")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
     assert main(["fit", str(SAMPLE_TUM), "-o", str(out), "-q", "--force"]) == 0  # said so
     assert len(cs.read(out)) > 10
     scene = tmp_path / "scene"
     assert main([*SYNTH, "-o", str(scene)]) == 0
     (scene / "noisy.tum").chmod(0o444)
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main([*SYNTH, "-o", str(scene)]) == 1
     _one_line_error(capsys, "noisy.tum is read-only")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
 
 
 def test_a_users_file_named_like_a_leftover_temporary_is_kept(tmp_path, capsys):
-    dead = _dead_pid()
+    dead = dead_pid()
     for name in (f".o.tum.camsmooth-{dead}-x", f".o.tum.camsmooth-{dead}-x1y2z3.tum"):
         (tmp_path / name).write_text("the user's, whatever its name\n")
     folder = tmp_path / f".model.camsmooth-{dead}-old-abc"
     folder.mkdir()
     (folder / "content").write_text("the user's too\n")
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main(["fit", str(SAMPLE_TUM), "-o", str(tmp_path / "o.tum")]) == 0  # not -q: warnings shown
     assert main(["fit", str(SAMPLE_MODEL), "-o", str(tmp_path / "model"), "--frames", "5"]) == 0
     err = capsys.readouterr().err
     assert "removed" not in err and "put back" not in err, err
-    after = _digest(tmp_path)
+    after = digest(tmp_path)
     assert {k: v for k, v in after.items() if k in before} == before
 
 
@@ -159,10 +146,10 @@ def test_a_users_file_added_to_an_earlier_demo_is_kept(tmp_path, capsys):
     out.mkdir()
     (out / MARKER_FILE).write_text("written by camsmooth demo; safe to replace\n")
     (out / "thesis.tex").write_text("work\n")
-    before = _digest(tmp_path)
+    before = digest(tmp_path)
     assert main(["demo", "-o", str(out), "--duration", "2", "--no-progress"]) == 1
     _one_line_error(capsys, "not written by 'camsmooth demo'")
-    assert _digest(tmp_path) == before
+    assert digest(tmp_path) == before
 
 
 def test_a_file_the_user_edits_while_camsmooth_writes_it_is_kept(tmp_path, capsys, monkeypatch):
