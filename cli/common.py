@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import copy
 import math
+from collections.abc import Callable
 from typing import Any, NoReturn
 
 
@@ -116,56 +117,38 @@ def image_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def positive_float(text: str) -> float:
+def _number(text: str, kind: type, ok: Callable[[Any], bool], unreadable: str, wanted: str) -> Any:
+    """``kind(text)`` for argparse ``type=``: ``expected {unreadable}`` when it does not
+    parse, ``expected {wanted}`` when ``ok`` refuses the value; the value quoted by its ends."""
     try:
-        v = float(text)
+        v = kind(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {_given(text)}") from None
-    if not v > 0 or not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {_given(text)}")
+        raise argparse.ArgumentTypeError(f"expected {unreadable}, got {_given(text)}") from None
+    if not ok(v):
+        raise argparse.ArgumentTypeError(f"expected {wanted}, got {_given(text)}")
     return v
+
+
+def positive_float(text: str) -> float:
+    return _number(text, float, lambda v: v > 0 and math.isfinite(v), "a number", "a positive number")
 
 
 def finite_float(text: str) -> float:
     """A number for argparse ``type=``; ``nan`` and ``inf`` (which ``float`` takes) are refused."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {_given(text)}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {_given(text)}")
-    return v
+    return _number(text, float, math.isfinite, "a number", "a finite number")
 
 
 def positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {_given(text)}") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {_given(text)}")
-    return v
+    return _number(text, int, lambda v: v > 0, "an integer", "a positive integer")
 
 
 def nonnegative_int(text: str) -> int:
     """A whole number >= 0 (a random seed: numpy refuses -1 with a traceback of its own)."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {_given(text)}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {_given(text)}")
-    return v
+    return _number(text, int, lambda v: v >= 0, "a whole number >= 0", "a whole number >= 0")
 
 
 def nonnegative_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {_given(text)}") from None
-    if not v >= 0 or not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {_given(text)}")
-    return v
+    return _number(text, float, lambda v: v >= 0 and math.isfinite(v), "a number", "a number >= 0")
 
 
 def distinct_outputs(**paths: object) -> None:
