@@ -43,7 +43,8 @@ TUKEY_C = 5.0  # residual threshold in noise standard deviations per axis
 ROUGHNESS_FACTOR = 2.0  # residuals below this many local second differences are motion
 MAXWELL_MEDIAN = 1.5382  # median of |x| for x ~ N(0, I_3): turns a median norm into sigma
 MAX_RUN = 4  # longer runs of disagreeing frames are real motion, kept
-_CHUNK = 1 << 12  # rows predicted at once: about 75 MB of temporaries, and cache-friendlier
+TIE = 1e-9  # triple scores this close (relative) are equal
+_CHUNK = 1 << 12  # rows predicted at once: about 20 MB of temporaries, and cache-friendlier
 
 
 @dataclass(frozen=True)
@@ -75,9 +76,11 @@ def local_predictions(times: Array, x: Array) -> tuple[Array, Array]:
     n = len(times)
     pred = np.empty_like(x)
     gain = np.empty(n)
+    dt = max(float(np.median(np.diff(times))), 1e-300) if n > 1 else 1.0
+    x_t = np.ascontiguousarray(x.T)  # components as rows: the work below is per component
     for a in range(0, n, _CHUNK):
         b = min(a + _CHUNK, n)
-        pred[a:b], gain[a:b] = _predict_rows(times, x, np.arange(a, b))
+        pred[a:b], gain[a:b] = _predict_rows(times, x_t, np.arange(a, b), dt)
     return pred, gain
 
 
@@ -89,38 +92,61 @@ def _neighbours(rows: NDArray[np.intp], n: int, window: int = _WINDOW) -> NDArra
     return win[win != rows[:, None]].reshape(len(rows), window)
 
 
-def _predict_rows(times: Array, x: Array, rows: NDArray[np.intp]) -> tuple[Array, Array]:
+def _others(triples: NDArray[np.intp], window: int) -> NDArray[np.intp]:
+    """Per triple of neighbour slots, the other slots, in order: ``(T, window - 3)``."""
+    return np.array([[m for m in range(window) if m not in tri] for tri in triples.tolist()], dtype=np.intp)
+
+
+def _predict_rows(times: Array, x_t: Array, rows: NDArray[np.intp], dt: float) -> tuple[Array, Array]:
+    """:func:`local_predictions` of ``rows``; ``x_t (D, N)``: the values component-first,
+    ``dt`` the median step (s). Every array below is ``(R, triples, neighbours)`` or smaller,
+    one component at a time: small trailing axes are what make NumPy slow."""
     # six neighbours, or every other frame of a short trajectory (at least three: 4 poses)
     window = min(_WINDOW, len(times) - 1)
     triples = _TRIPLES if window == _WINDOW else np.array(list(combinations(range(window), 3)), dtype=np.intp)
     nb = _neighbours(rows, len(times), window)  # (R, window)
-    dt = max(float(np.median(np.diff(times))), 1e-300) if len(times) > 1 else 1.0
     u = (times[nb] - times[rows][:, None]) / dt  # neighbour times relative to the frame
-    xv = x[nb]  # (R, 6, D)
-    # Every triple's quadratic, evaluated at all six neighbours (Lagrange form).
-    ut = u[:, triples]  # (R, 20, 3)
-    L = np.ones(ut.shape + (window,))  # (R, 20, 3, 6): basis j of the triple at neighbour m
+    others = _others(triples, window)  # (T, window - 3): the neighbours outside each triple
+    ut, uo = u[:, triples], u[:, others]  # (R, T, 3), (R, T, window - 3)
+    # Every triple's quadratic at the other neighbours (at its own three it is exact), in
+    # Lagrange form: basis j at neighbour m is prod_{k != j} (u_m - u_k) / (u_j - u_k).
+    diff = [uo - ut[:, :, k, None] for k in range(3)]
+    basis = []
     for j in range(3):
-        for k in range(3):
-            if k != j:
-                L[:, :, j, :] *= (u[:, None, :] - ut[:, :, k, None]) / (ut[:, :, j] - ut[:, :, k])[..., None]
-    fit = np.matmul(np.swapaxes(L, 2, 3), xv[:, triples])  # (R, 20, 6, D)
-    res = np.linalg.norm(fit - xv[:, None], axis=3)  # (R, 20, 6), zero on the triple itself
-    # The triple's score: the smallest residual of the other three neighbours, so that a
-    # quadratic through good frames wins even with two bad frames among the six.
-    score = np.sort(res, axis=2)[:, :, min(3, window - 1)]
-    best = np.argmin(score, axis=1)
-    r_best = res[np.arange(len(rows)), best]  # (R, 6)
-    s_best = score[np.arange(len(rows)), best]
-    tol = 3.0 * np.maximum(s_best, 1e-12 * (1.0 + np.abs(xv).max(axis=(1, 2))))
+        k1, k2 = (k for k in range(3) if k != j)
+        denom = (ut[:, :, j] - ut[:, :, k1]) * (ut[:, :, j] - ut[:, :, k2])
+        basis.append(diff[k1] * diff[k2] / denom[..., None])
+    res2 = np.zeros(diff[0].shape)
+    xvs = [xd[nb] for xd in x_t]  # (R, window) per component
+    for xv in xvs:
+        at = xv[:, triples]  # (R, T, 3)
+        fit = basis[0] * at[:, :, 0, None] + basis[1] * at[:, :, 1, None] + basis[2] * at[:, :, 2, None]
+        fit -= xv[:, others]
+        res2 += fit * fit
+    res = np.sqrt(res2)  # (R, T, window - 3)
+    # The triple's score: the smallest residual of the other neighbours, so that a quadratic
+    # through good frames wins even with two bad frames among the six.
+    score = res.min(axis=2) if window > 3 else res2.sum(axis=2)  # 4 poses: one triple, no others
+    # Triples through four points on one quadratic tie (up to rounding): the first of those
+    # within TIE of the best wins, so that rounding (the operations' order, a shifted
+    # origin) never picks another.
+    best = np.argmax(score <= score.min(axis=1, keepdims=True) * (1.0 + TIE), axis=1)
+    picked = np.arange(len(rows))
+    r_best = np.zeros((len(rows), window))  # the best triple's residuals, zero on itself
+    r_best[picked[:, None], others[best]] = res[picked, best]
+    s_best = score[picked, best]
+    largest = np.max([np.abs(xv).max(axis=1) for xv in xvs], axis=0)
+    tol = 3.0 * np.maximum(s_best, 1e-12 * (1.0 + largest))
     w = (r_best <= tol[:, None]).astype(np.float64)  # neighbours agreeing with the best quadratic
-    A = np.stack([np.ones_like(u), u, u * u], axis=2)  # (R, 6, 3)
+    A = np.stack([np.ones_like(u), u, u * u], axis=2)  # (R, window, 3)
     WA = w[:, :, None] * A
     M = np.matmul(np.swapaxes(WA, 1, 2), A)  # (R, 3, 3)
     M += 1e-12 * np.eye(3) * np.maximum(np.trace(M, axis1=1, axis2=2), 1e-300)[:, None, None]
     Minv = np.linalg.inv(M)
-    coef = np.matmul(Minv, np.matmul(np.swapaxes(WA, 1, 2), xv))  # (R, 3, D)
-    return coef[:, 0, :], Minv[:, 0, 0]
+    # the constant term of the weighted least-squares quadratic: row 0 of Minv A^T W
+    lever = np.einsum("rk,rmk->rm", Minv[:, 0, :], WA)  # (R, window)
+    pred = np.stack([np.sum(lever * xv, axis=1) for xv in xvs], axis=1)
+    return pred, Minv[:, 0, 0]
 
 
 def rotation_residuals(times: Array, q: Array) -> tuple[Array, Array, Array]:

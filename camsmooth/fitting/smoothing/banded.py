@@ -28,9 +28,23 @@ Array = NDArray[np.float64]
 class Basis:
     """``B`` of the Hermite-Bessel curve: sample ``i`` depends on keys ``cols[i, :]``."""
 
-    cols: NDArray[np.intp]  # (N, 4) key indices (clipped; unused slots have value 0)
-    vals: Array  # (N, 4)
+    cols: NDArray[np.intp]  # (N, width) key indices (clipped; unused slots have value 0)
+    vals: Array  # (N, width): 4 from hermite_basis, fewer after compact()
     n_keys: int
+
+    def compact(self) -> Basis:
+        """The same ``B`` in the fewest slots per row: each row's non-zero values first (in
+        order), as many slots as the fullest row needs. A sample at a knot depends on that
+        key alone, so with a knot on every frame ``B`` is a single slot per row and the
+        normal equations' data part is diagonal: every assembly and product is then a
+        quarter of the work, with the same sums (only exact zeros are dropped)."""
+        nonzero = self.vals != 0
+        width = max(int(nonzero.sum(axis=1).max(initial=0)), 1)
+        if width >= self.vals.shape[1]:
+            return self
+        slots = np.argsort(~nonzero, axis=1, kind="stable")[:, :width]
+        rows = np.arange(len(self.vals))[:, None]
+        return Basis(self.cols[rows, slots], self.vals[rows, slots], self.n_keys)
 
 
 def hermite_basis(knots: Array, times: Array, end: EndCondition,
@@ -148,6 +162,7 @@ class PenalisedSystem:
                  breaks: NDArray[np.intp] | None = None) -> None:
         self.order = order
         self.n = basis.n_keys
+        basis = basis.compact()
         # Column-first copies (each column contiguous); the basis keeps views of them, so the
         # values are held once.
         self._cols_t = np.ascontiguousarray(basis.cols.T)

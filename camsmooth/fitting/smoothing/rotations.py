@@ -45,11 +45,12 @@ def residuals_to(r: Array, y: Array) -> Array:
 @dataclass(frozen=True, eq=False)
 class KeyedCurve:
     """A spherical Bezier on a :class:`FrameCurve`'s knots: lifted unit ``keys (K, 4)`` and
-    the inner control points ``a``, ``b`` (``(K-1, 4)``, as :func:`control_points`)."""
+    the inner control points ``a``, ``b`` (``(K-1, 4)``, as :func:`control_points`), or
+    ``None`` when every sample is at a knot (the curve's values there are its keys)."""
 
     keys: Array
-    a: Array
-    b: Array
+    a: Array | None
+    b: Array | None
 
 
 class FrameCurve:
@@ -61,6 +62,10 @@ class FrameCurve:
     hold) and its samples come block by block (:func:`evaluate_located`): the same values
     as ``SphericalBezier(knots, keys, end).evaluate(times, clamp=True)``, at a cost per
     sample that does not grow with the number of samples.
+
+    A sample at a knot (``u`` 0, or 1 on the last segment, clamped ends included) takes the
+    key itself: a Bezier passes through its keys, and with a knot on every frame (the
+    smoother's default) the control points are then never needed during a fit.
     """
 
     def __init__(self, knots: Array, times: Array, end: EndCondition,
@@ -69,18 +74,33 @@ class FrameCurve:
         self.end = end
         self.breaks = breaks
         self.seg, self.u, _ = locate_segments(knots, times, clamp=True)
+        at_start, at_end = self.u == 0.0, self.u == 1.0
+        self.at_knot = at_start | at_end
+        self.knot = self.seg + at_end  # the knot of a sample at one (meaningless elsewhere)
+        self.between = np.flatnonzero(~self.at_knot)
 
     def curve(self, keys: Array) -> KeyedCurve:
         """Normalised and hemisphere-lifted ``keys`` (as :class:`SphericalBezier` does) and
-        their control points."""
-        q = qt.normalize(np.asarray(keys, dtype=np.float64))
-        q = q * hemisphere_signs(q)[:, None]  # the signs of lift(), without its report
+        their control points (``None`` when no sample lies between knots)."""
+        q = qt.normalize(rows_first(np.asarray(keys, dtype=np.float64)))  # same values, faster
+        q *= hemisphere_signs(q)[:, None]  # the signs of lift(), without its report
+        if len(self.between) == 0:
+            return KeyedCurve(q, None, None)
         a, b = control_points_blocked(self.knots, q, self.end, block=BLOCK, breaks=self.breaks)
         return KeyedCurve(q, a, b)
 
     def evaluate(self, c: KeyedCurve) -> Array:
         """Orientations ``(N, 4)`` at the samples."""
-        return evaluate_located(c.keys, c.a, c.b, self.seg, self.u, block=BLOCK)
+        if len(self.between) == 0:
+            return c.keys[self.knot]
+        if c.a is None or c.b is None:
+            raise ValueError("this curve was built without control points")
+        if len(self.between) == len(self.u):
+            return evaluate_located(c.keys, c.a, c.b, self.seg, self.u, block=BLOCK)
+        out = c.keys[self.knot]
+        out[self.between] = evaluate_located(c.keys, c.a, c.b, self.seg[self.between], self.u[self.between],
+                                             block=BLOCK)
+        return out
 
 
 def interpolate_at(times: Array, quaternions: Array, at: Array) -> Array:
@@ -98,6 +118,8 @@ def key_roughness(keys: Any, knots: Array, order: int) -> Any:
     neighbouring pair (a rotation increment is the same vector in the body frames at both of
     its ends), first-order otherwise, which is all a penalty needs. ``keys``: NumPy or torch."""
     t = np.asarray(knots, dtype=np.float64)
+    if not qt.is_tensor(keys):
+        keys = rows_first(np.asarray(keys, dtype=np.float64))  # the same values, faster
     w = 2.0 * qt.log(qt.multiply(qt.conjugate(keys[:-1]), keys[1:]))
     for k in range(1, order + 1):  # slicing, not np.diff: the same code serves torch tensors
         span = (t[k:] - t[:-k])[:, None] / k

@@ -73,7 +73,7 @@ def reject_missed(sm: Smoother, data: BridgedData, rot: FitResult, pos: FitResul
             break
         outlier = outlier | missed
         data = bridged_data(t, q, p, outlier)
-        sm = Smoother(data.t, data.q, data.p, sm.knots, sm.end, breaks=sm.breaks)
+        sm = sm.with_data(data.q, data.p)  # the same frames: only rejected ones' values change
         rot = ROTATION.fit(sm, levels[0], data.w, rot.keys)
         pos = POSITION.fit(sm, levels[1], data.w)
     return outlier, data, sm, rot, pos

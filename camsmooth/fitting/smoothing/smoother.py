@@ -8,6 +8,7 @@ seconds: motions with periods shorter than ``tau`` are attenuated by more than h
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import cast
 
@@ -137,6 +138,16 @@ class Smoother:
         self.system = PenalisedSystem(basis, knots, order, self.breaks)
         self.frames = FrameCurve(knots, times, end, self.breaks)
         self._last: SampleFrames | None = None  # the latest rotation fit at the samples
+
+    def with_data(self, quaternions: Array, positions: Array) -> Smoother:
+        """A smoother of other values at the same samples: it shares this one's knots, basis
+        and banded system (they depend on the times alone), so that refitting after a
+        rejection neither rebuilds them nor holds them twice."""
+        other = copy.copy(self)
+        other.q, other.p = quaternions, positions
+        other.q0, other.p0 = quaternions, positions
+        other._last = None
+        return other
 
     # positions ------------------------------------------------------------------------
     def fit_positions(self, tau: float, w0: Array, iterations: int = 10, robust: bool = True) -> FitResult:
