@@ -7,9 +7,12 @@ The path: a car drive (tests/strategies.py: straights, turns, stops) at 300 Hz w
 SLAM-like errors, fitted without smoothing, so that the speed is noisy and dips often. Each
 row runs in a fresh process: ``fit`` then ``sample`` at the input's own times (what
 ``camsmooth fit`` does), plain or with ``constant_speed``; same path, same number of frames.
-Reported: wall seconds of fit + sample, the process's peak resident memory (``ru_maxrss``,
-which includes the interpreter and the input, shown on the plain row), and for constant speed
-the ratios to plain in the same run and the largest deviation of the re-timed speed from
+Each process first fits and samples a 50-pose drive the same way, so that imports and first
+calls (module compilation, where Python writes no bytecode) stay out of the timing. Plain and
+constant-speed processes alternate, ``--pairs`` of each per row. Reported: wall seconds of fit
++ sample (min / median / max), the process's peak resident memory (``ru_maxrss``, which
+includes the interpreter and the input), and for constant speed the ratios to plain in the
+same pair and the largest deviation of the re-timed speed from
 constant over all frames (arc per frame by adaptive Gauss-Legendre quadrature of the speed
 between frames, split at knots, against the arc the frame should cover).
 
@@ -23,6 +26,7 @@ import argparse
 import importlib.util
 import json
 import resource
+import statistics
 import subprocess
 import sys
 import time
@@ -105,6 +109,10 @@ def child(keys: int, mode: str | None, baseline: str | None) -> dict:
     if baseline and mode:
         use_baseline(baseline)
     traj = noisy_drive(keys)
+    with warnings.catch_warnings():  # imports and first calls out of the timing, as in a warm session
+        warnings.simplefilter("ignore")
+        small = noisy_drive(50)
+        cs.fit(small).sample(small.times, constant_speed=mode)
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     t0 = time.perf_counter()
     with warnings.catch_warnings():
@@ -145,10 +153,18 @@ def run_child(keys: int, mode: str | None, baseline: str | None, timeout: float)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def spread(values: list[float], fmt: str = ".2f") -> str:
+    """``min / median / max`` (one value: itself)."""
+    if len(values) == 1:
+        return format(values[0], fmt)
+    return " / ".join(format(v, fmt) for v in (min(values), statistics.median(values), max(values)))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--keys", type=int, nargs="+", default=[2000, 20000])
     ap.add_argument("--modes", nargs="+", default=["rotation", "position", "both"])
+    ap.add_argument("--pairs", type=int, default=3, help="alternating (plain, constant speed) runs per row")
     ap.add_argument("--baseline", help="arclength.py whose ArcLengthTable the constant-speed rows use")
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per row")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
@@ -158,22 +174,37 @@ def main() -> None:
         print(json.dumps(child(int(a.child[0]), mode, a.baseline)))
         return
     table = "this checkout" if not a.baseline else f"ArcLengthTable from {a.baseline}"
-    print(f"noisy car drive at {HZ:g} Hz, fit + sample at the input's times; constant speed: {table}\n")
-    print("| keys | sampling | wall s | peak RSS MB | time / plain | peak / plain | cells per key | "
-          "max speed error |")
-    print("|---:|---|---:|---:|---:|---:|---:|---:|")
+    print(f"noisy car drive at {HZ:g} Hz, fit + sample at the input's times; constant speed: {table}; "
+          f"{a.pairs} alternating pairs per row (min / median / max)\n")
+    print("| keys | sampling | wall s | plain wall s | time / plain | peak RSS MB | peak / plain | "
+          "cells per key | max speed error |")
+    print("|---:|---|---:|---:|---:|---:|---:|---:|---:|")
     for keys in a.keys:
-        plain = run_child(keys, None, None, a.timeout)
-        print(f"| {keys} | plain | {plain['wall_s']:.2f} | {plain['peak_mb']:.0f} "
-              f"(input {plain['input_mb']:.0f}) | 1 | 1 | | |", flush=True)
         for mode in a.modes:
-            r = run_child(keys, mode, a.baseline, a.timeout)
-            if "failed" in r:
-                print(f"| {keys} | {mode} | failed: {r['failed']} | | | | | |", flush=True)
+            runs: list[tuple[dict, dict]] = []
+            for k in range(a.pairs):  # alternate who goes first, so load hits both alike
+                if k % 2 == 0:
+                    plain = run_child(keys, None, None, a.timeout)
+                    r = run_child(keys, mode, a.baseline, a.timeout)
+                else:
+                    r = run_child(keys, mode, a.baseline, a.timeout)
+                    plain = run_child(keys, None, None, a.timeout)
+                if "failed" in r or "failed" in plain:
+                    break
+                runs.append((plain, r))
+            if len(runs) < a.pairs:
+                why = r.get("failed") or plain.get("failed")
+                print(f"| {keys} | {mode} | failed: {why} | | | | | | |", flush=True)
                 continue
-            print(f"| {keys} | {mode} | {r['wall_s']:.2f} | {r['peak_mb']:.0f} | "
-                  f"{r['wall_s'] / plain['wall_s']:.2f} | {r['peak_mb'] / plain['peak_mb']:.2f} | "
-                  f"{r['cells_per_key']:.2f} | {r['speed_error']:.1e} |", flush=True)
+            walls = [r["wall_s"] for _, r in runs]
+            plains = [p["wall_s"] for p, _ in runs]
+            ratios = [r["wall_s"] / p["wall_s"] for p, r in runs]
+            peak = max(r["peak_mb"] for _, r in runs)
+            plain_peak = max(p["peak_mb"] for p, _ in runs)
+            last = runs[-1][1]
+            print(f"| {keys} | {mode} | {spread(walls, '.3f')} | {spread(plains, '.3f')} | "
+                  f"{spread(ratios)} | {peak:.0f} (input {last['input_mb']:.0f}) | {peak / plain_peak:.2f} | "
+                  f"{last['cells_per_key']:.2f} | {last['speed_error']:.1e} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -54,6 +54,7 @@ _DEGREE = 16  # Chebyshev-Lobatto degree of the speed on a cell (even: the check
 # accuracy to meet, and a frame of more than _FLOOR of the length (under a billion frames)
 # still gets its arc within about rtol.
 _FLOOR = 1e-9
+_NEWTON_SETTLE = 1e-8  # a step (of the cell's x in [-1, 1]) after which the next one is below rounding
 _NEWTON_STEPS = 100  # bisection halves the bracket when Newton would leave it: 60 reach eps
 
 
@@ -262,18 +263,22 @@ def _node_speeds(
 def _newton(qc: Array, r: Array, qend: Array, x: Array, where: Array) -> None:
     """Solve ``Q(x) = r`` in ``[-1, 1]`` (``Q`` increasing from 0 to ``qend``) for the rows
     ``where`` of ``x``, in place, starting from ``x[where]``."""
-    pc = qc @ _DERIVATIVE.T
+    # coefficients first (each degree a contiguous row), for Clenshaw; the rows still moving
+    # are gathered from them in each step
+    qt = np.ascontiguousarray(qc.T)
+    pt = _DERIVATIVE @ qt
     xa = x[where]
     lo = np.full_like(xa, -1.0)
     hi = np.full_like(xa, 1.0)
     active = np.arange(len(xa))
     tol = 64.0 * np.finfo(np.float64).eps
-    for _ in range(_NEWTON_STEPS):
+    for step_ in range(_NEWTON_STEPS):
         if len(active) == 0:
             break
         xs = xa[active]
-        g = clenshaw(qc[active].T, xs) - r[active]
-        d = clenshaw(pc[active].T, xs)
+        everyone = step_ == 0 or len(active) == len(xa)
+        g = clenshaw(qt if everyone else qt[:, active], xs) - r[active]
+        d = clenshaw(pt if everyone else pt[:, active], xs)
         done = (np.abs(g) <= tol * qend[active]) | (hi[active] - lo[active] <= 4 * tol)
         above = g > 0
         lo[active] = np.where(above, lo[active], xs)
@@ -282,7 +287,10 @@ def _newton(qc: Array, r: Array, qend: Array, x: Array, where: Array) -> None:
             step = xs - g / d
         inside = (d > 0) & (step > lo[active]) & (step < hi[active])
         xa[active] = np.where(done, xs, np.where(inside, step, 0.5 * (lo[active] + hi[active])))
-        active = active[~done]
+        # A Newton step this small lands within rounding of the root (the error squares
+        # with each step): no need to evaluate there once more to see it.
+        settled = inside & (np.abs(step - xs) <= _NEWTON_SETTLE)
+        active = active[~(done | settled)]
     x[where] = xa
 
 

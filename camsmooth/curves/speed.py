@@ -43,7 +43,7 @@ CHUNK = 1 << 15  # speeds, and re-timed frames, are computed this many at a time
 
 
 _Q_DEGREE = 6  # Chebyshev-Lobatto degree of the orientation on a piece
-G_DEGREE = 16  # of the squared speed: |P'|^2 has degree 10, over |P|^4, and |v|^2 degree 4
+G_DEGREE = 12  # of the squared speed: |P'|^2 has degree 10 (over |P|^4), |v|^2 degree 4; two more check
 
 
 @dataclass(frozen=True)
@@ -72,7 +72,8 @@ class PathSpeed:
     many cells to integrate; its square does not, and on each piece of the orientation's
     interpolant ``P`` (see :class:`_OrientationInterpolant`) it is a polynomial of degree
     10 (``4 |P'|^2``, up to ``P``'s normalisation) plus the quartic ``|v|^2`` of a cubic
-    position segment. So ``g`` is interpolated at 17 Chebyshev-Lobatto points per piece,
+    position segment. So ``g`` is interpolated at 13 Chebyshev-Lobatto points per piece
+    (degree 12: the polynomial's 10 and two terms that measure the rest),
     which costs no exact evaluation beyond the orientation interpolant's and the
     velocities at the nodes, and a speed is then a polynomial and a square root. The
     interpolant's top two coefficients measure what is not polynomial; a piece where they
@@ -118,7 +119,7 @@ class PathSpeed:
             return tail <= rtol * np.abs(g).max(axis=1) + 64 * np.finfo(np.float64).tiny, coef, None
 
         c_lo, _, self.coefficients, _ = refine(lo, hi, None, fit, max_splits, 16 * (len(knots) - 1) + 4096)
-        self.breaks = np.append(c_lo, knots[-1])  # coefficients (P, 17)
+        self.breaks = np.append(c_lo, knots[-1])  # coefficients (P, G_DEGREE + 1)
         self._by_degree = np.ascontiguousarray(self.coefficients.T)
         self.scale = 2.0 / np.diff(self.breaks)
         self._rotation = None  # only needed to build the pieces
@@ -166,8 +167,8 @@ class PathSpeed:
         return np.sqrt(np.maximum(out, 0.0, out=out), out=out)
 
     def _squared_at_nodes(self, lo: Array, hi: Array, on_pieces: bool) -> Array:
-        """``g`` at the 17 Lobatto nodes of each ``[lo, hi]``, ``(C, 17)``. ``on_pieces``:
-        the intervals are the orientation's pieces, whose nodes are fixed linear maps of
+        """``g`` at the ``G_DEGREE + 1`` Lobatto nodes of each ``[lo, hi]``, ``(C, G_DEGREE + 1)``.
+        ``on_pieces``: the intervals are the orientation's pieces, whose nodes are fixed linear maps of
         the piece's coefficients (no search, no gather)."""
         x = lobatto_nodes(G_DEGREE)
         g = np.zeros((len(lo), G_DEGREE + 1))
@@ -268,10 +269,10 @@ class _OrientationInterpolant:
         self.scale = 2.0 / np.diff(self.breaks)  # dx/dt
 
     def omega_squared_on_pieces(self, pieces: slice) -> Array:
-        """``|omega|^2`` at the 17 ``G_DEGREE`` Lobatto nodes of the pieces, ``(P, 17)``."""
+        """``|omega|^2`` at the ``G_DEGREE + 1`` Lobatto nodes of the pieces, ``(P, G_DEGREE + 1)``."""
         T, dT = chebyshev_basis(lobatto_nodes(G_DEGREE), _Q_DEGREE)
         c = self.coefficients[pieces].transpose(2, 0, 1)  # (4, P, _Q_DEGREE + 1): components first
-        P = c @ T.T  # (4, P, 17)
+        P = c @ T.T  # (4, P, G_DEGREE + 1)
         D = (c @ dT.T) * self.scale[pieces, None]
         return _omega_squared(P.reshape(4, -1).T, D.reshape(4, -1).T).reshape(P.shape[1:])
 
