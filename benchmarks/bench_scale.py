@@ -33,9 +33,19 @@ from strategies import car_drive
 import camsmooth as cs
 
 n, stage = {n}, {stage!r}
-times = np.arange(n) * 0.01
-q, p = car_drive(times, seed=1, noise_deg=0.3, noise_m=0.02)
-traj = cs.Trajectory(times, q, p)
+
+
+def drive(n):
+    times = np.arange(n) * 0.01
+    q, p = car_drive(times, seed=1, noise_deg=0.3, noise_m=0.02)
+    return cs.Trajectory(times, q, p)
+
+
+# imports and first calls out of the timing (Python may be compiling modules as it goes)
+small = drive(50)
+warm = cs.fit(small, smooth=0.5 if "smooth" in stage else None)
+warm.sample(small.times, constant_speed="both" if stage == "constant speed" else None)
+traj = drive(n)
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 t0 = time.perf_counter()
 if stage == "fit":

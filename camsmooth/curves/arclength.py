@@ -54,7 +54,10 @@ _DEGREE = 16  # Chebyshev-Lobatto degree of the speed on a cell (even: the check
 # accuracy to meet, and a frame of more than _FLOOR of the length (under a billion frames)
 # still gets its arc within about rtol.
 _FLOOR = 1e-9
-_NEWTON_SETTLE = 1e-8  # a step (of the cell's x in [-1, 1]) after which the next one is below rounding
+# A Newton step below this (of the cell's x in [-1, 1]) leaves the next error at about
+# (p' / 2p) 1e-12: a picosecond in a millisecond cell even where the speed dips, far inside
+# the arc-length cells' 1e-4 (no need to evaluate once more to see it).
+_NEWTON_SETTLE = 1e-6
 _NEWTON_STEPS = 100  # bisection halves the bracket when Newton would leave it: 60 reach eps
 
 
@@ -77,6 +80,12 @@ def _operators(m: int, n: int) -> tuple[Array, Array, Array, Array]:
 # kept interpolant's nodes, the odd ones (between them) check it.
 _CHECK, _INTEGRAL, _DERIVATIVE, _WEIGHTS = _operators(2 * _DEGREE, _DEGREE)
 _X = lobatto_nodes(2 * _DEGREE)
+# Where Newton's first guess is found: Q at these points of a cell.
+_GUESS_X = np.linspace(-1.0, 1.0, 9)
+_Q_AT_GUESS = chebyshev_basis(_GUESS_X, _DEGREE + 1)[0]
+# The integral from the values at all the nodes (zero on the odd ones): one contiguous product.
+_INTEGRAL_ON_X = np.zeros((_DEGREE + 2, 2 * _DEGREE + 1))
+_INTEGRAL_ON_X[:, ::2] = _INTEGRAL
 
 
 class ArcLengthTable:
@@ -115,14 +124,14 @@ class ArcLengthTable:
         def judge(f: Array, lo: Array, hi: Array, round_: int) -> tuple[Array, Array]:
             """Accept cells by their speeds ``f`` at the nodes ``_X``; the kept ``Q``."""
             h = hi - lo
-            kept = f[:, ::2]
+            q = f @ _INTEGRAL_ON_X.T  # Q's series from the kept (even) nodes
             if round_ == 0:  # a tiny fraction of the whole length, from the first pass
-                floor[0] = rtol * _FLOOR * float(np.sum(0.5 * h * (kept @ _WEIGHTS)))
+                floor[0] = rtol * _FLOOR * float(np.sum(0.5 * h * q.sum(axis=1)))  # Q(1) is the sum
             miss = np.abs(f @ _CHECK.T)
             ok = np.all(miss <= rtol * f[:, 1::2], axis=1) | (miss.max(axis=1) * h <= floor[0])
             # and no halving where the halves would not be representable (a few ulps wide)
             ok |= h <= 64 * np.finfo(np.float64).eps * np.maximum(np.abs(lo), np.abs(hi))
-            return ok, kept @ _INTEGRAL.T
+            return ok, q
 
         if isinstance(speed, PathSpeed) and np.isin(knots, speed.breaks).all() and (
             speed.breaks[0] == knots[0] and speed.breaks[-1] == knots[-1]
@@ -211,9 +220,17 @@ class ArcLengthTable:
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.where(half > 0, (s - self.s[i]) / half, 0.0)
         r = np.clip(r, 0.0, np.maximum(qend, 0.0))
-        # First guess: the monotone cubic through the cell's ends, with the exact slopes.
-        x = _hermite_inverse(r, qend, np.full_like(r, 2.0), self.node_speed[i], self.node_speed[i + 1]) - 1.0
-        x = np.clip(x, -1.0, 1.0)
+        # First guess: Q at a few points across the cell (one small product), the part of
+        # the cell that holds r, and the secant there; Newton then needs two or three steps.
+        # (M, len(_GUESS_X)), non-decreasing; einsum, not BLAS: a row's values then do not
+        # depend on how many rows there are (BLAS kernels differ at block edges)
+        grid = np.einsum("mk,gk->mg", qc, _Q_AT_GUESS, optimize=False)
+        k = np.minimum(np.count_nonzero(grid[:, 1:-1] <= r[:, None], axis=1), len(_GUESS_X) - 2)
+        rows = np.arange(len(r))
+        a, b = grid[rows, k], grid[rows, k + 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = np.where(b > a, (r - a) / (b - a), 0.0)
+        x = _GUESS_X[k] + (_GUESS_X[k + 1] - _GUESS_X[k]) * np.clip(frac, 0.0, 1.0)
         moving = np.flatnonzero(qend > 0)
         _newton(qc[moving], r[moving], qend[moving], x, moving)
         t = np.clip(lo + half * (x + 1.0), lo, hi)
@@ -287,27 +304,10 @@ def _newton(qc: Array, r: Array, qend: Array, x: Array, where: Array) -> None:
             step = xs - g / d
         inside = (d > 0) & (step > lo[active]) & (step < hi[active])
         xa[active] = np.where(done, xs, np.where(inside, step, 0.5 * (lo[active] + hi[active])))
-        # A Newton step this small lands within rounding of the root (the error squares
-        # with each step): no need to evaluate there once more to see it.
+        # the error squares with each step: after a step this small it is negligible
         settled = inside & (np.abs(step - xs) <= _NEWTON_SETTLE)
         active = active[~(done | settled)]
     x[where] = xa
-
-
-def _hermite_inverse(s: Array, ds: Array, dt: Array, v0: Array, v1: Array) -> Array:
-    """Time into a cell at arc length ``s`` into it: the cubic Hermite ``t(s)`` with slopes
-    ``dt/ds = 1/speed`` at both ends, limited (Fritsch-Carlson) to stay monotone; an end at
-    rest (speed 0) takes the secant slope."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        secant = dt / ds
-        m0 = np.where(v0 > 0, 1.0 / v0, np.inf)
-        m1 = np.where(v1 > 0, 1.0 / v1, np.inf)
-        m0 = np.where(np.isfinite(m0), np.minimum(m0, 3.0 * secant), secant)
-        m1 = np.where(np.isfinite(m1), np.minimum(m1, 3.0 * secant), secant)
-        x = np.where(ds > 0, s / ds, 0.0)
-    x2, x3 = x * x, x * x * x
-    out = (x3 - 2 * x2 + x) * ds * m0 + (-2 * x3 + 3 * x2) * dt + (x3 - x2) * ds * m1
-    return np.where(ds > 0, out, 0.0)
 
 
 def ease_profile(x: Array, ease: float) -> Array:
