@@ -55,10 +55,12 @@ class PathReport(Protocol):
         """The report in plain JSON types."""
         ...
 
-# Building the polynomial table costs about as much as 50 to 300 exact evaluations per key
-# segment (more pieces on fast-turning paths); below this many samples per segment, sampling
-# evaluates De Casteljau directly instead, so a path sampled at its own keys never builds one.
-TABLE_SAMPLES_PER_SEGMENT = 64
+# Building the polynomial table costs about as much as 150 to 750 exact evaluations per key
+# segment (more pieces on fast-turning paths: 0.44 ms a segment on 5-40 deg steps); until a
+# path has been asked for this many samples per segment in all, sampling evaluates De
+# Casteljau directly (blocked: 0.6 us a pose, faster than scipy's RotationSpline), so a
+# one-shot sample never pays for a table it does not use, and repeated sampling gets one.
+TABLE_SAMPLES_PER_SEGMENT = 1024
 EXACT_CHUNK = 1 << 14  # samples per exact evaluation: bounds De Casteljau's temporaries
 
 
@@ -106,6 +108,7 @@ class PosePath:
         self._dtable: PiecewisePolynomial | None = None
         self._finite: bool | None = None
         self._arc: dict[tuple[str, float], ArcLengthTable] = {}
+        self._asked = 0  # samples asked of _poses so far: the table is built once they pay for it
 
     # -- basic facts --------------------------------------------------------------------
 
@@ -194,6 +197,7 @@ class PosePath:
                        time_origin=time_origin, clock_offset=clock_offset)
         out._table, out._table_failed, out._table_error = self._table, self._table_failed, self._table_error
         out._dtable, out._finite, out._arc = self._dtable, self._finite, dict(self._arc)
+        out._asked = self._asked
         return out
 
     def _local(self, t: ArrayLike) -> Array:
@@ -298,11 +302,12 @@ class PosePath:
 
     def _poses(self, t: Array, exact: bool) -> tuple[Array, Array]:
         """New contiguous quaternions ``(M, 4)`` and positions ``(M, 3)`` at local times ``t``
-        (held at the ends): from the polynomial table when there are enough samples per key
-        segment to pay for building it, else by De Casteljau directly."""
+        (held at the ends): from the polynomial table once the samples asked of this path
+        (this call's included) pay for building it, else by De Casteljau directly."""
         q, p = np.empty((len(t), 4)), np.empty((len(t), 3))
-        few = len(t) < TABLE_SAMPLES_PER_SEGMENT * (len(self.orientation_curve) - 1)
-        table = None if exact or few else self.fast_table()
+        self._asked += len(t)
+        few = self._asked < TABLE_SAMPLES_PER_SEGMENT * (len(self.orientation_curve) - 1)
+        table = None if exact or (few and self._table is None) else self.fast_table()
         if table is None:
             self._exact_into(t, q, p)
         else:
@@ -312,9 +317,11 @@ class PosePath:
     def _exact_into(self, t: Array, q: Array, p: Array) -> None:
         """Exact orientations into ``q`` and positions into ``p`` at local times ``t``, held
         at the ends, a chunk at a time."""
+        oc = self.orientation_curve
         for a in range(0, len(t), EXACT_CHUNK):
             b = min(a + EXACT_CHUNK, len(t))
-            q[a:b] = self.orientation_curve.evaluate(t[a:b], clamp=True)
+            idx, u = oc.locate(t[a:b], clamp=True)  # the blocked evaluator: the same values, faster
+            q[a:b] = evaluate_located(oc.keys, oc.a, oc.b, idx, u)
             p[a:b] = self.position_curve.evaluate(t[a:b], clamp=True)
 
     def _sampled(self, times: Array, q: Array, p: Array, meta: dict[str, Any], origin: TimeOrigin | None,
@@ -441,8 +448,9 @@ class PosePath:
         equal arc length; ``ease`` (fraction of the duration at each end, up to 0.5) ramps
         the speed up from and down to rest. ``exact=True`` evaluates De Casteljau directly
         instead of the polynomial table (same result within 1e-10 rad); so does sampling
-        with fewer than ``TABLE_SAMPLES_PER_SEGMENT`` (64) samples per key segment, where
-        building the table would cost more than it saves.
+        until the path has been asked for ``TABLE_SAMPLES_PER_SEGMENT`` (1024) samples per
+        key segment in all, where building the table would cost more than it saves (a
+        one-shot sample is then never slower than scipy's ``RotationSpline``).
 
         Parameters
         ----------

@@ -9,6 +9,7 @@ from strategies import random_walk
 
 import camsmooth as cs
 from camsmooth.curves import polyfast
+from camsmooth.curves.path import TABLE_SAMPLES_PER_SEGMENT
 from camsmooth.curves.polyfast import PiecewisePolynomial, fit_pieces
 from camsmooth.geometry import quaternion as qt
 
@@ -128,8 +129,22 @@ def test_few_samples_per_key_evaluate_exactly_and_build_no_table():
     few = path.sample(n=n)
     assert path._table is None
     np.testing.assert_array_equal(few.quaternions, path.sample(n=n, exact=True).quaternions)
-    path.sample(n=200 * len(path.knots))
+    path.sample(n=TABLE_SAMPLES_PER_SEGMENT * len(path.knots))
     assert path._table is not None
+
+
+def test_the_table_is_built_once_the_samples_asked_pay_for_it():
+    """A one-shot sample below the threshold is exact (the blocked De Casteljau, the same
+    values as the curve's own evaluate); repeated ones add up and then get the table."""
+    path = cs.fit(random_walk(60))
+    segments = len(path.knots) - 1
+    half = path.sample(n=TABLE_SAMPLES_PER_SEGMENT * segments // 2)
+    assert path._table is None
+    want = path.orientation_curve.evaluate(half.times - path.clock_offset, clamp=True)
+    np.testing.assert_array_equal(half.quaternions, want)
+    path.sample(n=TABLE_SAMPLES_PER_SEGMENT * segments // 2 + 10)
+    assert path._table is not None
+    assert path.with_report(None)._table is path._table  # a path on the same curves keeps it
 
 
 # -- chunked evaluation ---------------------------------------------------------------------

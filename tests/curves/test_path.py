@@ -204,7 +204,7 @@ def test_fit_report_of_an_interpolating_fit_is_frozen_and_kept_by_sampling():
         path.report = None
     before = json.dumps(rep.to_dict())
     assert path.fast_table_error is None
-    path.sample(n=20_000)  # builds the fast table: the path's own state, not the report
+    path.sample(n=30_000)  # builds the fast table: the path's own state, not the report
     assert path.fast_table_error is not None and json.dumps(path.report.to_dict()) == before
     other = path.with_report(None)
     assert other.report is None and path.report is rep
