@@ -26,13 +26,13 @@ import argparse
 import importlib.util
 import json
 import resource
-import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from spread import spread  # benchmarks/spread.py
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -151,13 +151,6 @@ def run_child(keys: int, mode: str | None, baseline: str | None, timeout: float)
         last = (done.stderr.strip().splitlines() or ["?"])[-1]
         return {"failed": last[:60]}
     return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-def spread(values: list[float], fmt: str = ".2f") -> str:
-    """``min / median / max`` (one value: itself)."""
-    if len(values) == 1:
-        return format(values[0], fmt)
-    return " / ".join(format(v, fmt) for v in (min(values), statistics.median(values), max(values)))
 
 
 def main() -> None:

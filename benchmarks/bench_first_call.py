@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import subprocess
 import sys
+
+from spread import spread  # benchmarks/spread.py
 
 CHILD = r"""
 import json, sys, time
@@ -65,12 +66,6 @@ def measure(which: str, keys: int, samples: int) -> float:
     if done.returncode != 0:
         raise SystemExit(f"{which} {keys}:{samples} failed:\n{done.stderr}")
     return float(json.loads(done.stdout.strip().splitlines()[-1])["seconds"])
-
-
-def spread(values: list[float], fmt: str) -> str:
-    if len(values) == 1:
-        return format(values[0], fmt)
-    return " / ".join(format(v, fmt) for v in (min(values), statistics.median(values), max(values)))
 
 
 def main() -> None:

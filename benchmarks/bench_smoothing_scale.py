@@ -40,6 +40,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from spread import spread  # benchmarks/spread.py
 
 HERE = Path(__file__).resolve().parent
 
@@ -187,13 +188,6 @@ def run_pairs(impls: list[tuple[str, str | None]], n: int, level: str, source: s
             got[name].append(m)
             print(f"{n} {level} {name}: {m['seconds']:.2f} s, {m['peak_mb']:.0f} MB", file=sys.stderr)
     return got
-
-
-def spread(values: list[float], fmt: str = ".2f") -> str:
-    """``min / median / max`` (one value: itself)."""
-    if len(values) == 1:
-        return format(values[0], fmt)
-    return " / ".join(format(v, fmt) for v in (min(values), statistics.median(values), max(values)))
 
 
 def print_fits(rows: list, baseline: bool) -> None:
