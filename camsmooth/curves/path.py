@@ -450,7 +450,7 @@ class PosePath:
         instead of the polynomial table (same result within 1e-10 rad); so does sampling
         until the path has been asked for ``TABLE_SAMPLES_PER_SEGMENT`` (1024) samples per
         key segment in all, where building the table would cost more than it saves (a
-        one-shot sample is then never slower than scipy's ``RotationSpline``).
+        one-shot sample is then no slower than scipy's ``RotationSpline``).
 
         Parameters
         ----------
