@@ -36,9 +36,9 @@ from spread import spread  # benchmarks/spread.py
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
+from arc_reference import frame_arcs  # noqa: E402  (tests/arc_reference.py, the tests' reference)
 
 HZ = 300.0
-_X8, _W8 = np.polynomial.legendre.leggauss(8)
 
 
 def noisy_drive(keys: int, seed: int = 0):
@@ -52,32 +52,6 @@ def noisy_drive(keys: int, seed: int = 0):
     q, p = car_drive(t, seed)
     q, p = slam_errors(t, q, p, seed)
     return cs.Trajectory(t, q, p)
-
-
-def frame_arcs(speed, knots: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Arc length between consecutive sorted times ``t``: Gauss-Legendre (8 points) on the
-    pieces between frames and knots, each in 4 parts, then twice as many wherever halving
-    the parts changes the piece's arc by more than 1e-11 of it (speed dips), up to 4096."""
-    pts = np.union1d(t, knots[(knots > t[0]) & (knots < t[-1])])
-    a, b = pts[:-1], pts[1:]
-
-    def parts(a: np.ndarray, b: np.ndarray, k: int) -> np.ndarray:
-        u = np.linspace(0.0, 1.0, k + 1)
-        lo = a[:, None] + (b - a)[:, None] * u[None, :-1]
-        hi = a[:, None] + (b - a)[:, None] * u[None, 1:]
-        tq = 0.5 * (lo + hi)[..., None] + 0.5 * (hi - lo)[..., None] * _X8
-        sp = speed(tq.reshape(-1)).reshape(tq.shape)
-        return (0.5 * (hi - lo) * (sp @ _W8)).sum(axis=1)
-
-    arc = parts(a, b, 4)
-    todo, k = np.arange(len(a)), 4
-    while len(todo) and k < 4096:
-        k *= 2
-        finer = parts(a[todo], b[todo], k)
-        unsure = np.abs(finer - arc[todo]) > 1e-11 * np.abs(finer)
-        arc[todo] = finer
-        todo = todo[unsure]
-    return np.add.reduceat(arc, np.searchsorted(pts, t[:-1]))
 
 
 def use_baseline(filename: str) -> None:

@@ -7,6 +7,7 @@ import tracemalloc
 
 import numpy as np
 import pytest
+from arc_reference import frame_arcs
 from strategies import car_drive, slam_errors
 
 import camsmooth as cs
@@ -15,32 +16,6 @@ from camsmooth.curves.sbezier import de_casteljau_jet
 from camsmooth.curves.speed import CHUNK, PathSpeed, segment_orientations, velocity_polynomials
 from camsmooth.geometry import rotations as rt
 from camsmooth.vocabulary import SPEED_MODES
-
-_X8, _W8 = np.polynomial.legendre.leggauss(8)
-
-
-def frame_arcs(speed, knots, t):
-    """Arc length between consecutive sorted times ``t``, independently of the table:
-    Gauss-Legendre on the pieces between frames and knots, in 4 parts, then twice as many
-    wherever halving the parts moves the piece's arc by more than 1e-11 of it (dips)."""
-    pts = np.union1d(t, knots[(knots > t[0]) & (knots < t[-1])])
-    a, b = pts[:-1], pts[1:]
-
-    def parts(a, b, k):
-        u = np.linspace(0.0, 1.0, k + 1)
-        lo = a[:, None] + (b - a)[:, None] * u[None, :-1]
-        hi = a[:, None] + (b - a)[:, None] * u[None, 1:]
-        tq = 0.5 * (lo + hi)[..., None] + 0.5 * (hi - lo)[..., None] * _X8
-        return (0.5 * (hi - lo) * (speed(tq.reshape(-1)).reshape(tq.shape) @ _W8)).sum(axis=1)
-
-    arc, todo, k = parts(a, b, 4), np.arange(len(a)), 4
-    while len(todo) and k < 4096:
-        k *= 2
-        finer = parts(a[todo], b[todo], k)
-        unsure = np.abs(finer - arc[todo]) > 1e-11 * np.abs(finer)
-        arc[todo] = finer
-        todo = todo[unsure]
-    return np.add.reduceat(arc, np.searchsorted(pts, t[:-1]))
 
 
 def dips_and_stops(hz: float = 50.0, seconds: float = 12.0, seed: int = 0) -> cs.Trajectory:
