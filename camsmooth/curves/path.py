@@ -25,7 +25,7 @@ from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.kinds import curve_name
 from camsmooth.curves.polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached, fit_pieces
 from camsmooth.curves.retiming import Retiming
-from camsmooth.curves.sbezier import SphericalBezier, check_range, evaluate_located
+from camsmooth.curves.sbezier import LocatedEvaluator, SphericalBezier, check_range
 from camsmooth.curves.speed import PathSpeed, segment_orientations, velocity_polynomials
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry.quaternion import angle, conjugate, multiply
@@ -318,10 +318,15 @@ class PosePath:
         """Exact orientations into ``q`` and positions into ``p`` at local times ``t``, held
         at the ends, a chunk at a time."""
         oc = self.orientation_curve
+        # The blocked evaluator gives the same values about twice as fast, once its O(keys)
+        # copies are made: worth it unless the samples are few against the keys.
+        blocked = LocatedEvaluator(oc.keys, oc.a, oc.b) if 4 * len(t) >= len(oc) else None
         for a in range(0, len(t), EXACT_CHUNK):
             b = min(a + EXACT_CHUNK, len(t))
-            idx, u = oc.locate(t[a:b], clamp=True)  # the blocked evaluator: the same values, faster
-            q[a:b] = evaluate_located(oc.keys, oc.a, oc.b, idx, u)
+            if blocked is None:
+                q[a:b] = oc.evaluate(t[a:b], clamp=True)
+            else:
+                blocked(*oc.locate(t[a:b], clamp=True), out=q[a:b])
             p[a:b] = self.position_curve.evaluate(t[a:b], clamp=True)
 
     def _sampled(self, times: Array, q: Array, p: Array, meta: dict[str, Any], origin: TimeOrigin | None,
@@ -407,9 +412,10 @@ class PosePath:
         if key not in self._arc:
             ocurve, pcurve = self.orientation_curve, self.position_curve
             L = self.length_scale() if length_scale is None and mode == "both" else length_scale
+            blocked = LocatedEvaluator(ocurve.keys, ocurve.a, ocurve.b)  # its copies made once
+
             def orientation(t: Array) -> Array:  # the exact curve, by the blocked evaluator
-                idx, u = ocurve.locate(t, True)
-                return evaluate_located(ocurve.keys, ocurve.a, ocurve.b, idx, u)
+                return blocked(*ocurve.locate(t, True))
 
             # what the curves give per segment without evaluating them (see PathSpeed)
             segments = None if mode == "position" else segment_orientations(ocurve)

@@ -328,24 +328,42 @@ def control_points_blocked(times: NDArray[np.float64], keys: NDArray[np.float64]
     return a_out, b_out
 
 
+class LocatedEvaluator:
+    """De Casteljau at samples whose segments and local parameters are known, on
+    component-first copies of a curve's ``keys (K, 4)`` and control points ``a``, ``b``
+    (``(K-1, 4)``, from :func:`control_points`), made once.
+
+    Making it is O(keys) (the copies); each call is then O(samples), evaluated ``block``
+    samples at a time with each quaternion component a contiguous row: the slerps then work
+    on rows that stay in cache, about twice as fast as on ``(M, 4)`` rows, and flat in cost
+    per sample. Calls give the values of :meth:`SphericalBezier.evaluate`. NumPy only.
+    """
+
+    def __init__(self, keys: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> None:
+        copies = (np.ascontiguousarray(np.asarray(x, dtype=np.float64).T) for x in (keys, a, b))
+        self.kt, self.at, self.bt = copies
+
+    def __call__(self, idx: NDArray[np.intp], u: NDArray[np.float64], out: NDArray[np.float64] | None = None,
+                 block: int = BLOCK) -> NDArray[np.float64]:
+        """Orientations ``(M, 4)`` at segments ``idx`` and parameters ``u`` (from
+        :func:`locate_segments`), into ``out`` when given."""
+        out = np.empty((len(idx), 4)) if out is None else out
+        kt, at, bt = self.kt, self.at, self.bt
+        for s in range(0, len(idx), block):
+            i = idx[s : s + block]
+            # .T of a (4, m) gather: an (m, 4) view whose components are contiguous rows
+            out[s : s + block] = de_casteljau(
+                np.take(kt, i, axis=1).T, np.take(at, i, axis=1).T, np.take(bt, i, axis=1).T,
+                np.take(kt, i + 1, axis=1).T, u[s : s + block],
+            )
+        return out
+
+
 def evaluate_located(keys: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64],
                      idx: NDArray[np.intp], u: NDArray[np.float64], block: int = BLOCK,
                      ) -> NDArray[np.float64]:
     """De Casteljau at samples whose segments ``idx`` and local parameters ``u`` are known
-    (from :func:`locate_segments`); ``keys (K, 4)``, ``a``, ``b`` (``(K-1, 4)``, from
-    :func:`control_points`). Returns ``(M, 4)``, the values of :meth:`SphericalBezier.evaluate`.
-
-    Evaluated ``block`` samples at a time on component-first copies (each quaternion
-    component a contiguous row): the slerps then work on contiguous rows that stay in cache,
-    about twice as fast as on ``(M, 4)`` rows, and flat in cost per sample. NumPy only.
-    """
-    kt, at, bt = (np.ascontiguousarray(np.asarray(x, dtype=np.float64).T) for x in (keys, a, b))
-    out = np.empty((len(idx), 4))
-    for s in range(0, len(idx), block):
-        i = idx[s : s + block]
-        # .T of a (4, m) gather: an (m, 4) view whose components are contiguous rows
-        out[s : s + block] = de_casteljau(
-            np.take(kt, i, axis=1).T, np.take(at, i, axis=1).T, np.take(bt, i, axis=1).T,
-            np.take(kt, i + 1, axis=1).T, u[s : s + block],
-        )
-    return out
+    (from :func:`locate_segments`): ``LocatedEvaluator(keys, a, b)(idx, u)``, the values of
+    :meth:`SphericalBezier.evaluate`. Its copies cost O(keys): a caller evaluating few
+    samples of a long curve many times keeps one :class:`LocatedEvaluator` instead."""
+    return LocatedEvaluator(keys, a, b)(idx, u, block=block)
