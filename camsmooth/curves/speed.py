@@ -40,6 +40,7 @@ Array = NDArray[np.float64]
 
 
 CHUNK = 1 << 15  # speeds, and re-timed frames, are computed this many at a time
+_SEGMENT_BLOCK = 4096  # key segments whose orientations are found at once (in cache)
 
 
 _Q_DEGREE = 6  # Chebyshev-Lobatto degree of the orientation on a piece
@@ -384,31 +385,38 @@ def segment_orientations(curve: SphericalBezier) -> SegmentOrientations | None:
     q0, q1 = keys[:-1], keys[1:]
     least = [1.0]
 
-    def mid(p: Array, q: Array) -> Array:  # on component-first (4, N - 1) copies: contiguous rows
+    def mid(p: Array, q: Array) -> Array:  # on component-first (4, m) copies: contiguous rows
         m = p + q
         n = np.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2] + m[3] * m[3])
         least[0] = min(least[0], float(n.min()) if n.size else 1.0)
         m /= n
         return m
 
-    k0, ka, kb, k1 = (np.ascontiguousarray(x.T) for x in (q0, a, b, q1))
-    with np.errstate(divide="ignore", invalid="ignore"):  # opposite points: None below
-        m0, m1, m2 = mid(k0, ka), mid(ka, kb), mid(kb, k1)
-        half = mid(mid(m0, m1), mid(m1, m2))
-        p01, p11, p21 = mid(k0, m0), mid(ka, m1), mid(kb, m2)  # u = 1/4
-        p02, p12 = mid(p01, mid(p01, p11)), mid(p11, mid(p11, p21))
-        quarter = mid(p02, mid(p02, p12))
-        p01, p11, p21 = mid(m0, ka), mid(m1, kb), mid(m2, k1)  # u = 3/4
-        p02, p12 = mid(mid(p01, p11), p11), mid(mid(p11, p21), p21)
-        three = mid(mid(p02, p12), p12)
-    if least[0] < 1e-3:
-        return None
     rate = 3.0 / np.diff(np.asarray(curve.times, dtype=np.float64))[:, None]
 
-    def along(p: Array, q: Array, at: Array) -> Array:  # at * (0, log(p* q)) * rate
-        v = np.zeros((len(p), 4))
+    def along(p: Array, q: Array, at: Array, rate: Array) -> Array:  # at * (0, log(p* q)) * rate
+        v = np.zeros((4, len(p))).T  # components as contiguous rows, as p, q and at: faster
         v[:, 1:] = log(multiply(conjugate(p), q)) * rate
         return multiply(at, v)
 
-    inner = np.stack([quarter.T, half.T, three.T], axis=1)
-    return SegmentOrientations(keys, along(q0, a, q0), along(b, q1, q1), inner)
+    n = len(a)
+    inner, leave, arrive = np.empty((n, 3, 4)), np.empty((n, 4)), np.empty((n, 4))
+    for s in range(0, n, _SEGMENT_BLOCK):  # a block's temporaries stay in cache
+        e = min(s + _SEGMENT_BLOCK, n)
+        k0, ka, kb, k1 = (np.ascontiguousarray(x[s:e].T) for x in (q0, a, b, q1))
+        with np.errstate(divide="ignore", invalid="ignore"):  # opposite points: None below
+            m0, m1, m2 = mid(k0, ka), mid(ka, kb), mid(kb, k1)
+            half = mid(mid(m0, m1), mid(m1, m2))
+            p01, p11, p21 = mid(k0, m0), mid(ka, m1), mid(kb, m2)  # u = 1/4
+            p02, p12 = mid(p01, mid(p01, p11)), mid(p11, mid(p11, p21))
+            quarter = mid(p02, mid(p02, p12))
+            p01, p11, p21 = mid(m0, ka), mid(m1, kb), mid(m2, k1)  # u = 3/4
+            p02, p12 = mid(mid(p01, p11), p11), mid(mid(p11, p21), p21)
+            three = mid(mid(p02, p12), p12)
+        inner[s:e] = np.stack([quarter.T, half.T, three.T], axis=1)
+        # the (m, 4) views of the component-first copies: the same values, contiguous rows
+        leave[s:e] = along(k0.T, ka.T, k0.T, rate[s:e])
+        arrive[s:e] = along(kb.T, k1.T, k1.T, rate[s:e])
+    if least[0] < 1e-3:
+        return None
+    return SegmentOrientations(keys, leave, arrive, inner)
