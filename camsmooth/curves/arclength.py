@@ -61,24 +61,23 @@ _NEWTON_SETTLE = 1e-6
 _NEWTON_STEPS = 100  # bisection halves the bracket when Newton would leave it: 60 reach eps
 
 
-def _operators(m: int, n: int) -> tuple[Array, Array, Array, Array]:
+def _operators(m: int, n: int) -> tuple[Array, Array, Array]:
     """Linear maps used on every cell, for the kept degree ``n``:
 
     * ``check (m/2, m + 1)``: values at the degree-``m`` nodes -> the miss of the
       degree-``m/2`` interpolant on the even nodes at each odd node;
     * ``integral (n + 2, n + 1)``: values -> Chebyshev coefficients of ``Q(x) = int_-1^x p``;
-    * ``derivative (n + 1, n + 2)``: coefficients of ``Q`` -> those of ``p = Q'``;
-    * ``weights (n + 1,)``: values -> ``Q(1)`` (Clenshaw-Curtis weights).
+    * ``derivative (n + 1, n + 2)``: coefficients of ``Q`` -> those of ``p = Q'``.
     """
     check = nested_check(m)
     integral = cheb.chebint(values_to_coefficients(n), lbnd=-1.0, axis=0)
     derivative = cheb.chebder(np.eye(n + 2), axis=0)
-    return check, integral, derivative, integral.sum(axis=0)
+    return check, integral, derivative
 
 
 # The speed is computed at the Lobatto points of degree 2 * _DEGREE: the even ones are the
 # kept interpolant's nodes, the odd ones (between them) check it.
-_CHECK, _INTEGRAL, _DERIVATIVE, _WEIGHTS = _operators(2 * _DEGREE, _DEGREE)
+_CHECK, _INTEGRAL, _DERIVATIVE = _operators(2 * _DEGREE, _DEGREE)
 _X = lobatto_nodes(2 * _DEGREE)
 # Where Newton's first guess is found: Q at these points of a cell.
 _GUESS_X = np.linspace(-1.0, 1.0, 9)
@@ -103,7 +102,7 @@ class ArcLengthTable:
     by ``max_rounds`` are counted in ``unresolved`` (with a warning).
 
     Attributes: ``t (C + 1,)`` cell boundaries, ``s (C + 1,)`` arc length there,
-    ``node_speed (C + 1,)`` the speed there, ``cells`` (C), ``coefficients (C, 18)``
+    ``cells`` (C), ``coefficients (C, 18)``
     the Chebyshev series of ``Q`` per cell: arc length ``(t_hi - t_lo) / 2 * Q(x)`` from
     the cell's start to ``x`` in ``[-1, 1]`` across it.
     """
@@ -175,9 +174,6 @@ class ArcLengthTable:
         ds = np.maximum(0.5 * (c_hi - c_lo) * self.coefficients.sum(axis=1), 0.0)  # Q(1): the sum
         self.t = np.append(c_lo, knots[-1])
         self.s = np.concatenate([[0.0], np.cumsum(ds)])
-        p_end = self.coefficients @ _DERIVATIVE.T  # p at x = -1 (first cell) and x = 1 (all)
-        self.node_speed = np.append(p_end[:1] @ (-1.0) ** np.arange(_DEGREE + 1), p_end.sum(axis=1))
-        self.node_speed = np.maximum(self.node_speed, 0.0)
         self.cells = len(c_lo)
 
     @property

@@ -97,6 +97,9 @@ def _others(triples: NDArray[np.intp], window: int) -> NDArray[np.intp]:
     return np.array([[m for m in range(window) if m not in tri] for tri in triples.tolist()], dtype=np.intp)
 
 
+_OTHERS = _others(_TRIPLES, _WINDOW)  # (20, 3): the neighbours outside each triple
+
+
 def _predict_rows(times: Array, x_t: Array, rows: NDArray[np.intp], dt: float) -> tuple[Array, Array]:
     """:func:`local_predictions` of ``rows``; ``x_t (D, N)``: the values component-first,
     ``dt`` the median step (s). Every array below is ``(R, triples, neighbours)`` or smaller,
@@ -106,7 +109,7 @@ def _predict_rows(times: Array, x_t: Array, rows: NDArray[np.intp], dt: float) -
     triples = _TRIPLES if window == _WINDOW else np.array(list(combinations(range(window), 3)), dtype=np.intp)
     nb = _neighbours(rows, len(times), window)  # (R, window)
     u = (times[nb] - times[rows][:, None]) / dt  # neighbour times relative to the frame
-    others = _others(triples, window)  # (T, window - 3): the neighbours outside each triple
+    others = _OTHERS if window == _WINDOW else _others(triples, window)  # (T, window - 3)
     ut, uo = u[:, triples], u[:, others]  # (R, T, 3), (R, T, window - 3)
     # Every triple's quadratic at the other neighbours (at its own three it is exact), in
     # Lagrange form: basis j at neighbour m is prod_{k != j} (u_m - u_k) / (u_j - u_k).

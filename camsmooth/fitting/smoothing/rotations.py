@@ -75,9 +75,8 @@ class FrameCurve:
         self.breaks = breaks
         self.seg, self.u, _ = locate_segments(knots, times, clamp=True)
         at_start, at_end = self.u == 0.0, self.u == 1.0
-        self.at_knot = at_start | at_end
         self.knot = self.seg + at_end  # the knot of a sample at one (meaningless elsewhere)
-        self.between = np.flatnonzero(~self.at_knot)
+        self.between = np.flatnonzero(~(at_start | at_end))  # the samples between knots
 
     def curve(self, keys: Array) -> KeyedCurve:
         """Normalised and hemisphere-lifted ``keys`` (as :class:`SphericalBezier` does) and
