@@ -35,12 +35,14 @@ from camsmooth.curves.chebyshev import (
     chebyshev_basis,
     clenshaw,
     equal_parts,
+    halves,
     lobatto_nodes,
+    merge_columns,
     nested_check,
     refine,
     values_to_coefficients,
 )
-from camsmooth.curves.speed import CHUNK, G_DEGREE, PathSpeed
+from camsmooth.curves.speed import BLOCK, CHUNK, G_DEGREE, PathSpeed
 from camsmooth.errors import CamsmoothError
 
 Array = NDArray[np.float64]
@@ -118,63 +120,51 @@ class ArcLengthTable:
     ) -> None:
         knots = np.asarray(knots, dtype=np.float64)
         cap = 16 * per_segment * (len(knots) - 1) + 4096 if max_cells is None else int(max_cells)
-        floor = [0.0]
-
-        def judge(f: Array, lo: Array, hi: Array, round_: int) -> tuple[Array, Array]:
-            """Accept cells by their speeds ``f`` at the nodes ``_X``; the kept ``Q``."""
-            h = hi - lo
-            q = f @ _INTEGRAL_ON_X.T  # Q's series from the kept (even) nodes
-            if round_ == 0:  # a tiny fraction of the whole length, from the first pass
-                floor[0] = rtol * _FLOOR * float(np.sum(0.5 * h * q.sum(axis=1)))  # Q(1) is the sum
-            miss = np.abs(f @ _CHECK.T)
-            ok = np.all(miss <= rtol * f[:, 1::2], axis=1) | (miss.max(axis=1) * h <= floor[0])
-            # and no halving where the halves would not be representable (a few ulps wide)
-            ok |= h <= 64 * np.finfo(np.float64).eps * np.maximum(np.abs(lo), np.abs(hi))
-            return ok, q
-
         if isinstance(speed, PathSpeed) and np.isin(knots, speed.breaks).all() and (
             speed.breaks[0] == knots[0] and speed.breaks[-1] == knots[-1]
         ):
             # Cells are parts of the speed's pieces, each with the Chebyshev series of the
             # squared speed rebased onto it: the speeds at the nodes are one matrix product
             # and a square root, and a halved cell's halves get theirs by two more.
-            coef = speed.coefficients
+            series = speed.by_degree
             if per_segment > 1:
-                parts = [coef @ _rebase(k / per_segment, (k + 1) / per_segment).T for k in range(per_segment)]
-                coef = np.stack(parts, axis=1).reshape(-1, G_DEGREE + 1)
+                parts = [_rebase(k / per_segment, (k + 1) / per_segment) @ series for k in range(per_segment)]
+                series = np.stack(parts, axis=2).reshape(G_DEGREE + 1, -1)
             lo, hi = equal_parts(speed.breaks, per_segment)
-            cap = max(cap, len(lo))
-
-            def fit(lo: Array, hi: Array, coef: Array, round_: int) -> tuple[Array, Array, Array]:
-                f = coef @ _G_AT_X.T
-                np.sqrt(np.maximum(f, 0.0, out=f), out=f)
-                return (*judge(f, lo, hi, round_), coef)
-
-            c_lo, c_hi, self.coefficients, self.unresolved = refine(
-                lo, hi, coef, fit, max_rounds, cap, split=_split_series
-            )
+            c_lo, self._q, self.unresolved = _on_series(lo, hi, series, rtol, max_rounds, max(cap, len(lo)))
         else:
             lo, hi = equal_parts(knots, per_segment)
             cap = max(cap, len(lo))
             bounds = _speeds(speed, np.append(lo, knots[-1]))
 
+            floor = [0.0]
+
             def fit(lo: Array, hi: Array, ends: tuple[Array, Array], round_: int) -> tuple[Array, ...]:
                 f = _node_speeds(speed, lo, hi, *ends, knots[0], knots[-1])
-                return (*judge(f, lo, hi, round_), f)
+                q, met, worst = _measure(f.T, hi - lo, rtol)
+                if round_ == 0:  # a tiny fraction of the whole length, from the first pass
+                    floor[0] = _floor(lo, hi, q, rtol)
+                return met | (worst <= floor[0]) | _unsplittable(lo, hi), q.T, f
 
-            c_lo, c_hi, self.coefficients, self.unresolved = refine(
-                lo, hi, (bounds[:-1], bounds[1:]), fit, max_rounds, cap
-            )
+            c_lo, _, q, self.unresolved = refine(lo, hi, (bounds[:-1], bounds[1:]), fit, max_rounds, cap)
+            self._q = np.ascontiguousarray(q.T)
         if self.unresolved:
             warnings.warn(
                 f"constant speed: {self.unresolved} of {len(c_lo)} arc-length cells are coarser than "
                 f"rtol={rtol:g} (at the {cap}-cell or {max_rounds}-halving limit)",
                 stacklevel=3,
             )
-        ds = np.maximum(0.5 * (c_hi - c_lo) * self.coefficients.sum(axis=1), 0.0)  # Q(1): the sum
         self.t = np.append(c_lo, knots[-1])
+        self._q_end = self._q.sum(axis=0)  # Q(1): the sum of the series
+        ds = np.maximum(0.5 * np.diff(self.t) * self._q_end, 0.0)
         self.s = np.concatenate([[0.0], np.cumsum(ds)])
         self.cells = len(c_lo)
+        self._q_at_guess = _Q_AT_GUESS @ self._q  # where Newton's first guesses come from
+
+    @property
+    def coefficients(self) -> Array:
+        """``(C, 18)``: the Chebyshev series of ``Q`` on each cell (a view; stored one row per degree)."""
+        return self._q.T
 
     @property
     def length(self) -> float:
@@ -211,26 +201,86 @@ class ArcLengthTable:
         i = np.clip(np.searchsorted(self.s, s + near, side="right") - 1, 0, self.cells - 1)
         lo, hi = self.t[i], self.t[i + 1]
         half = 0.5 * (hi - lo)
-        qc = self.coefficients[i]
-        qend = qc.sum(axis=1)
+        qend = self._q_end[i]
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.where(half > 0, (s - self.s[i]) / half, 0.0)
         r = np.clip(r, 0.0, np.maximum(qend, 0.0))
-        # First guess: Q at a few points across the cell (one small product), the part of
+        # First guess: Q at a few points across the cell (kept with the table), the part of
         # the cell that holds r, and the secant there; Newton then needs two or three steps.
-        # (M, len(_GUESS_X)), non-decreasing; einsum, not BLAS: a row's values then do not
-        # depend on how many rows there are (BLAS kernels differ at block edges)
-        grid = np.einsum("mk,gk->mg", qc, _Q_AT_GUESS, optimize=False)
-        k = np.minimum(np.count_nonzero(grid[:, 1:-1] <= r[:, None], axis=1), len(_GUESS_X) - 2)
-        rows = np.arange(len(r))
-        a, b = grid[rows, k], grid[rows, k + 1]
+        grid = np.take(self._q_at_guess, i, axis=1)  # (len(_GUESS_X), M), non-decreasing
+        k = np.minimum(np.count_nonzero(grid[1:-1] <= r, axis=0), len(_GUESS_X) - 2)[None, :]
+        a, b = np.take_along_axis(grid, k, axis=0)[0], np.take_along_axis(grid, k + 1, axis=0)[0]
+        k = k[0]
         with np.errstate(divide="ignore", invalid="ignore"):
             frac = np.where(b > a, (r - a) / (b - a), 0.0)
         x = _GUESS_X[k] + (_GUESS_X[k + 1] - _GUESS_X[k]) * np.clip(frac, 0.0, 1.0)
         moving = np.flatnonzero(qend > 0)
-        _newton(qc[moving], r[moving], qend[moving], x, moving)
+        series = np.take(self._q, i if len(moving) == len(i) else i[moving], axis=1)
+        _newton(series, r[moving], qend[moving], x, moving)
         t = np.clip(lo + half * (x + 1.0), lo, hi)
         return np.where(x >= 1.0, hi, t)
+
+
+def _measure(f: Array, h: Array, rtol: float) -> tuple[Array, Array, Array]:
+    """For speeds ``f (2 _DEGREE + 1, C)`` at the nodes ``_X`` of cells of durations ``h``
+    (one row per node): the kept ``Q``'s series ``(_DEGREE + 2, C)`` (from the even nodes),
+    whether the kept interpolant meets the speed within ``rtol`` at every odd node, and its
+    worst miss there times ``h`` (what the miss is worth in arc length)."""
+    q = _INTEGRAL_ON_X @ f
+    miss = np.abs(_CHECK @ f)
+    met = (miss <= rtol * f[1::2]).all(axis=0)
+    return q, met, miss.max(axis=0) * h
+
+
+def _floor(lo: Array, hi: Array, q: Array, rtol: float) -> float:
+    """The arc length below which a cell's miss does not count: ``rtol * _FLOOR`` of the whole
+    length (the first pass's cells ``[lo, hi]`` with ``Q``'s series ``q``, by degree)."""
+    return rtol * _FLOOR * float(np.sum(0.5 * (hi - lo) * q.sum(axis=0)))  # Q(1) is the sum
+
+
+def _unsplittable(lo: Array, hi: Array) -> Array:
+    """Cells whose halves would not be representable (a few ulps wide): never halved."""
+    return hi - lo <= 64 * np.finfo(np.float64).eps * np.maximum(np.abs(lo), np.abs(hi))
+
+
+def _on_series(
+    lo: Array, hi: Array, series: Array, rtol: float, max_rounds: int, cap: int
+) -> tuple[Array, Array, int]:
+    """Cells on the squared speed's series ``(G_DEGREE + 1, C)`` (by degree) on ``[lo, hi]``:
+    the accepted cells' starts, ``Q``'s series by degree, and how many were left unresolved.
+
+    The first pass, over every cell, goes in blocks with one row per node (each step one
+    matrix product or one pass over rows); the cells it rejects (few) are halved by
+    :func:`refine` on their series, then merged back in order."""
+    n = len(lo)
+    h = hi - lo
+    q = np.empty((_DEGREE + 2, n))
+    met = np.empty(n, dtype=bool)
+    worst = np.empty(n)
+    for s in range(0, n, BLOCK):
+        e = min(s + BLOCK, n)
+        f = _G_AT_X @ series[:, s:e]
+        np.sqrt(np.maximum(f, 0.0, out=f), out=f)
+        q[:, s:e], met[s:e], worst[s:e] = _measure(f, h[s:e], rtol)
+    floor = _floor(lo, hi, q, rtol)
+    ok = met | (worst <= floor) | _unsplittable(lo, hi)
+    bad = np.flatnonzero(~ok)
+    if len(bad) == 0:
+        return lo, q, 0
+    if max_rounds == 0 or n + len(bad) > cap:
+        return lo, q, len(bad)
+
+    def fit(lo: Array, hi: Array, coef: Array, round_: int) -> tuple[Array, Array, Array]:
+        f = _G_AT_X @ coef.T
+        np.sqrt(np.maximum(f, 0.0, out=f), out=f)
+        q, met, worst = _measure(f, hi - lo, rtol)
+        return met | (worst <= floor) | _unsplittable(lo, hi), q.T, coef
+
+    h_lo, h_hi = halves(lo[bad], hi[bad])
+    r_lo, _, r_q, unresolved = refine(h_lo, h_hi, _split_series(series[:, bad].T), fit, max_rounds - 1,
+                                      cap - (n - len(bad)), split=_split_series)
+    c_lo, q = merge_columns(lo[ok], q[:, ok], r_lo, r_q.T)
+    return c_lo, q, unresolved
 
 
 def _rebase(a: float, b: float) -> Array:
@@ -273,12 +323,12 @@ def _node_speeds(
     return out
 
 
-def _newton(qc: Array, r: Array, qend: Array, x: Array, where: Array) -> None:
-    """Solve ``Q(x) = r`` in ``[-1, 1]`` (``Q`` increasing from 0 to ``qend``) for the rows
-    ``where`` of ``x``, in place, starting from ``x[where]``."""
-    # coefficients first (each degree a contiguous row), for Clenshaw; the rows still moving
-    # are gathered from them in each step
-    qt = np.ascontiguousarray(qc.T)
+def _newton(qt: Array, r: Array, qend: Array, x: Array, where: Array) -> None:
+    """Solve ``Q(x) = r`` in ``[-1, 1]`` (``Q`` increasing from 0 to ``qend``, its series
+    ``qt`` one row per degree, one column per solve) for the entries ``where`` of ``x``, in
+    place, starting from ``x[where]``."""
+    # coefficients first (each degree a contiguous row), for Clenshaw; the columns still
+    # moving are gathered from them in each step
     pt = _DERIVATIVE @ qt
     xa = x[where]
     lo = np.full_like(xa, -1.0)

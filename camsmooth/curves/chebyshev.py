@@ -145,3 +145,17 @@ def equal_parts(knots: Array, per_segment: int) -> tuple[Array, Array]:
     frac = np.arange(per_segment) / per_segment
     lo = (knots[:-1, None] + np.diff(knots)[:, None] * frac[None, :]).reshape(-1)
     return lo, np.append(lo[1:], knots[-1])
+
+
+def merge_columns(lo_a: Array, cols_a: Array, lo_b: Array, cols_b: Array) -> tuple[Array, Array]:
+    """Two sets of sorted, disjoint intervals, given by their starts and a column of numbers
+    each (``cols (K, len(lo))``), as one: the starts and the columns in order. Linear: each
+    interval of ``b`` goes where its start falls among ``a``'s (no sort)."""
+    at_b = np.searchsorted(lo_a, lo_b) + np.arange(len(lo_b))
+    from_a = np.ones(len(lo_a) + len(lo_b), dtype=bool)
+    from_a[at_b] = False
+    lo = np.empty(len(from_a))
+    lo[at_b], lo[from_a] = lo_b, lo_a
+    cols = np.empty((cols_a.shape[0], len(from_a)))
+    cols[:, at_b], cols[:, from_a] = cols_b, cols_a
+    return lo, cols

@@ -12,6 +12,13 @@ is interpolated per segment from an interpolant of the orientation (the Hermite
 interpolant of what a spherical Bezier segment gives without trigonometry: keys, end
 derivatives and geodesic midpoints, see :func:`segment_orientations`; else 5 exact
 orientations per segment) and exact velocities (:func:`velocity_polynomials`).
+
+Most segments pass every check at the first try. Those are worked on in blocks of
+``BLOCK`` segments, each quaternion component a contiguous row (``(nodes, 4, segments)``),
+so that one block's temporaries stay in cache and every step is one matrix product or
+one pass over rows; only the few segments that fail a check go through the general
+adaptive halving (:func:`~camsmooth.curves.chebyshev.refine`), and their pieces are merged
+back in order.
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ from camsmooth.curves.chebyshev import (
     chebyshev_basis,
     clenshaw,
     lobatto_nodes,
+    merge_columns,
     nested_check,
     refine,
     values_to_coefficients,
@@ -40,11 +48,13 @@ Array = NDArray[np.float64]
 
 
 CHUNK = 1 << 15  # speeds, and re-timed frames, are computed this many at a time
-_SEGMENT_BLOCK = 4096  # key segments whose orientations are found at once (in cache)
+BLOCK = 2048  # knot segments worked on at once, component first: a block's temporaries stay in cache
 
 
 _Q_DEGREE = 6  # Chebyshev-Lobatto degree of the orientation on a piece
 G_DEGREE = 12  # of the squared speed: |P'|^2 has degree 10 (over |P|^4), |v|^2 degree 4; two more check
+_Q_RTOL = 1e-4  # the orientation interpolant's check (see _OrientationInterpolant)
+_TINY = 64 * np.finfo(np.float64).eps
 
 
 @dataclass(frozen=True)
@@ -53,16 +63,17 @@ class SegmentOrientations:
     evaluation (a spherical Bezier: its keys, the first and last control arcs, and
     geodesic midpoints), for :class:`PathSpeed`'s orientation interpolant.
 
-    ``keys (N, 4)``: the orientation at the knots; ``leave``, ``arrive (N - 1, 4)``: ``dq/dt``
-    (1/s) where each segment leaves its first knot and reaches its second; ``inner
-    (N - 1, 3, 4)``: the orientation a quarter, half and three quarters of the way through
-    each segment (in time). All exact, up to rounding.
+    ``nodes (7, 4, N - 1)``, component first (each quaternion component of a node is a
+    contiguous row over the segments): rows 0 to 4 are the orientation at ``u = 0, 1/4,
+    1/2, 3/4, 1`` of each segment (``u`` the fraction of the segment's time), rows 5 and 6
+    ``dq/dt`` (1/s) where the segment leaves its first key and reaches its second. All
+    exact, up to rounding.
     """
 
-    keys: Array
-    leave: Array
-    arrive: Array
-    inner: Array
+    nodes: Array
+
+    def __len__(self) -> int:
+        return self.nodes.shape[2]
 
 
 class PathSpeed:
@@ -83,9 +94,14 @@ class PathSpeed:
     ``orientation(t) -> (M, 4)`` and ``velocity(t) -> (M, 3)`` are the exact curves at
     times inside the knots. What the curves know per knot segment saves evaluating them:
     ``segments`` (:class:`SegmentOrientations`) gives the orientation interpolant its data
-    on the knot segments, and ``velocity_polynomials (N - 1, 3, 3)`` the velocity (m/s) on
+    on the knot segments, and ``velocity_polynomials (3, 3, N - 1)`` the velocity (m/s) on
     each as monomial coefficients in the segment's parameter ``u`` in [0, 1] (constant,
-    linear, quadratic term of each coordinate), used on pieces inside one segment.
+    linear, quadratic term; coordinate; segment). With them, a segment whose first pieces
+    pass is done in one blocked pass (see the module docstring).
+
+    Attributes: ``breaks (P + 1,)`` the pieces' bounds, ``by_degree (G_DEGREE + 1, P)`` the
+    Chebyshev series of ``g`` on each piece (``x`` in ``[-1, 1]`` across it), one row per
+    degree, and ``scale (P,)`` its ``dx/dt``.
     """
 
     def __init__(
@@ -103,27 +119,31 @@ class PathSpeed:
         if mode not in SPEED_MODES:
             raise CamsmoothError(f"unknown speed mode {mode!r}; choose one of {', '.join(SPEED_MODES)}")
         knots = np.asarray(knots, dtype=np.float64)
-        self._velocity = None if mode == "rotation" else velocity
         self._knots = knots
+        self._orientation = None if mode == "position" else orientation
+        self._segments = None if mode == "position" else segments
+        self._velocity = None if mode == "rotation" else velocity
         self._velocity_polynomials = None if mode == "rotation" else velocity_polynomials
         self._weight = float(length_scale) ** 2 if mode == "both" else 1.0
-        self._rotation = (None if mode == "position"
-                          else _OrientationInterpolant(knots, orientation, segments=segments))
-        breaks = knots if self._rotation is None else self._rotation.breaks
-        lo, hi = breaks[:-1], breaks[1:]
-        to_coef = values_to_coefficients(G_DEGREE)
-
-        def fit(lo: Array, hi: Array, ends: None, round_: int) -> tuple[Array, Array, None]:
-            g = self._squared_at_nodes(lo, hi, on_pieces=round_ == 0)
-            coef = g @ to_coef.T
-            tail = np.abs(coef[:, -2:]).max(axis=1)
-            return tail <= rtol * np.abs(g).max(axis=1) + 64 * np.finfo(np.float64).tiny, coef, None
-
-        c_lo, _, self.coefficients, _ = refine(lo, hi, None, fit, max_splits, 16 * (len(knots) - 1) + 4096)
-        self.breaks = np.append(c_lo, knots[-1])  # coefficients (P, G_DEGREE + 1)
-        self._by_degree = np.ascontiguousarray(self.coefficients.T)
+        blocked = (self._orientation is None or segments is not None) and (
+            self._velocity is None or velocity_polynomials is not None
+        )
+        if blocked:
+            by_degree, ok = self._on_segments(rtol)
+            slow = np.flatnonzero(~ok)
+        else:
+            slow = np.arange(len(knots) - 1)
+        if len(slow):
+            s_lo, s_coef = self._refined(slow, rtol, max_splits)
+            if blocked:
+                lo, self.by_degree = merge_columns(knots[:-1][ok], by_degree[:, ok], s_lo, s_coef.T)
+            else:
+                lo, self.by_degree = s_lo, np.ascontiguousarray(s_coef.T)
+        else:
+            lo, self.by_degree = knots[:-1], by_degree
+        self.breaks = np.append(lo, knots[-1])
         self.scale = 2.0 / np.diff(self.breaks)
-        self._rotation = None  # only needed to build the pieces
+        self._segments = self._orientation = None  # only needed to build the pieces
 
     def __len__(self) -> int:
         return len(self.scale)
@@ -136,38 +156,58 @@ class PathSpeed:
             tc = t[a : a + CHUNK]
             i = np.clip(np.searchsorted(self.breaks, tc, side="right") - 1, 0, len(self) - 1)
             x = np.clip((tc - self.breaks[i]) * self.scale[i] - 1.0, -1.0, 1.0)
-            out[a : a + CHUNK] = clenshaw(np.take(self._by_degree, i, axis=1), x)
+            out[a : a + CHUNK] = clenshaw(np.take(self.by_degree, i, axis=1), x)
         return np.sqrt(np.maximum(out, 0.0, out=out), out=out)
 
-    def at_nodes(self, lo: Array, hi: Array, x: Array, t0: float, t1: float) -> Array:
-        """``sigma`` at the points ``x`` (in ``[-1, 1]``) of each interval ``[lo, hi]``,
-        ``(C, len(x))``: the same values as calling this speed at those times (clipped to
-        ``[t0, t1]``), but an interval inside one piece finds its piece once, and one that
-        is a whole piece takes its values as one matrix product."""
-        mid = 0.5 * (lo + hi)
-        i = np.clip(np.searchsorted(self.breaks, mid, side="right") - 1, 0, len(self) - 1)
-        b_lo, b_hi = self.breaks[i], self.breaks[i + 1]
-        out = np.empty((len(lo), len(x)))
-        whole = (lo == b_lo) & (hi == b_hi)
-        if whole.any():
-            T = np.cos(np.outer(np.arccos(np.clip(x, -1.0, 1.0)), np.arange(G_DEGREE + 1)))
-            out[whole] = self.coefficients[i[whole]] @ T.T
-        part = ~whole & (lo >= b_lo) & (hi <= b_hi)
-        if part.any():
-            j = i[part]
-            scale = self.scale[j]
-            xs = (mid[part] - self.breaks[j]) * scale - 1.0
-            xs = np.clip(xs[:, None] + (0.5 * (hi[part] - lo[part]) * scale)[:, None] * x[None, :], -1.0, 1.0)
-            out[part] = clenshaw(self._by_degree[:, j, None], xs)
-        across = ~(whole | part)  # an interval over several pieces: time by time
-        if across.any():
-            c_lo, c_hi = lo[across, None], hi[across, None]
-            t = np.clip(0.5 * (c_lo + c_hi) + 0.5 * (c_hi - c_lo) * x[None, :], t0, t1)
-            sq = self(t.reshape(-1)).reshape(t.shape)
-            out[across] = sq * sq
-        return np.sqrt(np.maximum(out, 0.0, out=out), out=out)
+    def _on_segments(self, rtol: float) -> tuple[Array, Array]:
+        """``g``'s series on every knot segment as one piece, ``(G_DEGREE + 1, N - 1)``, and
+        which segments pass both checks (the orientation's Hermite interpolant, ``g``'s
+        tail), block by block, component first."""
+        knots = self._knots
+        h = np.diff(knots)
+        n = len(h)
+        by_degree = np.empty((G_DEGREE + 1, n))
+        ok = np.ones(n, dtype=bool)
+        for s in range(0, n, BLOCK):
+            e = min(s + BLOCK, n)
+            g = np.zeros((G_DEGREE + 1, e - s))
+            if self._segments is not None:
+                w2, fits = _hermite_omega_squared(self._segments.nodes[:, :, s:e], h[s:e])
+                ok[s:e] = fits
+                g += self._weight * w2
+            if self._velocity_polynomials is not None:
+                g += _segment_speed_squared(self._velocity_polynomials[:, :, s:e])
+            coef = _G_TO_COEF @ g
+            tail = np.maximum(np.abs(coef[-1]), np.abs(coef[-2]))
+            ok[s:e] &= tail <= rtol * np.abs(g).max(axis=0) + 64 * np.finfo(np.float64).tiny
+            by_degree[:, s:e] = coef
+        return by_degree, ok
 
-    def _squared_at_nodes(self, lo: Array, hi: Array, on_pieces: bool) -> Array:
+    def _refined(self, which: Array, rtol: float, max_splits: int) -> tuple[Array, Array]:
+        """Pieces of the knot segments ``which`` (sorted indices), found by adaptive halving
+        of the orientation's interpolant and then of ``g``: their starts ``(P,)`` and ``g``'s
+        series ``(P, G_DEGREE + 1)``, sorted."""
+        knots = self._knots
+        lo, hi = knots[which], knots[which + 1]
+        rotation = None
+        if self._orientation is not None:
+            hermite = None if self._segments is None else self._segments.nodes[:, :, which]
+            rotation = _OrientationInterpolant(lo, hi, self._orientation, hermite=hermite)
+            lo, hi = rotation.lo, rotation.hi
+        to_coef = values_to_coefficients(G_DEGREE)
+
+        def fit(lo: Array, hi: Array, ends: None, round_: int) -> tuple[Array, Array, None]:
+            g = self._squared_at_nodes(lo, hi, rotation, on_pieces=round_ == 0)
+            coef = g @ to_coef.T
+            tail = np.abs(coef[:, -2:]).max(axis=1)
+            return tail <= rtol * np.abs(g).max(axis=1) + 64 * np.finfo(np.float64).tiny, coef, None
+
+        c_lo, _, coef, _ = refine(lo, hi, None, fit, max_splits, 16 * len(which) + 4096)
+        return c_lo, coef
+
+    def _squared_at_nodes(
+        self, lo: Array, hi: Array, rotation: _OrientationInterpolant | None, on_pieces: bool
+    ) -> Array:
         """``g`` at the ``G_DEGREE + 1`` Lobatto nodes of each ``[lo, hi]``, ``(C, G_DEGREE + 1)``.
         ``on_pieces``: the intervals are the orientation's pieces, whose nodes are fixed linear maps of
         the piece's coefficients (no search, no gather)."""
@@ -178,67 +218,110 @@ class PathSpeed:
             cl, ch = lo[a : a + step, None], hi[a : a + step, None]
             t = 0.5 * (cl + ch) + 0.5 * (ch - cl) * x[None, :]
             t[:, 0], t[:, -1] = cl[:, 0], ch[:, 0]
-            if self._velocity is not None and on_pieces and self._velocity_polynomials is not None:
-                g[a : a + step] = self._speed_squared_on_pieces(t)
+            if self._velocity_polynomials is not None:
+                g[a : a + step] = self._speed_squared_in_segments(t)
             elif self._velocity is not None:
                 v = np.asarray(self._velocity(t.reshape(-1)), dtype=np.float64)
                 g[a : a + step] = np.einsum("ij,ij->i", v, v).reshape(t.shape)
-            if self._rotation is not None:
-                rot = self._rotation
-                w2 = rot.omega_squared_on_pieces(slice(a, a + step)) if on_pieces else rot.omega_squared(t)
+            if rotation is not None:
+                on = slice(a, a + step)
+                w2 = rotation.omega_squared_on_pieces(on) if on_pieces else rotation.omega_squared(t)
                 g[a : a + step] += self._weight * w2
         return g
 
-    def _speed_squared_on_pieces(self, t: Array) -> Array:
-        """``|v|^2`` at the times ``t (P, K)`` of pieces (each inside one knot segment), from
-        the velocity's polynomial on the segment: one segment search per piece, not per time."""
+    def _speed_squared_in_segments(self, t: Array) -> Array:
+        """``|v|^2`` at the times ``t (P, K)`` of intervals (each inside one knot segment), from
+        the velocity's polynomial on the segment: one segment search per interval, not per time."""
         knots = self._knots
         seg = np.clip(np.searchsorted(knots, 0.5 * (t[:, 0] + t[:, -1]), side="right") - 1, 0, len(knots) - 2)
         u = np.clip((t - knots[seg, None]) / (knots[seg + 1] - knots[seg])[:, None], 0.0, 1.0)
-        c = self._velocity_polynomials[seg]  # (P, 3, 3): constant, linear, quadratic term of v
+        c = self._velocity_polynomials[:, :, seg]  # (3, 3, P): constant, linear, quadratic term of v
         out = np.zeros(t.shape)
         for k in range(3):
-            vk = c[:, 2, None, k] * u
-            vk += c[:, 1, None, k]
+            vk = c[2, k, :, None] * u
+            vk += c[1, k, :, None]
             vk *= u
-            vk += c[:, 0, None, k]
+            vk += c[0, k, :, None]
             out += vk * vk
         return out
 
 
-class _OrientationInterpolant:
-    """Piecewise Chebyshev interpolant ``P`` of the orientation, for its angular speed.
+def _hermite_omega_squared(nodes: Array, h: Array) -> tuple[Array, Array]:
+    """On whole knot segments of durations ``h (m,)``, from their :class:`SegmentOrientations`
+    ``nodes (7, 4, m)``: ``|omega|^2`` (rad^2/s^2) of the orientation's degree-6 Hermite
+    interpolant at the ``G_DEGREE + 1`` Lobatto nodes, ``(G_DEGREE + 1, m)``, and whether each
+    interpolant passes its check (see :class:`_OrientationInterpolant`)."""
+    m = len(h)
+    f = np.array(nodes)  # a contiguous copy; the derivatives become x-derivatives (dx/dt = 2 / h)
+    f[5:] *= 0.5 * h
+    out = _HERMITE_AT_G @ f.reshape(7, -1)  # values, x-derivatives at the nodes; the check's misses
+    n = G_DEGREE + 1
+    P, D = out[:n].reshape(n, 4, m), out[n : 2 * n].reshape(n, 4, m)
+    miss = np.abs(out[2 * n :]).reshape(-1, m).max(axis=0)
+    d = np.diff(f[:5], axis=0)
+    d *= d
+    turn = np.sqrt(d.sum(axis=1)).sum(axis=0)
+    fits = miss <= _HERMITE_SLACK * _Q_RTOL * turn + _TINY
+    w2 = _omega_squared(P.swapaxes(0, 1), D.swapaxes(0, 1))
+    w2 *= (2.0 / h) ** 2  # of the x-derivatives: times (dx/dt)^2
+    return w2, fits
 
-    Degree 6 on each knot segment. Given ``segments`` (:class:`SegmentOrientations`: the
-    orientations at the knots and at a quarter, half and three quarters of each segment,
-    and ``dq/dt`` at its ends, all known without a general evaluation), ``P`` is the
-    Hermite interpolant of those 5 values and 2 derivatives (inner nodes
-    ``_HERMITE_INNER``); without them, the Chebyshev-Lobatto interpolant of 7 values (5
-    exact orientations inside; the pose sampler's polynomial table takes some 40 per
-    segment with its checks). A segment passes when a cubic misses the orientations by at
-    most ``rtol`` of its rotation (plus rounding): the Lobatto cubic on every other node, at
-    the nodes between, or the Hermite cubic of the end data alone, at the inner nodes, with
-    ``rtol`` times the ratio of the two checks' node polynomials (``_HERMITE_SLACK``, 4: the
-    same bound on the fourth derivative). One that fails is halved, and its halves take the
-    Lobatto form (their middles' derivatives are not known). Kept at degree 6 the
-    interpolant is far closer, and ``|omega| = 2 |vec(P' P*)| / |P|^2`` agrees with the
-    exact jets to about 5e-7 relative (tested at 1e-6; the 1e-4 of the arc-length cells
-    needs far less). At most ``max_splits`` halvings and 16 pieces per segment plus 4096.
+
+def _segment_speed_squared(c: Array) -> Array:
+    """``|v|^2`` at the ``G_DEGREE + 1`` Lobatto nodes of whole knot segments, ``(G_DEGREE + 1, m)``,
+    from the velocity's polynomials ``c (3, 3, m)`` (see :func:`velocity_polynomials`): one matrix
+    product gives each coordinate at the nodes (a dot product of three terms, accurate where
+    the velocity nearly vanishes, unlike an expanded quartic)."""
+    m = c.shape[2]
+    v = (_U_POWERS @ c.reshape(3, -1)).reshape(G_DEGREE + 1, 3, m)
+    out = v[:, 0] * v[:, 0]
+    out += v[:, 1] * v[:, 1]
+    out += v[:, 2] * v[:, 2]
+    return out
+
+
+class _OrientationInterpolant:
+    """Piecewise Chebyshev interpolant ``P`` of the orientation on the sorted, disjoint
+    intervals ``[lo, hi]`` (knot segments), for its angular speed.
+
+    Degree 6 on each interval. Given ``hermite`` (:class:`SegmentOrientations`' nodes on
+    these intervals, ``(7, 4, C)``: the orientations at the ends and at a quarter, half and
+    three quarters of each, and ``dq/dt`` at its ends, all known without a general
+    evaluation), ``P`` is the Hermite interpolant of those 5 values and 2 derivatives
+    (inner nodes ``_HERMITE_INNER``); without them, the Chebyshev-Lobatto interpolant of 7
+    values (5 exact orientations inside; the pose sampler's polynomial table takes some 40
+    per segment with its checks). An interval passes when a cubic misses the orientations
+    by at most ``rtol`` of its rotation (plus rounding): the Lobatto cubic on every other
+    node, at the nodes between, or the Hermite cubic of the end data alone, at the inner
+    nodes, with ``rtol`` times the ratio of the two checks' node polynomials
+    (``_HERMITE_SLACK``, 4: the same bound on the fourth derivative). One that fails is
+    halved, and its halves take the Lobatto form (their middles' derivatives are not
+    known). Kept at degree 6 the interpolant is far closer, and ``|omega| = 2 |vec(P' P*)|
+    / |P|^2`` agrees with the exact jets to about 5e-7 relative (tested at 1e-6; the 1e-4
+    of the arc-length cells needs far less). At most ``max_splits`` halvings and 16 pieces
+    per interval plus 4096.
+
+    Attributes: the pieces' ``lo``, ``hi`` and ``coefficients (P, _Q_DEGREE + 1, 4)``.
     """
 
     def __init__(
         self,
-        knots: Array,
+        lo: Array,
+        hi: Array,
         orientation: Callable[[Array], Array],
-        rtol: float = 1e-4,
+        rtol: float = _Q_RTOL,
         max_splits: int = 12,
-        segments: SegmentOrientations | None = None,
+        hermite: Array | None = None,
     ) -> None:
-        ends = _curve_values(orientation, knots) if segments is None else segments.keys
+        if hermite is not None:
+            ends = (hermite[0].T, hermite[4].T)
+        else:
+            at = np.union1d(lo, hi)  # each knot once
+            values = _curve_values(orientation, at)
+            ends = (values[np.searchsorted(at, lo)], values[np.searchsorted(at, hi)])
         inner = lobatto_nodes(_Q_DEGREE)[1:-1]
         check = nested_check(_Q_DEGREE)
         to_coef = values_to_coefficients(_Q_DEGREE)
-        tiny = 64 * np.finfo(np.float64).eps
 
         def lobatto(lo: Array, hi: Array, ends: tuple[Array, Array]) -> tuple[Array, Array, Array]:
             f = np.empty((len(lo), _Q_DEGREE + 1, 4))
@@ -246,28 +329,22 @@ class _OrientationInterpolant:
             f[:, 1:-1] = _orientations(orientation, lo, hi, inner)
             miss = np.abs(_along_nodes(check, f)).max(axis=(1, 2))
             turn = np.linalg.norm(np.diff(f, axis=1), axis=2).sum(axis=1)
-            return miss <= rtol * turn + tiny, _along_nodes(to_coef, f), f
+            return miss <= rtol * turn + _TINY, _along_nodes(to_coef, f), f
 
-        def hermite(lo: Array, hi: Array, ends: tuple[Array, Array]) -> tuple[Array, Array, Array]:
+        def from_hermite(lo: Array, hi: Array, ends: tuple[Array, Array]) -> tuple[Array, Array, Array]:
             # values at -1, the inner nodes and 1, then the x-derivatives at -1 and 1
-            half = (0.5 * (hi - lo))[:, None]
-            f = np.empty((len(lo), len(_HERMITE_INNER) + 4, 4))
-            f[:, 0], f[:, -3] = ends
-            f[:, 1:-3] = segments.inner
-            f[:, -2], f[:, -1] = segments.leave * half, segments.arrive * half
+            f = hermite.transpose(2, 0, 1).copy()  # (C, 7, 4)
+            f[:, 5:] *= (0.5 * (hi - lo))[:, None, None]
             miss = np.abs(_along_nodes(_HERMITE_CHECK, f)).max(axis=(1, 2))
-            values = f[:, :-2]
+            values = f[:, :5]
             turn = np.linalg.norm(np.diff(values, axis=1), axis=2).sum(axis=1)
-            return miss <= _HERMITE_SLACK * rtol * turn + tiny, _along_nodes(_HERMITE_TO_COEF, f), values
+            return miss <= _HERMITE_SLACK * rtol * turn + _TINY, _along_nodes(_HERMITE_TO_COEF, f), values
 
         def fit(lo: Array, hi: Array, ends: tuple[Array, Array], round_: int) -> tuple[Array, Array, Array]:
-            return (hermite if segments is not None and round_ == 0 else lobatto)(lo, hi, ends)
+            return (from_hermite if hermite is not None and round_ == 0 else lobatto)(lo, hi, ends)
 
-        c_lo, _, self.coefficients, _ = refine(
-            knots[:-1], knots[1:], (ends[:-1], ends[1:]), fit, max_splits, 16 * (len(knots) - 1) + 4096
-        )
-        self.breaks = np.append(c_lo, knots[-1])  # coefficients (P, _Q_DEGREE + 1, 4)
-        self.scale = 2.0 / np.diff(self.breaks)  # dx/dt
+        self.lo, self.hi, self.coefficients, _ = refine(lo, hi, ends, fit, max_splits, 16 * len(lo) + 4096)
+        self.scale = 2.0 / (self.hi - self.lo)  # dx/dt
 
     def omega_squared_on_pieces(self, pieces: slice) -> Array:
         """``|omega|^2`` at the ``G_DEGREE + 1`` Lobatto nodes of the pieces, ``(P, G_DEGREE + 1)``."""
@@ -275,18 +352,18 @@ class _OrientationInterpolant:
         c = self.coefficients[pieces].transpose(2, 0, 1)  # (4, P, _Q_DEGREE + 1): components first
         P = c @ T.T  # (4, P, G_DEGREE + 1)
         D = (c @ dT.T) * self.scale[pieces, None]
-        return _omega_squared(P.reshape(4, -1).T, D.reshape(4, -1).T).reshape(P.shape[1:])
+        return _omega_squared(P.reshape(4, -1), D.reshape(4, -1)).reshape(P.shape[1:])
 
     def omega_squared(self, t: Array) -> Array:
-        """``|omega|^2`` (rad^2/s^2) at times ``t`` (any shape, inside the knots)."""
+        """``|omega|^2`` (rad^2/s^2) at times ``t`` (any shape, inside the pieces)."""
         flat = t.reshape(-1)
-        i = np.clip(np.searchsorted(self.breaks, flat, side="right") - 1, 0, len(self.scale) - 1)
-        x = np.clip((flat - self.breaks[i]) * self.scale[i] - 1.0, -1.0, 1.0)
+        i = np.clip(np.searchsorted(self.lo, flat, side="right") - 1, 0, len(self.lo) - 1)
+        x = np.clip((flat - self.lo[i]) * self.scale[i] - 1.0, -1.0, 1.0)
         T, dT = chebyshev_basis(x, _Q_DEGREE)
         c = np.take(self.coefficients, i, axis=0)  # (M, _Q_DEGREE + 1, 4): one gather serves P and P'
         P = np.einsum("mk,mkc->mc", T, c)
         D = np.einsum("mk,mkc->mc", dT, c) * self.scale[i][:, None]
-        return _omega_squared(P, D).reshape(t.shape)
+        return _omega_squared(P.T, D.T).reshape(t.shape)
 
 
 def _hermite_maps(n: int, inner: Array) -> tuple[Array, Array, float]:
@@ -342,14 +419,31 @@ def _along_nodes(M: Array, f: Array) -> Array:
 
 def _omega_squared(P: Array, D: Array) -> Array:
     """``|omega|^2 = 4 |vec(D conj(P))|^2 / |P|^4`` for quaternions ``P`` (not unit) and
-    their time derivatives ``D``, both ``(M, 4)`` (component-first layouts are fastest)."""
-    w, x, y, z = P.T
-    dw, dx, dy, dz = D.T
-    n2 = w * w + x * x + y * y + z * z
-    vx = w * dx - dw * x + (y * dz - z * dy)
-    vy = w * dy - dw * y + (z * dx - x * dz)
-    vz = w * dz - dw * z + (x * dy - y * dx)
-    return 4.0 * (vx * vx + vy * vy + vz * vz) / (n2 * n2)
+    their time derivatives ``D``, each given by its four components ``(w, x, y, z)`` along
+    the first axis (any shape after it). ``|vec(D conj(P))|^2 = |D|^2 |P|^2 - (P . D)^2``
+    (the scalar part of ``D conj(P)`` is ``P . D``), which loses nothing here: ``P`` is
+    nearly unit, so ``P . D`` (half the rate of change of ``|P|^2``) is nearly zero."""
+    w, x, y, z = P
+    dw, dx, dy, dz = D
+    n2 = w * w
+    n2 += x * x
+    n2 += y * y
+    n2 += z * z
+    d2 = dw * dw
+    d2 += dx * dx
+    d2 += dy * dy
+    d2 += dz * dz
+    pd = w * dw
+    pd += x * dx
+    pd += y * dy
+    pd += z * dz
+    d2 *= n2
+    pd *= pd
+    d2 -= pd
+    n2 *= n2
+    d2 /= n2
+    d2 *= 4.0
+    return d2
 
 
 def _curve_values(curve: Callable[[Array], Array], t: Array) -> Array:
@@ -363,14 +457,31 @@ def _curve_values(curve: Callable[[Array], Array], t: Array) -> Array:
 # Inner nodes of the orientation's Hermite form: a quarter, half and three quarters of the way.
 _HERMITE_INNER = np.array([-0.5, 0.0, 0.5])
 _HERMITE_TO_COEF, _HERMITE_CHECK, _HERMITE_SLACK = _hermite_maps(_Q_DEGREE, _HERMITE_INNER)
+_G_TO_COEF = values_to_coefficients(G_DEGREE)
+
+
+def _hermite_at_g_nodes() -> Array:
+    """``(2 (G_DEGREE + 1) + 3, 7)``: Hermite data -> the interpolant's values and x-derivatives at
+    the squared speed's Lobatto nodes, and the check's misses at the inner nodes (one product)."""
+    T, dT = chebyshev_basis(lobatto_nodes(G_DEGREE), _Q_DEGREE)
+    return np.vstack([T @ _HERMITE_TO_COEF, dT @ _HERMITE_TO_COEF, _HERMITE_CHECK])
+
+
+_HERMITE_AT_G = _hermite_at_g_nodes()
+# u = (x + 1) / 2 at the squared speed's nodes, to the powers 0, 1, 2 (the velocity's terms)
+_U_POWERS = (0.5 * (lobatto_nodes(G_DEGREE)[:, None] + 1.0)) ** np.arange(3)[None, :]
 
 
 def velocity_polynomials(curve: HermiteCurve) -> Array:
     """The velocity (m/s) on each segment of ``curve`` as monomial coefficients in the
-    segment's parameter ``u`` in [0, 1], ``(N - 1, 3, 3)``: constant, linear, quadratic term."""
+    segment's parameter ``u`` in [0, 1], ``(3, 3, N - 1)``: constant, linear and quadratic
+    term; coordinate; segment (segments last: contiguous rows)."""
     c = np.asarray(curve.coefficients, dtype=np.float64)  # position: (N - 1, 4, 3) in u
-    h = np.diff(np.asarray(curve.times, dtype=np.float64))[:, None, None]
-    return c[:, 1:] * np.array([1.0, 2.0, 3.0])[None, :, None] / h
+    h = np.diff(np.asarray(curve.times, dtype=np.float64))
+    out = c[:, 1:].transpose(1, 2, 0) / h  # (3, 3, N - 1)
+    out[1] *= 2.0
+    out[2] *= 3.0
+    return out
 
 
 def segment_orientations(curve: SphericalBezier) -> SegmentOrientations | None:
@@ -380,15 +491,21 @@ def segment_orientations(curve: SphericalBezier) -> SegmentOrientations | None:
     ``3 q_n log(q_n* a_n) / h_n``, and ends along ``b_n -> q_{n+1}``); and the segment at
     ``u = 1/4, 1/2, 3/4``, where every slerp of the construction is one or two geodesic
     midpoints ``(p + q) / |p + q|``. ``None`` where two control points are nearly opposite
-    (a midpoint there would lose digits)."""
+    (a midpoint there would lose digits: every later midpoint is of closer points)."""
     keys, a, b = (np.asarray(x, dtype=np.float64) for x in (curve.keys, curve.a, curve.b))
     q0, q1 = keys[:-1], keys[1:]
+
     least = [1.0]
 
-    def mid(p: Array, q: Array) -> Array:  # on component-first (4, m) copies: contiguous rows
+    def mid(p: Array, q: Array, watch: bool = False) -> Array:  # on component-first (4, m) blocks
         m = p + q
-        n = np.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2] + m[3] * m[3])
-        least[0] = min(least[0], float(n.min()) if n.size else 1.0)
+        n = m[0] * m[0]
+        n += m[1] * m[1]
+        n += m[2] * m[2]
+        n += m[3] * m[3]
+        np.sqrt(n, out=n)
+        if watch:  # the first midpoints' norms bound every later one's (their points are closer)
+            least[0] = min(least[0], float(n.min(initial=2.0)))
         m /= n
         return m
 
@@ -400,23 +517,23 @@ def segment_orientations(curve: SphericalBezier) -> SegmentOrientations | None:
         return multiply(at, v)
 
     n = len(a)
-    inner, leave, arrive = np.empty((n, 3, 4)), np.empty((n, 4)), np.empty((n, 4))
-    for s in range(0, n, _SEGMENT_BLOCK):  # a block's temporaries stay in cache
-        e = min(s + _SEGMENT_BLOCK, n)
+    nodes = np.empty((7, 4, n))
+    for s in range(0, n, BLOCK):  # a block's temporaries stay in cache
+        e = min(s + BLOCK, n)
         k0, ka, kb, k1 = (np.ascontiguousarray(x[s:e].T) for x in (q0, a, b, q1))
         with np.errstate(divide="ignore", invalid="ignore"):  # opposite points: None below
-            m0, m1, m2 = mid(k0, ka), mid(ka, kb), mid(kb, k1)
-            half = mid(mid(m0, m1), mid(m1, m2))
+            m0, m1, m2 = mid(k0, ka, True), mid(ka, kb, True), mid(kb, k1, True)
+            nodes[2, :, s:e] = mid(mid(m0, m1), mid(m1, m2))
             p01, p11, p21 = mid(k0, m0), mid(ka, m1), mid(kb, m2)  # u = 1/4
             p02, p12 = mid(p01, mid(p01, p11)), mid(p11, mid(p11, p21))
-            quarter = mid(p02, mid(p02, p12))
+            nodes[1, :, s:e] = mid(p02, mid(p02, p12))
             p01, p11, p21 = mid(m0, ka), mid(m1, kb), mid(m2, k1)  # u = 3/4
             p02, p12 = mid(mid(p01, p11), p11), mid(mid(p11, p21), p21)
-            three = mid(mid(p02, p12), p12)
-        inner[s:e] = np.stack([quarter.T, half.T, three.T], axis=1)
+            nodes[3, :, s:e] = mid(mid(p02, p12), p12)
+        nodes[0, :, s:e], nodes[4, :, s:e] = k0, k1
         # the (m, 4) views of the component-first copies: the same values, contiguous rows
-        leave[s:e] = along(k0.T, ka.T, k0.T, rate[s:e])
-        arrive[s:e] = along(kb.T, k1.T, k1.T, rate[s:e])
+        nodes[5, :, s:e] = along(k0.T, ka.T, k0.T, rate[s:e]).T
+        nodes[6, :, s:e] = along(kb.T, k1.T, k1.T, rate[s:e]).T
     if least[0] < 1e-3:
         return None
-    return SegmentOrientations(keys, leave, arrive, inner)
+    return SegmentOrientations(nodes)

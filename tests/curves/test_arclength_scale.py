@@ -109,22 +109,6 @@ def test_path_speed_agrees_with_the_exact_jets(mode, wired):
         path_speed(path, "yaw")
 
 
-def test_path_speed_per_cell_agrees_with_the_exact_jets():
-    # Cells as the arc-length table asks for them: whole pieces, halves and quarters of
-    # pieces, and cells over several pieces (the helix's pieces split its segments).
-    path = cs.fit(helix())
-    speed = path_speed(path, "both")
-    b = speed.breaks
-    x = np.linspace(-1.0, 1.0, 7)
-    quarters = b[:-1, None] + np.diff(b)[:, None] * np.array([0.25, 0.5])[None, :]
-    for lo, hi in ((b[:-1], b[1:]), (0.5 * (b[:-1] + b[1:]), b[1:]), (quarters[:, 0], quarters[:, 1]),
-                   (b[:-3:3], b[3::3])):
-        got = speed.at_nodes(lo, hi, x, b[0], b[-1])
-        t = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * x[None, :]
-        exact = path.speed(t.reshape(-1) + path.clock_offset, "both", exact=True).reshape(t.shape)
-        np.testing.assert_allclose(got, exact, rtol=1e-6, atol=1e-9 * exact.max())
-
-
 @pytest.mark.parametrize("curve", ["bezier", "c2"])
 @pytest.mark.parametrize("end", ["natural", "clamped"])
 def test_what_the_curves_give_per_segment_is_the_exact_curve(curve, end):
@@ -134,16 +118,17 @@ def test_what_the_curves_give_per_segment_is_the_exact_curve(curve, end):
     path = cs.fit(helix(), end=end, curve=curve)
     oc, pc = path.orientation_curve, path.position_curve
     t = np.asarray(oc.times)
-    seg = segment_orientations(oc)
-    inner = np.stack([oc.evaluate(t[:-1] + f * np.diff(t)) for f in (0.25, 0.5, 0.75)], axis=1)
-    np.testing.assert_allclose(seg.inner, inner, rtol=0, atol=1e-14)
-    np.testing.assert_allclose(seg.keys, oc.evaluate(t), rtol=0, atol=1e-14)
+    nodes = segment_orientations(oc).nodes  # (7, 4, segments)
+    for row, f in enumerate((0.0, 0.25, 0.5, 0.75, 1.0)):
+        np.testing.assert_allclose(nodes[row].T, oc.evaluate(t[:-1] + f * np.diff(t)), rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(nodes[0].T, oc.keys[:-1])
+    np.testing.assert_array_equal(nodes[4].T, oc.keys[1:])
     h = np.diff(t)[:, None]
-    for got, u in ((seg.leave, 0.0), (seg.arrive, 1.0)):
+    for row, u in ((5, 0.0), (6, 1.0)):
         jet = de_casteljau_jet(oc.keys[:-1], oc.a, oc.b, oc.keys[1:], np.full(len(h), u), 1)
-        np.testing.assert_allclose(got, jet[1] / h, rtol=0, atol=1e-12 * np.abs(jet[1] / h).max())
+        np.testing.assert_allclose(nodes[row].T, jet[1] / h, rtol=0, atol=1e-12 * np.abs(jet[1] / h).max())
     u = np.linspace(0.0, 1.0, 7)
-    v = velocity_polynomials(pc)
+    v = velocity_polynomials(pc).transpose(2, 0, 1)  # (segments, term, coordinate)
     exact = pc.velocity((t[:-1, None] + np.diff(t)[:, None] * u[None, :]).reshape(-1), True)
     ours = v[:, None, 0] + u[None, :, None] * (v[:, None, 1] + u[None, :, None] * v[:, None, 2])
     np.testing.assert_allclose(ours.reshape(-1, 3), exact, rtol=1e-12, atol=1e-12 * np.abs(exact).max())
