@@ -41,7 +41,6 @@ from camsmooth.curves.chebyshev import (
 from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.sbezier import SphericalBezier
 from camsmooth.errors import CamsmoothError
-from camsmooth.geometry.quaternion import conjugate, log, multiply
 from camsmooth.vocabulary import SPEED_MODES
 
 Array = NDArray[np.float64]
@@ -484,6 +483,26 @@ def velocity_polynomials(curve: HermiteCurve) -> Array:
     return out
 
 
+def _log_at(p: Array, q: Array) -> Array:
+    """``p log(p* q)`` for unit quaternions given as component rows ``(4, m)``: the tangent at
+    ``p`` of the arc to ``q``, as long as the arc (``atan2(|vec|, w)`` of ``p* q``, half the
+    rotation angle). Without a product: ``p (p* q - (p . q)) = q - (p . q) p``, whose norm is
+    ``|vec(p* q)|``."""
+    c = p[0] * q[0]
+    c += p[1] * q[1]
+    c += p[2] * q[2]
+    c += p[3] * q[3]
+    t = q - c * p
+    s = t[0] * t[0]
+    s += t[1] * t[1]
+    s += t[2] * t[2]
+    s += t[3] * t[3]
+    np.sqrt(s, out=s)
+    arc = np.arctan2(s, c)
+    t *= np.divide(arc, s, out=np.ones_like(s), where=s > 0)  # t = 0 where s = 0
+    return t
+
+
 def segment_orientations(curve: SphericalBezier) -> SegmentOrientations | None:
     """What :class:`PathSpeed` needs of ``curve`` on each segment, without De Casteljau's
     trigonometry: the keys; ``dq/dt`` where a segment leaves its first key and reaches its
@@ -509,12 +528,7 @@ def segment_orientations(curve: SphericalBezier) -> SegmentOrientations | None:
         m /= n
         return m
 
-    rate = 3.0 / np.diff(np.asarray(curve.times, dtype=np.float64))[:, None]
-
-    def along(p: Array, q: Array, at: Array, rate: Array) -> Array:  # at * (0, log(p* q)) * rate
-        v = np.zeros((4, len(p))).T  # components as contiguous rows, as p, q and at: faster
-        v[:, 1:] = log(multiply(conjugate(p), q)) * rate
-        return multiply(at, v)
+    rate = 3.0 / np.diff(np.asarray(curve.times, dtype=np.float64))
 
     n = len(a)
     nodes = np.empty((7, 4, n))
@@ -531,9 +545,8 @@ def segment_orientations(curve: SphericalBezier) -> SegmentOrientations | None:
             p02, p12 = mid(mid(p01, p11), p11), mid(mid(p11, p21), p21)
             nodes[3, :, s:e] = mid(mid(p02, p12), p12)
         nodes[0, :, s:e], nodes[4, :, s:e] = k0, k1
-        # the (m, 4) views of the component-first copies: the same values, contiguous rows
-        nodes[5, :, s:e] = along(k0.T, ka.T, k0.T, rate[s:e]).T
-        nodes[6, :, s:e] = along(kb.T, k1.T, k1.T, rate[s:e]).T
+        nodes[5, :, s:e] = _log_at(k0, ka) * rate[s:e]
+        nodes[6, :, s:e] = _log_at(k1, kb) * -rate[s:e]
     if least[0] < 1e-3:
         return None
     return SegmentOrientations(nodes)
