@@ -83,7 +83,8 @@ _CHECK, _INTEGRAL, _DERIVATIVE = _operators(2 * _DEGREE, _DEGREE)
 _X = lobatto_nodes(2 * _DEGREE)
 # Where Newton's first guess is found: Q at these points of a cell.
 _GUESS_X = np.linspace(-1.0, 1.0, 9)
-_Q_AT_GUESS = chebyshev_basis(_GUESS_X, _DEGREE + 1)[0]
+_Q_AT_GUESS, _SLOPE_AT_GUESS = chebyshev_basis(_GUESS_X, _DEGREE + 1)
+_GUESS_STEP = _GUESS_X[1] - _GUESS_X[0]
 # The integral from the values at all the nodes (zero on the odd ones): one contiguous product.
 _INTEGRAL_ON_X = np.zeros((_DEGREE + 2, 2 * _DEGREE + 1))
 _INTEGRAL_ON_X[:, ::2] = _INTEGRAL
@@ -159,7 +160,9 @@ class ArcLengthTable:
         ds = np.maximum(0.5 * np.diff(self.t) * self._q_end, 0.0)
         self.s = np.concatenate([[0.0], np.cumsum(ds)])
         self.cells = len(c_lo)
-        self._q_at_guess = _Q_AT_GUESS @ self._q  # where Newton's first guesses come from
+        # where Newton's first guesses come from: Q and Q' at _GUESS_X
+        self._q_at_guess = _Q_AT_GUESS @ self._q
+        self._slope_at_guess = _SLOPE_AT_GUESS @ self._q
 
     @property
     def coefficients(self) -> Array:
@@ -205,15 +208,20 @@ class ArcLengthTable:
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.where(half > 0, (s - self.s[i]) / half, 0.0)
         r = np.clip(r, 0.0, np.maximum(qend, 0.0))
-        # First guess: Q at a few points across the cell (kept with the table), the part of
-        # the cell that holds r, and the secant there; Newton then needs two or three steps.
+        # First guess: Q and Q' at a few points across the cell (kept with the table), the
+        # part of the cell that holds r, and the root of the cubic Hermite interpolant there
+        # (two Newton steps on it from the secant): within about 1e-7 of the cell, so that
+        # one step of Newton on Q settles it.
         grid = np.take(self._q_at_guess, i, axis=1)  # (len(_GUESS_X), M), non-decreasing
         k = np.minimum(np.count_nonzero(grid[1:-1] <= r, axis=0), len(_GUESS_X) - 2)[None, :]
         a, b = np.take_along_axis(grid, k, axis=0)[0], np.take_along_axis(grid, k + 1, axis=0)[0]
+        slope = np.take(self._slope_at_guess, i, axis=1)
+        da = np.take_along_axis(slope, k, axis=0)[0] * _GUESS_STEP
+        db = np.take_along_axis(slope, k + 1, axis=0)[0] * _GUESS_STEP
         k = k[0]
         with np.errstate(divide="ignore", invalid="ignore"):
-            frac = np.where(b > a, (r - a) / (b - a), 0.0)
-        x = _GUESS_X[k] + (_GUESS_X[k + 1] - _GUESS_X[k]) * np.clip(frac, 0.0, 1.0)
+            u = np.clip(np.where(b > a, (r - a) / (b - a), 0.0), 0.0, 1.0)
+        x = _GUESS_X[k] + _GUESS_STEP * _hermite_root(a, b, da, db, r, u)
         moving = np.flatnonzero(qend > 0)
         series = np.take(self._q, i if len(moving) == len(i) else i[moving], axis=1)
         _newton(series, r[moving], qend[moving], x, moving)
@@ -321,6 +329,21 @@ def _node_speeds(
         out[a : a + step, 1:-1] = np.asarray(speed(t.reshape(-1)), dtype=np.float64).reshape(t.shape)
     np.maximum(out, 0.0, out=out)
     return out
+
+
+def _hermite_root(a: Array, b: Array, da: Array, db: Array, r: Array, u: Array) -> Array:
+    """Where the cubic with values ``a``, ``b`` and slopes ``da``, ``db`` at ``u = 0, 1`` reaches
+    ``r``: two Newton steps from ``u``, kept in ``[0, 1]`` (a guess; the caller's Newton on
+    the exact ``Q`` decides)."""
+    for _ in range(2):
+        u2 = u * u
+        u3 = u2 * u
+        h = a + (b - a) * (3.0 * u2 - 2.0 * u3) + da * (u3 - 2.0 * u2 + u) + db * (u3 - u2)
+        dh = (b - a) * (6.0 * (u - u2)) + da * (3.0 * u2 - 4.0 * u + 1.0) + db * (3.0 * u2 - 2.0 * u)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(dh > 0, (h - r) / dh, 0.0)
+        u = np.clip(u - step, 0.0, 1.0)
+    return u
 
 
 def _newton(qt: Array, r: Array, qend: Array, x: Array, where: Array) -> None:
