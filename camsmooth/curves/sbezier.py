@@ -143,6 +143,21 @@ def de_casteljau(q0: QuatArray, a: QuatArray, b: QuatArray, q1: QuatArray, u: Qu
     return qt.slerp(p02, p12, u)
 
 
+def _de_casteljau_rows(q0: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64],
+                       q1: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    """:func:`de_casteljau` on component-first rows ``(4, m)`` (NumPy): the same values, by
+    :func:`~camsmooth.geometry.quaternion.slerp_rows`; ``None`` where a slerp meets exactly
+    opposite points."""
+    p01 = qt.slerp_rows(q0, a, u)
+    p11 = qt.slerp_rows(a, b, u)
+    p21 = qt.slerp_rows(b, q1, u)
+    if p01 is None or p11 is None or p21 is None:
+        return None
+    p02 = qt.slerp_rows(p01, p11, u)
+    p12 = qt.slerp_rows(p11, p21, u)
+    return None if p02 is None or p12 is None else qt.slerp_rows(p02, p12, u)
+
+
 def de_casteljau_jet(q0: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64],
                      q1: NDArray[np.float64], u: NDArray[np.float64], order: int) -> jets.Jet:
     """Taylor coefficients in ``u`` (``(order+1, N, 4)``) of a segment at ``u``."""
@@ -297,6 +312,7 @@ def check_range(t: QuatArray, t_start: float, t_end: float, clamp: bool) -> None
 
 
 BLOCK = 16384  # keys or samples per block below: one block's temporaries stay in cache
+ROWS_BLOCK = 4096  # samples per block of De Casteljau on component rows (measured best)
 
 
 def control_points_blocked(times: NDArray[np.float64], keys: NDArray[np.float64], end: str = "natural",
@@ -334,9 +350,11 @@ class LocatedEvaluator:
     (``(K-1, 4)``, from :func:`control_points`), made once.
 
     Making it is O(keys) (the copies); each call is then O(samples), evaluated ``block``
-    samples at a time with each quaternion component a contiguous row: the slerps then work
-    on rows that stay in cache, about twice as fast as on ``(M, 4)`` rows, and flat in cost
-    per sample. Calls give the values of :meth:`SphericalBezier.evaluate`. NumPy only.
+    samples at a time with each quaternion component a contiguous row: the slerps
+    (:func:`~camsmooth.geometry.quaternion.slerp_rows`) then work on rows that stay in
+    cache, about twice as fast as :meth:`SphericalBezier.evaluate` on ``(M, 4)`` rows, and
+    flat in cost per sample. Calls give the values of :meth:`SphericalBezier.evaluate`
+    (the same operations in the same order). NumPy only.
     """
 
     def __init__(self, keys: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> None:
@@ -344,23 +362,23 @@ class LocatedEvaluator:
         self.kt, self.at, self.bt = copies
 
     def __call__(self, idx: NDArray[np.intp], u: NDArray[np.float64], out: NDArray[np.float64] | None = None,
-                 block: int = BLOCK) -> NDArray[np.float64]:
+                 block: int = ROWS_BLOCK) -> NDArray[np.float64]:
         """Orientations ``(M, 4)`` at segments ``idx`` and parameters ``u`` (from
         :func:`locate_segments`), into ``out`` when given."""
         out = np.empty((len(idx), 4)) if out is None else out
         kt, at, bt = self.kt, self.at, self.bt
         for s in range(0, len(idx), block):
             i = idx[s : s + block]
-            # .T of a (4, m) gather: an (m, 4) view whose components are contiguous rows
-            out[s : s + block] = de_casteljau(
-                np.take(kt, i, axis=1).T, np.take(at, i, axis=1).T, np.take(bt, i, axis=1).T,
-                np.take(kt, i + 1, axis=1).T, u[s : s + block],
-            )
+            rows = (np.take(kt, i, axis=1), np.take(at, i, axis=1), np.take(bt, i, axis=1),
+                    np.take(kt, i + 1, axis=1))
+            q = _de_casteljau_rows(*rows, u[s : s + block])
+            # (.T of a (4, m) gather: an (m, 4) view whose components are contiguous rows)
+            out[s : s + block] = de_casteljau(*(x.T for x in rows), u[s : s + block]) if q is None else q.T
         return out
 
 
 def evaluate_located(keys: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64],
-                     idx: NDArray[np.intp], u: NDArray[np.float64], block: int = BLOCK,
+                     idx: NDArray[np.intp], u: NDArray[np.float64], block: int = ROWS_BLOCK,
                      ) -> NDArray[np.float64]:
     """De Casteljau at samples whose segments ``idx`` and local parameters ``u`` are known
     (from :func:`locate_segments`): ``LocatedEvaluator(keys, a, b)(idx, u)``, the values of

@@ -259,6 +259,35 @@ def slerp(p: QuatLike, q: QuatLike, u: QuatLike) -> QuatArray:
     return out
 
 
+def slerp_rows(p: np.ndarray, q: np.ndarray, u: np.ndarray) -> np.ndarray | None:
+    """:func:`slerp` for NumPy quaternions given component first, ``p``, ``q (4, m)`` (each
+    component a contiguous row) and ``u (m,)``: the same operations in the same order, so
+    the same values, without the broadcasting of ``(m, 1)`` factors over ``(m, 4)`` rows
+    (about 1.5 times faster). ``None`` where some pair is exactly opposite (then call
+    :func:`slerp`, which takes a half-turn there)."""
+    m = p + q
+    d = q - p
+    mn = m[0] * m[0]
+    mn += m[1] * m[1]
+    mn += m[2] * m[2]
+    mn += m[3] * m[3]
+    np.sqrt(mn, out=mn)
+    if not mn.all():
+        return None
+    dn = d[0] * d[0]
+    dn += d[1] * d[1]
+    dn += d[2] * d[2]
+    dn += d[3] * d[3]
+    np.sqrt(dn, out=dn)
+    theta = 2.0 * np.arctan2(dn, mn)
+    c = u - 0.5
+    ct = c * theta
+    m *= np.cos(ct) / mn
+    d *= c * sinc(ct) / sinc(0.5 * theta)
+    m += d
+    return m
+
+
 def canonical(q: QuatLike) -> QuatArray:
     """The representative with ``w >= 0`` (ties broken by the first non-zero component)."""
     q = asquat(q)

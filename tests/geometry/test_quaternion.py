@@ -124,6 +124,21 @@ def test_slerp_exactly_antipodal_is_a_half_turn_path():
     np.testing.assert_allclose(qt.slerp(p, -p, 1.0), -p, atol=1e-15)
 
 
+@settings(max_examples=50)
+@given(unit_quaternions(9), unit_quaternions(9), st.lists(st.floats(0.0, 1.0), min_size=9, max_size=9))
+def test_slerp_on_component_rows_gives_the_same_values(p, q, u):
+    # Nearly equal and nearly opposite pairs too; exactly opposite ones are left to slerp.
+    q = np.where((qt.dot(p, q) < 0)[:, None], -q, q)
+    q[0] = p[0]
+    q[1] = qt.normalize(p[1] + 1e-9)
+    q[2] = qt.normalize(-p[2] + 1e-7)
+    u = np.array(u)
+    rows = qt.slerp_rows(np.ascontiguousarray(p.T), np.ascontiguousarray(q.T), u)
+    np.testing.assert_array_equal(rows.T, qt.slerp(p, q, u))
+    q[3] = -p[3]
+    assert qt.slerp_rows(np.ascontiguousarray(p.T), np.ascontiguousarray(q.T), u) is None
+
+
 def test_bad_inputs_raise():
     with pytest.raises(ValueError):
         qt.normalize(np.zeros(4))
