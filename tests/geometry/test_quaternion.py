@@ -131,10 +131,13 @@ def test_slerp_on_component_rows_gives_the_same_values(p, q, u):
     q = np.where((qt.dot(p, q) < 0)[:, None], -q, q)
     q[0] = p[0]
     q[1] = qt.normalize(p[1] + 1e-9)
-    q[2] = qt.normalize(-p[2] + 1e-7)
+    q[2] = qt.normalize(-p[2] + np.array([1e-7, -2e-7, 3e-7, 0.0]))
     u = np.array(u)
+    opposite = bool(np.any(np.all(p + q == 0, axis=1)))  # (rounding can make q[2] exactly -p[2])
     rows = qt.slerp_rows(np.ascontiguousarray(p.T), np.ascontiguousarray(q.T), u)
-    np.testing.assert_array_equal(rows.T, qt.slerp(p, q, u))
+    assert (rows is None) == opposite
+    if rows is not None:
+        np.testing.assert_array_equal(rows.T, qt.slerp(p, q, u))
     q[3] = -p[3]
     assert qt.slerp_rows(np.ascontiguousarray(p.T), np.ascontiguousarray(q.T), u) is None
 
