@@ -401,9 +401,9 @@ class PosePath:
         The ratio of the path's translation length to its rotation length (keys' chords), so
         both contribute equally; 1.0 when either is zero.
         """
-        k = self.keys
-        lp = float(np.linalg.norm(np.diff(k.positions, axis=0), axis=1).sum())
-        lr = float(angle(k.quaternions[1:], k.quaternions[:-1]).sum())
+        q, p = np.asarray(self.orientation_curve.keys), np.asarray(self.position_curve.keys)
+        lp = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+        lr = float(angle(q[1:], q[:-1]).sum())
         return lp / lr if lp > 0 and lr > 0 else 1.0
 
     def arc_length(self, mode: str = "both", length_scale: float | None = None) -> ArcLengthTable:
