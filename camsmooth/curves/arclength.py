@@ -56,10 +56,12 @@ _DEGREE = 16  # Chebyshev-Lobatto degree of the speed on a cell (even: the check
 # accuracy to meet, and a frame of more than _FLOOR of the length (under a billion frames)
 # still gets its arc within about rtol.
 _FLOOR = 1e-9
-# A Newton step below this (of the cell's x in [-1, 1]) leaves the next error at about
-# (p' / 2p) 1e-12: a picosecond in a millisecond cell even where the speed dips, far inside
-# the arc-length cells' 1e-4 (no need to evaluate once more to see it).
-_NEWTON_SETTLE = 1e-6
+# A Newton step ``d`` below this (of the cell's x in [-1, 1]) leaves Q within about
+# |Q''| d^2 / 2 of its target. Q'' = p' is at most 16^2 max p (Markov), and a non-negative p
+# of degree 16 peaks at most some 150 times its mean, so that is under 2e-6 of the cell's
+# arc length whatever the speed does (on the noisy drive it moves a frame by 1e-8 of its
+# step), far inside the cells' 1e-4: no need to evaluate once more to see it.
+_NEWTON_SETTLE = 1e-5
 _NEWTON_STEPS = 100  # bisection halves the bracket when Newton would leave it: 60 reach eps
 
 
