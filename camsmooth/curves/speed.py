@@ -169,17 +169,18 @@ class PathSpeed:
         ok = np.ones(n, dtype=bool)
         for s in range(0, n, BLOCK):
             e = min(s + BLOCK, n)
-            g = np.zeros((G_DEGREE + 1, e - s))
+            coef = by_degree[:, s:e]
             if self._segments is not None:
-                w2, fits = _hermite_omega_squared(self._segments.nodes[:, :, s:e], h[s:e])
+                w2, fits = _hermite_omega_squared(self._segments.nodes[:, :, s:e], h[s:e], self._weight)
                 ok[s:e] = fits
-                g += self._weight * w2
-            if self._velocity_polynomials is not None:
-                g += _segment_speed_squared(self._velocity_polynomials[:, :, s:e])
-            coef = _G_TO_COEF @ g
+                np.matmul(_G_TO_COEF, w2, out=coef)
+            else:
+                coef[:] = 0.0
+            if self._velocity_polynomials is not None:  # a quartic: exact in five terms
+                coef[:5] += _segment_speed_squared(self._velocity_polynomials[:, :, s:e])
+            # the top two terms against the sum of all (a bound on the largest |g|)
             tail = np.maximum(np.abs(coef[-1]), np.abs(coef[-2]))
-            ok[s:e] &= tail <= rtol * np.abs(g).max(axis=0) + 64 * np.finfo(np.float64).tiny
-            by_degree[:, s:e] = coef
+            ok[s:e] &= tail <= rtol * np.abs(coef).sum(axis=0) + 64 * np.finfo(np.float64).tiny
         return by_degree, ok
 
     def _refined(self, which: Array, rtol: float, max_splits: int) -> tuple[Array, Array]:
@@ -245,11 +246,11 @@ class PathSpeed:
         return out
 
 
-def _hermite_omega_squared(nodes: Array, h: Array) -> tuple[Array, Array]:
+def _hermite_omega_squared(nodes: Array, h: Array, weight: float = 1.0) -> tuple[Array, Array]:
     """On whole knot segments of durations ``h (m,)``, from their :class:`SegmentOrientations`
-    ``nodes (7, 4, m)``: ``|omega|^2`` (rad^2/s^2) of the orientation's degree-6 Hermite
-    interpolant at the ``G_DEGREE + 1`` Lobatto nodes, ``(G_DEGREE + 1, m)``, and whether each
-    interpolant passes its check (see :class:`_OrientationInterpolant`)."""
+    ``nodes (7, 4, m)``: ``weight |omega|^2`` (rad^2/s^2 times the weight) of the orientation's
+    degree-6 Hermite interpolant at the ``G_DEGREE + 1`` Lobatto nodes, ``(G_DEGREE + 1, m)``,
+    and whether each interpolant passes its check (see :class:`_OrientationInterpolant`)."""
     m = len(h)
     f = np.array(nodes)  # a contiguous copy; the derivatives become x-derivatives (dx/dt = 2 / h)
     f[5:] *= 0.5 * h
@@ -261,21 +262,24 @@ def _hermite_omega_squared(nodes: Array, h: Array) -> tuple[Array, Array]:
     d *= d
     turn = np.sqrt(d.sum(axis=1)).sum(axis=0)
     fits = miss <= _HERMITE_SLACK * _Q_RTOL * turn + _TINY
-    w2 = _omega_squared(P.swapaxes(0, 1), D.swapaxes(0, 1))
-    w2 *= (2.0 / h) ** 2  # of the x-derivatives: times (dx/dt)^2
-    return w2, fits
+    # of the x-derivatives: times (dx/dt)^2
+    return _omega_squared(P.swapaxes(0, 1), D.swapaxes(0, 1), weight * (2.0 / h) ** 2), fits
 
 
 def _segment_speed_squared(c: Array) -> Array:
-    """``|v|^2`` at the ``G_DEGREE + 1`` Lobatto nodes of whole knot segments, ``(G_DEGREE + 1, m)``,
-    from the velocity's polynomials ``c (3, 3, m)`` (see :func:`velocity_polynomials`): one matrix
-    product gives each coordinate at the nodes (a dot product of three terms, accurate where
-    the velocity nearly vanishes, unlike an expanded quartic)."""
+    """The Chebyshev series of ``|v|^2`` (m^2/s^2) on whole knot segments (``x`` in ``[-1, 1]``
+    across each), ``(5, m)``, from the velocity's polynomials ``c (3, 3, m)`` (see
+    :func:`velocity_polynomials`): each coordinate's series ``a0 + a1 T1 + a2 T2`` squared by
+    ``T_i T_j = (T_(i+j) + T_|i-j|) / 2``. Its rounding, some ``eps (sum |a|)^2``, is that of
+    any series of ``|v|^2`` (the squared speed's series carries it anyway)."""
     m = c.shape[2]
-    v = (_U_POWERS @ c.reshape(3, -1)).reshape(G_DEGREE + 1, 3, m)
-    out = v[:, 0] * v[:, 0]
-    out += v[:, 1] * v[:, 1]
-    out += v[:, 2] * v[:, 2]
+    a0, a1, a2 = (_TO_CHEBYSHEV @ c.reshape(3, -1)).reshape(3, 3, m)  # each (coordinate, m)
+    out = np.empty((5, m))
+    out[0] = (a0 * a0 + 0.5 * (a1 * a1 + a2 * a2)).sum(axis=0)
+    out[1] = (a1 * (2.0 * a0 + a2)).sum(axis=0)
+    out[2] = (2.0 * a0 * a2 + 0.5 * a1 * a1).sum(axis=0)
+    out[3] = (a1 * a2).sum(axis=0)
+    out[4] = 0.5 * (a2 * a2).sum(axis=0)
     return out
 
 
@@ -416,12 +420,13 @@ def _along_nodes(M: Array, f: Array) -> Array:
     return np.tensordot(f, M, axes=([1], [1])).transpose(0, 2, 1)
 
 
-def _omega_squared(P: Array, D: Array) -> Array:
+def _omega_squared(P: Array, D: Array, factor: float | Array = 1.0) -> Array:
     """``|omega|^2 = 4 |vec(D conj(P))|^2 / |P|^4`` for quaternions ``P`` (not unit) and
     their time derivatives ``D``, each given by its four components ``(w, x, y, z)`` along
-    the first axis (any shape after it). ``|vec(D conj(P))|^2 = |D|^2 |P|^2 - (P . D)^2``
-    (the scalar part of ``D conj(P)`` is ``P . D``), which loses nothing here: ``P`` is
-    nearly unit, so ``P . D`` (half the rate of change of ``|P|^2``) is nearly zero."""
+    the first axis (any shape after it), times ``factor`` (broadcast). ``|vec(D conj(P))|^2
+    = |D|^2 |P|^2 - (P . D)^2`` (the scalar part of ``D conj(P)`` is ``P . D``), which loses
+    nothing here: ``P`` is nearly unit, so ``P . D`` (half the rate of change of ``|P|^2``)
+    is nearly zero."""
     w, x, y, z = P
     dw, dx, dy, dz = D
     n2 = w * w
@@ -441,7 +446,7 @@ def _omega_squared(P: Array, D: Array) -> Array:
     d2 -= pd
     n2 *= n2
     d2 /= n2
-    d2 *= 4.0
+    d2 *= 4.0 * np.asarray(factor)
     return d2
 
 
@@ -467,8 +472,8 @@ def _hermite_at_g_nodes() -> Array:
 
 
 _HERMITE_AT_G = _hermite_at_g_nodes()
-# u = (x + 1) / 2 at the squared speed's nodes, to the powers 0, 1, 2 (the velocity's terms)
-_U_POWERS = (0.5 * (lobatto_nodes(G_DEGREE)[:, None] + 1.0)) ** np.arange(3)[None, :]
+# a + b u + c u^2 with u = (x + 1) / 2, as a Chebyshev series in x: rows T0, T1, T2
+_TO_CHEBYSHEV = np.array([[1.0, 0.5, 0.375], [0.0, 0.5, 0.5], [0.0, 0.0, 0.125]])
 
 
 def velocity_polynomials(curve: HermiteCurve) -> Array:
