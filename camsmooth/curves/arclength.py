@@ -42,7 +42,8 @@ from camsmooth.curves.chebyshev import (
     refine,
     values_to_coefficients,
 )
-from camsmooth.curves.speed import BLOCK, CHUNK, G_DEGREE, PathSpeed
+from camsmooth.curves.segment_data import BLOCK
+from camsmooth.curves.speed import CHUNK, G_DEGREE, PathSpeed
 from camsmooth.errors import CamsmoothError
 
 Array = NDArray[np.float64]

@@ -26,7 +26,8 @@ from camsmooth.curves.kinds import curve_name
 from camsmooth.curves.polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached, fit_pieces
 from camsmooth.curves.retiming import Retiming
 from camsmooth.curves.sbezier import LocatedEvaluator, SphericalBezier, check_range
-from camsmooth.curves.speed import PathSpeed, segment_orientations, velocity_polynomials
+from camsmooth.curves.segment_data import segment_orientations, velocity_polynomials
+from camsmooth.curves.speed import PathSpeed
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry.quaternion import angle, conjugate, multiply
 from camsmooth.timebase import TimeOrigin

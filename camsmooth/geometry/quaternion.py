@@ -170,7 +170,16 @@ def rotate(q: QuatLike, v: QuatLike) -> QuatArray:
 
 
 def sinc(x: QuatArray) -> QuatArray:
-    """``sin(x)/x`` (unnormalised), with the series near 0; works on arrays and tensors."""
+    """``sin(x)/x`` (unnormalised); works on arrays and tensors.
+
+    On NumPy arrays the quotient itself, 1 at 0 (``sin`` is correctly rounded to within an
+    ulp, and ``sin(x) = x`` for tiny ``x``: no digits are lost); elsewhere the series near 0,
+    so that automatic differentiation never meets ``0/0``."""
+    if isinstance(x, np.ndarray):
+        out = np.sin(x)
+        np.divide(out, x, out=out, where=x != 0)
+        out[x == 0] = 1.0
+        return out
     xp = namespace(x)
     small = xp.abs(x) < _SINC_SERIES
     xs = xp.where(small, xp.ones_like(x), x)

@@ -13,7 +13,8 @@ from strategies import car_drive, slam_errors
 import camsmooth as cs
 from camsmooth.curves.arclength import ArcLengthTable
 from camsmooth.curves.sbezier import de_casteljau_jet
-from camsmooth.curves.speed import CHUNK, PathSpeed, segment_orientations, velocity_polynomials
+from camsmooth.curves.segment_data import segment_orientations, velocity_polynomials
+from camsmooth.curves.speed import CHUNK, PathSpeed
 from camsmooth.geometry import rotations as rt
 from camsmooth.vocabulary import SPEED_MODES
 
