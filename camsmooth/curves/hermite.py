@@ -195,15 +195,24 @@ class HermiteCurve(KnotCurve):
 
     def derivative(self, t: QuatLike, order: int = 0, clamp: bool = False) -> QuatArray:
         """The ``order``-th time derivative (0: position, m; 1: velocity, m/s; ...)."""
-        xp = qt.namespace(self.times)
         idx, u, h = locate_segments(self.times, t, clamp)
+        return self._on_segments(idx, u, h, order)
+
+    def evaluate_located(self, idx: QuatArray, u: QuatArray) -> QuatArray:
+        """Positions ``(M, 3)`` at samples whose segments ``idx`` and local parameters ``u``
+        are known (from :func:`~camsmooth.curves.sbezier.locate_segments` on these knots):
+        the values of :meth:`evaluate`, without locating the samples again."""
+        return self._on_segments(idx, u, None, 0)
+
+    def _on_segments(self, idx: QuatArray, u: QuatArray, h: QuatArray | None, order: int) -> QuatArray:
+        xp = qt.namespace(self.times)
         c = xp.take(self.coefficients, idx, axis=0)  # (M, 4, 3)
         # d^k/du^k of sum c_j u^j, then divide by h^k for time.
         out = xp.zeros_like(c[:, 0])
         for j in range(3, order - 1, -1):
             fall = float(np.prod(np.arange(j - order + 1, j + 1))) if order else 1.0
             out = out * u[:, None] + fall * c[:, j]
-        return out / h[:, None] ** order
+        return out if order == 0 else out / h[:, None] ** order
 
     def evaluate(self, t: QuatLike, clamp: bool = False) -> QuatArray:
         """Positions ``(M, 3)`` at times ``t``."""

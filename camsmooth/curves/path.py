@@ -29,7 +29,7 @@ from camsmooth.curves.sbezier import LocatedEvaluator, SphericalBezier, check_ra
 from camsmooth.curves.segment_data import segment_orientations, velocity_polynomials
 from camsmooth.curves.speed import PathSpeed
 from camsmooth.errors import CamsmoothError
-from camsmooth.geometry.quaternion import angle, conjugate, multiply
+from camsmooth.geometry.quaternion import angle, angle_rows, conjugate, multiply
 from camsmooth.timebase import TimeOrigin
 from camsmooth.trajectory import Camera, Trajectory, check_times
 from camsmooth.vocabulary import SPEED_MODES
@@ -326,9 +326,11 @@ class PosePath:
             b = min(a + EXACT_CHUNK, len(t))
             if blocked is None:
                 q[a:b] = oc.evaluate(t[a:b], clamp=True)
-            else:
-                blocked(*oc.locate(t[a:b], clamp=True), out=q[a:b])
-            p[a:b] = self.position_curve.evaluate(t[a:b], clamp=True)
+                p[a:b] = self.position_curve.evaluate(t[a:b], clamp=True)
+            else:  # the curves share their knots: the samples are located once
+                located = oc.locate(t[a:b], clamp=True)
+                blocked(*located, out=q[a:b])
+                p[a:b] = self.position_curve.evaluate_located(*located)
 
     def _sampled(self, times: Array, q: Array, p: Array, meta: dict[str, Any], origin: TimeOrigin | None,
                  copy: bool) -> Trajectory:
@@ -402,9 +404,10 @@ class PosePath:
         The ratio of the path's translation length to its rotation length (keys' chords), so
         both contribute equally; 1.0 when either is zero.
         """
-        q, p = np.asarray(self.orientation_curve.keys), np.asarray(self.position_curve.keys)
+        q = np.ascontiguousarray(np.asarray(self.orientation_curve.keys, dtype=np.float64).T)  # rows
+        p = np.asarray(self.position_curve.keys)
         lp = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
-        lr = float(angle(q[1:], q[:-1]).sum())
+        lr = float(angle_rows(q[:, 1:], q[:, :-1]).sum())
         return lp / lr if lp > 0 and lr > 0 else 1.0
 
     def arc_length(self, mode: str = "both", length_scale: float | None = None) -> ArcLengthTable:

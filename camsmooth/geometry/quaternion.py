@@ -268,6 +268,23 @@ def slerp(p: QuatLike, q: QuatLike, u: QuatLike) -> QuatArray:
     return out
 
 
+def angle_rows(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """:func:`angle` for NumPy quaternions given component first, ``p``, ``q (4, m)``: the
+    same operations in the same order, so the same values, on contiguous rows."""
+    d = p[0] * q[0]
+    d += p[1] * q[1]
+    d += p[2] * q[2]
+    d += p[3] * q[3]
+    q = np.where(d < 0, -q, q)
+    a, b = p - q, p + q
+    na = a[0] * a[0]
+    nb = b[0] * b[0]
+    for k in (1, 2, 3):
+        na += a[k] * a[k]
+        nb += b[k] * b[k]
+    return 4.0 * np.arctan2(np.sqrt(na), np.sqrt(nb))
+
+
 def slerp_rows(p: np.ndarray, q: np.ndarray, u: np.ndarray) -> np.ndarray | None:
     """:func:`slerp` for NumPy quaternions given component first, ``p``, ``q (4, m)`` (each
     component a contiguous row) and ``u (m,)``: the same operations in the same order, so

@@ -140,8 +140,9 @@ def test_the_table_is_built_once_the_samples_asked_pay_for_it():
     segments = len(path.knots) - 1
     half = path.sample(n=TABLE_SAMPLES_PER_SEGMENT * segments // 2)
     assert path._table is None
-    want = path.orientation_curve.evaluate(half.times - path.clock_offset, clamp=True)
-    np.testing.assert_array_equal(half.quaternions, want)
+    local = half.times - path.clock_offset
+    np.testing.assert_array_equal(half.quaternions, path.orientation_curve.evaluate(local, clamp=True))
+    np.testing.assert_array_equal(half.positions, path.position_curve.evaluate(local, clamp=True))
     path.sample(n=TABLE_SAMPLES_PER_SEGMENT * segments // 2 + 10)
     assert path._table is not None
     assert path.with_report(None)._table is path._table  # a path on the same curves keeps it

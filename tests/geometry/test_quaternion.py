@@ -142,6 +142,13 @@ def test_slerp_on_component_rows_gives_the_same_values(p, q, u):
     assert qt.slerp_rows(np.ascontiguousarray(p.T), np.ascontiguousarray(q.T), u) is None
 
 
+@given(unit_quaternions(7), unit_quaternions(7))
+def test_angle_on_component_rows_gives_the_same_values(p, q):
+    q[0], q[1] = -p[0], qt.normalize(p[1] + 1e-9)  # the same rotation, and a tiny angle
+    np.testing.assert_array_equal(qt.angle_rows(np.ascontiguousarray(p.T), np.ascontiguousarray(q.T)),
+                                  qt.angle(p, q))
+
+
 def test_bad_inputs_raise():
     with pytest.raises(ValueError):
         qt.normalize(np.zeros(4))
