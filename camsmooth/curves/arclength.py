@@ -86,7 +86,7 @@ _CHECK, _INTEGRAL, _DERIVATIVE = _operators(2 * _DEGREE, _DEGREE)
 _X = lobatto_nodes(2 * _DEGREE)
 # Where Newton's first guess is found: Q at these points of a cell.
 _GUESS_X = np.linspace(-1.0, 1.0, 9)
-_Q_AT_GUESS, _SLOPE_AT_GUESS = chebyshev_basis(_GUESS_X, _DEGREE + 1)
+_AT_GUESS = np.vstack(chebyshev_basis(_GUESS_X, _DEGREE + 1))  # Q's series -> Q, then Q', there
 _GUESS_STEP = _GUESS_X[1] - _GUESS_X[0]
 # The integral from the values at all the nodes (zero on the odd ones): one contiguous product.
 _INTEGRAL_ON_X = np.zeros((_DEGREE + 2, 2 * _DEGREE + 1))
@@ -164,8 +164,7 @@ class ArcLengthTable:
         self.s = np.concatenate([[0.0], np.cumsum(ds)])
         self.cells = len(c_lo)
         # where Newton's first guesses come from: Q and Q' at _GUESS_X
-        self._q_at_guess = _Q_AT_GUESS @ self._q
-        self._slope_at_guess = _SLOPE_AT_GUESS @ self._q
+        self._guess = _AT_GUESS @ self._q  # (2 len(_GUESS_X), C): Q's rows, then Q''s
 
     @property
     def coefficients(self) -> Array:
@@ -215,10 +214,10 @@ class ArcLengthTable:
         # part of the cell that holds r, and the root of the cubic Hermite interpolant there
         # (two Newton steps on it from the secant): within about 1e-7 of the cell, so that
         # one step of Newton on Q settles it.
-        grid = np.take(self._q_at_guess, i, axis=1)  # (len(_GUESS_X), M), non-decreasing
+        guess = np.take(self._guess, i, axis=1)
+        grid, slope = guess[: len(_GUESS_X)], guess[len(_GUESS_X) :]  # each (len(_GUESS_X), M)
         k = np.minimum(np.count_nonzero(grid[1:-1] <= r, axis=0), len(_GUESS_X) - 2)[None, :]
         a, b = np.take_along_axis(grid, k, axis=0)[0], np.take_along_axis(grid, k + 1, axis=0)[0]
-        slope = np.take(self._slope_at_guess, i, axis=1)
         da = np.take_along_axis(slope, k, axis=0)[0] * _GUESS_STEP
         db = np.take_along_axis(slope, k + 1, axis=0)[0] * _GUESS_STEP
         k = k[0]
