@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from camsmooth.curves.chebyshev import (
     chebyshev_basis,
-    clenshaw,
+    clenshaw_with_derivative,
     equal_parts,
     halves,
     lobatto_nodes,
@@ -63,26 +63,25 @@ _FLOOR = 1e-9
 # arc length whatever the speed does (on the noisy drive it moves a frame by 1e-8 of its
 # step), far inside the cells' 1e-4: no need to evaluate once more to see it.
 _NEWTON_SETTLE = 1e-5
+_SOLVE_CHUNK = 4096  # frames re-timed at once: each chunk's gathered series (about 600 kB) are reused
 _NEWTON_STEPS = 100  # bisection halves the bracket when Newton would leave it: 60 reach eps
 
 
-def _operators(m: int, n: int) -> tuple[Array, Array, Array]:
+def _operators(m: int, n: int) -> tuple[Array, Array]:
     """Linear maps used on every cell, for the kept degree ``n``:
 
     * ``check (m/2, m + 1)``: values at the degree-``m`` nodes -> the miss of the
       degree-``m/2`` interpolant on the even nodes at each odd node;
-    * ``integral (n + 2, n + 1)``: values -> Chebyshev coefficients of ``Q(x) = int_-1^x p``;
-    * ``derivative (n + 1, n + 2)``: coefficients of ``Q`` -> those of ``p = Q'``.
+    * ``integral (n + 2, n + 1)``: values -> Chebyshev coefficients of ``Q(x) = int_-1^x p``.
     """
     check = nested_check(m)
     integral = cheb.chebint(values_to_coefficients(n), lbnd=-1.0, axis=0)
-    derivative = cheb.chebder(np.eye(n + 2), axis=0)
-    return check, integral, derivative
+    return check, integral
 
 
 # The speed is computed at the Lobatto points of degree 2 * _DEGREE: the even ones are the
 # kept interpolant's nodes, the odd ones (between them) check it.
-_CHECK, _INTEGRAL, _DERIVATIVE = _operators(2 * _DEGREE, _DEGREE)
+_CHECK, _INTEGRAL = _operators(2 * _DEGREE, _DEGREE)
 _X = lobatto_nodes(2 * _DEGREE)
 # Where Newton's first guess is found: Q at these points of a cell.
 _GUESS_X = np.linspace(-1.0, 1.0, 9)
@@ -184,8 +183,8 @@ class ArcLengthTable:
         s = np.asarray(s, dtype=np.float64)
         flat = np.clip(s.reshape(-1), 0.0, self.length)
         out = np.empty_like(flat)
-        for a in range(0, len(flat), CHUNK):
-            out[a : a + CHUNK] = self._solve(flat[a : a + CHUNK])
+        for a in range(0, len(flat), _SOLVE_CHUNK):
+            out[a : a + _SOLVE_CHUNK] = self._solve(flat[a : a + _SOLVE_CHUNK])
         # Rounding can put two nearly equal arc lengths' times a few ulps out of order.
         if len(flat) > 1:
             if bool(np.all(flat[1:] >= flat[:-1])):
@@ -354,7 +353,6 @@ def _newton(qt: Array, r: Array, qend: Array, x: Array, where: Array) -> None:
     place, starting from ``x[where]``."""
     # coefficients first (each degree a contiguous row), for Clenshaw; the columns still
     # moving are gathered from them in each step
-    pt = _DERIVATIVE @ qt
     xa = x[where]
     lo = np.full_like(xa, -1.0)
     hi = np.full_like(xa, 1.0)
@@ -365,8 +363,8 @@ def _newton(qt: Array, r: Array, qend: Array, x: Array, where: Array) -> None:
             break
         xs = xa[active]
         everyone = step_ == 0 or len(active) == len(xa)
-        g = clenshaw(qt if everyone else qt[:, active], xs) - r[active]
-        d = clenshaw(pt if everyone else pt[:, active], xs)
+        g, d = clenshaw_with_derivative(qt if everyone else qt[:, active], xs)
+        g -= r[active]
         done = (np.abs(g) <= tol * qend[active]) | (hi[active] - lo[active] <= 4 * tol)
         above = g > 0
         lo[active] = np.where(above, lo[active], xs)

@@ -86,6 +86,25 @@ def clenshaw(c: Array, x: Array) -> Array:
     return x * b1 - b2 + c[0]
 
 
+def clenshaw_with_derivative(c: Array, x: Array) -> tuple[Array, Array]:
+    """:func:`clenshaw` (the same values) and the series' derivative ``d/dx`` at ``x``, in one
+    pass: differentiating the recurrence ``b_k = c_k + 2 x b_(k+1) - b_(k+2)`` gives
+    ``b'_k = 2 b_(k+1) + 2 x b'_(k+1) - b'_(k+2)``, and ``f' = b_1 + x b'_1 - b'_2``."""
+    b1, b2, d1, d2 = (np.zeros_like(x) for _ in range(4))
+    x2 = 2.0 * x
+    tb, td = np.empty_like(x), np.empty_like(x)
+    for k in range(c.shape[0] - 1, 0, -1):
+        np.multiply(x2, d1, out=td)
+        td -= d2
+        td += 2.0 * b1
+        np.multiply(x2, b1, out=tb)
+        tb -= b2
+        tb += c[k]
+        b1, b2, tb = tb, b1, b2
+        d1, d2, td = td, d1, d2
+    return x * b1 - b2 + c[0], b1 + x * d1 - d2
+
+
 def refine(
     lo: Array,
     hi: Array,

@@ -110,6 +110,7 @@ class PosePath:
         self._finite: bool | None = None
         self._arc: dict[tuple[str, float], ArcLengthTable] = {}
         self._asked = 0  # samples asked of _poses so far: the table is built once they pay for it
+        self._evaluator: LocatedEvaluator | None = None  # its O(keys) copies, made once asked for
 
     # -- basic facts --------------------------------------------------------------------
 
@@ -198,7 +199,7 @@ class PosePath:
                        time_origin=time_origin, clock_offset=clock_offset)
         out._table, out._table_failed, out._table_error = self._table, self._table_failed, self._table_error
         out._dtable, out._finite, out._arc = self._dtable, self._finite, dict(self._arc)
-        out._asked = self._asked
+        out._asked, out._evaluator = self._asked, self._evaluator
         return out
 
     def _local(self, t: ArrayLike) -> Array:
@@ -321,7 +322,7 @@ class PosePath:
         oc = self.orientation_curve
         # The blocked evaluator gives the same values about twice as fast, once its O(keys)
         # copies are made: worth it unless the samples are few against the keys.
-        blocked = LocatedEvaluator(oc.keys, oc.a, oc.b) if 4 * len(t) >= len(oc) else None
+        blocked = self._located() if 4 * len(t) >= len(oc) or self._evaluator is not None else None
         for a in range(0, len(t), EXACT_CHUNK):
             b = min(a + EXACT_CHUNK, len(t))
             if blocked is None:
@@ -410,16 +411,22 @@ class PosePath:
         lr = float(angle_rows(q[:, 1:], q[:, :-1]).sum())
         return lp / lr if lp > 0 and lr > 0 else 1.0
 
+    def _located(self) -> LocatedEvaluator:
+        """The orientation curve's blocked evaluator (its component-first copies made once)."""
+        if self._evaluator is None:
+            oc = self.orientation_curve
+            self._evaluator = LocatedEvaluator(oc.keys, oc.a, oc.b)
+        return self._evaluator
+
     def arc_length(self, mode: str = "both", length_scale: float | None = None) -> ArcLengthTable:
         """The arc-length table of ``mode``, on the curves' local clock (``t - clock_offset``)."""
         key = (mode, -1.0 if length_scale is None else float(length_scale))
         if key not in self._arc:
             ocurve, pcurve = self.orientation_curve, self.position_curve
             L = self.length_scale() if length_scale is None and mode == "both" else length_scale
-            blocked = LocatedEvaluator(ocurve.keys, ocurve.a, ocurve.b)  # its copies made once
 
             def orientation(t: Array) -> Array:  # the exact curve, by the blocked evaluator
-                return blocked(*ocurve.locate(t, True))
+                return self._located()(*ocurve.locate(t, True))
 
             # what the curves give per segment without evaluating them (see PathSpeed)
             segments = None if mode == "position" else segment_orientations(ocurve)
