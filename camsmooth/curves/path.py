@@ -26,7 +26,7 @@ from camsmooth.curves.kinds import curve_name
 from camsmooth.curves.polyfast import DEFAULT_TOL_RAD, PiecewisePolynomial, ToleranceNotReached, fit_pieces
 from camsmooth.curves.retiming import Retiming
 from camsmooth.curves.sbezier import LocatedEvaluator, SphericalBezier, check_range
-from camsmooth.curves.segment_data import segment_orientations, velocity_polynomials
+from camsmooth.curves.segment_data import SegmentOrientations, SegmentVelocities
 from camsmooth.curves.speed import PathSpeed
 from camsmooth.errors import CamsmoothError
 from camsmooth.geometry.quaternion import angle, angle_rows, conjugate, multiply
@@ -429,11 +429,11 @@ class PosePath:
                 return self._located()(*ocurve.locate(t, True))
 
             # what the curves give per segment without evaluating them (see PathSpeed)
-            segments = None if mode == "position" else segment_orientations(ocurve)
-            velocities = None if mode == "rotation" else velocity_polynomials(pcurve)
+            segments = None if mode == "position" else SegmentOrientations(ocurve)
+            velocities = None if mode == "rotation" else SegmentVelocities(pcurve)
             speed = PathSpeed(mode, np.asarray(ocurve.times), orientation,
                               lambda t: pcurve.velocity(t, clamp=True), 1.0 if L is None else L,
-                              segments=segments, velocity_polynomials=velocities)
+                              segments=segments, velocities=velocities)
             self._arc[key] = ArcLengthTable(np.asarray(ocurve.times), speed)
         return self._arc[key]
 

@@ -1,17 +1,15 @@
 """What a path's curves give on each knot segment without a general evaluation, for the
 speed of :mod:`camsmooth.curves.speed`: the orientation at five points of each spherical
-Bezier segment and its rate at the ends (:func:`segment_orientations`, geodesic midpoints
+Bezier segment and its rate at the ends (:class:`SegmentOrientations`, geodesic midpoints
 and tangents: no trigonometry but one ``atan2`` per end), and the velocity of each cubic
-position segment as a polynomial (:func:`velocity_polynomials`).
+position segment as a polynomial (:class:`SegmentVelocities`).
 
-Both come component first (one contiguous row per quaternion component or coordinate,
-over the segments), computed ``BLOCK`` segments at a time so that a block's temporaries
-stay in cache.
+Both are computed for the segments asked and come component first (one contiguous row per
+quaternion component or coordinate, over the segments); callers ask ``BLOCK`` segments at
+a time, so that a block's temporaries stay in cache and no array over all segments is made.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,35 +23,95 @@ Array = NDArray[np.float64]
 BLOCK = 2048  # knot segments worked on at once, component first: a block's temporaries stay in cache
 
 
-@dataclass(frozen=True)
-class SegmentOrientations:
-    """What a curve knows of its orientation on each knot segment without a general
-    evaluation (a spherical Bezier: its keys, the first and last control arcs, and
-    geodesic midpoints), for :class:`PathSpeed`'s orientation interpolant.
+Segments = slice | NDArray[np.intp]  # which knot segments: a block, or sorted indices
 
-    ``nodes (7, 4, N - 1)``, component first (each quaternion component of a node is a
-    contiguous row over the segments): rows 0 to 4 are the orientation at ``u = 0, 1/4,
-    1/2, 3/4, 1`` of each segment (``u`` the fraction of the segment's time), rows 5 and 6
-    ``dq/dt`` (1/s) where the segment leaves its first key and reaches its second. All
-    exact, up to rounding.
+
+class SegmentOrientations:
+    """What a spherical Bezier ``curve`` knows of its orientation on each knot segment
+    without a general evaluation (its keys, the first and last control arcs, and geodesic
+    midpoints), for :class:`~camsmooth.curves.speed.PathSpeed`'s orientation interpolant:
+    computed for the segments asked (:meth:`at`), so that a caller working in blocks never
+    holds them all.
     """
 
-    nodes: Array
+    def __init__(self, curve: SphericalBezier) -> None:
+        keys = np.asarray(curve.keys, dtype=np.float64)
+        self._q0, self._q1 = keys[:-1], keys[1:]
+        self._a, self._b = (np.asarray(x, dtype=np.float64) for x in (curve.a, curve.b))
+        times = np.asarray(curve.times, dtype=np.float64)
+        self._rate = 3.0 / (times[1:] - times[:-1])
 
     def __len__(self) -> int:
-        return self.nodes.shape[2]
+        return len(self._a)
+
+    def at(self, which: Segments) -> tuple[Array, Array]:
+        """``nodes (7, 4, m)`` of the segments ``which``, component first (each quaternion
+        component of a node a contiguous row over the segments): rows 0 to 4 the orientation
+        at ``u = 0, 1/4, 1/2, 3/4, 1`` of each segment (``u`` the fraction of its time), rows
+        5 and 6 ``dq/dt`` (1/s) where it leaves its first key and reaches its second; and
+        ``sound (m,)``: whether they are exact up to rounding.
+
+        ``dq/dt``: the cubic starts along its first control arc at three times its rate,
+        ``3 q_n log(q_n* a_n) / h_n``, and ends along ``b_n -> q_{n+1}``. At ``u = 1/4, 1/2,
+        3/4`` every slerp of De Casteljau's construction is one or two geodesic midpoints
+        ``(p + q) / |p + q|``, which lose digits only where two control points are nearly
+        opposite: a segment is not sound where a first midpoint's ``|p + q|`` is under 1e-3
+        (every later midpoint is of closer points).
+        """
+        k0, ka, kb, k1 = (np.ascontiguousarray(x[which].T) for x in (self._q0, self._a, self._b, self._q1))
+        nodes = np.empty((7, 4, k0.shape[1]))
+        with np.errstate(divide="ignore", invalid="ignore"):  # opposite points: not sound
+            (m0, n0), (m1, n1), (m2, n2) = _mid_norm(k0, ka), _mid_norm(ka, kb), _mid_norm(kb, k1)
+            nodes[2] = _mid(_mid(m0, m1), _mid(m1, m2))
+            p01, p11, p21 = _mid(k0, m0), _mid(ka, m1), _mid(kb, m2)  # u = 1/4
+            p02, p12 = _mid(p01, _mid(p01, p11)), _mid(p11, _mid(p11, p21))
+            nodes[1] = _mid(p02, _mid(p02, p12))
+            p01, p11, p21 = _mid(m0, ka), _mid(m1, kb), _mid(m2, k1)  # u = 3/4
+            p02, p12 = _mid(_mid(p01, p11), p11), _mid(_mid(p11, p21), p21)
+            nodes[3] = _mid(_mid(p02, p12), p12)
+        nodes[0], nodes[4] = k0, k1
+        rate = self._rate[which]
+        nodes[5] = _log_at(k0, ka) * rate
+        nodes[6] = _log_at(k1, kb) * -rate
+        sound = (n0 >= 1e-3) & (n1 >= 1e-3) & (n2 >= 1e-3)
+        return nodes, sound
 
 
-def velocity_polynomials(curve: HermiteCurve) -> Array:
-    """The velocity (m/s) on each segment of ``curve`` as monomial coefficients in the
-    segment's parameter ``u`` in [0, 1], ``(3, 3, N - 1)``: constant, linear and quadratic
-    term; coordinate; segment (segments last: contiguous rows)."""
-    c = np.asarray(curve.coefficients, dtype=np.float64)  # position: (N - 1, 4, 3) in u
-    h = np.diff(np.asarray(curve.times, dtype=np.float64))
-    out = c[:, 1:].transpose(1, 2, 0) / h  # (3, 3, N - 1)
-    out[1] *= 2.0
-    out[2] *= 3.0
-    return out
+class SegmentVelocities:
+    """The velocity (m/s) on each segment of a cubic position ``curve``, as a polynomial in
+    the segment's parameter ``u`` in [0, 1], for the segments asked (:meth:`at`)."""
+
+    def __init__(self, curve: HermiteCurve) -> None:
+        self._c = np.asarray(curve.coefficients, dtype=np.float64)  # position: (N - 1, 4, 3) in u
+        times = np.asarray(curve.times, dtype=np.float64)
+        self._h = times[1:] - times[:-1]
+
+    def __len__(self) -> int:
+        return len(self._h)
+
+    def at(self, which: Segments) -> Array:
+        """``(3, 3, m)``: the constant, linear and quadratic term; coordinate; segment
+        (segments last: contiguous rows)."""
+        out = self._c[which, 1:].transpose(1, 2, 0) / self._h[which]
+        out[1] *= 2.0
+        out[2] *= 3.0
+        return out
+
+
+def _mid_norm(p: Array, q: Array) -> tuple[Array, Array]:
+    """The geodesic midpoint of component rows ``p``, ``q (4, m)``, and ``|p + q|``."""
+    m = p + q
+    n = m[0] * m[0]
+    n += m[1] * m[1]
+    n += m[2] * m[2]
+    n += m[3] * m[3]
+    np.sqrt(n, out=n)
+    m *= 1.0 / n  # one division per point, not four
+    return m, n
+
+
+def _mid(p: Array, q: Array) -> Array:
+    return _mid_norm(p, q)[0]
 
 
 def _log_at(p: Array, q: Array) -> Array:
@@ -74,52 +132,3 @@ def _log_at(p: Array, q: Array) -> Array:
     arc = np.arctan2(s, c)
     t *= np.divide(arc, s, out=np.ones_like(s), where=s > 0)  # t = 0 where s = 0
     return t
-
-
-def segment_orientations(curve: SphericalBezier) -> SegmentOrientations | None:
-    """What :class:`PathSpeed` needs of ``curve`` on each segment, without De Casteljau's
-    trigonometry: the keys; ``dq/dt`` where a segment leaves its first key and reaches its
-    second (the cubic starts along its first control arc at three times its rate,
-    ``3 q_n log(q_n* a_n) / h_n``, and ends along ``b_n -> q_{n+1}``); and the segment at
-    ``u = 1/4, 1/2, 3/4``, where every slerp of the construction is one or two geodesic
-    midpoints ``(p + q) / |p + q|``. ``None`` where two control points are nearly opposite
-    (a midpoint there would lose digits: every later midpoint is of closer points)."""
-    keys, a, b = (np.asarray(x, dtype=np.float64) for x in (curve.keys, curve.a, curve.b))
-    q0, q1 = keys[:-1], keys[1:]
-
-    least = [1.0]
-
-    def mid(p: Array, q: Array, watch: bool = False) -> Array:  # on component-first (4, m) blocks
-        m = p + q
-        n = m[0] * m[0]
-        n += m[1] * m[1]
-        n += m[2] * m[2]
-        n += m[3] * m[3]
-        np.sqrt(n, out=n)
-        if watch:  # the first midpoints' norms bound every later one's (their points are closer)
-            least[0] = min(least[0], float(n.min(initial=2.0)))
-        m *= np.reciprocal(n, out=n)  # one division per point, not four
-        return m
-
-    rate = 3.0 / np.diff(np.asarray(curve.times, dtype=np.float64))
-
-    n = len(a)
-    nodes = np.empty((7, 4, n))
-    for s in range(0, n, BLOCK):  # a block's temporaries stay in cache
-        e = min(s + BLOCK, n)
-        k0, ka, kb, k1 = (np.ascontiguousarray(x[s:e].T) for x in (q0, a, b, q1))
-        with np.errstate(divide="ignore", invalid="ignore"):  # opposite points: None below
-            m0, m1, m2 = mid(k0, ka, True), mid(ka, kb, True), mid(kb, k1, True)
-            nodes[2, :, s:e] = mid(mid(m0, m1), mid(m1, m2))
-            p01, p11, p21 = mid(k0, m0), mid(ka, m1), mid(kb, m2)  # u = 1/4
-            p02, p12 = mid(p01, mid(p01, p11)), mid(p11, mid(p11, p21))
-            nodes[1, :, s:e] = mid(p02, mid(p02, p12))
-            p01, p11, p21 = mid(m0, ka), mid(m1, kb), mid(m2, k1)  # u = 3/4
-            p02, p12 = mid(mid(p01, p11), p11), mid(mid(p11, p21), p21)
-            nodes[3, :, s:e] = mid(mid(p02, p12), p12)
-        nodes[0, :, s:e], nodes[4, :, s:e] = k0, k1
-        nodes[5, :, s:e] = _log_at(k0, ka) * rate[s:e]
-        nodes[6, :, s:e] = _log_at(k1, kb) * -rate[s:e]
-    if least[0] < 1e-3:
-        return None
-    return SegmentOrientations(nodes)

@@ -38,7 +38,7 @@ from camsmooth.curves.chebyshev import (
     refine,
     values_to_coefficients,
 )
-from camsmooth.curves.segment_data import BLOCK, SegmentOrientations
+from camsmooth.curves.segment_data import BLOCK, SegmentOrientations, SegmentVelocities
 from camsmooth.errors import CamsmoothError
 from camsmooth.vocabulary import SPEED_MODES
 
@@ -71,11 +71,11 @@ class PathSpeed:
 
     ``orientation(t) -> (M, 4)`` and ``velocity(t) -> (M, 3)`` are the exact curves at
     times inside the knots. What the curves know per knot segment saves evaluating them:
-    ``segments`` (:class:`SegmentOrientations`) gives the orientation interpolant its data
-    on the knot segments, and ``velocity_polynomials (3, 3, N - 1)`` the velocity (m/s) on
-    each as monomial coefficients in the segment's parameter ``u`` in [0, 1] (constant,
-    linear, quadratic term; coordinate; segment). With them, a segment whose first pieces
-    pass is done in one blocked pass (see the module docstring).
+    ``segments`` (:class:`~camsmooth.curves.segment_data.SegmentOrientations`) gives the
+    orientation interpolant its data on the knot segments, and ``velocities``
+    (:class:`~camsmooth.curves.segment_data.SegmentVelocities`) the velocity on each as a
+    polynomial. With them, a segment whose first pieces pass is done in one blocked pass
+    (see the module docstring).
 
     Attributes: ``breaks (P + 1,)`` the pieces' bounds, ``by_degree (G_DEGREE + 1, P)`` the
     Chebyshev series of ``g`` on each piece (``x`` in ``[-1, 1]`` across it), one row per
@@ -92,7 +92,7 @@ class PathSpeed:
         rtol: float = 1e-9,
         max_splits: int = 12,
         segments: SegmentOrientations | None = None,
-        velocity_polynomials: Array | None = None,
+        velocities: SegmentVelocities | None = None,
     ) -> None:
         if mode not in SPEED_MODES:
             raise CamsmoothError(f"unknown speed mode {mode!r}; choose one of {', '.join(SPEED_MODES)}")
@@ -101,10 +101,10 @@ class PathSpeed:
         self._orientation = None if mode == "position" else orientation
         self._segments = None if mode == "position" else segments
         self._velocity = None if mode == "rotation" else velocity
-        self._velocity_polynomials = None if mode == "rotation" else velocity_polynomials
+        self._velocities = None if mode == "rotation" else velocities
         self._weight = float(length_scale) ** 2 if mode == "both" else 1.0
         blocked = (self._orientation is None or segments is not None) and (
-            self._velocity is None or velocity_polynomials is not None
+            self._velocity is None or velocities is not None
         )
         if blocked:
             by_degree, ok = self._on_segments(rtol)
@@ -150,13 +150,14 @@ class PathSpeed:
             e = min(s + BLOCK, n)
             coef = by_degree[:, s:e]
             if self._segments is not None:
-                w2, fits = _hermite_omega_squared(self._segments.nodes[:, :, s:e], h[s:e], self._weight)
-                ok[s:e] = fits
+                nodes, sound = self._segments.at(slice(s, e))
+                w2, fits = _hermite_omega_squared(nodes, h[s:e], self._weight)
+                ok[s:e] = fits & sound
                 np.matmul(_G_TO_COEF, w2, out=coef)
             else:
                 coef[:] = 0.0
-            if self._velocity_polynomials is not None:  # a quartic: exact in five terms
-                coef[:5] += _segment_speed_squared(self._velocity_polynomials[:, :, s:e])
+            if self._velocities is not None:  # a quartic: exact in five terms
+                coef[:5] += _segment_speed_squared(self._velocities.at(slice(s, e)))
             # the top two terms against the sum of all (a bound on the largest |g|)
             tail = np.maximum(np.abs(coef[-1]), np.abs(coef[-2]))
             ok[s:e] &= tail <= rtol * np.abs(coef).sum(axis=0) + 64 * np.finfo(np.float64).tiny
@@ -170,7 +171,9 @@ class PathSpeed:
         lo, hi = knots[which], knots[which + 1]
         rotation = None
         if self._orientation is not None:
-            hermite = None if self._segments is None else self._segments.nodes[:, :, which]
+            hermite, sound = (None, None) if self._segments is None else self._segments.at(which)
+            if sound is not None and not sound.all():  # (midpoints of nearly opposite points)
+                hermite = None
             rotation = _OrientationInterpolant(lo, hi, self._orientation, hermite=hermite)
             lo, hi = rotation.lo, rotation.hi
         to_coef = values_to_coefficients(G_DEGREE)
@@ -197,7 +200,7 @@ class PathSpeed:
             cl, ch = lo[a : a + step, None], hi[a : a + step, None]
             t = 0.5 * (cl + ch) + 0.5 * (ch - cl) * x[None, :]
             t[:, 0], t[:, -1] = cl[:, 0], ch[:, 0]
-            if self._velocity_polynomials is not None:
+            if self._velocities is not None:
                 g[a : a + step] = self._speed_squared_in_segments(t)
             elif self._velocity is not None:
                 v = np.asarray(self._velocity(t.reshape(-1)), dtype=np.float64)
@@ -214,7 +217,7 @@ class PathSpeed:
         knots = self._knots
         seg = np.clip(np.searchsorted(knots, 0.5 * (t[:, 0] + t[:, -1]), side="right") - 1, 0, len(knots) - 2)
         u = np.clip((t - knots[seg, None]) / (knots[seg + 1] - knots[seg])[:, None], 0.0, 1.0)
-        c = self._velocity_polynomials[:, :, seg]  # (3, 3, P): constant, linear, quadratic term of v
+        c = self._velocities.at(seg)  # (3, 3, P): constant, linear, quadratic term of v
         out = np.zeros(t.shape)
         for k in range(3):
             vk = c[2, k, :, None] * u
@@ -227,12 +230,13 @@ class PathSpeed:
 
 def _hermite_omega_squared(nodes: Array, h: Array, weight: float = 1.0) -> tuple[Array, Array]:
     """On whole knot segments of durations ``h (m,)``, from their :class:`SegmentOrientations`
-    ``nodes (7, 4, m)``: ``weight |omega|^2`` (rad^2/s^2 times the weight) of the orientation's
-    degree-6 Hermite interpolant at the ``G_DEGREE + 1`` Lobatto nodes, ``(G_DEGREE + 1, m)``,
-    and whether each interpolant passes its check (see :class:`_OrientationInterpolant`)."""
+    ``nodes (7, 4, m)`` (contiguous; used up): ``weight |omega|^2`` (rad^2/s^2 times the weight)
+    of the orientation's degree-6 Hermite interpolant at the ``G_DEGREE + 1`` Lobatto nodes,
+    ``(G_DEGREE + 1, m)``, and whether each interpolant passes its check (see
+    :class:`_OrientationInterpolant`)."""
     m = len(h)
-    f = np.array(nodes)  # a contiguous copy; the derivatives become x-derivatives (dx/dt = 2 / h)
-    f[5:] *= 0.5 * h
+    f = nodes
+    f[5:] *= 0.5 * h  # the derivatives become x-derivatives (dx/dt = 2 / h)
     out = _HERMITE_AT_G @ f.reshape(7, -1)  # values, x-derivatives at the nodes; the check's misses
     n = G_DEGREE + 1
     P, D = out[:n].reshape(n, 4, m), out[n : 2 * n].reshape(n, 4, m)
@@ -248,9 +252,10 @@ def _hermite_omega_squared(nodes: Array, h: Array, weight: float = 1.0) -> tuple
 def _segment_speed_squared(c: Array) -> Array:
     """The Chebyshev series of ``|v|^2`` (m^2/s^2) on whole knot segments (``x`` in ``[-1, 1]``
     across each), ``(5, m)``, from the velocity's polynomials ``c (3, 3, m)`` (see
-    :func:`velocity_polynomials`): each coordinate's series ``a0 + a1 T1 + a2 T2`` squared by
-    ``T_i T_j = (T_(i+j) + T_|i-j|) / 2``. Its rounding, some ``eps (sum |a|)^2``, is that of
-    any series of ``|v|^2`` (the squared speed's series carries it anyway)."""
+    :class:`~camsmooth.curves.segment_data.SegmentVelocities`): each coordinate's series
+    ``a0 + a1 T1 + a2 T2`` squared by ``T_i T_j = (T_(i+j) + T_|i-j|) / 2``. Its rounding,
+    some ``eps (sum |a|)^2``, is that of any series of ``|v|^2`` (the squared speed's series
+    carries it anyway)."""
     m = c.shape[2]
     a0, a1, a2 = (_TO_CHEBYSHEV @ c.reshape(3, -1)).reshape(3, 3, m)  # each (coordinate, m)
     out = np.empty((5, m))

@@ -13,7 +13,7 @@ from strategies import car_drive, slam_errors
 import camsmooth as cs
 from camsmooth.curves.arclength import ArcLengthTable
 from camsmooth.curves.sbezier import de_casteljau_jet
-from camsmooth.curves.segment_data import segment_orientations, velocity_polynomials
+from camsmooth.curves.segment_data import SegmentOrientations, SegmentVelocities
 from camsmooth.curves.speed import CHUNK, PathSpeed
 from camsmooth.geometry import rotations as rt
 from camsmooth.vocabulary import SPEED_MODES
@@ -60,7 +60,7 @@ def path_speed(path: cs.PosePath, mode: str, wired: bool = False) -> PathSpeed:
     alone, or ``wired`` as ``PosePath.arc_length`` builds it (with what the curves give per
     segment without evaluating them)."""
     oc, pc = path.orientation_curve, path.position_curve
-    extra = {"segments": segment_orientations(oc), "velocity_polynomials": velocity_polynomials(pc)}
+    extra = {"segments": SegmentOrientations(oc), "velocities": SegmentVelocities(pc)}
     return PathSpeed(mode, np.asarray(oc.times), lambda u: oc.evaluate(u, True),
                      lambda u: pc.velocity(u, True), path.length_scale(), **(extra if wired else {}))
 
@@ -119,7 +119,10 @@ def test_what_the_curves_give_per_segment_is_the_exact_curve(curve, end):
     path = cs.fit(helix(), end=end, curve=curve)
     oc, pc = path.orientation_curve, path.position_curve
     t = np.asarray(oc.times)
-    nodes = segment_orientations(oc).nodes  # (7, 4, segments)
+    nodes, sound = SegmentOrientations(oc).at(slice(None))  # (7, 4, segments)
+    assert sound.all()
+    some = np.array([0, 3, 4, len(t) - 2])  # asked for by index: the same values
+    np.testing.assert_array_equal(SegmentOrientations(oc).at(some)[0], nodes[:, :, some])
     for row, f in enumerate((0.0, 0.25, 0.5, 0.75, 1.0)):
         np.testing.assert_allclose(nodes[row].T, oc.evaluate(t[:-1] + f * np.diff(t)), rtol=0, atol=1e-14)
     np.testing.assert_array_equal(nodes[0].T, oc.keys[:-1])
@@ -129,10 +132,40 @@ def test_what_the_curves_give_per_segment_is_the_exact_curve(curve, end):
         jet = de_casteljau_jet(oc.keys[:-1], oc.a, oc.b, oc.keys[1:], np.full(len(h), u), 1)
         np.testing.assert_allclose(nodes[row].T, jet[1] / h, rtol=0, atol=1e-12 * np.abs(jet[1] / h).max())
     u = np.linspace(0.0, 1.0, 7)
-    v = velocity_polynomials(pc).transpose(2, 0, 1)  # (segments, term, coordinate)
+    v = SegmentVelocities(pc).at(slice(None)).transpose(2, 0, 1)  # (segments, term, coordinate)
     exact = pc.velocity((t[:-1, None] + np.diff(t)[:, None] * u[None, :]).reshape(-1), True)
     ours = v[:, None, 0] + u[None, :, None] * (v[:, None, 1] + u[None, :, None] * v[:, None, 2])
     np.testing.assert_allclose(ours.reshape(-1, 3), exact, rtol=1e-12, atol=1e-12 * np.abs(exact).max())
+
+
+def test_segments_whose_midpoints_lose_digits_take_exact_orientations():
+    # A control point nearly opposite its key: the geodesic midpoint loses digits there.
+    class Curve:  # what SegmentOrientations reads of a curve
+        times = np.array([0.0, 1.0, 2.0])
+        keys = rt.quat_from_rotvec(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.3], [0.0, 0.1, 0.5]]))
+        a = np.array([-keys[0] + 1e-5, keys[1]])
+        b = np.array([keys[1], keys[2]])
+
+    assert SegmentOrientations(Curve).at(slice(None))[1].tolist() == [False, True]
+    # A path whose segments are reported so: the speed still agrees with the exact jets.
+    path = cs.fit(noisy_drive(300))
+    oc, pc = path.orientation_curve, path.position_curve
+    segments = SegmentOrientations(oc)
+    honest = segments.at
+
+    def some_unsound(which):  # and their data wrong: they must not be used
+        nodes, sound = honest(which)
+        bad = np.arange(len(segments))[which] % 7 == 3
+        nodes[5:, :, bad] *= 1.0 + 1e-5  # a rate 1e-5 off: the interpolant's check cannot see it
+        return nodes, sound & ~bad
+
+    segments.at = some_unsound
+    speed = PathSpeed("both", np.asarray(oc.times), lambda u: oc.evaluate(u, True),
+                      lambda u: pc.velocity(u, True), path.length_scale(), segments=segments,
+                      velocities=SegmentVelocities(pc))
+    t = np.sort(np.random.default_rng(4).uniform(path.t_start, path.t_end, 3000))
+    exact = path.speed(t, "both", exact=True)
+    np.testing.assert_allclose(speed(t - path.clock_offset), exact, rtol=1e-6, atol=1e-9 * exact.max())
 
 
 @pytest.mark.parametrize("per_segment", [1, 2])
