@@ -90,11 +90,28 @@ class SegmentVelocities:
         return len(self._h)
 
     def at(self, which: Segments) -> Array:
-        """``(3, 3, m)``: the constant, linear and quadratic term; coordinate; segment
-        (segments last: contiguous rows)."""
-        out = self._c[which, 1:].transpose(1, 2, 0) / self._h[which]
+        """``(3, 3, m)``: the constant, linear and quadratic term in ``u``; coordinate;
+        segment (segments last: contiguous rows)."""
+        out = np.ascontiguousarray(self._c[which, 1:].transpose(1, 2, 0))
+        out /= self._h[which]
         out[1] *= 2.0
         out[2] *= 3.0
+        return out
+
+    def chebyshev_at(self, which: Segments) -> Array:
+        """The same velocities as Chebyshev series in ``x = 2 u - 1`` (``x`` in ``[-1, 1]``
+        across each segment), ``(3, 3, m)``: the ``T0``, ``T1`` and ``T2`` terms; coordinate;
+        segment. From the position's ``p1 u + p2 u^2 + p3 u^3``: ``v h = (p1 + p2 + 9/8 p3)
+        + (p2 + 3/2 p3) T1 + 3/8 p3 T2``."""
+        c = np.ascontiguousarray(self._c[which, 1:].transpose(1, 2, 0))  # p1, p2, p3
+        c /= self._h[which]
+        out = np.empty_like(c)
+        np.multiply(c[2], 1.125, out=out[0])
+        out[0] += c[1]
+        out[0] += c[0]
+        np.multiply(c[2], 1.5, out=out[1])
+        out[1] += c[1]
+        np.multiply(c[2], 0.375, out=out[2])
         return out
 
 

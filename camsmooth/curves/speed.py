@@ -157,7 +157,7 @@ class PathSpeed:
             else:
                 coef[:] = 0.0
             if self._velocities is not None:  # a quartic: exact in five terms
-                coef[:5] += _segment_speed_squared(self._velocities.at(slice(s, e)))
+                coef[:5] += _segment_speed_squared(self._velocities.chebyshev_at(slice(s, e)))
             # the top two terms against the sum of all (a bound on the largest |g|)
             tail = np.maximum(np.abs(coef[-1]), np.abs(coef[-2]))
             ok[s:e] &= tail <= rtol * np.abs(coef).sum(axis=0) + 64 * np.finfo(np.float64).tiny
@@ -249,16 +249,15 @@ def _hermite_omega_squared(nodes: Array, h: Array, weight: float = 1.0) -> tuple
     return _omega_squared(P.swapaxes(0, 1), D.swapaxes(0, 1), weight * (2.0 / h) ** 2), fits
 
 
-def _segment_speed_squared(c: Array) -> Array:
+def _segment_speed_squared(a: Array) -> Array:
     """The Chebyshev series of ``|v|^2`` (m^2/s^2) on whole knot segments (``x`` in ``[-1, 1]``
-    across each), ``(5, m)``, from the velocity's polynomials ``c (3, 3, m)`` (see
-    :class:`~camsmooth.curves.segment_data.SegmentVelocities`): each coordinate's series
+    across each), ``(5, m)``, from the velocity's series ``a (3, 3, m)`` (see
+    :meth:`~camsmooth.curves.segment_data.SegmentVelocities.chebyshev_at`): each coordinate's
     ``a0 + a1 T1 + a2 T2`` squared by ``T_i T_j = (T_(i+j) + T_|i-j|) / 2``. Its rounding,
     some ``eps (sum |a|)^2``, is that of any series of ``|v|^2`` (the squared speed's series
     carries it anyway)."""
-    m = c.shape[2]
-    a0, a1, a2 = (_TO_CHEBYSHEV @ c.reshape(3, -1)).reshape(3, 3, m)  # each (coordinate, m)
-    out = np.empty((5, m))
+    a0, a1, a2 = a  # each (coordinate, m)
+    out = np.empty((5, a.shape[2]))
     out[0] = (a0 * a0 + 0.5 * (a1 * a1 + a2 * a2)).sum(axis=0)
     out[1] = (a1 * (2.0 * a0 + a2)).sum(axis=0)
     out[2] = (2.0 * a0 * a2 + 0.5 * a1 * a1).sum(axis=0)
@@ -456,5 +455,3 @@ def _hermite_at_g_nodes() -> Array:
 
 
 _HERMITE_AT_G = _hermite_at_g_nodes()
-# a + b u + c u^2 with u = (x + 1) / 2, as a Chebyshev series in x: rows T0, T1, T2
-_TO_CHEBYSHEV = np.array([[1.0, 0.5, 0.375], [0.0, 0.5, 0.5], [0.0, 0.0, 0.125]])
