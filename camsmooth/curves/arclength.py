@@ -351,32 +351,40 @@ def _newton(qt: Array, r: Array, qend: Array, x: Array, where: Array) -> None:
     """Solve ``Q(x) = r`` in ``[-1, 1]`` (``Q`` increasing from 0 to ``qend``, its series
     ``qt`` one row per degree, one column per solve) for the entries ``where`` of ``x``, in
     place, starting from ``x[where]``."""
-    # coefficients first (each degree a contiguous row), for Clenshaw; the columns still
-    # moving are gathered from them in each step
     xa = x[where]
     lo = np.full_like(xa, -1.0)
     hi = np.full_like(xa, 1.0)
-    active = np.arange(len(xa))
-    tol = 64.0 * np.finfo(np.float64).eps
-    for step_ in range(_NEWTON_STEPS):
+    # the first step over every column as it is (the guess settles nearly all of them);
+    # the columns still moving are gathered for the steps after
+    xa, finished = _newton_step(qt, xa, r, qend, lo, hi)
+    active = np.flatnonzero(~finished)
+    for _ in range(_NEWTON_STEPS - 1):
         if len(active) == 0:
             break
-        xs = xa[active]
-        everyone = step_ == 0 or len(active) == len(xa)
-        g, d = clenshaw_with_derivative(qt if everyone else qt[:, active], xs)
-        g -= r[active]
-        done = (np.abs(g) <= tol * qend[active]) | (hi[active] - lo[active] <= 4 * tol)
-        above = g > 0
-        lo[active] = np.where(above, lo[active], xs)
-        hi[active] = np.where(above, xs, hi[active])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = xs - g / d
-        inside = (d > 0) & (step > lo[active]) & (step < hi[active])
-        xa[active] = np.where(done, xs, np.where(inside, step, 0.5 * (lo[active] + hi[active])))
-        # the error squares with each step: after a step this small it is negligible
-        settled = inside & (np.abs(step - xs) <= _NEWTON_SETTLE)
-        active = active[~(done | settled)]
+        lo_a, hi_a = lo[active], hi[active]
+        xs, finished = _newton_step(qt[:, active], xa[active], r[active], qend[active], lo_a, hi_a)
+        xa[active], lo[active], hi[active] = xs, lo_a, hi_a
+        active = active[~finished]
     x[where] = xa
+
+
+def _newton_step(qt: Array, x: Array, r: Array, qend: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
+    """One step of Newton on ``Q(x) = r`` for each column, kept inside its bracket ``[lo, hi]``
+    (narrowed in place) by bisection: the new ``x``, and which columns are finished (solved
+    to rounding, or settled: after a step this small the error, which squares with each
+    step, is negligible)."""
+    tol = 64.0 * np.finfo(np.float64).eps
+    g, d = clenshaw_with_derivative(qt, x)
+    g -= r
+    done = (np.abs(g) <= tol * qend) | (hi - lo <= 4 * tol)
+    above = g > 0
+    np.copyto(lo, x, where=~above)
+    np.copyto(hi, x, where=above)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step = x - g / d
+    inside = (d > 0) & (step > lo) & (step < hi)
+    new = np.where(done, x, np.where(inside, step, 0.5 * (lo + hi)))
+    return new, done | (inside & (np.abs(step - x) <= _NEWTON_SETTLE))
 
 
 def ease_profile(x: Array, ease: float) -> Array:

@@ -176,11 +176,10 @@ class PathSpeed:
                 hermite = None
             rotation = _OrientationInterpolant(lo, hi, self._orientation, hermite=hermite)
             lo, hi = rotation.lo, rotation.hi
-        to_coef = values_to_coefficients(G_DEGREE)
 
         def fit(lo: Array, hi: Array, ends: None, round_: int) -> tuple[Array, Array, None]:
             g = self._squared_at_nodes(lo, hi, rotation, on_pieces=round_ == 0)
-            coef = g @ to_coef.T
+            coef = g @ _G_TO_COEF.T
             tail = np.abs(coef[:, -2:]).max(axis=1)
             return tail <= rtol * np.abs(g).max(axis=1) + 64 * np.finfo(np.float64).tiny, coef, None
 
@@ -193,7 +192,7 @@ class PathSpeed:
         """``g`` at the ``G_DEGREE + 1`` Lobatto nodes of each ``[lo, hi]``, ``(C, G_DEGREE + 1)``.
         ``on_pieces``: the intervals are the orientation's pieces, whose nodes are fixed linear maps of
         the piece's coefficients (no search, no gather)."""
-        x = lobatto_nodes(G_DEGREE)
+        x = _G_NODES
         g = np.zeros((len(lo), G_DEGREE + 1))
         step = max(1, CHUNK // (G_DEGREE + 1))
         for a in range(0, len(lo), step):
@@ -305,9 +304,7 @@ class _OrientationInterpolant:
             at = np.union1d(lo, hi)  # each knot once
             values = _curve_values(orientation, at)
             ends = (values[np.searchsorted(at, lo)], values[np.searchsorted(at, hi)])
-        inner = lobatto_nodes(_Q_DEGREE)[1:-1]
-        check = nested_check(_Q_DEGREE)
-        to_coef = values_to_coefficients(_Q_DEGREE)
+        inner, check, to_coef = _Q_NODES[1:-1], _Q_CHECK, _Q_TO_COEF
 
         def lobatto(lo: Array, hi: Array, ends: tuple[Array, Array]) -> tuple[Array, Array, Array]:
             f = np.empty((len(lo), _Q_DEGREE + 1, 4))
@@ -334,7 +331,7 @@ class _OrientationInterpolant:
 
     def omega_squared_on_pieces(self, pieces: slice) -> Array:
         """``|omega|^2`` at the ``G_DEGREE + 1`` Lobatto nodes of the pieces, ``(P, G_DEGREE + 1)``."""
-        T, dT = chebyshev_basis(lobatto_nodes(G_DEGREE), _Q_DEGREE)
+        T, dT = _Q_BASIS_AT_G
         c = self.coefficients[pieces].transpose(2, 0, 1)  # (4, P, _Q_DEGREE + 1): components first
         P = c @ T.T  # (4, P, G_DEGREE + 1)
         D = (c @ dT.T) * self.scale[pieces, None]
@@ -444,13 +441,19 @@ def _curve_values(curve: Callable[[Array], Array], t: Array) -> Array:
 # Inner nodes of the orientation's Hermite form: a quarter, half and three quarters of the way.
 _HERMITE_INNER = np.array([-0.5, 0.0, 0.5])
 _HERMITE_TO_COEF, _HERMITE_CHECK, _HERMITE_SLACK = _hermite_maps(_Q_DEGREE, _HERMITE_INNER)
+# Fixed maps of the speed's and the orientation interpolant's degrees, made once.
+_G_NODES = lobatto_nodes(G_DEGREE)
 _G_TO_COEF = values_to_coefficients(G_DEGREE)
+_Q_NODES = lobatto_nodes(_Q_DEGREE)
+_Q_CHECK = nested_check(_Q_DEGREE)
+_Q_TO_COEF = values_to_coefficients(_Q_DEGREE)
+_Q_BASIS_AT_G = chebyshev_basis(_G_NODES, _Q_DEGREE)  # T and T' of the orientation's degree at g's nodes
 
 
 def _hermite_at_g_nodes() -> Array:
     """``(2 (G_DEGREE + 1) + 3, 7)``: Hermite data -> the interpolant's values and x-derivatives at
     the squared speed's Lobatto nodes, and the check's misses at the inner nodes (one product)."""
-    T, dT = chebyshev_basis(lobatto_nodes(G_DEGREE), _Q_DEGREE)
+    T, dT = _Q_BASIS_AT_G
     return np.vstack([T @ _HERMITE_TO_COEF, dT @ _HERMITE_TO_COEF, _HERMITE_CHECK])
 
 
