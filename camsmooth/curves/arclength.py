@@ -162,8 +162,9 @@ class ArcLengthTable:
         ds = np.maximum(0.5 * np.diff(self.t) * self._q_end, 0.0)
         self.s = np.concatenate([[0.0], np.cumsum(ds)])
         self.cells = len(c_lo)
-        # where Newton's first guesses come from: Q and Q' at _GUESS_X
-        self._guess = _AT_GUESS @ self._q  # (2 len(_GUESS_X), C): Q's rows, then Q''s
+        # where Newton's first guesses come from: Q and Q' at _GUESS_X on every cell, made
+        # when a call asks for at least as many frames as there are cells (see time_at)
+        self._guess: Array | None = None  # (2 len(_GUESS_X), C): Q's rows, then Q''s
 
     @property
     def coefficients(self) -> Array:
@@ -183,6 +184,11 @@ class ArcLengthTable:
         s = np.asarray(s, dtype=np.float64)
         flat = np.clip(s.reshape(-1), 0.0, self.length)
         out = np.empty_like(flat)
+        # Newton's guesses come from Q and Q' at a few points of each frame's cell: worked
+        # out for every cell once when the frames are as many as the cells or more, else
+        # from each frame's own cell's series (gathered for Newton anyway)
+        if self._guess is None and len(flat) >= self.cells:
+            self._guess = _AT_GUESS @ self._q
         for a in range(0, len(flat), _SOLVE_CHUNK):
             out[a : a + _SOLVE_CHUNK] = self._solve(flat[a : a + _SOLVE_CHUNK])
         # Rounding can put two nearly equal arc lengths' times a few ulps out of order.
@@ -209,11 +215,12 @@ class ArcLengthTable:
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.where(half > 0, (s - self.s[i]) / half, 0.0)
         r = np.clip(r, 0.0, np.maximum(qend, 0.0))
-        # First guess: Q and Q' at a few points across the cell (kept with the table), the
+        # First guess: Q and Q' at a few points across the cell (see time_at), the
         # part of the cell that holds r, and the root of the cubic Hermite interpolant there
         # (two Newton steps on it from the secant): within about 1e-7 of the cell, so that
         # one step of Newton on Q settles it.
-        guess = np.take(self._guess, i, axis=1)
+        cells = np.take(self._q, i, axis=1)  # Q's series for each frame, one row per degree
+        guess = np.take(self._guess, i, axis=1) if self._guess is not None else _AT_GUESS @ cells
         grid, slope = guess[: len(_GUESS_X)], guess[len(_GUESS_X) :]  # each (len(_GUESS_X), M)
         k = np.minimum(np.count_nonzero(grid[1:-1] <= r, axis=0), len(_GUESS_X) - 2)[None, :]
         a, b = np.take_along_axis(grid, k, axis=0)[0], np.take_along_axis(grid, k + 1, axis=0)[0]
@@ -224,8 +231,7 @@ class ArcLengthTable:
             u = np.clip(np.where(b > a, (r - a) / (b - a), 0.0), 0.0, 1.0)
         x = _GUESS_X[k] + _GUESS_STEP * _hermite_root(a, b, da, db, r, u)
         moving = np.flatnonzero(qend > 0)
-        series = np.take(self._q, i if len(moving) == len(i) else i[moving], axis=1)
-        _newton(series, r[moving], qend[moving], x, moving)
+        _newton(cells if len(moving) == len(i) else cells[:, moving], r[moving], qend[moving], x, moving)
         t = np.clip(lo + half * (x + 1.0), lo, hi)
         return np.where(x >= 1.0, hi, t)
 
@@ -263,7 +269,8 @@ def _on_series(
     :func:`refine` on their series, then merged back in order."""
     n = len(lo)
     h = hi - lo
-    q = np.empty((_DEGREE + 2, n))
+    room = np.empty((_DEGREE + 2, 2 * n))  # room to merge the refined cells into (see merge_columns)
+    q = room[:, :n]
     met = np.empty(n, dtype=bool)
     worst = np.empty(n)
     for s in range(0, n, BLOCK):
@@ -288,7 +295,7 @@ def _on_series(
     h_lo, h_hi = halves(lo[bad], hi[bad])
     r_lo, _, r_q, unresolved = refine(h_lo, h_hi, _split_series(series[:, bad].T), fit, max_rounds - 1,
                                       cap - (n - len(bad)), split=_split_series)
-    c_lo, q = merge_columns(lo[ok], q[:, ok], r_lo, r_q.T)
+    c_lo, q = merge_columns(room, lo, ok, r_lo, r_q.T)
     return c_lo, q, unresolved
 
 

@@ -166,15 +166,41 @@ def equal_parts(knots: Array, per_segment: int) -> tuple[Array, Array]:
     return lo, np.append(lo[1:], knots[-1])
 
 
-def merge_columns(lo_a: Array, cols_a: Array, lo_b: Array, cols_b: Array) -> tuple[Array, Array]:
-    """Two sets of sorted, disjoint intervals, given by their starts and a column of numbers
-    each (``cols (K, len(lo))``), as one: the starts and the columns in order. Linear: each
-    interval of ``b`` goes where its start falls among ``a``'s (no sort)."""
-    at_b = np.searchsorted(lo_a, lo_b) + np.arange(len(lo_b))
-    from_a = np.ones(len(lo_a) + len(lo_b), dtype=bool)
-    from_a[at_b] = False
-    lo = np.empty(len(from_a))
-    lo[at_b], lo[from_a] = lo_b, lo_a
-    cols = np.empty((cols_a.shape[0], len(from_a)))
-    cols[:, at_b], cols[:, from_a] = cols_b, cols_a
-    return lo, cols
+def merge_columns(
+    buffer: Array, lo: Array, keep: Array, lo_b: Array, cols_b: Array
+) -> tuple[Array, Array]:
+    """Sorted, disjoint intervals with starts ``lo (n,)`` and a column of numbers each in
+    ``buffer[:, :n]``, of which those where ``keep`` stay and the others are replaced by the
+    intervals ``lo_b`` (sorted; at least one in each interval replaced) with their columns
+    ``cols_b (K, len(lo_b))``: the starts and the columns, all in order.
+
+    The columns are merged inside ``buffer`` where it has room for them (its columns past
+    ``n`` unused: memory that was never touched costs nothing until written), else into a
+    new array. Linear: each interval's place is its rank among its own set plus the number
+    of the other set's before it (no sort). In place, every kept column moves right (each
+    interval replaced before it left at least one new one), so moving them from the back,
+    a chunk at a time, never writes over a column still to be moved; the leading run of
+    kept columns before the first replaced one does not move at all.
+    """
+    kept = np.flatnonzero(keep)
+    lo_a = lo[kept]
+    at_a = np.arange(len(kept)) + np.searchsorted(lo_b, lo_a)
+    at_b = np.arange(len(lo_b)) + np.searchsorted(lo_a, lo_b)
+    total = len(kept) + len(lo_b)
+    merged_lo = np.empty(total)
+    merged_lo[at_a], merged_lo[at_b] = lo_a, lo_b
+    if total <= buffer.shape[1]:
+        cols = buffer
+        moved = np.flatnonzero(at_a != kept)
+        first = int(moved[0]) if len(moved) else len(kept)
+        for e in range(len(kept), first, -_MERGE_CHUNK):
+            s = max(first, e - _MERGE_CHUNK)
+            cols[:, at_a[s:e]] = cols[:, kept[s:e]]  # the right side is gathered first
+    else:
+        cols = np.empty((buffer.shape[0], total))
+        cols[:, at_a] = buffer[:, kept]
+    cols[:, at_b] = cols_b
+    return merged_lo, cols[:, :total]
+
+
+_MERGE_CHUNK = 1024  # kept columns moved at once by merge_columns (a chunk's copy stays in cache)

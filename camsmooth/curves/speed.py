@@ -107,14 +107,15 @@ class PathSpeed:
             self._velocity is None or velocities is not None
         )
         if blocked:
-            by_degree, ok = self._on_segments(rtol)
+            room, ok = self._on_segments(rtol)
+            by_degree = room[:, : len(ok)]
             slow = np.flatnonzero(~ok)
         else:
             slow = np.arange(len(knots) - 1)
         if len(slow):
             s_lo, s_coef = self._refined(slow, rtol, max_splits)
             if blocked:
-                lo, self.by_degree = merge_columns(knots[:-1][ok], by_degree[:, ok], s_lo, s_coef.T)
+                lo, self.by_degree = merge_columns(room, knots[:-1], ok, s_lo, s_coef.T)
             else:
                 lo, self.by_degree = s_lo, np.ascontiguousarray(s_coef.T)
         else:
@@ -138,13 +139,16 @@ class PathSpeed:
         return np.sqrt(np.maximum(out, 0.0, out=out), out=out)
 
     def _on_segments(self, rtol: float) -> tuple[Array, Array]:
-        """``g``'s series on every knot segment as one piece, ``(G_DEGREE + 1, N - 1)``, and
-        which segments pass both checks (the orientation's Hermite interpolant, ``g``'s
-        tail), block by block, component first."""
+        """``g``'s series on every knot segment as one piece, in the first ``N - 1`` columns of
+        ``(G_DEGREE + 1, 2 (N - 1))`` (the rest room for the refined pieces, see
+        :func:`~camsmooth.curves.chebyshev.merge_columns`), and which segments pass both
+        checks (the orientation's Hermite interpolant, ``g``'s tail), block by block,
+        component first."""
         knots = self._knots
         h = np.diff(knots)
         n = len(h)
-        by_degree = np.empty((G_DEGREE + 1, n))
+        room = np.empty((G_DEGREE + 1, 2 * n))
+        by_degree = room[:, :n]
         ok = np.ones(n, dtype=bool)
         for s in range(0, n, BLOCK):
             e = min(s + BLOCK, n)
@@ -161,7 +165,7 @@ class PathSpeed:
             # the top two terms against the sum of all (a bound on the largest |g|)
             tail = np.maximum(np.abs(coef[-1]), np.abs(coef[-2]))
             ok[s:e] &= tail <= rtol * np.abs(coef).sum(axis=0) + 64 * np.finfo(np.float64).tiny
-        return by_degree, ok
+        return room, ok
 
     def _refined(self, which: Array, rtol: float, max_splits: int) -> tuple[Array, Array]:
         """Pieces of the knot segments ``which`` (sorted indices), found by adaptive halving

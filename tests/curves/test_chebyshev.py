@@ -8,19 +8,35 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.polynomial import chebyshev as cheb
 
+from camsmooth.curves import chebyshev
 from camsmooth.curves.chebyshev import clenshaw, clenshaw_with_derivative, merge_columns
 
 
-@settings(max_examples=200, deadline=None)
-@given(st.lists(st.booleans(), min_size=1, max_size=60), st.integers(1, 3), st.floats(-1e9, 1e9))
-def test_merge_columns_puts_two_interval_sets_in_order(side, rows, origin):
-    # Starts of adjacent intervals, dealt at random to a and b; each keeps a column of numbers.
-    lo = origin + np.cumsum(np.r_[0.0, np.random.default_rng(len(side)).uniform(0.5, 2.0, len(side) - 1)])
-    cols = np.arange(rows * len(lo), dtype=float).reshape(rows, len(lo))
-    in_b = np.array(side)
-    got_lo, got_cols = merge_columns(lo[~in_b], cols[:, ~in_b], lo[in_b], cols[:, in_b])
-    np.testing.assert_array_equal(got_lo, lo)
-    np.testing.assert_array_equal(got_cols, cols)
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.integers(0, 3), min_size=1, max_size=60), st.integers(1, 3), st.floats(-1e9, 1e9),
+       st.sampled_from(["none", "exact", "ample"]), st.sampled_from([1, 2, 1024]))
+def test_merge_columns_puts_replaced_intervals_in_order(pieces, rows, origin, room, chunk):
+    # Adjacent intervals; each 0 in `pieces` stays, each k > 0 is replaced by k parts of it
+    # (b). Every interval and part keeps a column of numbers; merged, they must be in order,
+    # however many columns are moved at once in place.
+    n = len(pieces)
+    lo = origin + np.cumsum(np.r_[0.0, np.random.default_rng(n).uniform(0.5, 2.0, n)])
+    keep = np.array(pieces) == 0
+    lo_b = np.concatenate([lo[i] + (lo[i + 1] - lo[i]) * np.arange(k) / k for i, k in enumerate(pieces)])
+    expected_lo = np.sort(np.concatenate([lo[:-1][keep], lo_b]))
+    expected = np.arange(rows * len(expected_lo), dtype=float).reshape(rows, -1)
+    is_b = np.isin(expected_lo, lo_b)
+    extra = {"none": 0, "exact": len(expected_lo) - n, "ample": 3 * n}[room]
+    buffer = np.full((rows, n + max(extra, 0)), np.nan)
+    buffer[:, :n][:, keep] = expected[:, ~is_b]
+    saved, chebyshev._MERGE_CHUNK = chebyshev._MERGE_CHUNK, chunk
+    try:
+        got_lo, got = merge_columns(buffer, lo[:-1], keep, lo_b, expected[:, is_b])
+    finally:
+        chebyshev._MERGE_CHUNK = saved
+    np.testing.assert_array_equal(got_lo, expected_lo)
+    np.testing.assert_array_equal(got, expected)
+    assert np.shares_memory(got, buffer) == (buffer.shape[1] >= len(expected_lo))  # in place where it fits
 
 
 @settings(max_examples=100, deadline=None)
