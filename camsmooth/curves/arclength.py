@@ -36,6 +36,7 @@ from camsmooth.curves.chebyshev import (
     clenshaw_with_derivative,
     equal_parts,
     halves,
+    leading_columns,
     lobatto_nodes,
     merge_columns,
     nested_check,
@@ -281,10 +282,8 @@ def _on_series(
     floor = _floor(lo, hi, q, rtol)
     ok = met | (worst <= floor) | _unsplittable(lo, hi)
     bad = np.flatnonzero(~ok)
-    if len(bad) == 0:
-        return lo, q, 0
-    if max_rounds == 0 or n + len(bad) > cap:
-        return lo, q, len(bad)
+    if len(bad) == 0 or max_rounds == 0 or n + len(bad) > cap:
+        return lo, leading_columns(room, n), len(bad)
 
     def fit(lo: Array, hi: Array, coef: Array, round_: int) -> tuple[Array, Array, Array]:
         f = _G_AT_X @ coef.T

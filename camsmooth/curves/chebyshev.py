@@ -172,7 +172,7 @@ def merge_columns(
     """Sorted, disjoint intervals with starts ``lo (n,)`` and a column of numbers each in
     ``buffer[:, :n]``, of which those where ``keep`` stay and the others are replaced by the
     intervals ``lo_b`` (sorted; at least one in each interval replaced) with their columns
-    ``cols_b (K, len(lo_b))``: the starts and the columns, all in order.
+    ``cols_b (K, len(lo_b))``: the starts and the columns, all in order (C-contiguous).
 
     The columns are merged inside ``buffer`` where it has room for them (its columns past
     ``n`` unused: memory that was never touched costs nothing until written), else into a
@@ -189,18 +189,34 @@ def merge_columns(
     total = len(kept) + len(lo_b)
     merged_lo = np.empty(total)
     merged_lo[at_a], merged_lo[at_b] = lo_a, lo_b
-    if total <= buffer.shape[1]:
-        cols = buffer
-        moved = np.flatnonzero(at_a != kept)
-        first = int(moved[0]) if len(moved) else len(kept)
-        for e in range(len(kept), first, -_MERGE_CHUNK):
-            s = max(first, e - _MERGE_CHUNK)
-            cols[:, at_a[s:e]] = cols[:, kept[s:e]]  # the right side is gathered first
-    else:
+    if total > buffer.shape[1]:
         cols = np.empty((buffer.shape[0], total))
         cols[:, at_a] = buffer[:, kept]
-    cols[:, at_b] = cols_b
-    return merged_lo, cols[:, :total]
+        cols[:, at_b] = cols_b
+        return merged_lo, cols
+    moved = np.flatnonzero(at_a != kept)
+    first = int(moved[0]) if len(moved) else len(kept)
+    for e in range(len(kept), first, -_MERGE_CHUNK):
+        s = max(first, e - _MERGE_CHUNK)
+        buffer[:, at_a[s:e]] = buffer[:, kept[s:e]]  # the right side is gathered first
+    buffer[:, at_b] = cols_b
+    return merged_lo, leading_columns(buffer, total)
+
+
+def leading_columns(buffer: Array, n: int) -> Array:
+    """The first ``n`` columns of the C-contiguous ``buffer (K, capacity)`` as a C-contiguous
+    ``(K, n)`` array in the buffer's own memory (its rows moved together, in place; the
+    buffer is used up). Tables keep their columns contiguous: NumPy gathers (``np.take``)
+    from a strided array by copying all of it first, at every call."""
+    rows, capacity = buffer.shape
+    flat = buffer.reshape(-1)  # a view: the buffer is contiguous
+    if n < capacity:
+        for k in range(1, rows):  # each row moves left, onto rows already moved
+            for a in range(0, n, _ROW_CHUNK):  # (NumPy buffers a part that overlaps its source)
+                e = min(n, a + _ROW_CHUNK)
+                flat[k * n + a : k * n + e] = flat[k * capacity + a : k * capacity + e]
+    return flat[: rows * n].reshape(rows, n)
 
 
 _MERGE_CHUNK = 1024  # kept columns moved at once by merge_columns (a chunk's copy stays in cache)
+_ROW_CHUNK = 1 << 16  # numbers moved at once by leading_columns

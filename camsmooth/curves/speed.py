@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from camsmooth.curves.chebyshev import (
     chebyshev_basis,
     clenshaw,
+    leading_columns,
     lobatto_nodes,
     merge_columns,
     nested_check,
@@ -50,7 +51,7 @@ CHUNK = 1 << 15  # speeds, and re-timed frames, are computed this many at a time
 
 _Q_DEGREE = 6  # Chebyshev-Lobatto degree of the orientation on a piece
 G_DEGREE = 12  # of the squared speed: |P'|^2 has degree 10 (over |P|^4), |v|^2 degree 4; two more check
-_Q_RTOL = 1e-4  # the orientation interpolant's check (see _OrientationInterpolant)
+_Q_RTOL = 4e-4  # the orientation interpolant's check, of its rotation (see _OrientationInterpolant)
 _TINY = 64 * np.finfo(np.float64).eps
 
 
@@ -108,7 +109,6 @@ class PathSpeed:
         )
         if blocked:
             room, ok = self._on_segments(rtol)
-            by_degree = room[:, : len(ok)]
             slow = np.flatnonzero(~ok)
         else:
             slow = np.arange(len(knots) - 1)
@@ -119,7 +119,7 @@ class PathSpeed:
             else:
                 lo, self.by_degree = s_lo, np.ascontiguousarray(s_coef.T)
         else:
-            lo, self.by_degree = knots[:-1], by_degree
+            lo, self.by_degree = knots[:-1], leading_columns(room, len(ok))
         self.breaks = np.append(lo, knots[-1])
         self.scale = 2.0 / np.diff(self.breaks)
         self._segments = self._orientation = None  # only needed to build the pieces
@@ -285,10 +285,13 @@ class _OrientationInterpolant:
     nodes, with ``rtol`` times the ratio of the two checks' node polynomials
     (``_HERMITE_SLACK``, 4: the same bound on the fourth derivative). One that fails is
     halved, and its halves take the Lobatto form (their middles' derivatives are not
-    known). Kept at degree 6 the interpolant is far closer, and ``|omega| = 2 |vec(P' P*)|
-    / |P|^2`` agrees with the exact jets to about 5e-7 relative (tested at 1e-6; the 1e-4
-    of the arc-length cells needs far less). At most ``max_splits`` halvings and 16 pieces
-    per interval plus 4096.
+    known). Kept at degree 6 the interpolant is far closer: with the cubic within
+    ``rtol = 4e-4`` of the rotation, ``|omega| = 2 |vec(P' P*)| / |P|^2`` agrees with the
+    exact jets to about 1.5e-6 relative (tested at 3e-6), where the arc-length cells ask
+    1e-4. (At 1e-4 a third of the segments of a car drive at 100 Hz with 0.3 deg of white
+    noise failed the check, each then costing ten times as much, while the degree-6
+    interpolant was within 1.5e-6 on all of them.) At most ``max_splits`` halvings and 16
+    pieces per interval plus 4096.
 
     Attributes: the pieces' ``lo``, ``hi`` and ``coefficients (P, _Q_DEGREE + 1, 4)``.
     """

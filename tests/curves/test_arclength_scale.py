@@ -104,7 +104,7 @@ def test_path_speed_agrees_with_the_exact_jets(mode, wired):
         path = cs.fit(traj, end=end)
         t = np.sort(rng.uniform(path.t_start, path.t_end, 4000))
         exact = path.speed(t, mode, exact=True)
-        np.testing.assert_allclose(path_speed(path, mode, wired)(t - path.clock_offset), exact, rtol=1e-6,
+        np.testing.assert_allclose(path_speed(path, mode, wired)(t - path.clock_offset), exact, rtol=3e-6,
                                    atol=1e-9 * exact.max())
     with pytest.raises(cs.CamsmoothError, match="unknown speed mode"):
         path_speed(path, "yaw")
@@ -165,7 +165,7 @@ def test_segments_whose_midpoints_lose_digits_take_exact_orientations():
                       velocities=SegmentVelocities(pc))
     t = np.sort(np.random.default_rng(4).uniform(path.t_start, path.t_end, 3000))
     exact = path.speed(t, "both", exact=True)
-    np.testing.assert_allclose(speed(t - path.clock_offset), exact, rtol=1e-6, atol=1e-9 * exact.max())
+    np.testing.assert_allclose(speed(t - path.clock_offset), exact, rtol=3e-6, atol=1e-9 * exact.max())
 
 
 @pytest.mark.parametrize("per_segment", [1, 2])

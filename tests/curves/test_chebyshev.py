@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from numpy.polynomial import chebyshev as cheb
 
 from camsmooth.curves import chebyshev
-from camsmooth.curves.chebyshev import clenshaw, clenshaw_with_derivative, merge_columns
+from camsmooth.curves.chebyshev import clenshaw, clenshaw_with_derivative, leading_columns, merge_columns
 
 
 @settings(max_examples=300, deadline=None)
@@ -37,6 +37,21 @@ def test_merge_columns_puts_replaced_intervals_in_order(pieces, rows, origin, ro
     np.testing.assert_array_equal(got_lo, expected_lo)
     np.testing.assert_array_equal(got, expected)
     assert np.shares_memory(got, buffer) == (buffer.shape[1] >= len(expected_lo))  # in place where it fits
+    assert got.flags.c_contiguous
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(1, 5), st.integers(0, 40), st.integers(0, 40), st.sampled_from([1, 3, 1 << 16]))
+def test_leading_columns_are_the_first_columns_contiguous_in_place(rows, n, spare, chunk):
+    buffer = np.arange(rows * (n + spare), dtype=float).reshape(rows, n + spare)
+    expected = buffer[:, :n].copy()
+    saved, chebyshev._ROW_CHUNK = chebyshev._ROW_CHUNK, chunk
+    try:
+        got = leading_columns(buffer, n)
+    finally:
+        chebyshev._ROW_CHUNK = saved
+    np.testing.assert_array_equal(got, expected)
+    assert got.flags.c_contiguous and (n == 0 or np.shares_memory(got, buffer))
 
 
 @settings(max_examples=100, deadline=None)
