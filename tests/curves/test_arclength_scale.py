@@ -95,6 +95,15 @@ def test_speed_is_constant_within_0_1_percent_on_a_noisy_300_hz_path(mode):
     assert worst_frame_error(path, mode, 1800) < 1e-3
 
 
+@pytest.mark.parametrize("mode", SPEED_MODES)
+def test_speed_is_constant_within_0_01_percent_on_real_vislam_keyframes(mode, shared_data):
+    # Real monocular VI-SLAM keyframes (EuRoC V1_02): irregular, 8 deg apart, with gaps;
+    # a sixth of their segments fail the orientation interpolant's check and are halved.
+    keyframes = shared_data / "trajectories" / "euroc-v1_02-vislam" / "stamped_ba_estimate0.txt"
+    path = cs.fit(cs.read(keyframes))
+    assert worst_frame_error(path, mode, 3 * len(path.knots)) < 1e-4  # measured: 2.3e-5 at most
+
+
 @pytest.mark.parametrize("wired", [True, False])
 @pytest.mark.parametrize("mode", SPEED_MODES)
 def test_path_speed_agrees_with_the_exact_jets(mode, wired):
