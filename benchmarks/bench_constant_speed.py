@@ -1,7 +1,7 @@
 """Constant-speed re-timing against plain sampling: time, peak memory, accuracy.
 
     .venv/bin/python benchmarks/bench_constant_speed.py [--keys 2000 20000] [--modes both]
-        [--baseline OLD_arclength.py]
+        [--baseline OLD_arclength.py] [--input FILE ...]
 
 The path: a car drive (tests/strategies.py: straights, turns, stops) at 300 Hz with
 SLAM-like errors, fitted without smoothing, so that the speed is noisy and dips often. Each
@@ -18,6 +18,9 @@ between frames, split at knots, against the arc the frame should cover).
 
 ``--baseline`` runs the constant-speed rows with ``ArcLengthTable`` from another
 ``arclength.py`` (the version before this one, say) on ``PosePath.speed``, to compare.
+``--input`` adds rows for real trajectory files (any format ``camsmooth.read`` takes; the
+README uses the EuRoC V1_02 VI-SLAM keyframes of ``../shared/data``), fitted and sampled
+the same way; a file that is missing is said and skipped.
 """
 
 from __future__ import annotations
@@ -74,15 +77,16 @@ def use_baseline(filename: str) -> None:
     cs_path.PosePath.arc_length = arc_length
 
 
-def child(keys: int, mode: str | None, baseline: str | None) -> dict:
-    """One measurement, in this (fresh) process."""
+def child(keys: int | str, mode: str | None, baseline: str | None) -> dict:
+    """One measurement, in this (fresh) process, on ``keys`` poses of the drive or on the
+    trajectory file ``keys``."""
     import warnings
 
     import camsmooth as cs
 
     if baseline and mode:
         use_baseline(baseline)
-    traj = noisy_drive(keys)
+    traj = noisy_drive(keys) if isinstance(keys, int) else cs.read(keys)
     with warnings.catch_warnings():  # imports and first calls out of the timing, as in a warm session
         warnings.simplefilter("ignore")
         small = noisy_drive(50)
@@ -109,11 +113,11 @@ def child(keys: int, mode: str | None, baseline: str | None) -> dict:
         knots = np.asarray(path.orientation_curve.times)
         arcs = frame_arcs(lambda u: path._speed_local(u, mode, None), knots, t)
         row["speed_error"] = float(np.abs(arcs / (np.diff(frac) * table.length) - 1).max())
-        row["cells_per_key"] = getattr(table, "cells", float("nan")) / keys
+        row["cells_per_key"] = getattr(table, "cells", float("nan")) / len(traj)
     return row
 
 
-def run_child(keys: int, mode: str | None, baseline: str | None, timeout: float) -> dict:
+def run_child(keys: int | str, mode: str | None, baseline: str | None, timeout: float) -> dict:
     cmd = [sys.executable, __file__, "--child", str(keys), mode or "plain"]
     if baseline:
         cmd += ["--baseline", baseline]
@@ -129,16 +133,18 @@ def run_child(keys: int, mode: str | None, baseline: str | None, timeout: float)
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--keys", type=int, nargs="+", default=[2000, 20000])
+    ap.add_argument("--keys", type=int, nargs="*", default=[2000, 20000])
     ap.add_argument("--modes", nargs="+", default=["rotation", "position", "both"])
     ap.add_argument("--pairs", type=int, default=3, help="alternating (plain, constant speed) runs per row")
     ap.add_argument("--baseline", help="arclength.py whose ArcLengthTable the constant-speed rows use")
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per row")
+    ap.add_argument("--input", nargs="+", default=[], help="real trajectory files to add rows for")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child:
         mode = None if a.child[1] == "plain" else a.child[1]
-        print(json.dumps(child(int(a.child[0]), mode, a.baseline)))
+        which = int(a.child[0]) if a.child[0].isdigit() else a.child[0]
+        print(json.dumps(child(which, mode, a.baseline)))
         return
     table = "this checkout" if not a.baseline else f"ArcLengthTable from {a.baseline}"
     print(f"noisy car drive at {HZ:g} Hz, fit + sample at the input's times; constant speed: {table}; "
@@ -146,7 +152,12 @@ def main() -> None:
     print("| keys | sampling | wall s | plain wall s | time / plain | peak RSS MB | peak / plain | "
           "cells per key | max speed error |")
     print("|---:|---|---:|---:|---:|---:|---:|---:|---:|")
-    for keys in a.keys:
+    for name in a.input:
+        if not Path(name).is_file():
+            print(f"(skipped {name}: no such file)", flush=True)
+    inputs = [*a.keys, *(str(Path(n).resolve()) for n in a.input if Path(n).is_file())]
+    for keys in inputs:
+        label = keys if isinstance(keys, int) else Path(keys).name
         for mode in a.modes:
             runs: list[tuple[dict, dict]] = []
             for k in range(a.pairs):  # alternate who goes first, so load hits both alike
@@ -161,7 +172,7 @@ def main() -> None:
                 runs.append((plain, r))
             if len(runs) < a.pairs:
                 why = r.get("failed") or plain.get("failed")
-                print(f"| {keys} | {mode} | failed: {why} | | | | | | |", flush=True)
+                print(f"| {label} | {mode} | failed: {why} | | | | | | |", flush=True)
                 continue
             walls = [r["wall_s"] for _, r in runs]
             plains = [p["wall_s"] for p, _ in runs]
@@ -169,7 +180,7 @@ def main() -> None:
             peak = max(r["peak_mb"] for _, r in runs)
             plain_peak = max(p["peak_mb"] for p, _ in runs)
             last = runs[-1][1]
-            print(f"| {keys} | {mode} | {spread(walls, '.3f')} | {spread(plains, '.3f')} | "
+            print(f"| {label} | {mode} | {spread(walls, '.3f')} | {spread(plains, '.3f')} | "
                   f"{spread(ratios)} | {peak:.0f} (input {last['input_mb']:.0f}) | {peak / plain_peak:.2f} | "
                   f"{last['cells_per_key']:.2f} | {last['speed_error']:.1e} |", flush=True)
 
