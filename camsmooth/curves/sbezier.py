@@ -143,11 +143,18 @@ def de_casteljau(q0: QuatArray, a: QuatArray, b: QuatArray, q1: QuatArray, u: Qu
     return qt.slerp(p02, p12, u)
 
 
+def de_casteljau_rows(q0: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64],
+                      q1: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`de_casteljau` on component-first rows ``(4, m)`` (NumPy), ``(4, m)``: the same
+    values, by :func:`~camsmooth.geometry.quaternion.slerp_rows` (by :func:`de_casteljau`
+    where a slerp meets exactly opposite points)."""
+    q = _de_casteljau_rows(q0, a, b, q1, u)
+    return de_casteljau(q0.T, a.T, b.T, q1.T, u).T if q is None else q
+
+
 def _de_casteljau_rows(q0: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64],
                        q1: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64] | None:
-    """:func:`de_casteljau` on component-first rows ``(4, m)`` (NumPy): the same values, by
-    :func:`~camsmooth.geometry.quaternion.slerp_rows`; ``None`` where a slerp meets exactly
-    opposite points."""
+    """:func:`de_casteljau_rows`, or ``None`` where a slerp meets exactly opposite points."""
     p01 = qt.slerp_rows(q0, a, u)
     p11 = qt.slerp_rows(a, b, u)
     p21 = qt.slerp_rows(b, q1, u)
@@ -371,9 +378,7 @@ class LocatedEvaluator:
             i = idx[s : s + block]
             rows = (np.take(kt, i, axis=1), np.take(at, i, axis=1), np.take(bt, i, axis=1),
                     np.take(kt, i + 1, axis=1))
-            q = _de_casteljau_rows(*rows, u[s : s + block])
-            # (.T of a (4, m) gather: an (m, 4) view whose components are contiguous rows)
-            out[s : s + block] = de_casteljau(*(x.T for x in rows), u[s : s + block]) if q is None else q.T
+            out[s : s + block] = de_casteljau_rows(*rows, u[s : s + block]).T
         return out
 
 

@@ -2,7 +2,9 @@
 speed of :mod:`camsmooth.curves.speed`: the orientation at five points of each spherical
 Bezier segment and its rate at the ends (:class:`SegmentOrientations`, geodesic midpoints
 and tangents: no trigonometry but one ``atan2`` per end), and the velocity of each cubic
-position segment as a polynomial (:class:`SegmentVelocities`).
+position segment as a polynomial (:class:`SegmentVelocities`). Where a segment must be cut
+(its quarter points are not enough), :meth:`SegmentOrientations.on_parts` gives the same
+orientation data on its parts, exactly.
 
 Both are computed for the segments asked and come component first (one contiguous row per
 quaternion component or coordinate, over the segments); callers ask ``BLOCK`` segments at
@@ -15,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from camsmooth.curves.hermite import HermiteCurve
-from camsmooth.curves.sbezier import SphericalBezier
+from camsmooth.curves.sbezier import SphericalBezier, de_casteljau_rows
 
 Array = NDArray[np.float64]
 
@@ -75,6 +77,31 @@ class SegmentOrientations:
         nodes[6] = _log_at(k1, kb) * -rate
         sound = (n0 >= 1e-3) & (n1 >= 1e-3) & (n2 >= 1e-3)
         return nodes, sound
+
+    def on_parts(self, which: NDArray[np.intp], u0: Array, u1: Array) -> Array:
+        """The same nodes, ``(7, 4, P)``, on parts of segments: from ``u0`` to ``u1`` (each in
+        ``[0, 1]``) of the segments ``which``, exactly, for the parts a segment is cut into
+        when its quarter points are not enough (its interpolant fails its check) or lose
+        digits. The orientations are De Casteljau by slerp on the segment's own control
+        points; ``dq/dt`` at ``u0`` and ``u1`` is the central difference of the same
+        formula at ``u +- 2^-17`` (it continues smoothly past the segment's ends): in ``u``,
+        off by the third derivative times 1e-11 and by 1.5e-11 of rounding over the step,
+        some 1e-10 of the rate on segments that turn 25 deg, which the interpolant's own
+        error (1e-6 and more, see :mod:`~camsmooth.curves.speed`) dwarfs."""
+        step = 2.0**-17
+        frac = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+        u = np.concatenate([u0[:, None] + (u1 - u0)[:, None] * frac, np.c_[u0 - step, u0 + step, u1 - step,
+                                                                             u1 + step]], axis=1)  # (P, 9)
+        k = len(frac) + 4
+        curve = (self._q0, self._a, self._b, self._q1)
+        rows = [np.ascontiguousarray(np.repeat(x[which], k, axis=0).T) for x in curve]  # (4, 9 P)
+        at = de_casteljau_rows(*rows, u.reshape(-1)).reshape(4, len(which), k).transpose(2, 0, 1)  # (9, 4, P)
+        nodes = np.empty((7, 4, len(which)))
+        nodes[:5] = at[:5]
+        rate = self._rate[which] / (6.0 * step)  # dq/du / h over the central difference's 2 step
+        np.multiply(at[6] - at[5], rate, out=nodes[5])
+        np.multiply(at[8] - at[7], rate, out=nodes[6])
+        return nodes
 
 
 class SegmentVelocities:

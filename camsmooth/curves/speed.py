@@ -17,9 +17,11 @@ derivatives, as polynomials).
 Most segments pass every check at the first try. Those are worked on in blocks of
 ``BLOCK`` segments, each quaternion component a contiguous row (``(nodes, 4, segments)``),
 so that one block's temporaries stay in cache and every step is one matrix product or
-one pass over rows; only the few segments that fail a check go through the general
-adaptive halving (:func:`~camsmooth.curves.chebyshev.refine`), and their pieces are merged
-back in order.
+one pass over rows. The few whose orientation interpolant fails are halved, round by
+round, with the same Hermite data computed exactly on the parts, all parts of a round in
+one pass; those whose squared speed alone fails (rests, whose ``g`` is rounding noise) go
+through the general adaptive halving (:func:`~camsmooth.curves.chebyshev.refine`). The
+pieces are merged back in order.
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ _Q_DEGREE = 6  # Chebyshev-Lobatto degree of the orientation on a piece
 G_DEGREE = 12  # of the squared speed: |P'|^2 has degree 10 (over |P|^4), |v|^2 degree 4; two more check
 _Q_RTOL = 4e-4  # the orientation interpolant's check, of its rotation (see _OrientationInterpolant)
 _TINY = 64 * np.finfo(np.float64).eps
+_G_TINY = 64 * np.finfo(np.float64).tiny  # the squared speed's tail may be this, whatever g (g = 0 at rest)
 
 
 class PathSpeed:
@@ -108,18 +111,23 @@ class PathSpeed:
             self._velocity is None or velocities is not None
         )
         if blocked:
-            room, ok = self._on_segments(rtol)
+            room, ok, oriented = self._on_segments(rtol)
             slow = np.flatnonzero(~ok)
         else:
             slow = np.arange(len(knots) - 1)
-        if len(slow):
-            s_lo, s_coef = self._refined(slow, rtol, max_splits)
-            if blocked:
-                lo, self.by_degree = merge_columns(room, knots[:-1], ok, s_lo, s_coef.T)
-            else:
-                lo, self.by_degree = s_lo, np.ascontiguousarray(s_coef.T)
-        else:
+        if blocked and len(slow):
+            s_lo, s_coef = self._slow_pieces(slow, oriented[slow], rtol, max_splits)
+            lo, self.by_degree = merge_columns(room, knots[:-1], ok, s_lo, s_coef)
+        elif blocked:
             lo, self.by_degree = knots[:-1], leading_columns(room, len(ok))
+        else:
+            hermite = None
+            if self._orientation is not None and self._segments is not None:
+                hermite, sound = self._segments.at(slow)
+                if not sound.all():  # (midpoints of nearly opposite points)
+                    hermite = None
+            lo, s_coef = self._refined(knots[:-1], knots[1:], hermite, rtol, max_splits)
+            self.by_degree = np.ascontiguousarray(s_coef.T)
         self.breaks = np.append(lo, knots[-1])
         self.scale = 2.0 / np.diff(self.breaks)
         self._segments = self._orientation = None  # only needed to build the pieces
@@ -142,21 +150,22 @@ class PathSpeed:
         """``g``'s series on every knot segment as one piece, in the first ``N - 1`` columns of
         ``(G_DEGREE + 1, 2 (N - 1))`` (the rest room for the refined pieces, see
         :func:`~camsmooth.curves.chebyshev.merge_columns`), and which segments pass both
-        checks (the orientation's Hermite interpolant, ``g``'s tail), block by block,
-        component first."""
+        checks (the orientation's Hermite interpolant, ``g``'s tail) and which the first
+        (``True`` without orientation data), block by block, component first."""
         knots = self._knots
         h = np.diff(knots)
         n = len(h)
         room = np.empty((G_DEGREE + 1, 2 * n))
         by_degree = room[:, :n]
-        ok = np.ones(n, dtype=bool)
+        oriented = np.ones(n, dtype=bool)
+        ok = np.empty(n, dtype=bool)
         for s in range(0, n, BLOCK):
             e = min(s + BLOCK, n)
             coef = by_degree[:, s:e]
             if self._segments is not None:
                 nodes, sound = self._segments.at(slice(s, e))
                 w2, fits = _hermite_omega_squared(nodes, h[s:e], self._weight)
-                ok[s:e] = fits & sound
+                oriented[s:e] = fits & sound
                 np.matmul(_G_TO_COEF, w2, out=coef)
             else:
                 coef[:] = 0.0
@@ -164,20 +173,86 @@ class PathSpeed:
                 coef[:5] += _segment_speed_squared(self._velocities.chebyshev_at(slice(s, e)))
             # the top two terms against the sum of all (a bound on the largest |g|)
             tail = np.maximum(np.abs(coef[-1]), np.abs(coef[-2]))
-            ok[s:e] &= tail <= rtol * np.abs(coef).sum(axis=0) + 64 * np.finfo(np.float64).tiny
-        return room, ok
+            ok[s:e] = oriented[s:e] & (tail <= rtol * np.abs(coef).sum(axis=0) + _G_TINY)
+        return room, ok, oriented
 
-    def _refined(self, which: Array, rtol: float, max_splits: int) -> tuple[Array, Array]:
-        """Pieces of the knot segments ``which`` (sorted indices), found by adaptive halving
-        of the orientation's interpolant and then of ``g``: their starts ``(P,)`` and ``g``'s
-        series ``(P, G_DEGREE + 1)``, sorted."""
+    def _slow_pieces(
+        self, which: Array, oriented: Array, rtol: float, max_splits: int
+    ) -> tuple[Array, Array]:
+        """Pieces of the knot segments ``which`` (sorted indices), whose first try failed,
+        ``oriented`` where only ``g``'s tail did: their starts ``(P,)`` and ``g``'s series
+        ``(G_DEGREE + 1, P)``, sorted. A segment whose orientation interpolant failed is
+        halved (:meth:`_halved`); one whose ``g`` alone did keeps its interpolant, and ``g``
+        is halved (:meth:`_refined`: a rest, whose ``g`` is rounding noise, stays one piece)."""
         knots = self._knots
-        lo, hi = knots[which], knots[which + 1]
+        parts = []
+        if not oriented.all():
+            parts.append(self._halved(which[~oriented], rtol, max_splits))
+        if oriented.any():
+            tail = which[oriented]
+            hermite = self._segments.at(tail)[0] if self._segments is not None else None
+            lo, coef = self._refined(knots[tail], knots[tail + 1], hermite, rtol, max_splits)
+            parts.append((lo, coef.T))
+        if len(parts) == 1:
+            return parts[0][0], np.ascontiguousarray(parts[0][1])
+        pieces = np.concatenate([p[0] for p in parts])
+        order = np.argsort(pieces, kind="stable")
+        return pieces[order], np.concatenate([p[1] for p in parts], axis=1)[:, order]
+
+    def _halved(self, which: Array, rtol: float, max_splits: int) -> tuple[Array, Array]:
+        """Pieces of the knot segments ``which`` (sorted indices), whose orientation
+        interpolant failed its check or whose quarter points lost digits: their starts
+        ``(P,)`` and ``g``'s series ``(G_DEGREE + 1, P)``, sorted.
+
+        Each is halved, and halved again where a half fails, at most ``max_splits`` times
+        and to at most 16 pieces a segment plus 4096; each round judges all its parts in
+        one pass as :meth:`_on_segments` judges whole segments, from Hermite data computed
+        exactly on the parts (:meth:`~camsmooth.curves.segment_data.SegmentOrientations.on_parts`,
+        nine orientations a part)."""
+        knots = self._knots
+        seg = np.repeat(which, 2)
+        u0 = np.tile([0.0, 0.5], len(which))
+        cap = 16 * len(which) + 4096
+        done_lo, done_coef = [], []
+        count = 0
+        for round_ in range(max(max_splits, 1)):
+            start, h = knots[seg], knots[seg + 1] - knots[seg]
+            width = np.full(len(seg), 0.5**(round_ + 1))
+            lo, hi = start + u0 * h, start + (u0 + width) * h
+            with np.errstate(divide="ignore", invalid="ignore"):
+                nodes = self._segments.on_parts(seg, u0, u0 + width)
+                g, ok = _hermite_omega_squared(nodes, hi - lo, self._weight)
+            if self._velocities is not None:
+                t = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * _G_NODES[None, :]
+                t[:, 0], t[:, -1] = lo, hi
+                g += self._speed_squared_in_segments(t).T
+            coef = _G_TO_COEF @ g
+            tail = np.maximum(np.abs(coef[-1]), np.abs(coef[-2]))
+            ok &= tail <= rtol * np.abs(coef).sum(axis=0) + _G_TINY
+            last = round_ == max(max_splits, 1) - 1 or count + len(seg) + int(np.count_nonzero(~ok)) > cap
+            if last:
+                ok[:] = True  # as fine as the bounds allow: taken as they are
+            done_lo.append(lo[ok])
+            done_coef.append(coef[:, ok])
+            count += int(np.count_nonzero(ok))
+            if ok.all():
+                break
+            seg, u0 = np.repeat(seg[~ok], 2), np.repeat(u0[~ok], 2)
+            u0[1::2] += 0.5**(round_ + 2)
+        pieces = np.concatenate(done_lo)
+        order = np.argsort(pieces, kind="stable")
+        return pieces[order], np.concatenate(done_coef, axis=1)[:, order]
+
+    def _refined(
+        self, lo: Array, hi: Array, hermite: Array | None, rtol: float, max_splits: int
+    ) -> tuple[Array, Array]:
+        """Pieces of the sorted, disjoint intervals ``[lo, hi]`` (each inside a knot
+        segment; with ``hermite``, :class:`SegmentOrientations`' nodes on them, whole knot
+        segments), found by adaptive halving of the orientation's interpolant and then of
+        ``g``: their starts ``(P,)`` and ``g``'s series ``(P, G_DEGREE + 1)``, sorted."""
+        count = len(lo)
         rotation = None
         if self._orientation is not None:
-            hermite, sound = (None, None) if self._segments is None else self._segments.at(which)
-            if sound is not None and not sound.all():  # (midpoints of nearly opposite points)
-                hermite = None
             rotation = _OrientationInterpolant(lo, hi, self._orientation, hermite=hermite)
             lo, hi = rotation.lo, rotation.hi
 
@@ -185,9 +260,9 @@ class PathSpeed:
             g = self._squared_at_nodes(lo, hi, rotation, on_pieces=round_ == 0)
             coef = g @ _G_TO_COEF.T
             tail = np.abs(coef[:, -2:]).max(axis=1)
-            return tail <= rtol * np.abs(g).max(axis=1) + 64 * np.finfo(np.float64).tiny, coef, None
+            return tail <= rtol * np.abs(g).max(axis=1) + _G_TINY, coef, None
 
-        c_lo, _, coef, _ = refine(lo, hi, None, fit, max_splits, 16 * len(which) + 4096)
+        c_lo, _, coef, _ = refine(lo, hi, None, fit, max_splits, 16 * count + 4096)
         return c_lo, coef
 
     def _squared_at_nodes(

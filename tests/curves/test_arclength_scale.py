@@ -8,6 +8,8 @@ import tracemalloc
 import numpy as np
 import pytest
 from arc_reference import frame_arcs
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from strategies import car_drive, slam_errors
 
 import camsmooth as cs
@@ -145,6 +147,30 @@ def test_what_the_curves_give_per_segment_is_the_exact_curve(curve, end):
     exact = pc.velocity((t[:-1, None] + np.diff(t)[:, None] * u[None, :]).reshape(-1), True)
     ours = v[:, None, 0] + u[None, :, None] * (v[:, None, 1] + u[None, :, None] * v[:, None, 2])
     np.testing.assert_allclose(ours.reshape(-1, 3), exact, rtol=1e-12, atol=1e-12 * np.abs(exact).max())
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_hermite_data_on_parts_of_segments_is_the_exact_curve(seed):
+    # Parts of segments (where a segment is halved): orientations by De Casteljau at five
+    # points of each part, and dq/dt at its ends by a central difference, against the
+    # curve and its exact jets (the segment's own formula even at its ends).
+    path = cs.fit(helix(), end="clamped")
+    oc = path.orientation_curve
+    t = np.asarray(oc.times)
+    rng = np.random.default_rng(seed)
+    which = np.sort(rng.integers(0, len(t) - 1, 12))
+    u0 = rng.uniform(0.0, 0.9, 12) * rng.integers(0, 2, 12)  # some parts start on their knot
+    u1 = np.minimum(u0 + rng.uniform(0.01, 1.0, 12), 1.0)
+    nodes = SegmentOrientations(oc).on_parts(which, u0, u1)
+    h = np.diff(t)[which]
+    controls = (oc.keys[which], oc.a[which], oc.b[which], oc.keys[which + 1])
+    for row, f in enumerate((0.0, 0.25, 0.5, 0.75, 1.0)):
+        jet = de_casteljau_jet(*controls, u0 + f * (u1 - u0), 0)
+        np.testing.assert_allclose(nodes[row].T, jet[0], rtol=0, atol=1e-14)
+    for row, u in ((5, u0), (6, u1)):
+        rate = de_casteljau_jet(*controls, u, 1)[1] / h[:, None]
+        np.testing.assert_allclose(nodes[row].T, rate, rtol=0, atol=1e-9 * np.abs(rate).max())  # (2e-10)
 
 
 def test_segments_whose_midpoints_lose_digits_take_exact_orientations():
