@@ -31,7 +31,7 @@ Segments = slice | NDArray[np.intp]  # which knot segments: a block, or sorted i
 class SegmentOrientations:
     """What a spherical Bezier ``curve`` knows of its orientation on each knot segment
     without a general evaluation (its keys, the first and last control arcs, and geodesic
-    midpoints), for :class:`~camsmooth.curves.speed.PathSpeed`'s orientation interpolant:
+    midpoints), for the orientation interpolant of :mod:`~camsmooth.curves.angular_speed`:
     computed for the segments asked (:meth:`at`), so that a caller working in blocks never
     holds them all.
     """
@@ -87,7 +87,7 @@ class SegmentOrientations:
         formula at ``u +- 2^-17`` (it continues smoothly past the segment's ends): in ``u``,
         off by the third derivative times 1e-11 and by 1.5e-11 of rounding over the step,
         some 1e-10 of the rate on segments that turn 25 deg, which the interpolant's own
-        error (1e-6 and more, see :mod:`~camsmooth.curves.speed`) dwarfs."""
+        error (1e-6 and more, see :mod:`~camsmooth.curves.angular_speed`) dwarfs."""
         step = 2.0**-17
         frac = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
         u = np.concatenate([u0[:, None] + (u1 - u0)[:, None] * frac, np.c_[u0 - step, u0 + step, u1 - step,
