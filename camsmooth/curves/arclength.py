@@ -164,7 +164,7 @@ class ArcLengthTable:
         self.s = np.concatenate([[0.0], np.cumsum(ds)])
         self.cells = len(c_lo)
         # where Newton's first guesses come from: Q and Q' at _GUESS_X on every cell, made
-        # when a call asks for at least as many frames as there are cells (see time_at)
+        # by the first call of time_at
         self._guess: Array | None = None  # (2 len(_GUESS_X), C): Q's rows, then Q''s
 
     @property
@@ -185,10 +185,11 @@ class ArcLengthTable:
         s = np.asarray(s, dtype=np.float64)
         flat = np.clip(s.reshape(-1), 0.0, self.length)
         out = np.empty_like(flat)
-        # Newton's guesses come from Q and Q' at a few points of each frame's cell: worked
-        # out for every cell once when the frames are as many as the cells or more, else
-        # from each frame's own cell's series (gathered for Newton anyway)
-        if self._guess is None and len(flat) >= self.cells:
+        # Newton's guesses come from Q and Q' at a few points of each frame's cell, worked
+        # out for every cell at once: one matrix product over all of them, so that a
+        # frame's answer never depends on what else is asked with it (a product's rounding
+        # depends on its shape)
+        if self._guess is None:
             self._guess = _AT_GUESS @ self._q
         for a in range(0, len(flat), _SOLVE_CHUNK):
             out[a : a + _SOLVE_CHUNK] = self._solve(flat[a : a + _SOLVE_CHUNK])
@@ -221,7 +222,7 @@ class ArcLengthTable:
         # (two Newton steps on it from the secant): within about 1e-7 of the cell, so that
         # one step of Newton on Q settles it.
         cells = np.take(self._q, i, axis=1)  # Q's series for each frame, one row per degree
-        guess = np.take(self._guess, i, axis=1) if self._guess is not None else _AT_GUESS @ cells
+        guess = np.take(self._guess, i, axis=1)
         grid, slope = guess[: len(_GUESS_X)], guess[len(_GUESS_X) :]  # each (len(_GUESS_X), M)
         k = np.minimum(np.count_nonzero(grid[1:-1] <= r, axis=0), len(_GUESS_X) - 2)[None, :]
         a, b = np.take_along_axis(grid, k, axis=0)[0], np.take_along_axis(grid, k + 1, axis=0)[0]

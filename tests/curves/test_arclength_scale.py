@@ -239,6 +239,12 @@ def test_ends_are_exact_and_the_inverse_is_monotone(mode):
     assert np.all(np.diff(t) >= 0)
     perm = np.random.default_rng(2).permutation(len(s))
     np.testing.assert_array_equal(table.time_at(s[perm]), t[perm])
+    # a frame's answer is the same whatever else is asked with it, and whenever
+    fresh = ArcLengthTable(knots, path_speed(path, mode, wired=True))
+    some = np.sort(np.random.default_rng(3).choice(len(s), fresh.cells - 1, replace=False))  # (few frames)
+    first = fresh.time_at(s[some])
+    np.testing.assert_array_equal(fresh.time_at(s)[some], first)
+    np.testing.assert_array_equal(first, table.time_at(s[some]))
     for ease in (0.0, 0.2):
         out = path.sample(n=500, constant_speed=mode, ease=ease)
         assert out.times[0] == path.t_start and out.times[-1] == path.t_end
