@@ -19,6 +19,7 @@ from camsmooth.curves.chebyshev import (
     refine,
     values_to_coefficients,
 )
+from camsmooth.geometry.quaternion import dot_rows
 
 Array = NDArray[np.float64]
 
@@ -198,20 +199,7 @@ def _omega_squared(P: Array, D: Array, factor: float | Array = 1.0) -> Array:
     = |D|^2 |P|^2 - (P . D)^2`` (the scalar part of ``D conj(P)`` is ``P . D``), which loses
     nothing here: ``P`` is nearly unit, so ``P . D`` (half the rate of change of ``|P|^2``)
     is nearly zero."""
-    w, x, y, z = P
-    dw, dx, dy, dz = D
-    n2 = w * w
-    n2 += x * x
-    n2 += y * y
-    n2 += z * z
-    d2 = dw * dw
-    d2 += dx * dx
-    d2 += dy * dy
-    d2 += dz * dz
-    pd = w * dw
-    pd += x * dx
-    pd += y * dy
-    pd += z * dz
+    n2, d2, pd = dot_rows(P, P), dot_rows(D, D), dot_rows(P, D)
     d2 *= n2
     pd *= pd
     d2 -= pd

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from camsmooth.curves.hermite import HermiteCurve
 from camsmooth.curves.sbezier import SphericalBezier, de_casteljau_rows
+from camsmooth.geometry.quaternion import dot_rows
 
 Array = NDArray[np.float64]
 
@@ -145,10 +146,7 @@ class SegmentVelocities:
 def _mid_norm(p: Array, q: Array) -> tuple[Array, Array]:
     """The geodesic midpoint of component rows ``p``, ``q (4, m)``, and ``|p + q|``."""
     m = p + q
-    n = m[0] * m[0]
-    n += m[1] * m[1]
-    n += m[2] * m[2]
-    n += m[3] * m[3]
+    n = dot_rows(m, m)
     np.sqrt(n, out=n)
     m *= 1.0 / n  # one division per point, not four
     return m, n
@@ -163,15 +161,9 @@ def _log_at(p: Array, q: Array) -> Array:
     ``p`` of the arc to ``q``, as long as the arc (``atan2(|vec|, w)`` of ``p* q``, half the
     rotation angle). Without a product: ``p (p* q - (p . q)) = q - (p . q) p``, whose norm is
     ``|vec(p* q)|``."""
-    c = p[0] * q[0]
-    c += p[1] * q[1]
-    c += p[2] * q[2]
-    c += p[3] * q[3]
+    c = dot_rows(p, q)
     t = q - c * p
-    s = t[0] * t[0]
-    s += t[1] * t[1]
-    s += t[2] * t[2]
-    s += t[3] * t[3]
+    s = dot_rows(t, t)
     np.sqrt(s, out=s)
     arc = np.arctan2(s, c)
     t *= np.divide(arc, s, out=np.ones_like(s), where=s > 0)  # t = 0 where s = 0

@@ -268,21 +268,22 @@ def slerp(p: QuatLike, q: QuatLike, u: QuatLike) -> QuatArray:
     return out
 
 
+def dot_rows(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``p . q`` for NumPy quaternions given component first, ``p``, ``q (4, ...)``: ``w``,
+    ``x``, ``y``, ``z`` summed in that order, as :func:`dot` and the norms sum them."""
+    out = p[0] * q[0]
+    out += p[1] * q[1]
+    out += p[2] * q[2]
+    out += p[3] * q[3]
+    return out
+
+
 def angle_rows(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """:func:`angle` for NumPy quaternions given component first, ``p``, ``q (4, m)``: the
     same operations in the same order, so the same values, on contiguous rows."""
-    d = p[0] * q[0]
-    d += p[1] * q[1]
-    d += p[2] * q[2]
-    d += p[3] * q[3]
-    q = np.where(d < 0, -q, q)
+    q = np.where(dot_rows(p, q) < 0, -q, q)
     a, b = p - q, p + q
-    na = a[0] * a[0]
-    nb = b[0] * b[0]
-    for k in (1, 2, 3):
-        na += a[k] * a[k]
-        nb += b[k] * b[k]
-    return 4.0 * np.arctan2(np.sqrt(na), np.sqrt(nb))
+    return 4.0 * np.arctan2(np.sqrt(dot_rows(a, a)), np.sqrt(dot_rows(b, b)))
 
 
 def slerp_rows(p: np.ndarray, q: np.ndarray, u: np.ndarray) -> np.ndarray | None:
@@ -293,18 +294,10 @@ def slerp_rows(p: np.ndarray, q: np.ndarray, u: np.ndarray) -> np.ndarray | None
     :func:`slerp`, which takes a half-turn there)."""
     m = p + q
     d = q - p
-    mn = m[0] * m[0]
-    mn += m[1] * m[1]
-    mn += m[2] * m[2]
-    mn += m[3] * m[3]
-    np.sqrt(mn, out=mn)
+    mn = np.sqrt(dot_rows(m, m))
     if not mn.all():
         return None
-    dn = d[0] * d[0]
-    dn += d[1] * d[1]
-    dn += d[2] * d[2]
-    dn += d[3] * d[3]
-    np.sqrt(dn, out=dn)
+    dn = np.sqrt(dot_rows(d, d))
     theta = 2.0 * np.arctan2(dn, mn)
     c = u - 0.5
     ct = c * theta
