@@ -18,6 +18,7 @@ from camsmooth.curves.sbezier import de_casteljau_jet
 from camsmooth.curves.segment_data import SegmentOrientations, SegmentVelocities
 from camsmooth.curves.speed import CHUNK, PathSpeed
 from camsmooth.geometry import rotations as rt
+from camsmooth.geometry.quaternion import angle
 from camsmooth.vocabulary import SPEED_MODES
 
 
@@ -104,6 +105,21 @@ def test_speed_is_constant_within_0_01_percent_on_real_vislam_keyframes(mode, sh
     keyframes = shared_data / "trajectories" / "euroc-v1_02-vislam" / "stamped_ba_estimate0.txt"
     path = cs.fit(cs.read(keyframes))
     assert worst_frame_error(path, mode, 3 * len(path.knots)) < 1e-4  # measured: 2.3e-5 at most
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.sampled_from(SPEED_MODES), st.integers(0, 2**16))
+def test_constant_speed_is_the_same_on_unix_times_and_utm_positions(mode, seed):
+    # The same noisy drive from 0 s at the origin, and at 1.3e9 s (Unix time) and 5e6 m
+    # (UTM-like): times a multiple of 2^-8 s, exact at 1.3e9 too, so both have the same knots.
+    t = np.arange(240) / 256.0
+    q, p = slam_errors(t, *car_drive(t, seed), seed)
+    near = cs.fit(cs.Trajectory(t, q, p)).sample(n=500, constant_speed=mode)
+    far = cs.fit(cs.Trajectory(1.3e9 + t, q, p + 5e6)).sample(n=500, constant_speed=mode)
+    np.testing.assert_allclose(far.times - 1.3e9, near.times, rtol=0, atol=2.4e-7)  # an ulp at 1.3e9
+    # (measured: 6e-9 m, 5e-9 rad, the rounding of positions at 5e6 m carried through the speed)
+    np.testing.assert_allclose(far.positions - 5e6, near.positions, rtol=0, atol=1e-7)
+    assert np.max(angle(far.quaternions, near.quaternions)) < 1e-7  # rad
 
 
 @pytest.mark.parametrize("wired", [True, False])
