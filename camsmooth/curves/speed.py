@@ -139,7 +139,7 @@ class PathSpeed:
             out[a : a + CHUNK] = clenshaw(np.take(self.by_degree, i, axis=1), x)
         return np.sqrt(np.maximum(out, 0.0, out=out), out=out)
 
-    def _on_segments(self, rtol: float) -> tuple[Array, Array]:
+    def _on_segments(self, rtol: float) -> tuple[Array, Array, Array]:
         """``g``'s series on every knot segment as one piece, in the first ``N - 1`` columns of
         ``(G_DEGREE + 1, 2 (N - 1))`` (the rest room for the refined pieces, see
         :func:`~camsmooth.curves.chebyshev.merge_columns`), and which segments pass both
@@ -164,9 +164,7 @@ class PathSpeed:
                 coef[:] = 0.0
             if self._velocities is not None:  # a quartic: exact in five terms
                 coef[:5] += _segment_speed_squared(self._velocities.chebyshev_at(slice(s, e)))
-            # the top two terms against the sum of all (a bound on the largest |g|)
-            tail = np.maximum(np.abs(coef[-1]), np.abs(coef[-2]))
-            ok[s:e] = oriented[s:e] & (tail <= rtol * np.abs(coef).sum(axis=0) + _G_TINY)
+            ok[s:e] = oriented[s:e] & _tail_passes(coef, rtol)
         return room, ok, oriented
 
     def _slow_pieces(
@@ -178,19 +176,18 @@ class PathSpeed:
         halved (:meth:`_halved`); one whose ``g`` alone did keeps its interpolant, and ``g``
         is halved (:meth:`_refined`: a rest, whose ``g`` is rounding noise, stays one piece)."""
         knots = self._knots
-        parts = []
+        starts, series = [], []
         if not oriented.all():
-            parts.append(self._halved(which[~oriented], rtol, max_splits))
+            lo, coef = self._halved(which[~oriented], rtol, max_splits)
+            starts.append(lo)
+            series.append(coef)
         if oriented.any():
             tail = which[oriented]
             hermite = self._segments.at(tail)[0] if self._segments is not None else None
             lo, coef = self._refined(knots[tail], knots[tail + 1], hermite, rtol, max_splits)
-            parts.append((lo, coef.T))
-        if len(parts) == 1:
-            return parts[0][0], np.ascontiguousarray(parts[0][1])
-        pieces = np.concatenate([p[0] for p in parts])
-        order = np.argsort(pieces, kind="stable")
-        return pieces[order], np.concatenate([p[1] for p in parts], axis=1)[:, order]
+            starts.append(lo)
+            series.append(coef.T)
+        return _in_order(starts, series)
 
     def _halved(self, which: Array, rtol: float, max_splits: int) -> tuple[Array, Array]:
         """Pieces of the knot segments ``which`` (sorted indices), whose orientation
@@ -210,18 +207,15 @@ class PathSpeed:
         count = 0
         for round_ in range(max(max_splits, 1)):
             start, h = knots[seg], knots[seg + 1] - knots[seg]
-            width = np.full(len(seg), 0.5**(round_ + 1))
+            width = 0.5 ** (round_ + 1)
             lo, hi = start + u0 * h, start + (u0 + width) * h
             with np.errstate(divide="ignore", invalid="ignore"):
                 nodes = self._segments.on_parts(seg, u0, u0 + width)
                 g, ok = hermite_omega_squared(nodes, hi - lo, self._weight)
             if self._velocities is not None:
-                t = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * _G_NODES[None, :]
-                t[:, 0], t[:, -1] = lo, hi
-                g += self._speed_squared_in_segments(t).T
+                g += self._speed_squared_in_segments(_node_times(lo, hi)).T
             coef = _G_TO_COEF @ g
-            tail = np.maximum(np.abs(coef[-1]), np.abs(coef[-2]))
-            ok &= tail <= rtol * np.abs(coef).sum(axis=0) + _G_TINY
+            ok &= _tail_passes(coef, rtol)
             last = round_ == max(max_splits, 1) - 1 or count + len(seg) + int(np.count_nonzero(~ok)) > cap
             if last:
                 ok[:] = True  # as fine as the bounds allow: taken as they are
@@ -231,10 +225,8 @@ class PathSpeed:
             if ok.all():
                 break
             seg, u0 = np.repeat(seg[~ok], 2), np.repeat(u0[~ok], 2)
-            u0[1::2] += 0.5**(round_ + 2)
-        pieces = np.concatenate(done_lo)
-        order = np.argsort(pieces, kind="stable")
-        return pieces[order], np.concatenate(done_coef, axis=1)[:, order]
+            u0[1::2] += 0.5 * width
+        return _in_order(done_lo, done_coef)
 
     def _refined(
         self, lo: Array, hi: Array, hermite: Array | None, rtol: float, max_splits: int
@@ -265,13 +257,10 @@ class PathSpeed:
         """``g`` at the ``G_DEGREE + 1`` Lobatto nodes of each ``[lo, hi]``, ``(C, G_DEGREE + 1)``.
         ``on_pieces``: the intervals are the orientation's pieces, whose nodes are fixed linear maps of
         the piece's coefficients (no search, no gather)."""
-        x = _G_NODES
         g = np.zeros((len(lo), G_DEGREE + 1))
         step = max(1, CHUNK // (G_DEGREE + 1))
         for a in range(0, len(lo), step):
-            cl, ch = lo[a : a + step, None], hi[a : a + step, None]
-            t = 0.5 * (cl + ch) + 0.5 * (ch - cl) * x[None, :]
-            t[:, 0], t[:, -1] = cl[:, 0], ch[:, 0]
+            t = _node_times(lo[a : a + step], hi[a : a + step])
             if self._velocities is not None:
                 g[a : a + step] = self._speed_squared_in_segments(t)
             elif self._velocity is not None:
@@ -315,6 +304,29 @@ def _segment_speed_squared(a: Array) -> Array:
     out[3] = (a1 * a2).sum(axis=0)
     out[4] = 0.5 * (a2 * a2).sum(axis=0)
     return out
+
+
+def _tail_passes(coef: Array, rtol: float) -> Array:
+    """Which series of ``g`` (``(G_DEGREE + 1, m)``, by degree) are polynomial enough: the
+    top two terms within ``rtol`` of the sum of all (a bound on the largest ``|g|``)."""
+    tail = np.maximum(np.abs(coef[-1]), np.abs(coef[-2]))
+    return tail <= rtol * np.abs(coef).sum(axis=0) + _G_TINY
+
+
+def _node_times(lo: Array, hi: Array) -> Array:
+    """The times ``(C, G_DEGREE + 1)`` of ``g``'s Lobatto nodes on each ``[lo, hi]``, the
+    ends exactly ``lo`` and ``hi``."""
+    t = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * _G_NODES[None, :]
+    t[:, 0], t[:, -1] = lo, hi
+    return t
+
+
+def _in_order(starts: list[Array], series: list[Array]) -> tuple[Array, Array]:
+    """Sets of pieces, their starts and ``g``'s series ``(G_DEGREE + 1, P)`` each, as one
+    set sorted by start."""
+    lo = np.concatenate(starts)
+    order = np.argsort(lo, kind="stable")
+    return lo[order], np.concatenate(series, axis=1)[:, order]
 
 
 # Fixed maps of the squared speed's degree, made once.
