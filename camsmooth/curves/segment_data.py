@@ -120,8 +120,7 @@ class SegmentVelocities:
     def at(self, which: Segments) -> Array:
         """``(3, 3, m)``: the constant, linear and quadratic term in ``u``; coordinate;
         segment (segments last: contiguous rows)."""
-        out = np.ascontiguousarray(self._c[which, 1:].transpose(1, 2, 0))
-        out /= self._h[which]
+        out = self._over_h(which)
         out[1] *= 2.0
         out[2] *= 3.0
         return out
@@ -131,8 +130,7 @@ class SegmentVelocities:
         across each segment), ``(3, 3, m)``: the ``T0``, ``T1`` and ``T2`` terms; coordinate;
         segment. From the position's ``p1 u + p2 u^2 + p3 u^3``: ``v h = (p1 + p2 + 9/8 p3)
         + (p2 + 3/2 p3) T1 + 3/8 p3 T2``."""
-        c = np.ascontiguousarray(self._c[which, 1:].transpose(1, 2, 0))  # p1, p2, p3
-        c /= self._h[which]
+        c = self._over_h(which)  # p1, p2, p3
         out = np.empty_like(c)
         np.multiply(c[2], 1.125, out=out[0])
         out[0] += c[1]
@@ -140,6 +138,13 @@ class SegmentVelocities:
         np.multiply(c[2], 1.5, out=out[1])
         out[1] += c[1]
         np.multiply(c[2], 0.375, out=out[2])
+        return out
+
+    def _over_h(self, which: Segments) -> Array:
+        """The position's ``p1``, ``p2``, ``p3`` (of ``u``, ``u^2``, ``u^3``) over the
+        segment's duration, ``(3, 3, m)``: term; coordinate; segment (a new array)."""
+        out = np.ascontiguousarray(self._c[which, 1:].transpose(1, 2, 0))
+        out /= self._h[which]
         return out
 
 
