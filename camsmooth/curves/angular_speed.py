@@ -74,8 +74,8 @@ class OrientationInterpolant:
     exact jets to about 1.5e-6 relative on dense paths (tested at 3e-6) and to 2.5e-5 of a
     segment's peak on VI-SLAM keyframes 8 deg apart, where the arc-length cells ask 1e-4.
     (At 1e-4 a third of the segments of a car drive at 100 Hz with 0.3 deg of white noise
-    failed the check, each then costing ten times as much, while the degree-6 interpolant
-    was within 1.5e-6 on all of them.) At most ``max_splits`` halvings and 16 pieces per
+    failed the check and were halved, while the degree-6 interpolant was within 1.5e-6 on
+    all of them.) At most ``max_splits`` halvings and 16 pieces per
     interval plus 4096.
 
     Attributes: the pieces' ``lo``, ``hi`` and ``coefficients (P, _Q_DEGREE + 1, 4)``.
